@@ -1,0 +1,1 @@
+//! aero (in progress)

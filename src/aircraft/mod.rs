@@ -1,0 +1,1 @@
+//! aircraft (in progress)

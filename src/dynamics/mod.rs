@@ -1,0 +1,1 @@
+//! dynamics (in progress)

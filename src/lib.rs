@@ -1,0 +1,21 @@
+//! # morphwing
+//!
+//! Flight model, trim-space analysis and (later) MAVLink SITL vehicle for the
+//! biomimetic morphing-wing UAV of Pons & Cirak, "Multiaxis
+//! nose-pointing-and-shooting in a biomimetic morphing-wing aircraft".
+//!
+//! Layers, dependencies pointing inward (nothing below `sim` does I/O):
+//! - [`aircraft`]: the airframe as data (serde TOML), mass properties;
+//! - [`aero`]: full-range section tables, control-surface model;
+//! - [`dynamics`]: frames, morph kinematics, exact multibody equations, the one rhs;
+//! - [`integrate`]: Dormand–Prince 5(4) and fixed-step RK4;
+//! - [`sim`]: open-loop simulation runs, schedules, CSV output;
+//! - [`plot`]: SVG charts for reports.
+#![warn(missing_docs)]
+
+pub mod aero;
+pub mod aircraft;
+pub mod dynamics;
+pub mod integrate;
+pub mod plot;
+pub mod sim;
