@@ -9,6 +9,7 @@
 //! - [`aero`]: full-range section tables, control-surface model;
 //! - [`dynamics`]: frames, morph kinematics, exact multibody equations, the one rhs;
 //! - [`integrate`]: Dormand–Prince 5(4) and fixed-step RK4;
+//! - [`trim`]: Newton trim, control sets, inboard/outboard switching;
 //! - [`sim`]: open-loop simulation runs, schedules, CSV output;
 //! - [`plot`]: SVG charts for reports.
 #![warn(missing_docs)]
@@ -19,3 +20,4 @@ pub mod dynamics;
 pub mod integrate;
 pub mod plot;
 pub mod sim;
+pub mod trim;

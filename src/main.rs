@@ -1,1 +1,626 @@
-fn main() {}
+//! The `morphwing` command line: parse, call the library, print.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use morphwing::aircraft::Aircraft;
+use morphwing::dynamics::{Inputs, Model, State, WingMorph};
+use morphwing::plot::{self, Panel, Series};
+use morphwing::sim::{self, Integrator, Schedule, SimSettings};
+use morphwing::trim::{
+    self, ConstraintSide, MorphConfig, MorphDof, NewtonSettings, TrimError, TrimTarget,
+};
+use nalgebra::Vector3;
+
+#[derive(Parser)]
+#[command(
+    name = "morphwing",
+    version,
+    about = "Morphing-wing UAV flight model, trim-space analysis and SITL vehicle"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Args, Clone)]
+struct AircraftArg {
+    /// Aircraft definition (TOML); default: the built-in Pons & Cirak UAV.
+    #[arg(long, value_name = "FILE", global = true)]
+    aircraft: Option<PathBuf>,
+}
+
+impl AircraftArg {
+    fn load(&self) -> Result<Aircraft> {
+        Ok(match &self.aircraft {
+            Some(p) => Aircraft::from_file(p)?,
+            None => Aircraft::default(),
+        })
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Print or export the aircraft definition with its mass properties.
+    #[command(subcommand)]
+    Aircraft(AircraftCmd),
+    /// Open-loop simulation to a CSV time series, a summary and a plot.
+    ///
+    /// Examples:
+    ///   morphwing sim --duration 60                       # trimmed level flight at 25 m/s
+    ///   morphwing sim --duration 60 --thrust 0            # the same trim, then a glide
+    ///   morphwing sim --schedule my.toml --out out/run1   # scheduled morphing
+    Sim(Box<SimArgs>),
+    /// Solve one trim point (pitch-plane or two-angle).
+    ///
+    /// Examples:
+    ///   morphwing trim --speed 25 --alpha 0.2
+    ///   morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
+    Trim(TrimArgs),
+}
+
+#[derive(Subcommand)]
+enum AircraftCmd {
+    /// Print the definition (TOML) and its mass properties, neutral point and
+    /// static margin.
+    ///
+    /// Example: morphwing aircraft show --write my_uav.toml
+    Show {
+        #[command(flatten)]
+        aircraft: AircraftArg,
+        /// Also write the TOML to this file, to edit and pass back with --aircraft.
+        #[arg(long, value_name = "FILE")]
+        write: Option<PathBuf>,
+        /// Airspeed for the neutral point, m/s.
+        #[arg(long, default_value_t = 25.0)]
+        speed: f64,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum IntegratorArg {
+    /// Adaptive Dormand–Prince 5(4) (ode45's method).
+    Dopri,
+    /// Fixed-step RK4.
+    Rk4,
+}
+
+#[derive(Args)]
+struct SimArgs {
+    #[command(flatten)]
+    aircraft: AircraftArg,
+    /// Initial airspeed, m/s.
+    #[arg(long, default_value_t = 25.0)]
+    speed: f64,
+    /// Initial angle of attack (= pitch in level flight), rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    alpha: f64,
+    /// Initial sideslip, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    beta: f64,
+    /// Initial roll, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    roll: f64,
+    /// Initial flight-path angle (climb positive), rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    path: f64,
+    /// Initial body rates p, q, r, rad/s.
+    #[arg(long, num_args = 3, value_names = ["P", "Q", "R"], allow_negative_numbers = true)]
+    rates: Option<Vec<f64>>,
+    /// Duration, s.
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Do not trim first: start from the given controls (zero by default).
+    #[arg(long)]
+    no_trim: bool,
+    /// Symmetric dihedral of both wings during the trim, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    gamma: f64,
+    /// Thrust, N (overrides the trim value).
+    #[arg(long, allow_negative_numbers = true)]
+    thrust: Option<f64>,
+    /// Elevator, rad (overrides the trim value).
+    #[arg(long, allow_negative_numbers = true)]
+    elevator: Option<f64>,
+    /// Rudder, rad.
+    #[arg(long, allow_negative_numbers = true)]
+    rudder: Option<f64>,
+    /// Symmetric incidence of both wings, rad (overrides the trim value).
+    #[arg(long, allow_negative_numbers = true)]
+    incidence: Option<f64>,
+    /// Left wing [sweep dihedral incidence], rad.
+    #[arg(long, num_args = 3, value_names = ["SWEEP", "DIHEDRAL", "INCIDENCE"], allow_negative_numbers = true)]
+    left: Option<Vec<f64>>,
+    /// Right wing [sweep dihedral incidence], rad.
+    #[arg(long, num_args = 3, value_names = ["SWEEP", "DIHEDRAL", "INCIDENCE"], allow_negative_numbers = true)]
+    right: Option<Vec<f64>>,
+    /// Input schedule (TOML keyframes, smooth interpolation) over these inputs.
+    #[arg(long, value_name = "FILE")]
+    schedule: Option<PathBuf>,
+    /// Integrator.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Dopri)]
+    integrator: IntegratorArg,
+    /// Dormand–Prince relative tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    rtol: f64,
+    /// Dormand–Prince absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+    /// RK4 step, s.
+    #[arg(long, default_value_t = 1e-3)]
+    dt: f64,
+    /// Output sample period, s.
+    #[arg(long, default_value_t = 0.02)]
+    sample_dt: f64,
+    /// Output directory (sim.csv, sim.svg, summary.json).
+    #[arg(long, default_value = "out/sim")]
+    out: PathBuf,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum SideArg {
+    Inboard,
+    Outboard,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum DofArg {
+    Dihedral,
+    Sweep,
+}
+
+#[derive(Args)]
+struct TrimArgs {
+    #[command(flatten)]
+    aircraft: AircraftArg,
+    /// Airspeed U, m/s.
+    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
+    speed: f64,
+    /// Angle of attack α, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    alpha: f64,
+    /// Sideslip β, rad (non-zero, or any of --roll/--constraint/--morph, selects the two-angle set).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    beta: f64,
+    /// Roll, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    roll: f64,
+    /// Dihedral constraint Γ, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    gamma: f64,
+    /// Which wing is held at Γ.
+    #[arg(long, value_enum)]
+    constraint: Option<SideArg>,
+    /// Single-wing morph DOF.
+    #[arg(long, value_enum)]
+    morph: Option<DofArg>,
+    /// Force the pitch-plane control set (thrust, elevator, symmetric incidence).
+    #[arg(long)]
+    pitch_plane: bool,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let code = match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+    };
+    std::process::exit(code);
+}
+
+fn run(cli: Cli) -> Result<i32> {
+    match cli.cmd {
+        Cmd::Aircraft(AircraftCmd::Show {
+            aircraft,
+            write,
+            speed,
+        }) => aircraft_show(&aircraft.load()?, write.as_deref(), speed),
+        Cmd::Sim(a) => run_sim(*a),
+        Cmd::Trim(a) => run_trim(a),
+    }
+}
+
+fn aircraft_show(ac: &Aircraft, write: Option<&Path>, speed: f64) -> Result<i32> {
+    let toml = ac.to_toml();
+    println!("{toml}");
+    let model = Model::new(ac)?;
+    let mp = ac.mass_properties([0.0; 3], [0.0; 3]);
+    let sm = model.static_margin(speed);
+    let i = mp.inertia_cg_b;
+    println!("# --- mass properties (wings at zero morph) ---");
+    println!("# total mass      {:.3} kg", mp.mass);
+    println!(
+        "# centre of mass  x {:.4} m, y {:.4} m, z {:.4} m (from S, body axes)",
+        mp.cg_b.x, mp.cg_b.y, mp.cg_b.z
+    );
+    println!(
+        "# inertia about CG [kg m²]: Ixx {:.4}  Iyy {:.4}  Izz {:.4}  Ixz {:.4}",
+        i[(0, 0)],
+        i[(1, 1)],
+        i[(2, 2)],
+        i[(0, 2)]
+    );
+    println!(
+        "# neutral point   x {:.4} m at {speed} m/s",
+        sm.neutral_point_x
+    );
+    println!(
+        "# static margin   {:.1} % of the wing chord ({:.3} m)",
+        100.0 * sm.margin,
+        sm.chord
+    );
+    if let Some(p) = write {
+        std::fs::write(p, &toml).with_context(|| format!("writing {}", p.display()))?;
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(0)
+}
+
+fn vec3(v: &Option<Vec<f64>>) -> Option<[f64; 3]> {
+    v.as_ref().map(|v| [v[0], v[1], v[2]])
+}
+
+fn run_sim(a: SimArgs) -> Result<i32> {
+    for (name, v) in [
+        ("--speed", a.speed),
+        ("--duration", a.duration),
+        ("--sample-dt", a.sample_dt),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a positive number, got {v}");
+        }
+    }
+    let ac = a.aircraft.load()?;
+    let model = Model::new(&ac)?;
+    let rates = vec3(&a.rates).unwrap_or([0.0; 3]);
+    let x0 = State::flight(
+        a.speed,
+        a.alpha,
+        a.beta,
+        a.roll,
+        a.path,
+        Vector3::from(rates),
+    )
+    .to_vec();
+    let mut base = Inputs::default();
+    if !a.no_trim {
+        let tp = trim::trim_pitch_plane(
+            &model,
+            a.speed,
+            a.alpha,
+            a.gamma,
+            None,
+            &NewtonSettings::default(),
+        )
+        .with_context(|| {
+            format!(
+                "trimming level flight at {} m/s, α = {} rad (use --no-trim to skip)",
+                a.speed, a.alpha
+            )
+        })?;
+        base = tp.controls.inputs();
+        eprintln!(
+            "trimmed: thrust {:.3} N, elevator {:.4} rad, incidence {:.4} rad (residual {:.1e})",
+            tp.controls.thrust, tp.controls.elevator, tp.controls.incidence_sym, tp.residual_norm
+        );
+    }
+    if let Some(v) = a.thrust {
+        base.thrust = v;
+    }
+    if let Some(v) = a.elevator {
+        base.elevator = v;
+    }
+    if let Some(v) = a.rudder {
+        base.rudder = v;
+    }
+    if let Some(v) = a.incidence {
+        base.left.angles[2] = v;
+        base.right.angles[2] = v;
+    }
+    if let Some(l) = vec3(&a.left) {
+        base.left = WingMorph::fixed(l);
+    }
+    if let Some(r) = vec3(&a.right) {
+        base.right = WingMorph::fixed(r);
+    }
+    let schedule = match &a.schedule {
+        Some(p) => Schedule::from_file(p, base)?,
+        None => Schedule::constant(base),
+    };
+    let integrator = match a.integrator {
+        IntegratorArg::Dopri => Integrator::Dopri {
+            rtol: a.rtol,
+            atol: a.atol,
+        },
+        IntegratorArg::Rk4 => Integrator::Rk4 { dt: a.dt },
+    };
+    let settings = SimSettings {
+        duration: a.duration,
+        sample_dt: a.sample_dt,
+        integrator,
+    };
+    let wall = Instant::now();
+    let res = sim::simulate(&model, &x0, &schedule, &settings);
+    let wall_s = wall.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let names = model.surface_names();
+    let mut csv = sim::csv_header(&names);
+    csv.push('\n');
+    for s in &res.samples {
+        csv.push_str(&sim::csv_row(s));
+        csv.push('\n');
+    }
+    let csv_path = a.out.join("sim.csv");
+    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
+    let svg_path = a.out.join("sim.svg");
+    plot_sim(&svg_path, &res.samples, &names)?;
+    let last = res.samples.last().context("no samples")?;
+    let first = &res.samples[0];
+    let t_end = last.t;
+    let range = |f: &dyn Fn(&sim::Sample) -> f64| {
+        res.samples
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (amin, amax) = range(&|s| s.snap.alpha);
+    let (vmin, vmax) = range(&|s| s.snap.airspeed);
+    let (bmin, bmax) = range(&|s| s.snap.beta);
+    let st0 = State::from_vec(&first.x);
+    let st1 = State::from_vec(&last.x);
+    println!(
+        "morphwing sim: {} over {:.2} s simulated in {:.3} s wall ({:.0}× real time)",
+        match a.integrator {
+            IntegratorArg::Dopri => format!("Dormand–Prince rtol {:e}", a.rtol),
+            IntegratorArg::Rk4 => format!("RK4 dt {} s", a.dt),
+        },
+        t_end,
+        wall_s,
+        t_end / wall_s.max(1e-9)
+    );
+    println!(
+        "  steps {}  rejected {}  rhs evaluations {}",
+        res.stats.steps, res.stats.rejected, res.stats.rhs_evals
+    );
+    println!(
+        "  airspeed   {:7.2} → {:7.2} m/s   (min {:.2}, max {:.2})",
+        first.snap.airspeed, last.snap.airspeed, vmin, vmax
+    );
+    println!(
+        "  alpha      {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
+        first.snap.alpha.to_degrees(),
+        last.snap.alpha.to_degrees(),
+        amin.to_degrees(),
+        amax.to_degrees()
+    );
+    println!(
+        "  beta       {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
+        first.snap.beta.to_degrees(),
+        last.snap.beta.to_degrees(),
+        bmin.to_degrees(),
+        bmax.to_degrees()
+    );
+    println!(
+        "  altitude   {:7.2} → {:7.2} m     distance north {:.1} m, east {:.1} m",
+        -st0.pos_n.z, -st1.pos_n.z, st1.pos_n.x, st1.pos_n.y
+    );
+    let (r, p, y) = last.snap.euler;
+    println!(
+        "  attitude at end: roll {:.2}°, pitch {:.2}°, yaw {:.2}°",
+        r.to_degrees(),
+        p.to_degrees(),
+        y.to_degrees()
+    );
+    println!(
+        "  wrote {} ({} rows) and {}",
+        csv_path.display(),
+        res.samples.len(),
+        svg_path.display()
+    );
+    let summary = serde_json::json!({
+        "duration_s": t_end,
+        "wall_s": wall_s,
+        "realtime_factor": t_end / wall_s.max(1e-9),
+        "steps": res.stats.steps,
+        "rejected": res.stats.rejected,
+        "rhs_evals": res.stats.rhs_evals,
+        "final": { "airspeed_mps": last.snap.airspeed, "alpha_rad": last.snap.alpha, "beta_rad": last.snap.beta, "altitude_m": -st1.pos_n.z },
+        "error": res.error.map(|e| e.to_string()),
+    });
+    std::fs::write(
+        a.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    if let Some(e) = res.error {
+        eprintln!("error: the simulation stopped early: {e} (samples up to then are in the CSV)");
+        return Ok(1);
+    }
+    Ok(0)
+}
+
+fn plot_sim(path: &Path, samples: &[sim::Sample], names: &[String]) -> Result<()> {
+    let t: Vec<f64> = samples.iter().map(|s| s.t).collect();
+    let col = |f: &dyn Fn(&sim::Sample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
+    let deg = |f: &dyn Fn(&sim::Sample) -> f64| {
+        samples
+            .iter()
+            .map(|s| f(s).to_degrees())
+            .collect::<Vec<f64>>()
+    };
+    let s = |n: &str, y: Vec<f64>| Series::new(n, t.clone(), y);
+    let mut tips = Panel::new("Tip effective angle of attack", "t [s]", "deg");
+    for (i, n) in names.iter().enumerate() {
+        tips = tips.with_series(s(n, deg(&|x: &sim::Sample| x.tips[i].0)));
+    }
+    let panels = vec![
+        Panel::new("Airspeed", "t [s]", "m/s")
+            .with_series(s("airspeed", col(&|x| x.snap.airspeed))),
+        Panel::new("Aerodynamic angles", "t [s]", "deg")
+            .with_series(s("alpha", deg(&|x| x.snap.alpha)))
+            .with_series(s("beta", deg(&|x| x.snap.beta))),
+        Panel::new("Attitude (3-2-1)", "t [s]", "deg")
+            .with_series(s("roll", deg(&|x| x.snap.euler.0)))
+            .with_series(s("pitch", deg(&|x| x.snap.euler.1)))
+            .with_series(s("yaw", deg(&|x| x.snap.euler.2))),
+        Panel::new("Altitude", "t [s]", "m").with_series(s("altitude", col(&|x| -x.x[2]))),
+        Panel::new("Body rates", "t [s]", "deg/s")
+            .with_series(s("p", deg(&|x| x.x[10])))
+            .with_series(s("q", deg(&|x| x.x[11])))
+            .with_series(s("r", deg(&|x| x.x[12]))),
+        Panel::new("Controls", "t [s]", "deg / N")
+            .with_series(s("elevator [deg]", deg(&|x| x.u.elevator)))
+            .with_series(s("rudder [deg]", deg(&|x| x.u.rudder)))
+            .with_series(s("thrust [N]", col(&|x| x.u.thrust))),
+        Panel::new("Wing morph", "t [s]", "deg")
+            .with_series(s("left dihedral", deg(&|x| x.u.left.angles[1])))
+            .with_series(s("right dihedral", deg(&|x| x.u.right.angles[1])))
+            .with_series(s("left incidence", deg(&|x| x.u.left.angles[2])))
+            .with_series(s("right incidence", deg(&|x| x.u.right.angles[2])))
+            .with_series(s("left sweep", deg(&|x| x.u.left.angles[0])))
+            .with_series(s("right sweep", deg(&|x| x.u.right.angles[0]))),
+        tips,
+    ];
+    plot::write_panels(path, "morphwing sim", &panels, 2)?;
+    Ok(())
+}
+
+fn run_trim(a: TrimArgs) -> Result<i32> {
+    let ac = a.aircraft.load()?;
+    let model = Model::new(&ac)?;
+    let two_angle = !a.pitch_plane
+        && (a.beta != 0.0 || a.roll != 0.0 || a.constraint.is_some() || a.morph.is_some());
+    let config = MorphConfig {
+        gamma: a.gamma,
+        side: match a.constraint.unwrap_or(SideArg::Inboard) {
+            SideArg::Inboard => ConstraintSide::Inboard,
+            SideArg::Outboard => ConstraintSide::Outboard,
+        },
+        dof: match a.morph.unwrap_or(DofArg::Dihedral) {
+            DofArg::Dihedral => MorphDof::Dihedral,
+            DofArg::Sweep => MorphDof::Sweep,
+        },
+    };
+    let target = TrimTarget {
+        speed: a.speed,
+        alpha: a.alpha,
+        beta: a.beta,
+        roll: a.roll,
+    };
+    let s = NewtonSettings::default();
+    let res = if two_angle {
+        trim::trim_two_angle(&model, &target, &config, None, &s)
+    } else {
+        if a.beta != 0.0 || a.roll != 0.0 {
+            bail!("--pitch-plane needs --beta 0 and --roll 0");
+        }
+        trim::trim_pitch_plane(&model, a.speed, a.alpha, a.gamma, None, &s)
+    };
+    let set = if two_angle {
+        "two-angle"
+    } else {
+        "pitch-plane"
+    };
+    match res {
+        Ok(tp) => {
+            let c = &tp.controls;
+            let (l, r) = c.wing_angles();
+            if a.json {
+                let j = serde_json::json!({
+                    "converged": true,
+                    "control_set": set,
+                    "residual_norm": tp.residual_norm,
+                    "iterations": tp.iterations,
+                    "target": { "speed_mps": a.speed, "alpha_rad": a.alpha, "beta_rad": a.beta, "roll_rad": a.roll },
+                    "thrust_n": c.thrust, "elevator_rad": c.elevator, "rudder_rad": c.rudder,
+                    "incidence_sym_rad": c.incidence_sym, "incidence_asym_rad": c.incidence_asym,
+                    "active_wing": c.active.name(),
+                    "left_wing": { "sweep_rad": l[0], "dihedral_rad": l[1], "incidence_rad": l[2] },
+                    "right_wing": { "sweep_rad": r[0], "dihedral_rad": r[1], "incidence_rad": r[2] },
+                    "limiting_control": null,
+                });
+                println!("{}", serde_json::to_string_pretty(&j)?);
+            } else {
+                println!("trim ({set}) at U {:.2} m/s, α {:.4} rad, β {:.4} rad, roll {:.4} rad: converged in {} iterations, residual {:.2e}", a.speed, a.alpha, a.beta, a.roll, tp.iterations, tp.residual_norm);
+                println!(
+                    "  thrust          {:10.4} N  ({:.3} g)",
+                    c.thrust,
+                    c.thrust / (model.mass() * ac.gravity)
+                );
+                println!(
+                    "  elevator        {:10.4} rad ({:.2}°)",
+                    c.elevator,
+                    c.elevator.to_degrees()
+                );
+                println!(
+                    "  rudder          {:10.4} rad ({:.2}°)",
+                    c.rudder,
+                    c.rudder.to_degrees()
+                );
+                println!(
+                    "  wing            {:>10} {:>10} {:>10}  [rad]",
+                    "sweep", "dihedral", "incidence"
+                );
+                println!(
+                    "  left            {:10.4} {:10.4} {:10.4}",
+                    l[0], l[1], l[2]
+                );
+                println!(
+                    "  right           {:10.4} {:10.4} {:10.4}",
+                    r[0], r[1], r[2]
+                );
+                if two_angle {
+                    println!(
+                        "  active wing     {} (constraint Γ = {} rad, {:?})",
+                        c.active.name(),
+                        a.gamma,
+                        config.side
+                    );
+                }
+            }
+            Ok(0)
+        }
+        Err(e) => {
+            if a.json {
+                let (lim, norm, it) = match &e {
+                    TrimError::OutsideTrimSpace {
+                        limiting_control,
+                        residual_norm,
+                        ..
+                    } => (Some(*limiting_control), Some(*residual_norm), None),
+                    TrimError::NoConvergence {
+                        residual_norm,
+                        iterations,
+                    } => (None, Some(*residual_norm), Some(*iterations)),
+                    TrimError::InvalidTarget { .. } => (None, None, None),
+                };
+                let j = serde_json::json!({
+                    "converged": false, "control_set": set, "error": e.to_string(),
+                    "limiting_control": lim, "residual_norm": norm, "iterations": it,
+                });
+                println!("{}", serde_json::to_string_pretty(&j)?);
+            } else {
+                eprintln!("error: {e}");
+            }
+            Ok(match e {
+                TrimError::InvalidTarget { .. } => 2,
+                _ => 1,
+            })
+        }
+    }
+}

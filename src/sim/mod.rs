@@ -1,1 +1,224 @@
-//! sim (in progress)
+//! Open-loop simulation runs: an initial state, a (constant or scheduled)
+//! input history, an integrator, and samples at a fixed output rate with the
+//! derived quantities a flight-dynamics engineer reads (α, β, airspeed,
+//! Euler angles, tip effective angles of attack of every lifting surface).
+//!
+//! Pure: no files, no clock. The binary writes the CSV and plots.
+
+pub mod schedule;
+
+use std::fmt::Write as _;
+
+pub use schedule::{Schedule, ScheduleError};
+
+use crate::dynamics::{normalize_quat, FlightSnapshot, Inputs, Model, State, StateVec};
+use crate::integrate::{Dopri5, DopriSettings, IntegrateError, Rk4, Stats};
+
+/// Which integrator to use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integrator {
+    /// Adaptive Dormand–Prince 5(4).
+    Dopri {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+    /// Fixed-step classic RK4.
+    Rk4 {
+        /// Step, s.
+        dt: f64,
+    },
+}
+
+/// The tolerances used for missions and by default for `sim`.
+pub const MISSION_TOLERANCE: Integrator = Integrator::Dopri {
+    rtol: 1e-6,
+    atol: 1e-8,
+};
+
+/// Run settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSettings {
+    /// Simulated duration, s.
+    pub duration: f64,
+    /// Output sample period, s.
+    pub sample_dt: f64,
+    /// Integrator.
+    pub integrator: Integrator,
+}
+
+/// One output sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// State.
+    pub x: StateVec,
+    /// Inputs applied.
+    pub u: Inputs,
+    /// Derived flight quantities.
+    pub snap: FlightSnapshot,
+    /// Effective angle of attack (rad) and in-plane airspeed (m/s) at the
+    /// tip station of each lifting surface (order of
+    /// [`Model::surface_names`]).
+    pub tips: Vec<(f64, f64)>,
+}
+
+/// A run's samples and how it ended.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    /// Samples at the output rate (up to the failure, if any).
+    pub samples: Vec<Sample>,
+    /// Integrator work.
+    pub stats: Stats,
+    /// Set when the run stopped early (divergence): the samples before it
+    /// are kept.
+    pub error: Option<IntegrateError>,
+}
+
+/// Tip-station flow of every surface.
+pub fn tip_flow(model: &Model, x: &StateVec, u: &Inputs) -> Vec<(f64, f64)> {
+    let counts = model.surface_station_counts();
+    let mut tips = vec![(0.0, 0.0); counts.len()];
+    for s in model.station_flow(x, u) {
+        if s.station + 1 == counts[s.surface] {
+            tips[s.surface] = (s.alpha, s.speed);
+        }
+    }
+    tips
+}
+
+fn sample(model: &Model, t: f64, x: &StateVec, schedule: &Schedule) -> Sample {
+    let u = schedule.inputs_at(t);
+    Sample {
+        t,
+        x: *x,
+        u,
+        snap: FlightSnapshot::of(x),
+        tips: tip_flow(model, x, &u),
+    }
+}
+
+/// Simulate from `x0` under `schedule`.
+pub fn simulate(
+    model: &Model,
+    x0: &StateVec,
+    schedule: &Schedule,
+    settings: &SimSettings,
+) -> SimResult {
+    let n = (settings.duration / settings.sample_dt).round() as usize;
+    let times = (0..=n).map(|k| (k as f64 * settings.sample_dt).min(settings.duration));
+    let mut samples = Vec::with_capacity(n + 1);
+    let mut f = |t: f64, x: &StateVec| model.rhs(x, &schedule.inputs_at(t));
+    let mut project = normalize_quat;
+    let mut x = *x0;
+    let mut t = 0.0;
+    let (stats, error) = match settings.integrator {
+        Integrator::Dopri { rtol, atol } => {
+            let mut dp = Dopri5::new(DopriSettings {
+                rtol,
+                atol,
+                h_max: settings.sample_dt.max(0.05),
+                ..DopriSettings::default()
+            });
+            let mut obs = |ts: f64, xs: &StateVec| samples.push(sample(model, ts, xs, schedule));
+            let r = dp.integrate_dense(
+                &mut f,
+                &mut t,
+                &mut x,
+                settings.duration,
+                times,
+                &mut project,
+                &mut obs,
+            );
+            (dp.stats(), r.err())
+        }
+        Integrator::Rk4 { dt } => {
+            let mut rk = Rk4::new(dt);
+            let mut stats = Stats::default();
+            let mut err = None;
+            for ts in times {
+                if ts > t {
+                    match rk.advance(&mut f, &mut t, &mut x, ts, &mut project) {
+                        Ok(s) => stats += s,
+                        Err(e) => {
+                            err = Some(e);
+                            break;
+                        }
+                    }
+                }
+                samples.push(sample(model, ts, &x, schedule));
+            }
+            (stats, err)
+        }
+    };
+    SimResult {
+        samples,
+        stats,
+        error,
+    }
+}
+
+/// CSV header for [`csv_row`], given the surface names.
+pub fn csv_header(surfaces: &[String]) -> String {
+    let mut h = String::from(
+        "t_s,x_n_m,y_e_m,z_d_m,altitude_m,roll_rad,pitch_rad,yaw_rad,alpha_rad,beta_rad,airspeed_mps,\
+         u_mps,v_mps,w_mps,p_radps,q_radps,r_radps,thrust_n,elevator_rad,rudder_rad,\
+         left_sweep_rad,left_dihedral_rad,left_incidence_rad,right_sweep_rad,right_dihedral_rad,right_incidence_rad",
+    );
+    for s in surfaces {
+        let _ = write!(h, ",tip_alpha_{s}_rad");
+    }
+    for s in surfaces {
+        let _ = write!(h, ",tip_speed_{s}_mps");
+    }
+    h
+}
+
+/// One CSV row of a sample.
+pub fn csv_row(s: &Sample) -> String {
+    let st = State::from_vec(&s.x);
+    let (roll, pitch, yaw) = s.snap.euler;
+    let mut r = String::with_capacity(400);
+    let vals = [
+        s.t,
+        st.pos_n.x,
+        st.pos_n.y,
+        st.pos_n.z,
+        -st.pos_n.z,
+        roll,
+        pitch,
+        yaw,
+        s.snap.alpha,
+        s.snap.beta,
+        s.snap.airspeed,
+        st.v_b.x,
+        st.v_b.y,
+        st.v_b.z,
+        st.w_b.x,
+        st.w_b.y,
+        st.w_b.z,
+        s.u.thrust,
+        s.u.elevator,
+        s.u.rudder,
+        s.u.left.angles[0],
+        s.u.left.angles[1],
+        s.u.left.angles[2],
+        s.u.right.angles[0],
+        s.u.right.angles[1],
+        s.u.right.angles[2],
+    ];
+    for (i, v) in vals
+        .iter()
+        .chain(s.tips.iter().map(|t| &t.0))
+        .chain(s.tips.iter().map(|t| &t.1))
+        .enumerate()
+    {
+        if i > 0 {
+            r.push(',');
+        }
+        let _ = write!(r, "{v:.9}");
+    }
+    r
+}

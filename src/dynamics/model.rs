@@ -1,0 +1,755 @@
+//! The flight model: blade-element loads on the multibody airframe and the
+//! exact equations of motion with prescribed wing morphing — one pure
+//! right-hand side that the integrators, the trim residual and the
+//! linearization all call.
+//!
+//! # Equations of motion
+//! Newton–Euler on the composite system about the body-fixed reference point
+//! S (see `../shared/notes/multibody.md`; equivalent to the paper's Lagrange
+//! form, Eq. 2). For every body i with centre `p_i(t)` (from S, in B), B-frame
+//! derivatives `ṗ_i, p̈_i`, central inertia `J_i(t)` and relative angular
+//! velocity `u_i` (non-zero only for the wings):
+//!
+//! ```text
+//! a_i = v̇ + ω×v + ω̇×p_i + ω×(ω×p_i) + 2 ω×ṗ_i + p̈_i
+//! Σ m_i a_i = F,   Σ [p_i × m_i a_i + J_i (ω̇ + u̇_i + ω×u_i) + Ω_i × J_i Ω_i] = M_S
+//! ```
+//!
+//! with `Ω_i = ω + u_i`. The unknowns `(v̇, ω̇)` enter linearly; eliminating
+//! `v̇` leaves `I_cm ω̇ = R₂ − c × R₁`, `v̇ = R₁/m + c × ω̇` with `c` the
+//! instantaneous centre of mass and `I_cm` the instantaneous inertia about it.
+//! Centre-of-mass shift, inertia change and the morph-induced inertial loads
+//! (the paper's f₀: the `ṗ, p̈, u, u̇` terms) are all included, exactly.
+//! Kinematics: `ṙ_n = C_nb v`, `q̇ = ½ q ⊗ (0, ω)`.
+//!
+//! # Aerodynamics (the paper's §2.4, Eq. 3)
+//! Each lifting surface is split into equal strips along its quarter-chord
+//! line (midpoint rule). A station at `r_k` moves at `v_k = v + ω×r_k + ṙ_k`,
+//! where `ṙ_k = u × (r_k − H)` is the morphing-induced velocity on a wing. The
+//! spanwise component is dropped; the in-plane components give the effective
+//! angle of attack `φ = atan2(v·n, v·c)` and airspeed `V`. Lift, drag and
+//! pitching moment per unit span are `ρV²b C_L`, `ρV²b C_D`, `ρV²b² C_M`
+//! (b = semichord) from the full-range section table (±180°), with the
+//! elevator and rudder through [`crate::aero::FlapModel`]. The fuselage gets
+//! cylinder cross-flow drag at stations along its axis plus axial drag.
+//! Limits: quasisteady (no dynamic stall, no wake, no downwash, no
+//! interference, no propeller slipstream), as in the paper.
+//!
+//! # Sign conventions of the controls
+//! Thrust ≥ 0 along the thrust axis. Elevator positive = trailing edge down
+//! (nose-down moment). Rudder positive = trailing edge towards the fin normal
+//! (+y, right), which yaws the nose right. Deflections are clamped at the
+//! surface's `limit_rad` (a mechanical stop).
+
+use nalgebra::{Matrix3, SVector, Vector3, Vector4};
+
+use super::frames::{air_angles, dcm_from_quat, euler_321, quat_derivative, quat_from_euler};
+use super::kinematics::{hinge_b, wing_kinematics, Side, WingKinematics, WingMorph};
+use crate::aero::{FlapModel, SectionCoeffs, SectionTable};
+use crate::aircraft::{v3, Aircraft, AircraftError, BodyInertia, ControlRole};
+
+/// Number of states: position (3), quaternion (4), velocity (3), rates (3).
+pub const N_STATES: usize = 13;
+/// The state vector the integrators advance:
+/// `[x_n, y_n, z_n, q_w, q_x, q_y, q_z, u, v, w, p, q, r]`
+/// (NED position of S, body → NED quaternion, body velocity of S, body rates).
+pub type StateVec = SVector<f64, N_STATES>;
+
+/// Index of the NED position in the state vector.
+pub const POS: usize = 0;
+/// Index of the quaternion.
+pub const QUAT: usize = 3;
+/// Index of the body velocity.
+pub const VEL: usize = 7;
+/// Index of the body angular velocity.
+pub const OMEGA: usize = 10;
+
+/// Commanded (prescribed) inputs at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Inputs {
+    /// Thrust, N.
+    pub thrust: f64,
+    /// Elevator deflection, rad (positive trailing edge down).
+    pub elevator: f64,
+    /// Rudder deflection, rad (positive trailing edge right).
+    pub rudder: f64,
+    /// Left wing morph.
+    pub left: WingMorph,
+    /// Right wing morph.
+    pub right: WingMorph,
+}
+
+/// A state in named form.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Position of S in NED, m.
+    pub pos_n: Vector3<f64>,
+    /// Body → NED quaternion `(w, x, y, z)`.
+    pub quat: Vector4<f64>,
+    /// Velocity of S in body axes, m/s.
+    pub v_b: Vector3<f64>,
+    /// Angular velocity in body axes, rad/s.
+    pub w_b: Vector3<f64>,
+}
+
+impl State {
+    /// Pack into a state vector.
+    pub fn to_vec(&self) -> StateVec {
+        let mut x = StateVec::zeros();
+        x.fixed_rows_mut::<3>(POS).copy_from(&self.pos_n);
+        x.fixed_rows_mut::<4>(QUAT).copy_from(&self.quat);
+        x.fixed_rows_mut::<3>(VEL).copy_from(&self.v_b);
+        x.fixed_rows_mut::<3>(OMEGA).copy_from(&self.w_b);
+        x
+    }
+
+    /// Unpack a state vector.
+    pub fn from_vec(x: &StateVec) -> Self {
+        Self {
+            pos_n: x.fixed_rows::<3>(POS).into_owned(),
+            quat: x.fixed_rows::<4>(QUAT).into_owned(),
+            v_b: x.fixed_rows::<3>(VEL).into_owned(),
+            w_b: x.fixed_rows::<3>(OMEGA).into_owned(),
+        }
+    }
+
+    /// Straight flight along north at airspeed `speed` with the fuselage at
+    /// 3-2-1 Euler angles (yaw −β, pitch α + γ_path, roll), flight-path angle
+    /// `path` (climb positive) and body rates `w_b`. With zero roll and path,
+    /// the body-axis α and β equal `alpha` and `beta` exactly (SPEC §1).
+    pub fn flight(
+        speed: f64,
+        alpha: f64,
+        beta: f64,
+        roll: f64,
+        path: f64,
+        w_b: Vector3<f64>,
+    ) -> Self {
+        let quat = quat_from_euler(roll, alpha + path, -beta);
+        let v_n = speed * Vector3::new(path.cos(), 0.0, -path.sin());
+        // Rotate the path velocity back through the pitch offset.
+        let c_nb = dcm_from_quat(&quat);
+        let v_b = c_nb.transpose() * v_n;
+        Self {
+            pos_n: Vector3::zeros(),
+            quat,
+            v_b,
+            w_b,
+        }
+    }
+
+    /// Angle of attack, sideslip and airspeed of S (still air).
+    pub fn air_angles(&self) -> (f64, f64, f64) {
+        air_angles(&self.v_b)
+    }
+
+    /// 3-2-1 Euler angles (roll, pitch, yaw).
+    pub fn euler(&self) -> (f64, f64, f64) {
+        euler_321(&dcm_from_quat(&self.quat))
+    }
+}
+
+/// One blade-element strip of a fixed surface.
+#[derive(Debug, Clone)]
+struct FixedSurface {
+    name: String,
+    stations_b: Vec<Vector3<f64>>,
+    /// ρ · semichord · strip width.
+    k_force: f64,
+    semichord: f64,
+    chord_b: Vector3<f64>,
+    normal_b: Vector3<f64>,
+    moment_axis_b: Vector3<f64>,
+    table: usize,
+    flap: Option<(ControlRole, FlapModel, f64)>,
+}
+
+/// Receives the flow at every aerodynamic station (for diagnostics); the
+/// unit type `()` ignores it and costs nothing.
+pub trait StationSink {
+    /// Station `k` of surface `surface` (0 left wing, 1 right wing, then the
+    /// stabilizers in file order) sees effective angle of attack `alpha`
+    /// (rad) at in-plane airspeed `speed` (m/s).
+    fn station(&mut self, surface: usize, k: usize, alpha: f64, speed: f64);
+}
+
+impl StationSink for () {
+    #[inline(always)]
+    fn station(&mut self, _: usize, _: usize, _: f64, _: f64) {}
+}
+
+/// Flow at one station, as recorded by [`Model::station_flow`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StationFlow {
+    /// Surface index (0 left wing, 1 right wing, 2.. stabilizers).
+    pub surface: usize,
+    /// Station index from root (0) to tip (n − 1).
+    pub station: usize,
+    /// Effective angle of attack, rad.
+    pub alpha: f64,
+    /// In-plane airspeed, m/s.
+    pub speed: f64,
+}
+
+impl StationSink for Vec<StationFlow> {
+    fn station(&mut self, surface: usize, k: usize, alpha: f64, speed: f64) {
+        self.push(StationFlow {
+            surface,
+            station: k,
+            alpha,
+            speed,
+        });
+    }
+}
+
+/// Total external load on the airframe, body axes, about S.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Loads {
+    /// Force, N.
+    pub force_b: Vector3<f64>,
+    /// Moment about S, N m.
+    pub moment_s_b: Vector3<f64>,
+}
+
+/// Which external loads act (all by default; tests switch them off).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadSwitches {
+    /// Aerodynamics (wings, stabilizers, fuselage).
+    pub aero: bool,
+    /// Gravity.
+    pub gravity: bool,
+    /// Thrust.
+    pub thrust: bool,
+}
+
+impl Default for LoadSwitches {
+    fn default() -> Self {
+        Self {
+            aero: true,
+            gravity: true,
+            thrust: true,
+        }
+    }
+}
+
+/// The compiled flight model of one aircraft: precomputed geometry, the
+/// fixed-body mass aggregate and section tables. Immutable; cheap to share.
+#[derive(Debug, Clone)]
+pub struct Model {
+    aircraft: Aircraft,
+    /// Which loads act.
+    pub switches: LoadSwitches,
+    mass: f64,
+    gravity: f64,
+    fixed_mass: f64,
+    fixed_first_moment: Vector3<f64>,
+    fixed_inertia_s: Matrix3<f64>,
+    wing_body: BodyInertia,
+    hinges: [Vector3<f64>; 2],
+    wing_station_r: Vec<f64>,
+    wing_k_force: f64,
+    wing_semichord: f64,
+    wing_table: usize,
+    surfaces: Vec<FixedSurface>,
+    tables: Vec<SectionTable>,
+    fus_stations_x: Vec<f64>,
+    fus_k_cross: f64,
+    fus_k_axial: f64,
+    thrust_point: Vector3<f64>,
+    thrust_axis: Vector3<f64>,
+}
+
+impl Model {
+    /// Compile an aircraft definition into a model.
+    pub fn new(aircraft: &Aircraft) -> Result<Self, AircraftError> {
+        let ac = aircraft.clone();
+        let mut tables: Vec<SectionTable> = Vec::new();
+        let mut table_index = |name: &str, field: &str| -> Result<usize, AircraftError> {
+            if let Some(i) = tables.iter().position(|t| t.name() == name) {
+                return Ok(i);
+            }
+            let t = SectionTable::by_name(name).map_err(|e| AircraftError::Invalid {
+                path: "<model>".into(),
+                field: field.into(),
+                problem: e.to_string(),
+            })?;
+            tables.push(t);
+            Ok(tables.len() - 1)
+        };
+        let rho = ac.air_density;
+        let w = &ac.wing;
+        let wing_table = table_index(&w.airfoil, "wing.airfoil")?;
+        let ds_w = w.span / w.stations as f64;
+        let wing_station_r = (0..w.stations).map(|k| (k as f64 + 0.5) * ds_w).collect();
+        let mut surfaces = Vec::new();
+        for (i, s) in ac.stabilizers.iter().enumerate() {
+            let table = table_index(&s.airfoil, &format!("stabilizers[{i}].airfoil"))?;
+            let ds = s.span / s.stations as f64;
+            let root = v3(s.root);
+            let sd = v3(s.span_dir);
+            let c = v3(s.chord_dir);
+            let n = v3(s.normal);
+            surfaces.push(FixedSurface {
+                name: s.name.clone(),
+                // From the centre outwards, so mirror-image stations are exact
+                // mirror images.
+                stations_b: (0..s.stations)
+                    .map(|k| {
+                        let centre = root + 0.5 * s.span * sd;
+                        let n = s.stations;
+                        let inner = k.min(n - 1 - k) as f64;
+                        let o = 0.5 - (inner + 0.5) / n as f64;
+                        let o = if k < n - 1 - k { -o } else { o };
+                        centre + o * s.span * sd
+                    })
+                    .collect(),
+                k_force: rho * 0.5 * s.chord * ds,
+                semichord: 0.5 * s.chord,
+                chord_b: c,
+                normal_b: n,
+                moment_axis_b: n.cross(&c),
+                table,
+                flap: s
+                    .control
+                    .as_ref()
+                    .map(|cs| (cs.role, FlapModel::new(&cs.flap), cs.flap.limit_rad)),
+            });
+        }
+        let fixed = ac.fixed_bodies();
+        let fixed_mass: f64 = fixed.iter().map(|b| b.mass).sum();
+        let fixed_first_moment: Vector3<f64> = fixed.iter().map(|b| b.mass * b.cg).sum();
+        let mut fixed_inertia_s = Matrix3::zeros();
+        for b in &fixed {
+            fixed_inertia_s += b.inertia
+                + b.mass * (Matrix3::identity() * b.cg.norm_squared() - b.cg * b.cg.transpose());
+        }
+        let f = &ac.fuselage;
+        let dx = f.length / f.stations as f64;
+        Ok(Self {
+            switches: LoadSwitches::default(),
+            mass: fixed_mass + 2.0 * w.mass,
+
+            gravity: ac.gravity,
+            fixed_mass,
+            fixed_first_moment,
+            fixed_inertia_s,
+            wing_body: ac.wing_body(),
+            hinges: [hinge_b(&ac, Side::Left), hinge_b(&ac, Side::Right)],
+            wing_station_r,
+            wing_k_force: rho * 0.5 * w.chord * ds_w,
+            wing_semichord: 0.5 * w.chord,
+            wing_table,
+            surfaces,
+            tables,
+            fus_stations_x: (0..f.stations).map(|k| (k as f64 + 0.5) * dx).collect(),
+            fus_k_cross: 0.5 * rho * f.cd_crossflow * 2.0 * f.radius * dx,
+            fus_k_axial: 0.5 * rho * f.cd_axial * std::f64::consts::PI * f.radius * f.radius,
+            thrust_point: v3(ac.thrust.point),
+            thrust_axis: v3(ac.thrust.axis),
+            aircraft: ac,
+        })
+    }
+
+    /// The aircraft definition.
+    pub fn aircraft(&self) -> &Aircraft {
+        &self.aircraft
+    }
+
+    /// Total mass, kg.
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// Names of the lifting surfaces in station-sink order.
+    pub fn surface_names(&self) -> Vec<String> {
+        let mut v = vec!["left_wing".to_string(), "right_wing".to_string()];
+        v.extend(self.surfaces.iter().map(|s| s.name.clone()));
+        v
+    }
+
+    /// Semichord of each lifting surface, same order, m.
+    pub fn surface_semichords(&self) -> Vec<f64> {
+        let mut v = vec![self.wing_semichord; 2];
+        v.extend(self.surfaces.iter().map(|s| s.semichord));
+        v
+    }
+
+    /// Number of stations of each lifting surface, same order.
+    pub fn surface_station_counts(&self) -> Vec<usize> {
+        let mut v = vec![self.wing_station_r.len(); 2];
+        v.extend(self.surfaces.iter().map(|s| s.stations_b.len()));
+        v
+    }
+
+    /// Kinematics of both wings `[left, right]`.
+    #[inline]
+    pub fn wing_kinematics(&self, u: &Inputs) -> [WingKinematics; 2] {
+        [
+            wing_kinematics(Side::Left, &u.left, self.hinges[0], &self.wing_body),
+            wing_kinematics(Side::Right, &u.right, self.hinges[1], &self.wing_body),
+        ]
+    }
+
+    /// The right-hand side `ẋ = f(x, u)`.
+    #[inline]
+    pub fn rhs(&self, x: &StateVec, u: &Inputs) -> StateVec {
+        self.rhs_with(x, u, &mut ())
+    }
+
+    /// The right-hand side, reporting the flow at every station to `sink`.
+    pub fn rhs_with<S: StationSink>(&self, x: &StateVec, u: &Inputs, sink: &mut S) -> StateVec {
+        let q = x.fixed_rows::<4>(QUAT).into_owned();
+        let v = x.fixed_rows::<3>(VEL).into_owned();
+        let w = x.fixed_rows::<3>(OMEGA).into_owned();
+        let c_nb = dcm_from_quat(&q);
+        let wings = self.wing_kinematics(u);
+        let (vdot, wdot) = self.accelerations(&c_nb, &v, &w, u, &wings, sink);
+        let mut dx = StateVec::zeros();
+        dx.fixed_rows_mut::<3>(POS).copy_from(&(c_nb * v));
+        dx.fixed_rows_mut::<4>(QUAT)
+            .copy_from(&quat_derivative(&q, &w));
+        dx.fixed_rows_mut::<3>(VEL).copy_from(&vdot);
+        dx.fixed_rows_mut::<3>(OMEGA).copy_from(&wdot);
+        dx
+    }
+
+    /// Body-frame accelerations `(v̇, ω̇)` from the Newton–Euler balance.
+    #[inline]
+    fn accelerations<S: StationSink>(
+        &self,
+        c_nb: &Matrix3<f64>,
+        v: &Vector3<f64>,
+        w: &Vector3<f64>,
+        u: &Inputs,
+        wings: &[WingKinematics; 2],
+        sink: &mut S,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let loads = self.loads_with(c_nb, v, w, u, wings, sink);
+        let m = self.mass;
+        let mw = self.wing_body.mass;
+        let wxv = w.cross(v);
+        let sf = self.fixed_first_moment;
+        // Each wing on its own, then the pair, then the fixed bodies: exact
+        // lateral cancellation for mirror-image wing motion.
+        let wing_terms = |k: &WingKinematics| {
+            let p = k.cg_b;
+            let i_w =
+                k.inertia_b + mw * (Matrix3::identity() * p.norm_squared() - p * p.transpose());
+            let b = wxv + w.cross(&w.cross(&p)) + 2.0 * w.cross(&k.cg_dot_b) + k.cg_ddot_b;
+            let om = w + k.u_b;
+            let mom = p.cross(&(mw * b))
+                + k.inertia_b * (k.u_dot_b + w.cross(&k.u_b))
+                + om.cross(&(k.inertia_b * om));
+            (mw * p, i_w, mw * b, mom)
+        };
+        let (fl, il, bl, ml) = wing_terms(&wings[0]);
+        let (fr, ir, br, mr) = wing_terms(&wings[1]);
+        let first = sf + (fl + fr);
+        let i_s = self.fixed_inertia_s + (il + ir);
+        let sum_mb = self.fixed_mass * wxv + w.cross(&w.cross(&sf)) + (bl + br);
+        let sum_mom = sf.cross(&wxv) + w.cross(&(self.fixed_inertia_s * w)) + (ml + mr);
+        let c = first / m;
+        let r1 = loads.force_b - sum_mb;
+        let r2 = loads.moment_s_b - sum_mom;
+        let i_cm = i_s - m * (Matrix3::identity() * c.norm_squared() - c * c.transpose());
+        let rhs2 = r2 - c.cross(&r1);
+        // I_cm is symmetric positive definite for any physical mass layout.
+        let wdot = match i_cm.try_inverse() {
+            Some(inv) => inv * rhs2,
+            None => Vector3::repeat(f64::NAN),
+        };
+        let vdot = r1 / m + c.cross(&wdot);
+        (vdot, wdot)
+    }
+
+    /// External loads (aerodynamic, gravity, thrust) at a state.
+    pub fn loads(&self, x: &StateVec, u: &Inputs) -> Loads {
+        let q = x.fixed_rows::<4>(QUAT).into_owned();
+        let v = x.fixed_rows::<3>(VEL).into_owned();
+        let w = x.fixed_rows::<3>(OMEGA).into_owned();
+        let wings = self.wing_kinematics(u);
+        self.loads_with(&dcm_from_quat(&q), &v, &w, u, &wings, &mut ())
+    }
+
+    /// The flow at every aerodynamic station.
+    pub fn station_flow(&self, x: &StateVec, u: &Inputs) -> Vec<StationFlow> {
+        let mut rec = Vec::with_capacity(64);
+        self.rhs_with(x, u, &mut rec);
+        rec
+    }
+
+    #[inline]
+    fn loads_with<S: StationSink>(
+        &self,
+        c_nb: &Matrix3<f64>,
+        v: &Vector3<f64>,
+        w: &Vector3<f64>,
+        u: &Inputs,
+        wings: &[WingKinematics; 2],
+        sink: &mut S,
+    ) -> Loads {
+        let mut f = Vector3::zeros();
+        let mut mo = Vector3::zeros();
+        if self.switches.gravity {
+            let g_b = c_nb.transpose() * Vector3::new(0.0, 0.0, self.gravity);
+            let mw = self.wing_body.mass;
+            let first = self.fixed_first_moment + mw * (wings[0].cg_b + wings[1].cg_b);
+            f += self.mass * g_b;
+            mo += first.cross(&g_b);
+        }
+        if self.switches.thrust {
+            let t = u.thrust * self.thrust_axis;
+            f += t;
+            mo += self.thrust_point.cross(&t);
+        }
+        if !self.switches.aero {
+            return Loads {
+                force_b: f,
+                moment_s_b: mo,
+            };
+        }
+        // Fuselage: cross-flow drag per station, axial drag at the nose.
+        for &xk in &self.fus_stations_x {
+            let r = Vector3::new(xk, 0.0, 0.0);
+            let vk = v + w.cross(&r);
+            let vp = Vector3::new(0.0, vk.y, vk.z);
+            let fk = -self.fus_k_cross * vp.norm() * vp;
+            f += fk;
+            mo += r.cross(&fk);
+        }
+        f.x -= self.fus_k_axial * v.x.abs() * v.x;
+        // Wings, with morphing-induced station velocities. Each wing is
+        // summed on its own and the two are added last, so that mirror-image
+        // wings in mirror-image flow cancel exactly in the lateral axes.
+        let wt = &self.tables[self.wing_table];
+        let mut per_wing = [(Vector3::zeros(), Vector3::zeros()); 2];
+        for (si, k) in wings.iter().enumerate() {
+            let mac = k.normal_b.cross(&k.chord_b);
+            let (fw, mw) = &mut per_wing[si];
+            for (j, &s) in self.wing_station_r.iter().enumerate() {
+                let arm = s * k.span_b;
+                let r = k.hinge_b + arm;
+                let vk = v + w.cross(&r) + k.u_b.cross(&arm);
+                let (fk, mk) = strip_load(
+                    &vk,
+                    &k.chord_b,
+                    &k.normal_b,
+                    &mac,
+                    self.wing_k_force,
+                    self.wing_semichord,
+                    |a| wt.coeffs(a),
+                    |a, sp| sink.station(si, j, a, sp),
+                );
+                *fw += fk;
+                *mw += r.cross(&fk) + mk;
+            }
+        }
+        f += per_wing[0].0 + per_wing[1].0;
+        mo += per_wing[0].1 + per_wing[1].1;
+        // Stabilizers: stations summed in pairs from both ends, so a surface
+        // symmetric about the x–z plane contributes no lateral rounding.
+        for (i, s) in self.surfaces.iter().enumerate() {
+            let t = &self.tables[s.table];
+            let delta = s.flap.as_ref().map(|(role, _, lim)| {
+                match role {
+                    ControlRole::Elevator => u.elevator,
+                    ControlRole::Rudder => u.rudder,
+                }
+                .clamp(-lim, *lim)
+            });
+            let mut one = |j: usize| {
+                let r = &s.stations_b[j];
+                let vk = v + w.cross(r);
+                let record = |a, sp| sink.station(2 + i, j, a, sp);
+                let (fk, mk) = match (&s.flap, delta) {
+                    (Some((_, flap, _)), Some(d)) => strip_load(
+                        &vk,
+                        &s.chord_b,
+                        &s.normal_b,
+                        &s.moment_axis_b,
+                        s.k_force,
+                        s.semichord,
+                        |a| flap.coeffs(t, a, d),
+                        record,
+                    ),
+                    _ => strip_load(
+                        &vk,
+                        &s.chord_b,
+                        &s.normal_b,
+                        &s.moment_axis_b,
+                        s.k_force,
+                        s.semichord,
+                        |a| t.coeffs(a),
+                        record,
+                    ),
+                };
+                (fk, r.cross(&fk) + mk)
+            };
+            let n = s.stations_b.len();
+            for j in 0..n / 2 {
+                let (fa, ma) = one(j);
+                let (fb, mb) = one(n - 1 - j);
+                f += fa + fb;
+                mo += ma + mb;
+            }
+            if n % 2 == 1 {
+                let (fa, ma) = one(n / 2);
+                f += fa;
+                mo += ma;
+            }
+        }
+        Loads {
+            force_b: f,
+            moment_s_b: mo,
+        }
+    }
+
+    /// Total linear momentum (NED), angular momentum about the system centre
+    /// of mass (NED) and the centre-of-mass position (NED) — the invariants of
+    /// force-free motion.
+    pub fn momentum(&self, x: &StateVec, u: &Inputs) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let s = State::from_vec(x);
+        let c_nb = dcm_from_quat(&s.quat);
+        let (v, w) = (s.v_b, s.w_b);
+        let wings = self.wing_kinematics(u);
+        let mw = self.wing_body.mass;
+        let sf = self.fixed_first_moment;
+        let mut first = sf;
+        let mut p = self.fixed_mass * v + w.cross(&sf);
+        let mut h_s = sf.cross(&v) + self.fixed_inertia_s * w;
+        for k in &wings {
+            let vel = v + w.cross(&k.cg_b) + k.cg_dot_b;
+            first += mw * k.cg_b;
+            p += mw * vel;
+            h_s += mw * k.cg_b.cross(&vel) + k.inertia_b * (w + k.u_b);
+        }
+        let c = first / self.mass;
+        let h_cm = h_s - c.cross(&p);
+        (c_nb * p, c_nb * h_cm, s.pos_n + c_nb * c)
+    }
+
+    /// Instantaneous centre of mass in body axes for the given morph.
+    pub fn cg_b(&self, u: &Inputs) -> Vector3<f64> {
+        let wings = self.wing_kinematics(u);
+        (self.fixed_first_moment + self.wing_body.mass * (wings[0].cg_b + wings[1].cg_b))
+            / self.mass
+    }
+}
+
+/// Load of one blade-element strip: force and pitching moment (about the
+/// quarter chord), body axes. `k_force` is ρ·semichord·strip width.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn strip_load(
+    v_k: &Vector3<f64>,
+    c: &Vector3<f64>,
+    n: &Vector3<f64>,
+    moment_axis: &Vector3<f64>,
+    k_force: f64,
+    semichord: f64,
+    coeffs: impl FnOnce(f64) -> SectionCoeffs,
+    record: impl FnOnce(f64, f64),
+) -> (Vector3<f64>, Vector3<f64>) {
+    let vc = v_k.dot(c);
+    let vn = v_k.dot(n);
+    let v2 = vc * vc + vn * vn;
+    if v2 < 1e-18 {
+        record(0.0, 0.0);
+        return (Vector3::zeros(), Vector3::zeros());
+    }
+    let speed = v2.sqrt();
+    let alpha = vn.atan2(vc);
+    record(alpha, speed);
+    let co = coeffs(alpha);
+    // Lift ⟂ in-plane velocity, drag along −velocity (Eq. 3).
+    let lift_dir = vn * c - vc * n; // |·| = V
+    let drag_dir = -(vc * c + vn * n); // |·| = V
+    let f = (k_force * speed) * (co.cl * lift_dir + co.cd * drag_dir);
+    // Standard section cm: M′ = ½ρV²c²·cm = ρV²·b·(2b)·cm (see the module docs).
+    let m = (k_force * 2.0 * semichord * v2 * co.cm) * moment_axis;
+    (f, m)
+}
+
+/// Report quantities derived from a state (for CSV output and telemetry).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightSnapshot {
+    /// Angle of attack, rad.
+    pub alpha: f64,
+    /// Sideslip, rad.
+    pub beta: f64,
+    /// Airspeed, m/s.
+    pub airspeed: f64,
+    /// Roll, pitch, yaw (3-2-1), rad.
+    pub euler: (f64, f64, f64),
+}
+
+impl FlightSnapshot {
+    /// Derive from a state vector.
+    pub fn of(x: &StateVec) -> Self {
+        let s = State::from_vec(x);
+        let (alpha, beta, airspeed) = s.air_angles();
+        Self {
+            alpha,
+            beta,
+            airspeed,
+            euler: s.euler(),
+        }
+    }
+}
+
+/// Re-normalise the quaternion of a state in place (after an integrator step).
+#[inline]
+pub fn normalize_quat(x: &mut StateVec) {
+    let n = x.fixed_rows::<4>(QUAT).norm();
+    if n > 0.0 && n.is_finite() {
+        x.fixed_rows_mut::<4>(QUAT).unscale_mut(n);
+    }
+}
+
+/// Longitudinal static stability of the aircraft at zero morph.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticMargin {
+    /// Neutral point, body x (from S), m.
+    pub neutral_point_x: f64,
+    /// Centre of mass, body x, m.
+    pub cg_x: f64,
+    /// Reference chord (wing chord), m.
+    pub chord: f64,
+    /// (x_cg − x_np)/c: positive is statically stable.
+    pub margin: f64,
+}
+
+impl Model {
+    /// Neutral point and static margin at airspeed `speed`, wings at zero
+    /// morph, from the aerodynamic loads alone (central differences in α
+    /// about α = 0, zero rates): the body-x position about which the
+    /// pitching moment does not change with α.
+    pub fn static_margin(&self, speed: f64) -> StaticMargin {
+        let u = Inputs::default();
+        let mut m = self.clone();
+        m.switches = LoadSwitches {
+            aero: true,
+            gravity: false,
+            thrust: false,
+        };
+        let cg = self.cg_b(&u);
+        let da = 1e-3;
+        let at = |a: f64| {
+            let x = State::flight(speed, a, 0.0, 0.0, 0.0, Vector3::zeros()).to_vec();
+            m.loads(&x, &u)
+        };
+        let (lp, lm) = (at(da), at(-da));
+        let dfx = (lp.force_b.x - lm.force_b.x) / (2.0 * da);
+        let dfz = (lp.force_b.z - lm.force_b.z) / (2.0 * da);
+        let dmy = (lp.moment_s_b.y - lm.moment_s_b.y) / (2.0 * da);
+        // M_P = M_S − (z_P F_x − x_P F_z) with z_P = z_cg.
+        let x_np = (cg.z * dfx - dmy) / dfz;
+        let chord = self.aircraft.wing.chord;
+        StaticMargin {
+            neutral_point_x: x_np,
+            cg_x: cg.x,
+            chord,
+            margin: (cg.x - x_np) / chord,
+        }
+    }
+}

@@ -1,0 +1,537 @@
+//! Trim: zero translational and angular acceleration at a given airspeed and
+//! orientation (Pons & Cirak Eq. 4 / Eq. 8), solved for the controls by a
+//! bounded Newton method ([`newton`]) on the same right-hand side the
+//! simulator integrates.
+//!
+//! # The trim state
+//! Straight flight along north at airspeed U with the fuselage at 3-2-1 Euler
+//! angles (yaw −β, pitch α, roll φ), zero rates and static wings
+//! ([`State::flight`]); for φ = 0 these α, β are exactly the body-axis angle
+//! of attack and sideslip. The residual is the body acceleration `(v̇, ω̇)`.
+//!
+//! # Control sets
+//! - *Pitch plane* (β = φ = 0): thrust, elevator, symmetric incidence; the
+//!   residual is `(u̇, ẇ, q̇)`. Both wings sit at dihedral Γ.
+//! - *Two-angle*: thrust, elevator, rudder, symmetric and asymmetric
+//!   incidence (`i_left = i_s + i_a`, `i_right = i_s − i_a`) and one
+//!   single-wing morph DOF. With [`MorphDof::Dihedral`] the active wing's
+//!   dihedral is free and the other wing is held at Γ; with
+//!   [`MorphDof::Sweep`] the active wing's sweep is free, the other wing's
+//!   sweep is 0 and both wings sit at dihedral Γ. The constrained wing is
+//!   chosen *inboard* or *outboard* of the yawed state: β > 0 (nose left of
+//!   the flight path) makes the right wing inboard (the paper's §4), and the
+//!   choice switches with the sign of the *target* β (§6.1); β = 0 counts as
+//!   positive.
+//!
+//! A target that needs a control past its limit is outside the trim space:
+//! the solver stalls against that bound and reports it as the limiting
+//! control.
+
+pub mod newton;
+
+use nalgebra::{SVector, Vector3, Vector6};
+use serde::{Deserialize, Serialize};
+
+use crate::aircraft::ControlRole;
+use crate::dynamics::{Inputs, Model, Side, State, StateVec, WingMorph, DIHEDRAL, SWEEP};
+pub use newton::{Failure, NewtonSettings, Residual, Solution};
+
+/// Errors of a trim solve, as values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrimError {
+    /// A target value is not usable.
+    #[error("invalid trim target: {field} = {value}: {problem}")]
+    InvalidTarget {
+        /// Which argument.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why it is refused.
+        problem: &'static str,
+    },
+    /// Newton did not converge although no control was at a limit.
+    #[error("trim did not converge: residual {residual_norm:.3e} after {iterations} iterations")]
+    NoConvergence {
+        /// Iterations taken.
+        iterations: usize,
+        /// Final residual norm.
+        residual_norm: f64,
+    },
+    /// The target is outside the trim space: a control is at its limit.
+    #[error(
+        "outside the trim space: {limiting_control} at its limit (residual {residual_norm:.3e})"
+    )]
+    OutsideTrimSpace {
+        /// The control that limits (e.g. `elevator`).
+        limiting_control: &'static str,
+        /// Residual norm at the best point.
+        residual_norm: f64,
+        /// Best controls found (at the edge of the trim space).
+        best: Box<Controls>,
+    },
+}
+
+/// A trim target: airspeed and fuselage orientation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrimTarget {
+    /// Airspeed U, m/s.
+    pub speed: f64,
+    /// Angle of attack α (pitch), rad.
+    pub alpha: f64,
+    /// Sideslip β (minus yaw relative to the path), rad.
+    pub beta: f64,
+    /// Roll, rad.
+    pub roll: f64,
+}
+
+impl TrimTarget {
+    /// Level, wings-level flight at `speed` and `alpha`.
+    pub fn level(speed: f64, alpha: f64) -> Self {
+        Self {
+            speed,
+            alpha,
+            beta: 0.0,
+            roll: 0.0,
+        }
+    }
+
+    /// Check the target is finite and physical.
+    pub fn validate(&self) -> Result<(), TrimError> {
+        let inv = |field, value, problem| {
+            Err(TrimError::InvalidTarget {
+                field,
+                value,
+                problem,
+            })
+        };
+        if !self.speed.is_finite() {
+            return inv("speed", self.speed, "not a finite number");
+        }
+        if self.speed <= 0.0 {
+            return inv("speed", self.speed, "airspeed must be > 0 m/s");
+        }
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for (f, v) in [
+            ("alpha", self.alpha),
+            ("beta", self.beta),
+            ("roll", self.roll),
+        ] {
+            if !v.is_finite() {
+                return inv(f, v, "not a finite number");
+            }
+            if v.abs() >= half_pi {
+                return inv(f, v, "|angle| must be below 90° (π/2 rad)");
+            }
+        }
+        Ok(())
+    }
+
+    /// The trim state (zero rates, straight flight along north).
+    pub fn state(&self) -> StateVec {
+        State::flight(
+            self.speed,
+            self.alpha,
+            self.beta,
+            self.roll,
+            0.0,
+            Vector3::zeros(),
+        )
+        .to_vec()
+    }
+}
+
+/// Single-wing morph degree of freedom of the two-angle control set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MorphDof {
+    /// Dihedral of the active wing (the paper's better choice).
+    #[default]
+    Dihedral,
+    /// Sweep of the active wing.
+    Sweep,
+}
+
+/// Which wing is held at the constraint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ConstraintSide {
+    /// The inboard wing is constrained; the outboard one morphs.
+    #[default]
+    Inboard,
+    /// The outboard wing is constrained; the inboard one morphs.
+    Outboard,
+}
+
+/// The morph configuration of the two-angle problem.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MorphConfig {
+    /// Dihedral constraint Γ, rad.
+    pub gamma: f64,
+    /// Constrained side.
+    pub side: ConstraintSide,
+    /// Active morph DOF.
+    pub dof: MorphDof,
+}
+
+impl Default for MorphConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.0,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Dihedral,
+        }
+    }
+}
+
+impl MorphConfig {
+    /// The actively morphing wing for a target sideslip β (β ≥ 0: right wing
+    /// inboard).
+    pub fn active_wing(&self, beta: f64) -> Side {
+        let right_inboard = beta >= 0.0;
+        let constrain_right = match self.side {
+            ConstraintSide::Inboard => right_inboard,
+            ConstraintSide::Outboard => !right_inboard,
+        };
+        if constrain_right {
+            Side::Left
+        } else {
+            Side::Right
+        }
+    }
+}
+
+/// Trim controls by name (SI units, rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Controls {
+    /// Thrust, N.
+    pub thrust: f64,
+    /// Elevator, rad.
+    pub elevator: f64,
+    /// Rudder, rad.
+    pub rudder: f64,
+    /// Symmetric incidence, rad.
+    pub incidence_sym: f64,
+    /// Asymmetric incidence, rad (left = sym + asym, right = sym − asym).
+    pub incidence_asym: f64,
+    /// Value of the active wing's morph DOF, rad.
+    pub morph: f64,
+    /// The active wing.
+    pub active: Side,
+    /// The morph configuration.
+    pub config: MorphConfig,
+}
+
+impl Controls {
+    /// Zero surfaces, wings at the constraint.
+    pub fn neutral(config: MorphConfig, beta: f64) -> Self {
+        Self {
+            thrust: 0.0,
+            elevator: 0.0,
+            rudder: 0.0,
+            incidence_sym: 0.0,
+            incidence_asym: 0.0,
+            morph: match config.dof {
+                MorphDof::Dihedral => config.gamma,
+                MorphDof::Sweep => 0.0,
+            },
+            active: config.active_wing(beta),
+            config,
+        }
+    }
+
+    /// Wing angles `[sweep, dihedral, incidence]` of (left, right).
+    pub fn wing_angles(&self) -> ([f64; 3], [f64; 3]) {
+        let g = self.config.gamma;
+        let mut l = [0.0, g, self.incidence_sym + self.incidence_asym];
+        let mut r = [0.0, g, self.incidence_sym - self.incidence_asym];
+        let idx = match self.config.dof {
+            MorphDof::Dihedral => DIHEDRAL,
+            MorphDof::Sweep => SWEEP,
+        };
+        match self.active {
+            Side::Left => l[idx] = self.morph,
+            Side::Right => r[idx] = self.morph,
+        }
+        (l, r)
+    }
+
+    /// The model inputs (static wings).
+    pub fn inputs(&self) -> Inputs {
+        let (l, r) = self.wing_angles();
+        Inputs {
+            thrust: self.thrust,
+            elevator: self.elevator,
+            rudder: self.rudder,
+            left: WingMorph::fixed(l),
+            right: WingMorph::fixed(r),
+        }
+    }
+}
+
+/// A converged trim point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrimPoint {
+    /// The target.
+    pub target: TrimTarget,
+    /// The controls.
+    pub controls: Controls,
+    /// ‖residual‖₂ (m/s², rad/s²).
+    pub residual_norm: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Residual evaluations.
+    pub evaluations: usize,
+}
+
+impl TrimPoint {
+    /// The trim state vector.
+    pub fn state(&self) -> StateVec {
+        self.target.state()
+    }
+}
+
+fn control_limit(model: &Model, role: ControlRole) -> f64 {
+    model
+        .aircraft()
+        .stabilizers
+        .iter()
+        .filter_map(|s| s.control.as_ref())
+        .find(|c| c.role == role)
+        .map(|c| c.flap.limit_rad)
+        .unwrap_or(0.0)
+}
+
+/// The pitch-plane residual: (u̇, ẇ, q̇) in (thrust, elevator, incidence).
+struct PitchPlane<'a> {
+    model: &'a Model,
+    x: StateVec,
+    gamma: f64,
+    lo: SVector<f64, 3>,
+    hi: SVector<f64, 3>,
+}
+
+impl PitchPlane<'_> {
+    fn inputs(&self, c: &SVector<f64, 3>) -> Inputs {
+        let w = WingMorph::fixed([0.0, self.gamma, c[2]]);
+        Inputs {
+            thrust: c[0],
+            elevator: c[1],
+            rudder: 0.0,
+            left: w,
+            right: w,
+        }
+    }
+}
+
+impl Residual<3> for PitchPlane<'_> {
+    fn residual(&self, c: &SVector<f64, 3>) -> SVector<f64, 3> {
+        let d = self.model.rhs(&self.x, &self.inputs(c));
+        SVector::<f64, 3>::new(d[7], d[9], d[11])
+    }
+    fn bounds(&self) -> (SVector<f64, 3>, SVector<f64, 3>) {
+        (self.lo, self.hi)
+    }
+    fn names(&self) -> [&'static str; 3] {
+        ["thrust", "elevator", "incidence_sym"]
+    }
+}
+
+/// The two-angle residual: (v̇, ω̇) in six controls.
+struct TwoAngle<'a> {
+    model: &'a Model,
+    x: StateVec,
+    config: MorphConfig,
+    active: Side,
+    lo: Vector6<f64>,
+    hi: Vector6<f64>,
+}
+
+impl TwoAngle<'_> {
+    fn controls(&self, c: &Vector6<f64>) -> Controls {
+        Controls {
+            thrust: c[0],
+            elevator: c[1],
+            rudder: c[2],
+            incidence_sym: c[3],
+            incidence_asym: c[4],
+            morph: c[5],
+            active: self.active,
+            config: self.config,
+        }
+    }
+}
+
+impl Residual<6> for TwoAngle<'_> {
+    fn residual(&self, c: &Vector6<f64>) -> Vector6<f64> {
+        let d = self.model.rhs(&self.x, &self.controls(c).inputs());
+        Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12])
+    }
+    fn bounds(&self) -> (Vector6<f64>, Vector6<f64>) {
+        (self.lo, self.hi)
+    }
+    fn names(&self) -> [&'static str; 6] {
+        let m = match self.config.dof {
+            MorphDof::Dihedral => "dihedral",
+            MorphDof::Sweep => "sweep",
+        };
+        [
+            "thrust",
+            "elevator",
+            "rudder",
+            "incidence_sym",
+            "incidence_asym",
+            m,
+        ]
+    }
+}
+
+fn map_failure<const N: usize>(
+    f: Failure<N>,
+    names: [&'static str; N],
+    best: impl Fn(&SVector<f64, N>) -> Controls,
+) -> TrimError {
+    match f {
+        Failure::NoConvergence {
+            residual_norm,
+            iterations,
+            ..
+        } => TrimError::NoConvergence {
+            iterations,
+            residual_norm,
+        },
+        Failure::AtBounds {
+            x,
+            residual_norm,
+            limiting,
+            ..
+        } => TrimError::OutsideTrimSpace {
+            limiting_control: names[limiting],
+            residual_norm,
+            best: Box::new(best(&x)),
+        },
+    }
+}
+
+/// Pitch-plane trim at (U, α) with both wings at dihedral `gamma`, from an
+/// initial guess (warm start) or neutral controls.
+pub fn trim_pitch_plane(
+    model: &Model,
+    speed: f64,
+    alpha: f64,
+    gamma: f64,
+    guess: Option<&Controls>,
+    settings: &NewtonSettings,
+) -> Result<TrimPoint, TrimError> {
+    let target = TrimTarget::level(speed, alpha);
+    target.validate()?;
+    let ac = model.aircraft();
+    let el = control_limit(model, ControlRole::Elevator);
+    let inc = ac.wing.limits.incidence;
+    let p = PitchPlane {
+        model,
+        x: target.state(),
+        gamma,
+        lo: SVector::<f64, 3>::new(ac.thrust.limits[0], -el, inc[0]),
+        hi: SVector::<f64, 3>::new(ac.thrust.limits[1], el, inc[1]),
+    };
+    let config = MorphConfig {
+        gamma,
+        side: ConstraintSide::Inboard,
+        dof: MorphDof::Dihedral,
+    };
+    let to_controls = |c: &SVector<f64, 3>| Controls {
+        thrust: c[0],
+        elevator: c[1],
+        rudder: 0.0,
+        incidence_sym: c[2],
+        incidence_asym: 0.0,
+        morph: gamma,
+        active: Side::Left,
+        config,
+    };
+    let g = guess
+        .copied()
+        .unwrap_or_else(|| Controls::neutral(config, 0.0));
+    let x0 = SVector::<f64, 3>::new(g.thrust, g.elevator, g.incidence_sym);
+    match newton::solve(&p, &x0, settings) {
+        Ok(s) => Ok(TrimPoint {
+            target,
+            controls: to_controls(&s.x),
+            residual_norm: s.residual_norm,
+            iterations: s.iterations,
+            evaluations: s.evaluations,
+        }),
+        Err(f) => Err(map_failure(f, p.names(), to_controls)),
+    }
+}
+
+/// Two-angle trim at (U, α, β, roll) for a morph configuration, warm-started
+/// from `guess` when given (its morph value is carried over only if the
+/// active wing is the same).
+pub fn trim_two_angle(
+    model: &Model,
+    target: &TrimTarget,
+    config: &MorphConfig,
+    guess: Option<&Controls>,
+    settings: &NewtonSettings,
+) -> Result<TrimPoint, TrimError> {
+    target.validate()?;
+    let ac = model.aircraft();
+    let el = control_limit(model, ControlRole::Elevator);
+    let ru = control_limit(model, ControlRole::Rudder);
+    let inc = ac.wing.limits.incidence;
+    let half = 0.5 * (inc[1] - inc[0]);
+    let morph_lim = match config.dof {
+        MorphDof::Dihedral => ac.wing.limits.dihedral,
+        MorphDof::Sweep => ac.wing.limits.sweep,
+    };
+    let active = config.active_wing(target.beta);
+    let p = TwoAngle {
+        model,
+        x: target.state(),
+        config: *config,
+        active,
+        lo: Vector6::new(ac.thrust.limits[0], -el, -ru, inc[0], -half, morph_lim[0]),
+        hi: Vector6::new(ac.thrust.limits[1], el, ru, inc[1], half, morph_lim[1]),
+    };
+    let neutral = Controls::neutral(*config, target.beta);
+    let g = match guess {
+        Some(g) if g.config == *config => {
+            let mut g = *g;
+            if g.active != active {
+                // Switched sides: the proxy DOF restarts from the constraint.
+                g.morph = neutral.morph;
+                g.incidence_asym = -g.incidence_asym;
+                g.active = active;
+            }
+            g
+        }
+        _ => neutral,
+    };
+    let x0 = Vector6::new(
+        g.thrust,
+        g.elevator,
+        g.rudder,
+        g.incidence_sym,
+        g.incidence_asym,
+        g.morph,
+    );
+    match newton::solve(&p, &x0, settings) {
+        Ok(s) => Ok(TrimPoint {
+            target: *target,
+            controls: p.controls(&s.x),
+            residual_norm: s.residual_norm,
+            iterations: s.iterations,
+            evaluations: s.evaluations,
+        }),
+        Err(f) => Err(map_failure(f, p.names(), |c| p.controls(c))),
+    }
+}
+
+/// Unit of a control, for reports (`thrust_n`, `elevator_rad`, …).
+pub fn control_key(name: &str) -> String {
+    match name {
+        "thrust" => "thrust_n".into(),
+        other => format!("{other}_rad"),
+    }
+}
