@@ -10,6 +10,9 @@
 //! - [`dynamics`]: frames, morph kinematics, exact multibody equations, the one rhs;
 //! - [`integrate`]: Dormand–Prince 5(4) and fixed-step RK4;
 //! - [`trim`]: Newton trim, control sets, inboard/outboard switching;
+//! - [`stability`]: linearization, modes, perturbation metrics;
+//! - [`guidance`]: QNPAS guidance, target paths, actuators;
+//! - [`mission`]: mission specs, runner, metrics, spectra, reports;
 //! - [`sim`]: open-loop simulation runs, schedules, CSV output;
 //! - [`plot`]: SVG charts for reports.
 #![warn(missing_docs)]
@@ -17,7 +20,10 @@
 pub mod aero;
 pub mod aircraft;
 pub mod dynamics;
+pub mod guidance;
 pub mod integrate;
+pub mod mission;
 pub mod plot;
 pub mod sim;
+pub mod stability;
 pub mod trim;

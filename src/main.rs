@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use morphwing::aircraft::Aircraft;
 use morphwing::dynamics::{Inputs, Model, State, WingMorph};
+use morphwing::mission::MissionSpec;
 use morphwing::plot::{self, Panel, Series};
 use morphwing::sim::{self, Integrator, Schedule, SimSettings};
 use morphwing::trim::{
@@ -59,6 +60,44 @@ enum Cmd {
     ///   morphwing trim --speed 25 --alpha 0.2
     ///   morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
     Trim(TrimArgs),
+    /// Run mission specs (maneuvers as tests) or list them.
+    #[command(subcommand)]
+    Mission(MissionCmd),
+}
+
+#[derive(Subcommand)]
+enum MissionCmd {
+    /// Fly mission specs headless, faster than real time, in parallel; print a
+    /// pass/fail table; write report.json, timeseries.csv and plots per spec.
+    /// Exit status 1 if any spec fails, 2 on bad input.
+    ///
+    /// Examples:
+    ///   morphwing mission run mission_specs/paper/*.toml
+    ///   morphwing mission run mission_specs --junit out/missions.xml
+    ///   morphwing mission run mission_specs --tag quick
+    Run {
+        /// Spec files or folders (searched for *.toml).
+        #[arg(required = true)]
+        specs: Vec<PathBuf>,
+        /// Output folder (one sub-folder per spec).
+        #[arg(long, default_value = "out/missions")]
+        out: PathBuf,
+        /// Write JUnit XML here.
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
+        /// Only specs with this tag.
+        #[arg(long)]
+        tag: Option<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// List mission specs with their path and criteria.
+    List {
+        /// Spec files or folders.
+        #[arg(default_value = "mission_specs")]
+        specs: Vec<PathBuf>,
+    },
 }
 
 #[derive(Subcommand)]
@@ -231,6 +270,8 @@ fn run(cli: Cli) -> Result<i32> {
         }) => aircraft_show(&aircraft.load()?, write.as_deref(), speed),
         Cmd::Sim(a) => run_sim(*a),
         Cmd::Trim(a) => run_trim(a),
+        Cmd::Mission(MissionCmd::Run { specs, out, junit, tag, jobs }) => mission_run(&specs, &out, junit.as_deref(), tag.as_deref(), jobs),
+        Cmd::Mission(MissionCmd::List { specs }) => mission_list(&specs),
     }
 }
 
@@ -623,4 +664,122 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
             })
         }
     }
+}
+
+fn load_specs(paths: &[PathBuf], tag: Option<&str>) -> Result<Vec<MissionSpec>> {
+    let files = morphwing::mission::collect_spec_files(paths)?;
+    let mut specs = Vec::new();
+    let mut errors = Vec::new();
+    for f in &files {
+        match MissionSpec::from_file(f) {
+            Ok(s) => {
+                if tag.is_none_or(|t| s.tags.iter().any(|x| x == t)) {
+                    specs.push(s);
+                }
+            }
+            Err(e) => errors.push(e.to_string()),
+        }
+    }
+    if !errors.is_empty() {
+        bail!("{} spec file(s) have errors:\n  {}", errors.len(), errors.join("\n  "));
+    }
+    let mut names = std::collections::HashSet::new();
+    for s in &specs {
+        if !names.insert(s.name.clone()) {
+            bail!("two specs are named `{}` (names must be unique: they name the output folders)", s.name);
+        }
+    }
+    Ok(specs)
+}
+
+fn mission_list(paths: &[PathBuf]) -> Result<i32> {
+    let specs = load_specs(paths, None)?;
+    println!("{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} tags", "name", "path", "T [s]", "dur", "Γ [rad]", "side");
+    for s in &specs {
+        let kind = serde_json::to_value(&s.path).ok().and_then(|v| v.get("kind").and_then(|k| k.as_str().map(String::from))).unwrap_or_default();
+        println!(
+            "{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} {}",
+            s.name,
+            kind,
+            s.path.period().map(|p| format!("{p}")).unwrap_or_else(|| "-".into()),
+            s.run.duration,
+            s.vehicle.gamma,
+            format!("{:?}", s.vehicle.constraint).to_lowercase(),
+            s.tags.join(",")
+        );
+    }
+    println!("{} spec(s)", specs.len());
+    Ok(0)
+}
+
+fn mission_run(paths: &[PathBuf], out: &Path, junit: Option<&Path>, tag: Option<&str>, jobs: Option<usize>) -> Result<i32> {
+    let specs = load_specs(paths, tag)?;
+    if specs.is_empty() {
+        bail!("no mission specs selected");
+    }
+    let threads = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let bar = indicatif::ProgressBar::new(specs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} missions  {elapsed_precise}  {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let wall = Instant::now();
+    let starts = std::sync::Mutex::new(std::collections::HashMap::new());
+    let results = morphwing::mission::run_many(&specs, threads, &|r| {
+        bar.inc(1);
+        bar.set_message(r.spec.name.clone());
+        bar.println(morphwing::mission::report::summary_line(r));
+        if let Ok(mut m) = starts.lock() {
+            m.insert(r.spec.name.clone(), wall.elapsed().as_secs_f64());
+        }
+    });
+    bar.finish_and_clear();
+    let total = wall.elapsed().as_secs_f64();
+    // Per-mission wall time is approximated from completion order within the
+    // pool; the headless bench measures single missions precisely.
+    let done = starts.into_inner().unwrap_or_default();
+    let mut with_time = Vec::new();
+    let mut failed = 0;
+    for r in results {
+        let w = done.get(&r.spec.name).copied().unwrap_or(0.0);
+        let dir = out.join(&r.spec.name);
+        morphwing::mission::report::write_outputs(&r, &dir, w).with_context(|| format!("writing {}", dir.display()))?;
+        if !r.passed() {
+            failed += 1;
+        }
+        with_time.push((r, w));
+    }
+    println!();
+    println!("{:<6} {:<34} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}  reason", "result", "mission", "α rms°", "α max°", "β rms°", "β max°", "roll°", "T [g]");
+    for (r, _) in &with_time {
+        let v = if r.passed() { "PASS" } else { "FAIL" };
+        match &r.metrics {
+            Some(m) => println!(
+                "{v:<6} {:<34} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>8.2} {:>7.3}  {}",
+                r.spec.name,
+                m.alpha.rms.to_degrees(),
+                m.alpha.max.to_degrees(),
+                m.beta.rms.to_degrees(),
+                m.beta.max.to_degrees(),
+                m.roll_abs_max.to_degrees(),
+                m.thrust_max_g,
+                r.reason()
+            ),
+            None => println!("{v:<6} {:<34} {}", r.spec.name, r.reason()),
+        }
+    }
+    let sim_s: f64 = with_time.iter().map(|(r, _)| r.spec.run.duration).sum();
+    println!(
+        "\n{} mission(s), {} passed, {failed} failed; {sim_s:.0} s simulated in {total:.2} s wall on {threads} thread(s); outputs in {}",
+        with_time.len(),
+        with_time.len() - failed,
+        out.display()
+    );
+    if let Some(j) = junit {
+        if let Some(parent) = j.parent() {
+            std::fs::create_dir_all(parent).ok();
+        }
+        std::fs::write(j, morphwing::mission::report::junit_xml(&with_time)).with_context(|| format!("writing {}", j.display()))?;
+    }
+    Ok(if failed > 0 { 1 } else { 0 })
 }

@@ -27,14 +27,18 @@
 //! the solver stalls against that bound and reports it as the limiting
 //! control.
 
+pub mod cold;
 pub mod newton;
+pub mod space;
 
 use nalgebra::{SVector, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::aircraft::ControlRole;
 use crate::dynamics::{Inputs, Model, Side, State, StateVec, WingMorph, DIHEDRAL, SWEEP};
+pub use cold::{solve_cold, solve_cold_pitch_plane, ColdSettings, PathOutcome};
 pub use newton::{Failure, NewtonSettings, Residual, Solution};
+pub use space::{map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapPoint, TrimSpaceMap};
 
 /// Errors of a trim solve, as values.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,0 +1,220 @@
+//! Actuators between guidance ticks: every channel (thrust, elevator,
+//! rudder, six wing angles) follows a C² quintic Hermite segment per tick,
+//! matching the previous segment's position, rate and acceleration, so the
+//! multibody model always gets finite morph rates and accelerations (a step
+//! would be an infinite inertial load; `notes/multibody.md`).
+//!
+//! - [`ActuatorModel::Perfect`] (the paper's): each segment ends exactly at
+//!   the new command at the next tick, with the end rate of a straight line
+//!   from the previous position (so commands that change at a constant rate
+//!   are followed exactly, with zero acceleration).
+//! - [`ActuatorModel::RateLimited`]: a first-order lag of the given bandwidth
+//!   towards the command, with the per-tick change clamped by the rate limit
+//!   and the position clamped to the channel limits, then the same C²
+//!   segment. A simple, documented servo model, not a specific servo.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{Inputs, WingMorph};
+
+/// Actuator model, selectable per mission.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ActuatorModel {
+    /// Reaches each command by the next tick.
+    #[default]
+    Perfect,
+    /// Lagged, rate- and position-limited.
+    RateLimited {
+        /// First-order bandwidth, Hz.
+        bandwidth_hz: f64,
+        /// Rate limit of the control surfaces, rad/s.
+        surface_rate: f64,
+        /// Rate limit of the wing morph angles, rad/s.
+        morph_rate: f64,
+        /// Rate limit of thrust, N/s.
+        thrust_rate: f64,
+    },
+}
+
+impl ActuatorModel {
+    /// Check the parameters.
+    pub fn validate(&self) -> Result<(), String> {
+        if let ActuatorModel::RateLimited { bandwidth_hz, surface_rate, morph_rate, thrust_rate } = self {
+            for (n, v) in [
+                ("bandwidth_hz", bandwidth_hz),
+                ("surface_rate", surface_rate),
+                ("morph_rate", morph_rate),
+                ("thrust_rate", thrust_rate),
+            ] {
+                if !(v.is_finite() && *v > 0.0) {
+                    return Err(format!("actuator.{n} = {v} must be > 0"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A quintic segment `y(s) = Σ c_i s^i`, s = t − t0 ∈ [0, h].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Segment {
+    t0: f64,
+    h: f64,
+    c: [f64; 6],
+}
+
+impl Segment {
+    fn hold(t0: f64, y: f64) -> Self {
+        Self { t0, h: 0.0, c: [y, 0.0, 0.0, 0.0, 0.0, 0.0] }
+    }
+
+    /// From (y0, v0, a0) to (y1, v1, 0) over h.
+    fn hermite(t0: f64, h: f64, y0: f64, v0: f64, a0: f64, y1: f64, v1: f64) -> Self {
+        let (c0, c1, c2) = (y0, v0, 0.5 * a0);
+        let yy = y1 - (c0 + c1 * h + c2 * h * h);
+        let vv = v1 - (c1 + 2.0 * c2 * h);
+        let aa = -2.0 * c2;
+        let (h2, h3) = (h * h, h * h * h);
+        let c3 = (10.0 * yy - 4.0 * vv * h + 0.5 * aa * h2) / h3;
+        let c4 = (-15.0 * yy + 7.0 * vv * h - aa * h2) / (h3 * h);
+        let c5 = (6.0 * yy - 3.0 * vv * h + 0.5 * aa * h2) / (h3 * h2);
+        Self { t0, h, c: [c0, c1, c2, c3, c4, c5] }
+    }
+
+    /// (value, rate, acceleration) at t, clamped to the segment's interval.
+    #[inline]
+    fn eval(&self, t: f64) -> (f64, f64, f64) {
+        let c = &self.c;
+        let s = (t - self.t0).clamp(0.0, self.h);
+        let y = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))));
+        let v = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * (4.0 * c[4] + s * 5.0 * c[5])));
+        let a = 2.0 * c[2] + s * (6.0 * c[3] + s * (12.0 * c[4] + s * 20.0 * c[5]));
+        (y, v, a)
+    }
+}
+
+/// Number of actuated channels.
+pub const CHANNELS: usize = 9;
+
+fn to_channels(u: &Inputs) -> [f64; CHANNELS] {
+    [
+        u.thrust,
+        u.elevator,
+        u.rudder,
+        u.left.angles[0],
+        u.left.angles[1],
+        u.left.angles[2],
+        u.right.angles[0],
+        u.right.angles[1],
+        u.right.angles[2],
+    ]
+}
+
+/// All actuators of the vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActuatorBank {
+    model: ActuatorModel,
+    seg: [Segment; CHANNELS],
+    lo: [f64; CHANNELS],
+    hi: [f64; CHANNELS],
+}
+
+impl ActuatorBank {
+    /// At rest at `initial`, with per-channel position limits.
+    pub fn new(model: ActuatorModel, initial: &Inputs, t0: f64, lo: [f64; CHANNELS], hi: [f64; CHANNELS]) -> Self {
+        let y = to_channels(initial);
+        let seg = std::array::from_fn(|i| Segment::hold(t0, y[i]));
+        Self { model, seg, lo, hi }
+    }
+
+    /// Start the next tick's segments at `t0` (the end of the previous ones)
+    /// towards the commands `cmd`, lasting `h` seconds.
+    pub fn command(&mut self, cmd: &Inputs, t0: f64, h: f64) {
+        let target = to_channels(cmd);
+        for i in 0..CHANNELS {
+            let (y0, v0, a0) = self.seg[i].eval(t0);
+            let mut y1 = target[i].clamp(self.lo[i], self.hi[i]);
+            if let ActuatorModel::RateLimited { bandwidth_hz, surface_rate, morph_rate, thrust_rate } = self.model {
+                let lag = 1.0 - (-std::f64::consts::TAU * bandwidth_hz * h).exp();
+                let rate = match i {
+                    0 => thrust_rate,
+                    1 | 2 => surface_rate,
+                    _ => morph_rate,
+                };
+                let dy = ((y1 - y0) * lag).clamp(-rate * h, rate * h);
+                y1 = (y0 + dy).clamp(self.lo[i], self.hi[i]);
+            }
+            let v1 = (y1 - y0) / h;
+            self.seg[i] = Segment::hermite(t0, h, y0, v0, a0, y1, v1);
+        }
+    }
+
+    /// The inputs (with morph rates and accelerations) at time t.
+    #[inline]
+    pub fn inputs_at(&self, t: f64) -> Inputs {
+        let e: [(f64, f64, f64); CHANNELS] = std::array::from_fn(|i| self.seg[i].eval(t));
+        let wing = |k: usize| WingMorph {
+            angles: [e[k].0, e[k + 1].0, e[k + 2].0],
+            rates: [e[k].1, e[k + 1].1, e[k + 2].1],
+            accels: [e[k].2, e[k + 1].2, e[k + 2].2],
+        };
+        Inputs { thrust: e[0].0, elevator: e[1].0, rudder: e[2].0, left: wing(3), right: wing(6) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hermite_meets_its_boundary_conditions() {
+        let s = Segment::hermite(1.0, 0.2, 0.3, -0.5, 2.0, 0.7, 1.5);
+        let (y, v, a) = s.eval(1.0);
+        assert!((y - 0.3).abs() < 1e-14 && (v + 0.5).abs() < 1e-12 && (a - 2.0).abs() < 1e-10);
+        let (y, v, a) = s.eval(1.2);
+        assert!((y - 0.7).abs() < 1e-12 && (v - 1.5).abs() < 1e-10 && a.abs() < 1e-8);
+    }
+
+    #[test]
+    fn perfect_actuator_follows_a_ramp_exactly_and_is_c2() {
+        let lo = [-1e9; CHANNELS];
+        let hi = [1e9; CHANNELS];
+        let mut b = ActuatorBank::new(ActuatorModel::Perfect, &Inputs::default(), 0.0, lo, hi);
+        let h = 0.02;
+        let mut last = (0.0, 0.0, 0.0);
+        for k in 0..100 {
+            let t0 = k as f64 * h;
+            let mut cmd = Inputs::default();
+            cmd.elevator = 0.5 * (t0 + h); // a ramp at 0.5 rad/s
+            b.command(&cmd, t0, h);
+            let u0 = b.inputs_at(t0);
+            // Continuity of value across ticks.
+            assert!((u0.elevator - last.0).abs() < 1e-12);
+            let u1 = b.inputs_at(t0 + h);
+            assert!((u1.elevator - cmd.elevator).abs() < 1e-12);
+            last = (u1.elevator, 0.0, 0.0);
+        }
+        // After the start-up transient the segment is a straight line.
+        let u = b.inputs_at(1.5);
+        assert!((u.elevator - 0.75).abs() < 1e-3);
+    }
+
+    #[test]
+    fn rate_limit_is_respected() {
+        let lo = [-1.0; CHANNELS];
+        let hi = [1.0; CHANNELS];
+        let model = ActuatorModel::RateLimited { bandwidth_hz: 50.0, surface_rate: 1.0, morph_rate: 0.5, thrust_rate: 100.0 };
+        let mut b = ActuatorBank::new(model, &Inputs::default(), 0.0, lo, hi);
+        let mut cmd = Inputs::default();
+        cmd.elevator = 0.8;
+        cmd.right.angles[1] = 0.8;
+        let h = 0.02;
+        for k in 0..10 {
+            b.command(&cmd, k as f64 * h, h);
+        }
+        let u = b.inputs_at(0.2);
+        assert!(u.elevator <= 0.2 + 1e-9, "{}", u.elevator); // 1 rad/s × 0.2 s
+        assert!(u.right.angles[1] <= 0.1 + 1e-9);
+    }
+}

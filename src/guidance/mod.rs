@@ -1,0 +1,291 @@
+//! QNPAS guidance: attitude targets in, morph and surface commands out, by
+//! natural continuation of the trim problem in time (Pons & Cirak §6.1,
+//! Eq. 8).
+//!
+//! Pure: no clock, no I/O. At each tick [`Guidance::tick`] takes the target
+//! (α, β, roll, U), solves the two-angle trim warm-started from its last
+//! solution, handles the inboard/outboard switch with the sign of the
+//! *target* β, and outputs thrust, elevator, rudder and every morph angle.
+//!
+//! - A target that is not finite (or not physical: U ≤ 0, |angle| ≥ 90°) is
+//!   rejected with an error and changes nothing.
+//! - A large jump is followed in sub-steps of at most `max_substep` rad
+//!   (natural continuation), with a bounded number of solves per tick.
+//! - A target outside the trim space is not an error: the guidance moves to
+//!   the farthest reachable trim state on the straight way to it (bisection),
+//!   holds there, and reports `clamped` with the limiting control.
+//! - A solve that fails keeps the last good command (`healthy = false`).
+//!
+//! The guidance is open loop, as in the paper: it commands the trim
+//! configuration of the target and never reads the flown state.
+
+pub mod actuator;
+pub mod path;
+
+use serde::Serialize;
+
+pub use actuator::{ActuatorBank, ActuatorModel};
+pub use path::{scroll_ramp, TargetPath, Waypoint};
+
+use crate::dynamics::Model;
+use crate::trim::{
+    cold::{solve_cold, ColdSettings}, trim_two_angle, Controls, MorphConfig, NewtonSettings, TrimError, TrimPoint,
+    TrimTarget,
+};
+
+/// Guidance settings, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuidanceSettings {
+    /// The two-angle morph configuration (Γ, constraint side, morph DOF).
+    pub morph: MorphConfig,
+    /// Newton settings of each solve.
+    pub newton: NewtonSettings,
+    /// Largest continuation sub-step in (α, β, roll), rad. Default 0.05.
+    pub max_substep: f64,
+    /// Largest number of continuation sub-steps per tick. Default 6.
+    pub max_substeps: usize,
+    /// Bisection steps towards the trim-space edge. Default 4.
+    pub bisections: usize,
+}
+
+impl Default for GuidanceSettings {
+    fn default() -> Self {
+        Self {
+            morph: MorphConfig::default(),
+            newton: NewtonSettings::default(),
+            max_substep: 0.05,
+            max_substeps: 6,
+            bisections: 4,
+        }
+    }
+}
+
+/// Why a target was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GuidanceError {
+    /// The target is not usable (NaN, U ≤ 0, |angle| ≥ 90°).
+    #[error("target rejected: {0}")]
+    Rejected(TrimError),
+    /// No trim at the initial condition.
+    #[error("no initial trim: {0}")]
+    NoInitialTrim(TrimError),
+}
+
+/// The guidance output of one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GuidanceCommand {
+    /// The commanded trim controls.
+    #[serde(skip)]
+    pub controls: Controls,
+    /// The target the commands trim (equals `requested` unless clamped or
+    /// still on the way).
+    pub commanded: TrimTarget,
+    /// The latest requested target.
+    pub requested: TrimTarget,
+    /// The requested target is outside the trim space: holding at its edge.
+    pub clamped: bool,
+    /// The control that limits, when clamped.
+    pub limiting_control: Option<&'static str>,
+    /// The last solve succeeded.
+    pub healthy: bool,
+    /// Failed solves so far.
+    pub failures: u64,
+    /// Trim solves of this tick.
+    pub solves: u32,
+}
+
+/// The onboard guidance.
+#[derive(Debug, Clone)]
+pub struct Guidance<'m> {
+    model: &'m Model,
+    settings: GuidanceSettings,
+    last: TrimPoint,
+    out: GuidanceCommand,
+}
+
+fn distance(a: &TrimTarget, b: &TrimTarget) -> f64 {
+    ((a.alpha - b.alpha).powi(2) + (a.beta - b.beta).powi(2) + (a.roll - b.roll).powi(2)).sqrt()
+}
+
+fn lerp(a: &TrimTarget, b: &TrimTarget, s: f64) -> TrimTarget {
+    TrimTarget {
+        speed: a.speed + s * (b.speed - a.speed),
+        alpha: a.alpha + s * (b.alpha - a.alpha),
+        beta: a.beta + s * (b.beta - a.beta),
+        roll: a.roll + s * (b.roll - a.roll),
+    }
+}
+
+impl<'m> Guidance<'m> {
+    /// Start trimmed at `initial` (a robust cold solve).
+    pub fn new(model: &'m Model, settings: GuidanceSettings, initial: &TrimTarget) -> Result<Self, GuidanceError> {
+        initial.validate().map_err(GuidanceError::Rejected)?;
+        let cold = ColdSettings { newton: settings.newton, ..ColdSettings::default() };
+        let p = solve_cold(model, initial, &settings.morph, &cold).map_err(GuidanceError::NoInitialTrim)?;
+        Ok(Self::from_point(model, settings, p))
+    }
+
+    /// Start at a known trim point.
+    pub fn from_point(model: &'m Model, settings: GuidanceSettings, point: TrimPoint) -> Self {
+        let out = GuidanceCommand {
+            controls: point.controls,
+            commanded: point.target,
+            requested: point.target,
+            clamped: false,
+            limiting_control: None,
+            healthy: true,
+            failures: 0,
+            solves: 0,
+        };
+        Self { model, settings, last: point, out }
+    }
+
+    /// The current command.
+    pub fn command(&self) -> &GuidanceCommand {
+        &self.out
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &GuidanceSettings {
+        &self.settings
+    }
+
+    /// Change the morph configuration (Γ, side, DOF): re-solves from the
+    /// current commanded target.
+    pub fn set_morph(&mut self, morph: MorphConfig) -> Result<(), TrimError> {
+        let cold = ColdSettings { newton: self.settings.newton, ..ColdSettings::default() };
+        let p = solve_cold(self.model, &self.last.target, &morph, &cold)?;
+        self.settings.morph = morph;
+        self.last = p;
+        self.out.controls = p.controls;
+        Ok(())
+    }
+
+    fn solve(&self, target: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, TrimError> {
+        trim_two_angle(self.model, target, &self.settings.morph, Some(&from.controls), &self.settings.newton)
+    }
+
+    /// One guidance tick towards `target`.
+    pub fn tick(&mut self, target: &TrimTarget) -> Result<&GuidanceCommand, GuidanceError> {
+        target.validate().map_err(GuidanceError::Rejected)?;
+        self.out.requested = *target;
+        let mut solves = 0u32;
+        let mut base = self.last;
+        let mut limiting: Option<&'static str> = None;
+        let mut reached = false;
+        let mut failed_any = false;
+        // Continuation in sub-steps towards the target.
+        let d = distance(&base.target, target).max((base.target.speed - target.speed).abs() / 5.0);
+        let n = ((d / self.settings.max_substep).ceil() as usize).clamp(1, self.settings.max_substeps);
+        let start = base.target;
+        let step_len = if d > 0.0 { (self.settings.max_substep / d).min(1.0) } else { 1.0 };
+        for k in 1..=n {
+            let s = if k == n && (k as f64) * step_len >= 1.0 - 1e-12 { 1.0 } else { (k as f64 * step_len).min(1.0) };
+            let goal = if s >= 1.0 { *target } else { lerp(&start, target, s) };
+            solves += 1;
+            match self.solve(&goal, &base) {
+                Ok(p) => {
+                    base = p;
+                    if s >= 1.0 {
+                        reached = true;
+                        break;
+                    }
+                }
+                Err(e) => {
+                    failed_any = true;
+                    if let TrimError::OutsideTrimSpace { limiting_control, .. } = e {
+                        limiting = Some(limiting_control);
+                    }
+                    // Bisect between the last feasible point and the failure.
+                    let (mut lo, mut hi) = (base.target, goal);
+                    for _ in 0..self.settings.bisections {
+                        let mid = lerp(&lo, &hi, 0.5);
+                        solves += 1;
+                        match self.solve(&mid, &base) {
+                            Ok(p) => {
+                                base = p;
+                                lo = mid;
+                            }
+                            Err(e) => {
+                                if let TrimError::OutsideTrimSpace { limiting_control, .. } = e {
+                                    limiting = Some(limiting_control);
+                                }
+                                hi = mid;
+                            }
+                        }
+                    }
+                    break;
+                }
+            }
+        }
+        let progressed = base.target != self.last.target || reached;
+        self.out.solves = solves;
+        if progressed || !failed_any {
+            self.last = base;
+            self.out.controls = base.controls;
+            self.out.commanded = base.target;
+            self.out.healthy = true;
+        } else {
+            self.out.healthy = limiting.is_some();
+            if limiting.is_none() {
+                self.out.failures += 1;
+            }
+        }
+        self.out.clamped = !reached && limiting.is_some();
+        self.out.limiting_control = if self.out.clamped { limiting } else { None };
+        if !reached && failed_any && limiting.is_none() && progressed {
+            // Progress, but a non-limit failure stopped us: count it.
+            self.out.failures += 1;
+        }
+        Ok(&self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aircraft::Aircraft;
+
+    fn model() -> Model {
+        Model::new(&Aircraft::default()).unwrap()
+    }
+
+    #[test]
+    fn holds_and_rejects_non_finite_targets() {
+        let m = model();
+        let t0 = TrimTarget { speed: 25.0, alpha: 0.0, beta: 0.0, roll: 0.0 };
+        let mut g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+        let before = *g.command();
+        let bad = TrimTarget { alpha: f64::NAN, ..t0 };
+        let e = g.tick(&bad).unwrap_err().to_string();
+        assert!(e.contains("alpha"), "{e}");
+        assert_eq!(*g.command(), before, "a rejected target changes nothing");
+        let c = g.tick(&TrimTarget { alpha: 0.1, beta: 0.05, ..t0 }).unwrap();
+        assert!(c.healthy && !c.clamped);
+        assert!((c.commanded.alpha - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn far_targets_are_approached_in_substeps_and_clamped_at_the_edge() {
+        let m = model();
+        let t0 = TrimTarget { speed: 25.0, alpha: 0.0, beta: 0.0, roll: 0.0 };
+        let mut g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+        // 1.2 rad of sideslip is far outside the trim space.
+        let far = TrimTarget { beta: 1.2, ..t0 };
+        let mut last_beta = 0.0;
+        for _ in 0..50 {
+            let c = *g.tick(&far).unwrap();
+            assert!(c.commanded.beta >= last_beta - 1e-12, "moves monotonically towards the target");
+            last_beta = c.commanded.beta;
+        }
+        let c = g.command();
+        assert!(c.clamped, "{c:?}");
+        assert!(c.limiting_control.is_some());
+        assert!(c.commanded.beta > 0.05 && c.commanded.beta < 1.2);
+        // The commanded point is a real trim point.
+        let x = c.commanded.state();
+        let d = m.rhs(&x, &c.controls.inputs());
+        let r = nalgebra::Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
+        assert!(r < 1e-8, "residual {r}");
+    }
+}

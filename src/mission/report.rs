@@ -1,0 +1,201 @@
+//! Mission outputs: a terminal summary line, `report.json`, a CSV time
+//! series, SVG plots like the paper's Figs. 9–15, and JUnit XML.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::run::MissionResult;
+use super::spectra::KAPPA_THRESHOLD;
+use crate::plot::{self, Panel, RefLine, Series};
+
+/// One summary line: PASS/FAIL, name, key figures, reason.
+pub fn summary_line(r: &MissionResult) -> String {
+    let verdict = if r.passed() { "PASS" } else { "FAIL" };
+    match &r.metrics {
+        Some(m) => format!(
+            "{verdict}  {:<34} α rms {:6.3}° max {:6.3}° | β rms {:6.3}° max {:6.3}° | roll max {:6.2}° | thrust {:.2} g | {} | {}",
+            r.spec.name,
+            m.alpha.rms.to_degrees(),
+            m.alpha.max.to_degrees(),
+            m.beta.rms.to_degrees(),
+            m.beta.max.to_degrees(),
+            m.roll_abs_max.to_degrees(),
+            m.thrust_max_g,
+            if m.quasisteady { "quasisteady" } else { "UNSTEADY" },
+            r.reason()
+        ),
+        None => format!("{verdict}  {:<34} {}", r.spec.name, r.reason()),
+    }
+}
+
+/// The JSON report.
+pub fn report_json(r: &MissionResult, wall_s: f64) -> serde_json::Value {
+    serde_json::json!({
+        "name": r.spec.name,
+        "description": r.spec.description,
+        "source": r.spec.source.as_ref().map(|p| p.display().to_string()),
+        "passed": r.passed(),
+        "reason": r.reason(),
+        "error": r.error,
+        "duration_s": r.spec.run.duration,
+        "wall_s": wall_s,
+        "realtime_factor": if wall_s > 0.0 { r.spec.run.duration / wall_s } else { 0.0 },
+        "vehicle": r.spec.vehicle,
+        "path": r.spec.path,
+        "run": r.spec.run,
+        "criteria": r.spec.criteria,
+        "metrics": r.metrics,
+        "checks": r.checks,
+        "spectra": r.spectra,
+        "kappa_threshold": KAPPA_THRESHOLD,
+    })
+}
+
+/// The CSV time series.
+pub fn timeseries_csv(r: &MissionResult) -> String {
+    let mut s = String::from(
+        "t_s,alpha_tg_rad,beta_tg_rad,roll_tg_rad,alpha_rad,beta_rad,roll_rad,airspeed_mps,x_n_m,y_e_m,z_d_m,\
+         thrust_n,elevator_rad,rudder_rad,left_sweep_rad,left_dihedral_rad,left_incidence_rad,\
+         right_sweep_rad,right_dihedral_rad,right_incidence_rad,clamped,limiting_control",
+    );
+    for n in &r.surfaces {
+        let _ = write!(s, ",tip_alpha_{n}_rad,tip_speed_{n}_mps");
+    }
+    s.push('\n');
+    for m in &r.samples {
+        let u = &m.u;
+        let _ = write!(
+            s,
+            "{:.4},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.5},{:.4},{:.4},{:.4},{:.5},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{},{}",
+            m.t,
+            m.target.0,
+            m.target.1,
+            m.target.2,
+            m.response.0,
+            m.response.1,
+            m.response.2,
+            m.airspeed,
+            m.x[0],
+            m.x[1],
+            m.x[2],
+            u.thrust,
+            u.elevator,
+            u.rudder,
+            u.left.angles[0],
+            u.left.angles[1],
+            u.left.angles[2],
+            u.right.angles[0],
+            u.right.angles[1],
+            u.right.angles[2],
+            m.clamped as u8,
+            m.limiting.unwrap_or("")
+        );
+        for (a, v) in &m.tips {
+            let _ = write!(s, ",{a:.7},{v:.5}");
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Write report.json, timeseries.csv and the plots into `dir`.
+pub fn write_outputs(r: &MissionResult, dir: &Path, wall_s: f64) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report_json(r, wall_s)).unwrap_or_default())?;
+    std::fs::write(dir.join("timeseries.csv"), timeseries_csv(r))?;
+    if !r.samples.is_empty() {
+        write_plots(r, dir).map_err(|e| std::io::Error::other(e.to_string()))?;
+    }
+    Ok(())
+}
+
+fn write_plots(r: &MissionResult, dir: &Path) -> Result<(), plot::PlotError> {
+    let deg = |v: f64| v.to_degrees();
+    let t: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
+    let col = |f: &dyn Fn(&super::run::MissionSample) -> f64| r.samples.iter().map(f).collect::<Vec<f64>>();
+    let name = &r.spec.name;
+    // Fig. 9A/11A: target and response loci in (β, α).
+    let locus = Panel::new(format!("{name}: target vs response"), "sideslip β [deg]", "angle of attack α [deg]")
+        .with_series(Series::new("target", col(&|s| deg(s.target.1)), col(&|s| deg(s.target.0))).dashed())
+        .with_series(Series::new("response", col(&|s| deg(s.response.1)), col(&|s| deg(s.response.0))));
+    plot::write_xy(&dir.join("locus.svg"), &locus)?;
+    // Histories: α, β, roll (Fig. 10A–C, 11B).
+    let hist = vec![
+        Panel::new("Angle of attack", "t [s]", "deg")
+            .with_series(Series::new("target", t.clone(), col(&|s| deg(s.target.0))).dashed())
+            .with_series(Series::new("response", t.clone(), col(&|s| deg(s.response.0)))),
+        Panel::new("Sideslip", "t [s]", "deg")
+            .with_series(Series::new("target", t.clone(), col(&|s| deg(s.target.1))).dashed())
+            .with_series(Series::new("response", t.clone(), col(&|s| deg(s.response.1)))),
+        Panel::new("Roll", "t [s]", "deg")
+            .with_series(Series::new("target", t.clone(), col(&|s| deg(s.target.2))).dashed())
+            .with_series(Series::new("response", t.clone(), col(&|s| deg(s.response.2)))),
+        Panel::new("Airspeed", "t [s]", "m/s").with_series(Series::new("airspeed", t.clone(), col(&|s| s.airspeed))),
+    ];
+    plot::write_panels(&dir.join("tracking.svg"), &format!("{name}: tracking"), &hist, 2)?;
+    // Controls (Fig. 12C).
+    let ctl = vec![
+        Panel::new("Surfaces", "t [s]", "deg")
+            .with_series(Series::new("elevator", t.clone(), col(&|s| deg(s.u.elevator))))
+            .with_series(Series::new("rudder", t.clone(), col(&|s| deg(s.u.rudder)))),
+        Panel::new("Thrust", "t [s]", "N").with_series(Series::new("thrust", t.clone(), col(&|s| s.u.thrust))),
+        Panel::new("Dihedral", "t [s]", "deg")
+            .with_series(Series::new("left", t.clone(), col(&|s| deg(s.u.left.angles[1]))))
+            .with_series(Series::new("right", t.clone(), col(&|s| deg(s.u.right.angles[1])))),
+        Panel::new("Incidence and sweep", "t [s]", "deg")
+            .with_series(Series::new("left incidence", t.clone(), col(&|s| deg(s.u.left.angles[2]))))
+            .with_series(Series::new("right incidence", t.clone(), col(&|s| deg(s.u.right.angles[2]))))
+            .with_series(Series::new("left sweep", t.clone(), col(&|s| deg(s.u.left.angles[0]))))
+            .with_series(Series::new("right sweep", t.clone(), col(&|s| deg(s.u.right.angles[0])))),
+    ];
+    plot::write_panels(&dir.join("controls.svg"), &format!("{name}: commands"), &ctl, 2)?;
+    // Tip angles of attack (Fig. 9B/10D/11C) and their κ spectra (9C/10E/11D).
+    let mut tips = Panel::new(format!("{name}: lifting-surface tip effective angle of attack"), "t [s]", "deg");
+    for (i, n) in r.surfaces.iter().enumerate() {
+        tips = tips.with_series(Series::new(n.clone(), t.clone(), col(&|s| deg(s.tips[i].0))));
+    }
+    plot::write_xy(&dir.join("tip_alpha.svg"), &tips)?;
+    let mut spec_panel = Panel::new(format!("{name}: reduced-frequency spectra (min/max-V bounds)"), "reduced frequency κ", "amplitude [deg]");
+    spec_panel.log_x = true;
+    spec_panel.log_y = true;
+    spec_panel.v_lines.push(RefLine::new(KAPPA_THRESHOLD, "κ = 0.01"));
+    for (i, s) in r.spectra.iter().enumerate() {
+        let amp: Vec<f64> = s.amplitude.iter().map(|a| a.to_degrees()).collect();
+        spec_panel = spec_panel
+            .with_series(Series::new(format!("{} (κ hi)", s.surface), s.kappa_hi.clone(), amp.clone()).with_color(i))
+            .with_series(Series::new(format!("{} (κ lo)", s.surface), s.kappa_lo.clone(), amp).with_color(i).dashed());
+        if let (Some(p), true) = (r.spec.path.period(), i == 0) {
+            let w = std::f64::consts::TAU / p;
+            let semis = s.kappa_hi.first().zip(s.omega.first()).map(|(k, o)| k / o).unwrap_or(0.0);
+            spec_panel.v_lines.push(RefLine::new(semis * w, "target 1/T"));
+        }
+    }
+    plot::write_xy(&dir.join("spectra.svg"), &spec_panel)?;
+    Ok(())
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// JUnit XML for CI (one test case per mission).
+pub fn junit_xml(results: &[(MissionResult, f64)]) -> String {
+    let failures = results.iter().filter(|(r, _)| !r.passed()).count();
+    let total: f64 = results.iter().map(|(_, w)| w).sum();
+    let mut s = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n<testsuite name=\"morphwing missions\" tests=\"{}\" failures=\"{failures}\" errors=\"0\" time=\"{total:.3}\">\n",
+        results.len()
+    );
+    for (r, w) in results {
+        let src = r.spec.source.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let _ = write!(s, "  <testcase classname=\"mission\" name=\"{}\" file=\"{}\" time=\"{w:.3}\">", xml_escape(&r.spec.name), xml_escape(&src));
+        if !r.passed() {
+            let _ = write!(s, "<failure message=\"{}\">{}</failure>", xml_escape(&r.reason()), xml_escape(&summary_line(r)));
+        } else {
+            let _ = write!(s, "<system-out>{}</system-out>", xml_escape(&summary_line(r)));
+        }
+        s.push_str("</testcase>\n");
+    }
+    s.push_str("</testsuite>\n</testsuites>\n");
+    s
+}

@@ -1,0 +1,362 @@
+//! The headless mission runner: trims at the path's start, flies the target
+//! path with the QNPAS guidance (precomputed or in the loop) through the
+//! actuator model and the full nonlinear model (Dormand–Prince), and judges
+//! the result against the spec's criteria.
+
+use serde::Serialize;
+
+use super::spec::{GuidanceMode, MissionSpec};
+use super::spectra::{analyse, SurfaceSpectrum};
+use crate::aircraft::{Aircraft, ControlRole};
+use crate::dynamics::{normalize_quat, FlightSnapshot, Inputs, Model, StateVec};
+use crate::guidance::{actuator::CHANNELS, ActuatorBank, Guidance, GuidanceSettings};
+use crate::integrate::{Dopri5, DopriSettings};
+use crate::sim::tip_flow;
+use crate::trim::{MorphConfig, NewtonSettings, TrimTarget};
+
+/// One sample of a mission (at every guidance tick).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissionSample {
+    /// Time, s.
+    pub t: f64,
+    /// Target (α, β, roll), rad.
+    pub target: (f64, f64, f64),
+    /// Response: aerodynamic α, β and 3-2-1 roll, rad.
+    pub response: (f64, f64, f64),
+    /// Airspeed, m/s.
+    pub airspeed: f64,
+    /// State.
+    pub x: StateVec,
+    /// Applied inputs.
+    pub u: Inputs,
+    /// Tip (α, V) per surface.
+    pub tips: Vec<(f64, f64)>,
+    /// Guidance clamped the target.
+    pub clamped: bool,
+    /// Limiting control, when clamped.
+    pub limiting: Option<&'static str>,
+}
+
+/// Tracking statistics of one axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct AxisStats {
+    /// RMS error, rad.
+    pub rms: f64,
+    /// Max |error|, rad.
+    pub max: f64,
+}
+
+/// Mission metrics.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Evaluation window, s.
+    pub window: [f64; 2],
+    /// α tracking.
+    pub alpha: AxisStats,
+    /// β tracking.
+    pub beta: AxisStats,
+    /// Roll tracking (error w.r.t. the roll target).
+    pub roll: AxisStats,
+    /// Max |roll| over the window, rad.
+    pub roll_abs_max: f64,
+    /// Max commanded thrust, N.
+    pub thrust_max_n: f64,
+    /// … in g.
+    pub thrust_max_g: f64,
+    /// Fraction of ticks clamped to the trim-space edge.
+    pub clamped_fraction: f64,
+    /// Guidance solve failures.
+    pub guidance_failures: u64,
+    /// All surfaces quasisteady by the spectra verdict.
+    pub quasisteady: bool,
+    /// Max power share above κ = 0.01 over the surfaces.
+    pub max_share_above: f64,
+    /// Max peak amplitude above κ = 0.01, rad.
+    pub max_peak_above: f64,
+}
+
+/// One judged criterion.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    /// Criterion name (as in the spec).
+    pub name: String,
+    /// Measured value.
+    pub value: f64,
+    /// Limit.
+    pub limit: f64,
+    /// Passed.
+    pub pass: bool,
+}
+
+/// The outcome of one mission.
+#[derive(Debug, Clone)]
+pub struct MissionResult {
+    /// The spec.
+    pub spec: MissionSpec,
+    /// Samples.
+    pub samples: Vec<MissionSample>,
+    /// Surface names (sample `tips` order).
+    pub surfaces: Vec<String>,
+    /// Metrics (None if the run failed before producing samples).
+    pub metrics: Option<Metrics>,
+    /// Spectra per surface.
+    pub spectra: Vec<SurfaceSpectrum>,
+    /// Judged criteria.
+    pub checks: Vec<Check>,
+    /// Error that stopped the run, if any.
+    pub error: Option<String>,
+    /// Vehicle mass × g, N.
+    pub weight_n: f64,
+}
+
+impl MissionResult {
+    /// Passed: no error and every check passed.
+    pub fn passed(&self) -> bool {
+        self.error.is_none() && self.checks.iter().all(|c| c.pass)
+    }
+
+    /// One-line reason for failure.
+    pub fn reason(&self) -> String {
+        if let Some(e) = &self.error {
+            return e.clone();
+        }
+        let failed: Vec<String> = self
+            .checks
+            .iter()
+            .filter(|c| !c.pass)
+            .map(|c| format!("{} = {:.4} > {:.4}", c.name, c.value, c.limit))
+            .collect();
+        if failed.is_empty() {
+            "all criteria met".into()
+        } else {
+            failed.join("; ")
+        }
+    }
+}
+
+fn limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+    let lim = |role| {
+        ac.stabilizers
+            .iter()
+            .filter_map(|s| s.control.as_ref())
+            .find(|c| c.role == role)
+            .map(|c| c.flap.limit_rad)
+            .unwrap_or(0.0)
+    };
+    let (el, ru) = (lim(ControlRole::Elevator), lim(ControlRole::Rudder));
+    let l = &ac.wing.limits;
+    let lo = [ac.thrust.limits[0], -el, -ru, l.sweep[0], l.dihedral[0], l.incidence[0], l.sweep[0], l.dihedral[0], l.incidence[0]];
+    let hi = [ac.thrust.limits[1], el, ru, l.sweep[1], l.dihedral[1], l.incidence[1], l.sweep[1], l.dihedral[1], l.incidence[1]];
+    (lo, hi)
+}
+
+/// Run one mission headless.
+pub fn run_mission(spec: &MissionSpec) -> MissionResult {
+    let fail = |e: String, weight_n: f64| MissionResult {
+        spec: spec.clone(),
+        samples: vec![],
+        surfaces: vec![],
+        metrics: None,
+        spectra: vec![],
+        checks: vec![],
+        error: Some(e),
+        weight_n,
+    };
+    let ac = match spec.aircraft_path() {
+        Some(p) => match Aircraft::from_file(&p) {
+            Ok(a) => a,
+            Err(e) => return fail(e.to_string(), 0.0),
+        },
+        None => Aircraft::default(),
+    };
+    let model = match Model::new(&ac) {
+        Ok(m) => m,
+        Err(e) => return fail(e.to_string(), 0.0),
+    };
+    let weight = model.mass() * ac.gravity;
+    let v = &spec.vehicle;
+    let settings = GuidanceSettings {
+        morph: MorphConfig { gamma: v.gamma, side: v.constraint, dof: v.morph },
+        newton: NewtonSettings::default(),
+        ..GuidanceSettings::default()
+    };
+    let target_at = |t: f64| {
+        let (a, b) = spec.path.at(t);
+        TrimTarget { speed: v.speed, alpha: a, beta: b, roll: v.roll }
+    };
+    let mut guidance = match Guidance::new(&model, settings, &target_at(0.0)) {
+        Ok(g) => g,
+        Err(e) => return fail(format!("initial trim: {e}"), weight),
+    };
+    let dt = 1.0 / spec.run.guidance_rate_hz;
+    let n = (spec.run.duration / dt).round() as usize;
+    let (lo, hi) = limits(&ac);
+    let start = *guidance.command();
+    let mut x = start.commanded.state();
+    let mut bank = ActuatorBank::new(spec.run.actuator, &start.controls.inputs(), 0.0, lo, hi);
+    // Commands: precomputed along the path (knows the next tick's target)
+    // or computed in the loop for the current target.
+    let lookahead = match spec.run.mode {
+        GuidanceMode::Precomputed => 1.0,
+        GuidanceMode::Guidance => 0.0,
+    };
+    let mut commands = Vec::with_capacity(n);
+    if spec.run.mode == GuidanceMode::Precomputed {
+        for k in 0..n {
+            match guidance.tick(&target_at((k as f64 + lookahead) * dt)) {
+                Ok(c) => commands.push(*c),
+                Err(e) => return fail(format!("guidance at t = {:.3} s: {e}", k as f64 * dt), weight),
+            }
+        }
+    }
+    let mut dp = Dopri5::new(DopriSettings { rtol: spec.run.rtol, atol: spec.run.atol, h_max: dt, ..DopriSettings::default() });
+    let surfaces = model.surface_names();
+    let mut samples = Vec::with_capacity(n + 1);
+    let record = |t: f64, x: &StateVec, u: &Inputs, clamped: bool, limiting: Option<&'static str>| {
+        let s = FlightSnapshot::of(x);
+        let (a, b) = spec.path.at(t);
+        MissionSample {
+            t,
+            target: (a, b, v.roll),
+            response: (s.alpha, s.beta, s.euler.0),
+            airspeed: s.airspeed,
+            x: *x,
+            u: *u,
+            tips: tip_flow(&model, x, u),
+            clamped,
+            limiting,
+        }
+    };
+    samples.push(record(0.0, &x, &bank.inputs_at(0.0), false, None));
+    let mut t = 0.0;
+    let mut error = None;
+    let mut failures = 0;
+    for k in 0..n {
+        let tk = k as f64 * dt;
+        let cmd = match spec.run.mode {
+            GuidanceMode::Precomputed => commands[k],
+            GuidanceMode::Guidance => match guidance.tick(&target_at(tk)) {
+                Ok(c) => *c,
+                Err(e) => {
+                    error = Some(format!("guidance at t = {tk:.3} s: {e}"));
+                    break;
+                }
+            },
+        };
+        failures = cmd.failures;
+        bank.command(&cmd.controls.inputs(), tk, dt);
+        dp.invalidate_derivative();
+        let t1 = (k + 1) as f64 * dt;
+        let mut f = |t: f64, x: &StateVec| model.rhs(x, &bank.inputs_at(t));
+        if let Err(e) = dp.advance(&mut f, &mut t, &mut x, t1, &mut normalize_quat) {
+            error = Some(format!("simulation diverged: {e}"));
+            break;
+        }
+        samples.push(record(t1, &x, &bank.inputs_at(t1), cmd.clamped, cmd.limiting_control));
+    }
+    let mut res = MissionResult {
+        spec: spec.clone(),
+        samples,
+        surfaces,
+        metrics: None,
+        spectra: vec![],
+        checks: vec![],
+        error,
+        weight_n: weight,
+    };
+    evaluate(&mut res, &model, dt, failures);
+    res
+}
+
+fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
+    let spec = &res.spec;
+    let [w0, w1] = spec.window();
+    let win: Vec<&MissionSample> = res.samples.iter().filter(|s| s.t >= w0 - 1e-9 && s.t <= w1 + 1e-9).collect();
+    if win.len() < 2 {
+        return;
+    }
+    let stats = |f: &dyn Fn(&MissionSample) -> f64| {
+        let e: Vec<f64> = win.iter().map(|s| f(s)).collect();
+        AxisStats {
+            rms: (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt(),
+            max: e.iter().fold(0.0, |m, x| m.max(x.abs())),
+        }
+    };
+    let alpha = stats(&|s| s.response.0 - s.target.0);
+    let beta = stats(&|s| s.response.1 - s.target.1);
+    let roll = stats(&|s| s.response.2 - s.target.2);
+    let roll_abs_max = win.iter().fold(0.0f64, |m, s| m.max(s.response.2.abs()));
+    let thrust_max_n = res.samples.iter().fold(0.0f64, |m, s| m.max(s.u.thrust));
+    let clamped_fraction = res.samples.iter().filter(|s| s.clamped).count() as f64 / res.samples.len() as f64;
+    let semis = model.surface_semichords();
+    res.spectra = res
+        .surfaces
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let a: Vec<f64> = win.iter().map(|s| s.tips[i].0).collect();
+            let v: Vec<f64> = win.iter().map(|s| s.tips[i].1).collect();
+            analyse(name, &a, &v, dt, semis[i], spec.path.period())
+        })
+        .collect();
+    let quasisteady = res.spectra.iter().all(|s| s.quasisteady());
+    let m = Metrics {
+        window: [w0, w1],
+        alpha,
+        beta,
+        roll,
+        roll_abs_max,
+        thrust_max_n,
+        thrust_max_g: thrust_max_n / res.weight_n,
+        clamped_fraction,
+        guidance_failures: failures,
+        quasisteady,
+        max_share_above: res.spectra.iter().fold(0.0, |m, s| m.max(s.share_above)),
+        max_peak_above: res.spectra.iter().fold(0.0, |m, s| m.max(s.peak_above)),
+    };
+    let c = &spec.criteria;
+    let mut checks = Vec::new();
+    let mut check = |name: &str, value: f64, limit: Option<f64>| {
+        if let Some(limit) = limit {
+            checks.push(Check { name: name.into(), value, limit, pass: value <= limit });
+        }
+    };
+    check("alpha_rms_max", m.alpha.rms, c.alpha_rms_max);
+    check("alpha_err_max", m.alpha.max, c.alpha_err_max);
+    check("beta_rms_max", m.beta.rms, c.beta_rms_max);
+    check("beta_err_max", m.beta.max, c.beta_err_max);
+    check("roll_rms_max", m.roll.rms, c.roll_rms_max);
+    check("roll_max", m.roll_abs_max, c.roll_max);
+    check("thrust_max_g", m.thrust_max_g, c.thrust_max_g);
+    check("clamped_fraction_max", m.clamped_fraction, c.clamped_fraction_max);
+    if let Some(q) = c.quasisteady {
+        // value 1 = quasisteady, limit: 1 when required (pass if equal)
+        let val = if m.quasisteady { 0.0 } else { 1.0 };
+        let lim = if q { 0.0 } else { 1.0 };
+        checks.push(Check { name: "quasisteady".into(), value: val, limit: lim, pass: val <= lim });
+    }
+    res.checks = checks;
+    res.metrics = Some(m);
+}
+
+/// Run many missions on up to `threads` threads, reporting progress.
+pub fn run_many(specs: &[MissionSpec], threads: usize, progress: &(dyn Fn(&MissionResult) + Sync)) -> Vec<MissionResult> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let out = std::sync::Mutex::new(Vec::with_capacity(specs.len()));
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1).min(specs.len().max(1)) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(spec) = specs.get(i) else { break };
+                let r = run_mission(spec);
+                progress(&r);
+                if let Ok(mut o) = out.lock() {
+                    o.push((i, r));
+                }
+            });
+        }
+    });
+    let mut v = out.into_inner().unwrap_or_default();
+    v.sort_by_key(|(i, _)| *i);
+    v.into_iter().map(|(_, r)| r).collect()
+}

@@ -1,0 +1,334 @@
+//! Mission spec files (TOML): vehicle setup, initial trim, target path,
+//! duration, guidance mode and actuator model, pass criteria.
+//!
+//! Unknown fields are errors; every error names the file, the field and the
+//! problem. See `mission_specs/README.md` for the format with examples.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::guidance::{ActuatorModel, TargetPath};
+use crate::trim::{ConstraintSide, MorphDof};
+
+/// An error in a spec file.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    /// Unreadable file.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// TOML syntax or schema error (the message names the field and line).
+    #[error("{path}: {message}")]
+    Parse {
+        /// File.
+        path: String,
+        /// What is wrong, with the field.
+        message: String,
+    },
+    /// A value out of range.
+    #[error("{path}: field `{field}`: {problem}")]
+    Invalid {
+        /// File.
+        path: String,
+        /// Dotted field name.
+        field: String,
+        /// The problem.
+        problem: String,
+    },
+}
+
+/// The vehicle and its morph configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// Aircraft TOML file, relative to the spec file (default: built-in UAV).
+    #[serde(default)]
+    pub aircraft: Option<PathBuf>,
+    /// Airspeed U_tg, m/s.
+    pub speed: f64,
+    /// Dihedral constraint Γ, rad.
+    #[serde(default)]
+    pub gamma: f64,
+    /// Constrained side.
+    #[serde(default)]
+    pub constraint: ConstraintSide,
+    /// Single-wing morph DOF.
+    #[serde(default)]
+    pub morph: MorphDof,
+    /// Roll target, rad.
+    #[serde(default)]
+    pub roll: f64,
+}
+
+/// How commands are produced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GuidanceMode {
+    /// The paper's §6.1: the trim control path along the target path,
+    /// computed before the flight (it knows the path one tick ahead).
+    Precomputed,
+    /// The onboard guidance in the loop: one trim solve per tick for the
+    /// current target (one tick of lag).
+    #[default]
+    Guidance,
+}
+
+fn default_rate() -> f64 {
+    50.0
+}
+fn default_rtol() -> f64 {
+    1e-6
+}
+fn default_atol() -> f64 {
+    1e-8
+}
+
+/// Run settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Duration, s.
+    pub duration: f64,
+    /// Guidance mode.
+    #[serde(default)]
+    pub mode: GuidanceMode,
+    /// Guidance (and sample) rate, Hz.
+    #[serde(default = "default_rate")]
+    pub guidance_rate_hz: f64,
+    /// Actuator model.
+    #[serde(default)]
+    pub actuator: ActuatorModel,
+    /// Dormand–Prince relative tolerance.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Dormand–Prince absolute tolerance.
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+}
+
+/// Pass criteria (all optional; angles in rad). Tracking errors are
+/// response − target over `window`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Criteria {
+    /// Evaluation window [t0, t1], s (default: after the path's ramp or
+    /// initialization leg to the end).
+    pub window: Option<[f64; 2]>,
+    /// Max RMS of the α error.
+    pub alpha_rms_max: Option<f64>,
+    /// Max |α error|.
+    pub alpha_err_max: Option<f64>,
+    /// Max RMS of the β error.
+    pub beta_rms_max: Option<f64>,
+    /// Max |β error|.
+    pub beta_err_max: Option<f64>,
+    /// Max RMS of the roll error.
+    pub roll_rms_max: Option<f64>,
+    /// Max |roll|.
+    pub roll_max: Option<f64>,
+    /// Max commanded thrust, in g (thrust / weight).
+    pub thrust_max_g: Option<f64>,
+    /// Require the unsteadiness analysis to find the maneuver quasisteady.
+    pub quasisteady: Option<bool>,
+    /// Max fraction of ticks with the target clamped to the trim-space edge.
+    pub clamped_fraction_max: Option<f64>,
+}
+
+/// A whole mission spec.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionSpec {
+    /// Name (used for output folders and JUnit).
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// Free tags (e.g. `quick` for the CI subset, `paper`).
+    #[serde(default)]
+    pub tags: Vec<String>,
+    /// Vehicle setup.
+    pub vehicle: VehicleSpec,
+    /// Target path.
+    pub path: TargetPath,
+    /// Run settings.
+    pub run: RunSpec,
+    /// Pass criteria.
+    #[serde(default)]
+    pub criteria: Criteria,
+    /// The file it came from (set by the loader).
+    #[serde(skip)]
+    pub source: Option<PathBuf>,
+}
+
+impl MissionSpec {
+    /// Parse and validate; `path` names the file in errors.
+    pub fn from_toml_str(text: &str, path: &str) -> Result<Self, SpecError> {
+        let spec: MissionSpec = toml::from_str(text).map_err(|e| SpecError::Parse {
+            path: path.into(),
+            message: e.to_string().trim_end().replace('\n', "\n    "),
+        })?;
+        spec.validate(path)?;
+        Ok(spec)
+    }
+
+    /// Read a spec file.
+    pub fn from_file(path: &Path) -> Result<Self, SpecError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io { path: p.clone(), source })?;
+        let mut s = Self::from_toml_str(&text, &p)?;
+        s.source = Some(path.to_path_buf());
+        Ok(s)
+    }
+
+    /// The aircraft file, resolved against the spec's folder.
+    pub fn aircraft_path(&self) -> Option<PathBuf> {
+        self.vehicle.aircraft.as_ref().map(|a| match &self.source {
+            Some(src) if a.is_relative() => src.parent().unwrap_or(Path::new(".")).join(a),
+            _ => a.clone(),
+        })
+    }
+
+    fn validate(&self, path: &str) -> Result<(), SpecError> {
+        let bad = |field: &str, problem: String| SpecError::Invalid { path: path.into(), field: field.into(), problem };
+        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
+            return Err(bad("name", "must be a non-empty name without slashes".into()));
+        }
+        let v = &self.vehicle;
+        if !(v.speed.is_finite() && v.speed > 0.0) {
+            return Err(bad("vehicle.speed", format!("{} must be > 0 m/s", v.speed)));
+        }
+        for (f, x) in [("vehicle.gamma", v.gamma), ("vehicle.roll", v.roll)] {
+            if !(x.is_finite() && x.abs() < std::f64::consts::FRAC_PI_2) {
+                return Err(bad(f, format!("{x} must be a finite angle below π/2 rad")));
+            }
+        }
+        self.path.validate().map_err(|p| {
+            let field = p.split([' ', '=']).next().unwrap_or("").to_string();
+            bad(&format!("path.{field}"), p)
+        })?;
+        let r = &self.run;
+        if !(r.duration.is_finite() && r.duration > 0.0) {
+            return Err(bad("run.duration", format!("{} must be > 0 s", r.duration)));
+        }
+        if !(r.guidance_rate_hz.is_finite() && r.guidance_rate_hz >= 1.0 && r.guidance_rate_hz <= 1000.0) {
+            return Err(bad("run.guidance_rate_hz", format!("{} must be in [1, 1000] Hz", r.guidance_rate_hz)));
+        }
+        if !(r.rtol > 0.0 && r.rtol < 1e-2 && r.atol > 0.0 && r.atol.is_finite()) {
+            return Err(bad("run.rtol", "rtol must be in (0, 1e-2) and atol > 0".into()));
+        }
+        r.actuator.validate().map_err(|p| bad("run.actuator", p))?;
+        let c = &self.criteria;
+        if let Some([a, b]) = c.window {
+            if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b && b <= r.duration) {
+                return Err(bad("criteria.window", format!("[{a}, {b}] must satisfy 0 ≤ t0 < t1 ≤ run.duration")));
+            }
+        }
+        for (f, x) in [
+            ("criteria.alpha_rms_max", c.alpha_rms_max),
+            ("criteria.alpha_err_max", c.alpha_err_max),
+            ("criteria.beta_rms_max", c.beta_rms_max),
+            ("criteria.beta_err_max", c.beta_err_max),
+            ("criteria.roll_rms_max", c.roll_rms_max),
+            ("criteria.roll_max", c.roll_max),
+            ("criteria.thrust_max_g", c.thrust_max_g),
+            ("criteria.clamped_fraction_max", c.clamped_fraction_max),
+        ] {
+            if let Some(x) = x {
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(bad(f, format!("{x} must be a number ≥ 0")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The evaluation window.
+    pub fn window(&self) -> [f64; 2] {
+        if let Some(w) = self.criteria.window {
+            return w;
+        }
+        let start = match &self.path {
+            TargetPath::Scroll { period, .. } => 0.5 * period,
+            TargetPath::Rectangle { init_time, .. } => *init_time,
+            TargetPath::Step { at, ramp, .. } => at + ramp,
+            _ => 0.0,
+        };
+        [start.min(0.5 * self.run.duration), self.run.duration]
+    }
+}
+
+/// Collect `*.toml` spec files from paths (files, or folders searched
+/// recursively), sorted.
+pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> {
+    let mut out = Vec::new();
+    fn walk(p: &Path, out: &mut Vec<PathBuf>) -> Result<(), SpecError> {
+        let io = |source| SpecError::Io { path: p.display().to_string(), source };
+        if p.is_dir() {
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(p).map_err(io)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+            entries.sort();
+            for e in entries {
+                if e.is_dir() || e.extension().is_some_and(|x| x == "toml") {
+                    walk(&e, out)?;
+                }
+            }
+        } else if p.exists() {
+            out.push(p.to_path_buf());
+        } else {
+            return Err(SpecError::Io { path: p.display().to_string(), source: std::io::Error::from(std::io::ErrorKind::NotFound) });
+        }
+        Ok(())
+    }
+    for p in paths {
+        walk(p, &mut out)?;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+[vehicle]
+speed = 25.0
+gamma = 0.3
+constraint = "inboard"
+[path]
+kind = "scroll"
+period = 10.0
+beta_amp = 0.4
+[run]
+duration = 20.0
+[criteria]
+beta_rms_max = 0.05
+"#;
+
+    #[test]
+    fn parses_a_good_spec() {
+        let s = MissionSpec::from_toml_str(GOOD, "good.toml").unwrap();
+        assert_eq!(s.window(), [5.0, 20.0]);
+        assert_eq!(s.run.guidance_rate_hz, 50.0);
+    }
+
+    #[test]
+    fn unknown_fields_and_bad_values_name_file_and_field() {
+        let e = MissionSpec::from_toml_str(&GOOD.replace("gamma", "gama"), "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("gama"), "{e}");
+        let e = MissionSpec::from_toml_str(&GOOD.replace("period = 10.0", "period = -1.0"), "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("path.period"), "{e}");
+        let e = MissionSpec::from_toml_str(&GOOD.replace("kind = \"scroll\"", "kind = \"spiral\""), "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("spiral"), "{e}");
+        let e = MissionSpec::from_toml_str(&GOOD.replace("duration = 20.0", "duration = nan"), "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("run.duration"), "{e}");
+        let e = MissionSpec::from_toml_str(&GOOD.replace("beta_rms_max = 0.05", "beta_rms_max = 0.05\nwindow = [3.0, 99.0]"), "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("criteria.window"), "{e}");
+        let e = MissionSpec::from_toml_str("name = \"x\"\n[vehicle\n", "broken.toml").unwrap_err().to_string();
+        assert!(e.contains("broken.toml"), "{e}");
+    }
+}

@@ -1,0 +1,1 @@
+//! Linearization and modes (in progress).

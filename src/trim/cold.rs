@@ -1,0 +1,425 @@
+//! Cold trim solves that do not depend on a lucky initial guess.
+//!
+//! A bounded Newton iteration started from neutral controls finds *a* root of
+//! the trim residual, but with full-range section tables that root is not
+//! unique: the NACA 0012 data stall abruptly near 12°, so at high angle of
+//! attack there are several trim branches (e.g. one with the horizontal tail
+//! stalled and a large thrust). The branch the paper means (§4: the tail lift
+//! held by the elevator, the wing angle of attack held by the incidence) is
+//! the one connected to level flight at α = 0.
+//!
+//! [`solve_cold`] therefore
+//! 1. trims level flight at (U, α = 0) in the pitch plane from neutral
+//!    controls (with a few fall-back guesses), lifts it to the two-angle
+//!    control set at (U, 0, 0, 0) — at β = 0 and zero roll the symmetric
+//!    pitch-plane solution is exactly a two-angle trim — and
+//! 2. follows the straight segment in (α, β, roll) to the target by natural
+//!    continuation ([`continue_two_angle`]): steps of at most
+//!    [`ColdSettings::max_step`] rad, a secant predictor, and the step halved
+//!    (up to [`ColdSettings::max_halvings`] times in a row) when Newton fails.
+//!
+//! If the segment leaves the trim space, the error of the first point past
+//! the edge is returned ([`TrimError::OutsideTrimSpace`] names the limiting
+//! control); the last trim point reached is available from
+//! [`continue_two_angle`]. [`solve_cold_pitch_plane`] is the same for the
+//! pitch-plane control set.
+
+use super::{
+    trim_pitch_plane, trim_two_angle, Controls, MorphConfig, NewtonSettings, TrimError, TrimPoint,
+    TrimTarget,
+};
+use crate::dynamics::Model;
+
+/// Settings of the cold solve and of path continuation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColdSettings {
+    /// Newton settings of every solve along the path.
+    pub newton: NewtonSettings,
+    /// Largest change of α, β or roll per continuation step, rad. Default 0.05.
+    pub max_step: f64,
+    /// Largest airspeed change per step, m/s (paths that change speed).
+    /// Default 2.5.
+    pub max_speed_step: f64,
+    /// How many times in a row a failed step is halved before the path is
+    /// declared to leave the trim space. Default 5 (smallest step
+    /// `max_step / 32`).
+    pub max_halvings: u32,
+}
+
+impl Default for ColdSettings {
+    fn default() -> Self {
+        Self {
+            newton: NewtonSettings::default(),
+            max_step: 0.05,
+            max_speed_step: 2.5,
+            max_halvings: 5,
+        }
+    }
+}
+
+/// The end of a continuation path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathOutcome {
+    /// The last trim point reached along the path (the target's own trim if
+    /// `stop` is `None`).
+    pub last: TrimPoint,
+    /// Fraction of the path covered, 0…1 (1 when the target was reached).
+    pub fraction: f64,
+    /// Why the path stopped early (`None`: the target was reached). For an
+    /// `OutsideTrimSpace` error this is the first point past the edge.
+    pub stop: Option<TrimError>,
+    /// Accepted continuation steps.
+    pub steps: usize,
+    /// Newton iterations over the whole path.
+    pub iterations: usize,
+    /// Residual evaluations over the whole path.
+    pub evaluations: usize,
+}
+
+impl PathOutcome {
+    /// The target's trim point, or the error where the path left the trim
+    /// space. Iterations and evaluations are summed over the path.
+    pub fn into_result(self) -> Result<TrimPoint, TrimError> {
+        match self.stop {
+            None => Ok(TrimPoint {
+                iterations: self.iterations,
+                evaluations: self.evaluations,
+                ..self.last
+            }),
+            Some(e) => Err(e),
+        }
+    }
+}
+
+fn check_settings(s: &ColdSettings) -> Result<(), TrimError> {
+    let bad = |field, value| {
+        Err(TrimError::InvalidTarget {
+            field,
+            value,
+            problem: "continuation step must be finite and > 0",
+        })
+    };
+    if !(s.max_step.is_finite() && s.max_step > 0.0) {
+        return bad("max_step", s.max_step);
+    }
+    if !(s.max_speed_step.is_finite() && s.max_speed_step > 0.0) {
+        return bad("max_speed_step", s.max_speed_step);
+    }
+    Ok(())
+}
+
+fn lerp(a: &TrimTarget, b: &TrimTarget, s: f64) -> TrimTarget {
+    let l = |x: f64, y: f64| x + s * (y - x);
+    TrimTarget {
+        speed: l(a.speed, b.speed),
+        alpha: l(a.alpha, b.alpha),
+        beta: l(a.beta, b.beta),
+        roll: l(a.roll, b.roll),
+    }
+}
+
+/// Linear extrapolation `a + t (a − b)` of the continuous controls (same
+/// active wing and configuration as `a`).
+pub(crate) fn extrapolate(a: &Controls, b: &Controls, t: f64) -> Controls {
+    let e = |x: f64, y: f64| x + t * (x - y);
+    Controls {
+        thrust: e(a.thrust, b.thrust),
+        elevator: e(a.elevator, b.elevator),
+        rudder: e(a.rudder, b.rudder),
+        incidence_sym: e(a.incidence_sym, b.incidence_sym),
+        incidence_asym: e(a.incidence_asym, b.incidence_asym),
+        morph: e(a.morph, b.morph),
+        ..*a
+    }
+}
+
+/// A generic one-parameter continuation: `solve(s, guess)` trims the point
+/// at path parameter `s` from a guess; `predict(cur, prev, ratio)` builds a
+/// secant guess. Returns (last accepted point, fraction, stop error, steps,
+/// iterations, evaluations).
+fn follow(
+    start: TrimPoint,
+    n_min_steps: f64,
+    settings: &ColdSettings,
+    solve: impl Fn(f64, &Controls) -> Result<TrimPoint, TrimError>,
+    secant_ok: impl Fn(&Controls, &Controls, f64) -> bool,
+) -> PathOutcome {
+    let ds_max = 1.0 / n_min_steps.max(1.0);
+    let mut s = 0.0;
+    let mut ds = ds_max;
+    let mut cur = start;
+    let mut prev: Option<(f64, Controls)> = None;
+    let (mut steps, mut iterations, mut evaluations) = (0, start.iterations, start.evaluations);
+    let mut halvings = 0;
+    while s < 1.0 {
+        let s_try = if s + ds >= 1.0 - 1e-12 { 1.0 } else { s + ds };
+        let h = s_try - s;
+        let mut result = None;
+        // Secant predictor first (when the previous step is on the same
+        // wing), then the plain previous solution.
+        if let Some((s_prev, c_prev)) = &prev {
+            if secant_ok(&cur.controls, c_prev, s_try) {
+                let g = extrapolate(&cur.controls, c_prev, h / (s - s_prev));
+                result = Some(solve(s_try, &g));
+            }
+        }
+        let ok = matches!(result, Some(Ok(_)));
+        if !ok {
+            let r = solve(s_try, &cur.controls);
+            // Keep the plain attempt's outcome (its error is the one that
+            // names the limiting control from the nearest trim point).
+            result = Some(r);
+        }
+        match result.expect("an attempt was made") {
+            Ok(p) => {
+                iterations += p.iterations;
+                evaluations += p.evaluations;
+                prev = Some((s, cur.controls));
+                cur = p;
+                s = s_try;
+                steps += 1;
+                halvings = 0;
+                ds = (ds * 2.0).min(ds_max);
+            }
+            Err(e) => {
+                if halvings >= settings.max_halvings {
+                    return PathOutcome {
+                        last: cur,
+                        fraction: s,
+                        stop: Some(e),
+                        steps,
+                        iterations,
+                        evaluations,
+                    };
+                }
+                halvings += 1;
+                ds *= 0.5;
+            }
+        }
+    }
+    PathOutcome {
+        last: cur,
+        fraction: 1.0,
+        stop: None,
+        steps,
+        iterations,
+        evaluations,
+    }
+}
+
+/// Level pitch-plane trim at (U, α = 0) with both wings at dihedral `gamma`,
+/// from neutral controls and, failing that, a few physically motivated
+/// guesses (some thrust, some incidence). The evaluation count is that of
+/// the successful attempt.
+pub fn level_trim(
+    model: &Model,
+    speed: f64,
+    gamma: f64,
+    newton: &NewtonSettings,
+) -> Result<TrimPoint, TrimError> {
+    let config = MorphConfig {
+        gamma,
+        ..MorphConfig::default()
+    };
+    let weight = model.mass() * model.aircraft().gravity;
+    let mut first_err = None;
+    let guesses = [
+        None,
+        Some((0.1, 0.0, 0.05)),
+        Some((0.2, 0.1, 0.1)),
+        Some((0.3, -0.1, 0.2)),
+        Some((0.05, 0.2, 0.0)),
+    ];
+    for g in guesses {
+        let guess = g.map(|(t, e, i)| Controls {
+            thrust: t * weight,
+            elevator: e,
+            incidence_sym: i,
+            ..Controls::neutral(config, 0.0)
+        });
+        match trim_pitch_plane(model, speed, 0.0, gamma, guess.as_ref(), newton) {
+            Ok(p) => return Ok(p),
+            Err(e) => {
+                if let TrimError::InvalidTarget { .. } = e {
+                    return Err(e);
+                }
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    Err(first_err.expect("at least one attempt"))
+}
+
+/// The two-angle trim at (U, 0, 0, 0) for `config`, lifted from the level
+/// pitch-plane trim (exact at β = 0, zero roll by symmetry).
+pub fn origin_trim(
+    model: &Model,
+    speed: f64,
+    config: &MorphConfig,
+    newton: &NewtonSettings,
+) -> Result<TrimPoint, TrimError> {
+    let level = level_trim(model, speed, config.gamma, newton)?;
+    let guess = Controls {
+        thrust: level.controls.thrust,
+        elevator: level.controls.elevator,
+        incidence_sym: level.controls.incidence_sym,
+        ..Controls::neutral(*config, 0.0)
+    };
+    let target = TrimTarget::level(speed, 0.0);
+    let mut p = trim_two_angle(model, &target, config, Some(&guess), newton)?;
+    p.iterations += level.iterations;
+    p.evaluations += level.evaluations;
+    Ok(p)
+}
+
+/// Follow the straight segment from the trim point `from` to `to` (in
+/// airspeed, α, β and roll) by natural continuation in the two-angle control
+/// set. The active wing follows the sign of the target β along the way (the
+/// inboard/outboard switch where β crosses zero).
+pub fn continue_two_angle(
+    model: &Model,
+    from: &TrimPoint,
+    to: &TrimTarget,
+    config: &MorphConfig,
+    settings: &ColdSettings,
+) -> Result<PathOutcome, TrimError> {
+    to.validate()?;
+    check_settings(settings)?;
+    let a = from.target;
+    let ang = (to.alpha - a.alpha)
+        .abs()
+        .max((to.beta - a.beta).abs())
+        .max((to.roll - a.roll).abs());
+    let n = (ang / settings.max_step).max((to.speed - a.speed).abs() / settings.max_speed_step);
+    let start = TrimPoint {
+        iterations: 0,
+        evaluations: 0,
+        ..*from
+    };
+    Ok(follow(
+        start,
+        n.ceil(),
+        settings,
+        |s, g| trim_two_angle(model, &lerp(&a, to, s), config, Some(g), &settings.newton),
+        |cur, prev, s| {
+            let active = config.active_wing(lerp(&a, to, s).beta);
+            cur.active == active && prev.active == active
+        },
+    ))
+}
+
+/// Robust cold two-angle trim at `target`: level trim at (U, 0, 0, 0), then
+/// continuation along the straight segment to (α, β, roll). Iterations and
+/// evaluations of the result are summed over the whole path.
+pub fn solve_cold(
+    model: &Model,
+    target: &TrimTarget,
+    config: &MorphConfig,
+    settings: &ColdSettings,
+) -> Result<TrimPoint, TrimError> {
+    target.validate()?;
+    check_settings(settings)?;
+    let origin = origin_trim(model, target.speed, config, &settings.newton)?;
+    let mut out = continue_two_angle(model, &origin, target, config, settings)?;
+    out.iterations += origin.iterations;
+    out.evaluations += origin.evaluations;
+    out.into_result()
+}
+
+/// Follow the pitch plane from the trim point `from` to angle of attack
+/// `alpha` (same airspeed and dihedral) by natural continuation.
+pub fn continue_pitch_plane(
+    model: &Model,
+    from: &TrimPoint,
+    alpha: f64,
+    settings: &ColdSettings,
+) -> Result<PathOutcome, TrimError> {
+    let a = from.target;
+    TrimTarget::level(a.speed, alpha).validate()?;
+    check_settings(settings)?;
+    let gamma = from.controls.config.gamma;
+    let n = ((alpha - a.alpha).abs() / settings.max_step).ceil();
+    let start = TrimPoint {
+        iterations: 0,
+        evaluations: 0,
+        ..*from
+    };
+    Ok(follow(
+        start,
+        n,
+        settings,
+        |s, g| {
+            let al = a.alpha + s * (alpha - a.alpha);
+            trim_pitch_plane(model, a.speed, al, gamma, Some(g), &settings.newton)
+        },
+        |_, _, _| true,
+    ))
+}
+
+/// Robust cold pitch-plane trim at (U, α) with both wings at dihedral
+/// `gamma`: level trim at α = 0, then continuation in α.
+pub fn solve_cold_pitch_plane(
+    model: &Model,
+    speed: f64,
+    alpha: f64,
+    gamma: f64,
+    settings: &ColdSettings,
+) -> Result<TrimPoint, TrimError> {
+    TrimTarget::level(speed, alpha).validate()?;
+    check_settings(settings)?;
+    let level = level_trim(model, speed, gamma, &settings.newton)?;
+    let mut out = continue_pitch_plane(model, &level, alpha, settings)?;
+    out.iterations += level.iterations;
+    out.evaluations += level.evaluations;
+    out.into_result()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aircraft::Aircraft;
+    use crate::trim::{ConstraintSide, MorphDof};
+
+    fn model() -> Model {
+        Model::new(&Aircraft::default()).unwrap()
+    }
+
+    #[test]
+    #[ignore]
+    fn explore() {
+        let m = model();
+        let t0 = std::time::Instant::now();
+        let x = TrimTarget::level(25.0, 0.1).state();
+        let u = Controls::neutral(MorphConfig::default(), 0.0).inputs();
+        let n = 200_000;
+        let mut acc = 0.0;
+        for k in 0..n {
+            let mut xx = x;
+            xx[7] += k as f64 * 1e-9;
+            acc += m.rhs(&xx, &u)[8];
+        }
+        println!("rhs: {:.3} us ({acc})", t0.elapsed().as_secs_f64() / n as f64 * 1e6);
+        let s = ColdSettings::default();
+        for a in [0.0, 0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, -0.1, -0.2, -0.3] {
+            match solve_cold_pitch_plane(&m, 25.0, a, 0.0, &s) {
+                Ok(p) => println!("pp a={a}: {:?} evals {}", (p.controls.thrust, p.controls.elevator, p.controls.incidence_sym), p.evaluations),
+                Err(e) => println!("pp a={a}: {e}"),
+            }
+        }
+        for dof in [MorphDof::Dihedral, MorphDof::Sweep] {
+            for side in [ConstraintSide::Inboard, ConstraintSide::Outboard] {
+                let c = MorphConfig { gamma: 0.0, side, dof };
+                for (a, b) in [(0.1, 0.2), (0.0, 0.3), (0.3, 0.3), (0.4, 0.2), (0.2, -0.3), (-0.2, 0.2)] {
+                    let t = TrimTarget { speed: 25.0, alpha: a, beta: b, roll: 0.0 };
+                    let t0 = std::time::Instant::now();
+                    let r = solve_cold(&m, &t, &c, &s);
+                    let dt = t0.elapsed().as_secs_f64() * 1e3;
+                    match r {
+                        Ok(p) => println!("{dof:?} {side:?} ({a},{b}): {dt:.2} ms evals {} thr {:.2} el {:.3} ru {:.3} is {:.3} ia {:.3} m {:.3} {:?}", p.evaluations, p.controls.thrust, p.controls.elevator, p.controls.rudder, p.controls.incidence_sym, p.controls.incidence_asym, p.controls.morph, p.controls.active),
+                        Err(e) => println!("{dof:?} {side:?} ({a},{b}): {dt:.2} ms {e}"),
+                    }
+                }
+            }
+        }
+    }
+}
