@@ -270,7 +270,13 @@ fn run(cli: Cli) -> Result<i32> {
         }) => aircraft_show(&aircraft.load()?, write.as_deref(), speed),
         Cmd::Sim(a) => run_sim(*a),
         Cmd::Trim(a) => run_trim(a),
-        Cmd::Mission(MissionCmd::Run { specs, out, junit, tag, jobs }) => mission_run(&specs, &out, junit.as_deref(), tag.as_deref(), jobs),
+        Cmd::Mission(MissionCmd::Run {
+            specs,
+            out,
+            junit,
+            tag,
+            jobs,
+        }) => mission_run(&specs, &out, junit.as_deref(), tag.as_deref(), jobs),
         Cmd::Mission(MissionCmd::List { specs }) => mission_list(&specs),
     }
 }
@@ -681,12 +687,19 @@ fn load_specs(paths: &[PathBuf], tag: Option<&str>) -> Result<Vec<MissionSpec>> 
         }
     }
     if !errors.is_empty() {
-        bail!("{} spec file(s) have errors:\n  {}", errors.len(), errors.join("\n  "));
+        bail!(
+            "{} spec file(s) have errors:\n  {}",
+            errors.len(),
+            errors.join("\n  ")
+        );
     }
     let mut names = std::collections::HashSet::new();
     for s in &specs {
         if !names.insert(s.name.clone()) {
-            bail!("two specs are named `{}` (names must be unique: they name the output folders)", s.name);
+            bail!(
+                "two specs are named `{}` (names must be unique: they name the output folders)",
+                s.name
+            );
         }
     }
     Ok(specs)
@@ -694,14 +707,23 @@ fn load_specs(paths: &[PathBuf], tag: Option<&str>) -> Result<Vec<MissionSpec>> 
 
 fn mission_list(paths: &[PathBuf]) -> Result<i32> {
     let specs = load_specs(paths, None)?;
-    println!("{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} tags", "name", "path", "T [s]", "dur", "Γ [rad]", "side");
+    println!(
+        "{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} tags",
+        "name", "path", "T [s]", "dur", "Γ [rad]", "side"
+    );
     for s in &specs {
-        let kind = serde_json::to_value(&s.path).ok().and_then(|v| v.get("kind").and_then(|k| k.as_str().map(String::from))).unwrap_or_default();
+        let kind = serde_json::to_value(&s.path)
+            .ok()
+            .and_then(|v| v.get("kind").and_then(|k| k.as_str().map(String::from)))
+            .unwrap_or_default();
         println!(
             "{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} {}",
             s.name,
             kind,
-            s.path.period().map(|p| format!("{p}")).unwrap_or_else(|| "-".into()),
+            s.path
+                .period()
+                .map(|p| format!("{p}"))
+                .unwrap_or_else(|| "-".into()),
             s.run.duration,
             s.vehicle.gamma,
             format!("{:?}", s.vehicle.constraint).to_lowercase(),
@@ -712,23 +734,39 @@ fn mission_list(paths: &[PathBuf]) -> Result<i32> {
     Ok(0)
 }
 
-fn mission_run(paths: &[PathBuf], out: &Path, junit: Option<&Path>, tag: Option<&str>, jobs: Option<usize>) -> Result<i32> {
+fn mission_run(
+    paths: &[PathBuf],
+    out: &Path,
+    junit: Option<&Path>,
+    tag: Option<&str>,
+    jobs: Option<usize>,
+) -> Result<i32> {
     let specs = load_specs(paths, tag)?;
     if specs.is_empty() {
         bail!("no mission specs selected");
     }
-    let threads = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let threads = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     let bar = indicatif::ProgressBar::new(specs.len() as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} missions  {elapsed_precise}  {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} missions  {elapsed_precise}  {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let wall = Instant::now();
     let starts = std::sync::Mutex::new(std::collections::HashMap::new());
     let results = morphwing::mission::run_many(&specs, threads, &|r| {
         bar.inc(1);
         bar.set_message(r.spec.name.clone());
-        bar.println(morphwing::mission::report::summary_line(r));
+        if bar.is_hidden() {
+            println!("{}", morphwing::mission::report::summary_line(r));
+        } else {
+            bar.println(morphwing::mission::report::summary_line(r));
+        }
         if let Ok(mut m) = starts.lock() {
             m.insert(r.spec.name.clone(), wall.elapsed().as_secs_f64());
         }
@@ -743,14 +781,18 @@ fn mission_run(paths: &[PathBuf], out: &Path, junit: Option<&Path>, tag: Option<
     for r in results {
         let w = done.get(&r.spec.name).copied().unwrap_or(0.0);
         let dir = out.join(&r.spec.name);
-        morphwing::mission::report::write_outputs(&r, &dir, w).with_context(|| format!("writing {}", dir.display()))?;
+        morphwing::mission::report::write_outputs(&r, &dir, w)
+            .with_context(|| format!("writing {}", dir.display()))?;
         if !r.passed() {
             failed += 1;
         }
         with_time.push((r, w));
     }
     println!();
-    println!("{:<6} {:<34} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}  reason", "result", "mission", "α rms°", "α max°", "β rms°", "β max°", "roll°", "T [g]");
+    println!(
+        "{:<6} {:<34} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}  reason",
+        "result", "mission", "α rms°", "α max°", "β rms°", "β max°", "roll°", "T [g]"
+    );
     for (r, _) in &with_time {
         let v = if r.passed() { "PASS" } else { "FAIL" };
         match &r.metrics {
@@ -779,7 +821,8 @@ fn mission_run(paths: &[PathBuf], out: &Path, junit: Option<&Path>, tag: Option<
         if let Some(parent) = j.parent() {
             std::fs::create_dir_all(parent).ok();
         }
-        std::fs::write(j, morphwing::mission::report::junit_xml(&with_time)).with_context(|| format!("writing {}", j.display()))?;
+        std::fs::write(j, morphwing::mission::report::junit_xml(&with_time))
+            .with_context(|| format!("writing {}", j.display()))?;
     }
     Ok(if failed > 0 { 1 } else { 0 })
 }

@@ -40,7 +40,13 @@ pub enum ActuatorModel {
 impl ActuatorModel {
     /// Check the parameters.
     pub fn validate(&self) -> Result<(), String> {
-        if let ActuatorModel::RateLimited { bandwidth_hz, surface_rate, morph_rate, thrust_rate } = self {
+        if let ActuatorModel::RateLimited {
+            bandwidth_hz,
+            surface_rate,
+            morph_rate,
+            thrust_rate,
+        } = self
+        {
             for (n, v) in [
                 ("bandwidth_hz", bandwidth_hz),
                 ("surface_rate", surface_rate),
@@ -66,7 +72,11 @@ struct Segment {
 
 impl Segment {
     fn hold(t0: f64, y: f64) -> Self {
-        Self { t0, h: 0.0, c: [y, 0.0, 0.0, 0.0, 0.0, 0.0] }
+        Self {
+            t0,
+            h: 0.0,
+            c: [y, 0.0, 0.0, 0.0, 0.0, 0.0],
+        }
     }
 
     /// From (y0, v0, a0) to (y1, v1, 0) over h.
@@ -79,7 +89,11 @@ impl Segment {
         let c3 = (10.0 * yy - 4.0 * vv * h + 0.5 * aa * h2) / h3;
         let c4 = (-15.0 * yy + 7.0 * vv * h - aa * h2) / (h3 * h);
         let c5 = (6.0 * yy - 3.0 * vv * h + 0.5 * aa * h2) / (h3 * h2);
-        Self { t0, h, c: [c0, c1, c2, c3, c4, c5] }
+        Self {
+            t0,
+            h,
+            c: [c0, c1, c2, c3, c4, c5],
+        }
     }
 
     /// (value, rate, acceleration) at t, clamped to the segment's interval.
@@ -122,7 +136,13 @@ pub struct ActuatorBank {
 
 impl ActuatorBank {
     /// At rest at `initial`, with per-channel position limits.
-    pub fn new(model: ActuatorModel, initial: &Inputs, t0: f64, lo: [f64; CHANNELS], hi: [f64; CHANNELS]) -> Self {
+    pub fn new(
+        model: ActuatorModel,
+        initial: &Inputs,
+        t0: f64,
+        lo: [f64; CHANNELS],
+        hi: [f64; CHANNELS],
+    ) -> Self {
         let y = to_channels(initial);
         let seg = std::array::from_fn(|i| Segment::hold(t0, y[i]));
         Self { model, seg, lo, hi }
@@ -132,10 +152,16 @@ impl ActuatorBank {
     /// towards the commands `cmd`, lasting `h` seconds.
     pub fn command(&mut self, cmd: &Inputs, t0: f64, h: f64) {
         let target = to_channels(cmd);
-        for i in 0..CHANNELS {
+        for (i, &cmd_i) in target.iter().enumerate() {
             let (y0, v0, a0) = self.seg[i].eval(t0);
-            let mut y1 = target[i].clamp(self.lo[i], self.hi[i]);
-            if let ActuatorModel::RateLimited { bandwidth_hz, surface_rate, morph_rate, thrust_rate } = self.model {
+            let mut y1 = cmd_i.clamp(self.lo[i], self.hi[i]);
+            if let ActuatorModel::RateLimited {
+                bandwidth_hz,
+                surface_rate,
+                morph_rate,
+                thrust_rate,
+            } = self.model
+            {
                 let lag = 1.0 - (-std::f64::consts::TAU * bandwidth_hz * h).exp();
                 let rate = match i {
                     0 => thrust_rate,
@@ -159,7 +185,13 @@ impl ActuatorBank {
             rates: [e[k].1, e[k + 1].1, e[k + 2].1],
             accels: [e[k].2, e[k + 1].2, e[k + 2].2],
         };
-        Inputs { thrust: e[0].0, elevator: e[1].0, rudder: e[2].0, left: wing(3), right: wing(6) }
+        Inputs {
+            thrust: e[0].0,
+            elevator: e[1].0,
+            rudder: e[2].0,
+            left: wing(3),
+            right: wing(6),
+        }
     }
 }
 
@@ -185,29 +217,44 @@ mod tests {
         let mut last = (0.0, 0.0, 0.0);
         for k in 0..100 {
             let t0 = k as f64 * h;
-            let mut cmd = Inputs::default();
-            cmd.elevator = 0.5 * (t0 + h); // a ramp at 0.5 rad/s
+            // A ramp at 0.5 rad/s.
+            let cmd = Inputs {
+                elevator: 0.5 * (t0 + h),
+                ..Default::default()
+            };
             b.command(&cmd, t0, h);
             let u0 = b.inputs_at(t0);
             // Continuity of value across ticks.
             assert!((u0.elevator - last.0).abs() < 1e-12);
             let u1 = b.inputs_at(t0 + h);
             assert!((u1.elevator - cmd.elevator).abs() < 1e-12);
+            if k >= 5 {
+                // After the start-up transient the segment is the straight
+                // line of the ramp, with zero acceleration.
+                let um = b.inputs_at(t0 + 0.5 * h);
+                assert!((um.elevator - 0.5 * (t0 + 0.5 * h)).abs() < 1e-9, "k = {k}");
+                assert!((b.seg[1].eval(t0 + 0.5 * h).1 - 0.5).abs() < 1e-9);
+                assert!(b.seg[1].eval(t0 + 0.5 * h).2.abs() < 1e-6);
+            }
             last = (u1.elevator, 0.0, 0.0);
         }
-        // After the start-up transient the segment is a straight line.
-        let u = b.inputs_at(1.5);
-        assert!((u.elevator - 0.75).abs() < 1e-3);
     }
 
     #[test]
     fn rate_limit_is_respected() {
         let lo = [-1.0; CHANNELS];
         let hi = [1.0; CHANNELS];
-        let model = ActuatorModel::RateLimited { bandwidth_hz: 50.0, surface_rate: 1.0, morph_rate: 0.5, thrust_rate: 100.0 };
+        let model = ActuatorModel::RateLimited {
+            bandwidth_hz: 50.0,
+            surface_rate: 1.0,
+            morph_rate: 0.5,
+            thrust_rate: 100.0,
+        };
         let mut b = ActuatorBank::new(model, &Inputs::default(), 0.0, lo, hi);
-        let mut cmd = Inputs::default();
-        cmd.elevator = 0.8;
+        let mut cmd = Inputs {
+            elevator: 0.8,
+            ..Default::default()
+        };
         cmd.right.angles[1] = 0.8;
         let h = 0.02;
         for k in 0..10 {

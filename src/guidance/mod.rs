@@ -29,7 +29,8 @@ pub use path::{scroll_ramp, TargetPath, Waypoint};
 
 use crate::dynamics::Model;
 use crate::trim::{
-    cold::{solve_cold, ColdSettings}, trim_two_angle, Controls, MorphConfig, NewtonSettings, TrimError, TrimPoint,
+    cold::{solve_cold, ColdSettings},
+    trim_two_angle_cached, Controls, MorphConfig, NewtonSettings, TrimCache, TrimError, TrimPoint,
     TrimTarget,
 };
 
@@ -46,6 +47,16 @@ pub struct GuidanceSettings {
     pub max_substeps: usize,
     /// Bisection steps towards the trim-space edge. Default 4.
     pub bisections: usize,
+    /// Largest rate at which the commanded trim target moves in
+    /// (α, β, roll), rad/s. Default 1.0. A target that jumps (a step, or
+    /// re-entry into the trim space far from where the guidance held at its
+    /// edge) is approached at this rate instead of in one tick, which would
+    /// be a violent command step.
+    pub max_rate: f64,
+    /// Largest change of any surface or morph angle per radian of target
+    /// motion (plus 0.02 rad) before a converged solution is taken to be on
+    /// another trim branch. Default 6.
+    pub max_jump_ratio: f64,
 }
 
 impl Default for GuidanceSettings {
@@ -56,6 +67,8 @@ impl Default for GuidanceSettings {
             max_substep: 0.05,
             max_substeps: 6,
             bisections: 4,
+            max_rate: 1.0,
+            max_jump_ratio: 6.0,
         }
     }
 }
@@ -70,6 +83,10 @@ pub enum GuidanceError {
     #[error("no initial trim: {0}")]
     NoInitialTrim(TrimError),
 }
+
+/// The `limiting_control` reported when the continuation meets a fold of the
+/// trim branch rather than a control limit.
+pub const FOLD: &str = "branch_fold";
 
 /// The guidance output of one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -101,6 +118,7 @@ pub struct Guidance<'m> {
     settings: GuidanceSettings,
     last: TrimPoint,
     out: GuidanceCommand,
+    cache: std::cell::RefCell<TrimCache>,
 }
 
 fn distance(a: &TrimTarget, b: &TrimTarget) -> f64 {
@@ -118,10 +136,18 @@ fn lerp(a: &TrimTarget, b: &TrimTarget, s: f64) -> TrimTarget {
 
 impl<'m> Guidance<'m> {
     /// Start trimmed at `initial` (a robust cold solve).
-    pub fn new(model: &'m Model, settings: GuidanceSettings, initial: &TrimTarget) -> Result<Self, GuidanceError> {
+    pub fn new(
+        model: &'m Model,
+        settings: GuidanceSettings,
+        initial: &TrimTarget,
+    ) -> Result<Self, GuidanceError> {
         initial.validate().map_err(GuidanceError::Rejected)?;
-        let cold = ColdSettings { newton: settings.newton, ..ColdSettings::default() };
-        let p = solve_cold(model, initial, &settings.morph, &cold).map_err(GuidanceError::NoInitialTrim)?;
+        let cold = ColdSettings {
+            newton: settings.newton,
+            ..ColdSettings::default()
+        };
+        let p = solve_cold(model, initial, &settings.morph, &cold)
+            .map_err(GuidanceError::NoInitialTrim)?;
         Ok(Self::from_point(model, settings, p))
     }
 
@@ -137,7 +163,13 @@ impl<'m> Guidance<'m> {
             failures: 0,
             solves: 0,
         };
-        Self { model, settings, last: point, out }
+        Self {
+            model,
+            settings,
+            last: point,
+            out,
+            cache: Default::default(),
+        }
     }
 
     /// The current command.
@@ -153,7 +185,10 @@ impl<'m> Guidance<'m> {
     /// Change the morph configuration (Γ, side, DOF): re-solves from the
     /// current commanded target.
     pub fn set_morph(&mut self, morph: MorphConfig) -> Result<(), TrimError> {
-        let cold = ColdSettings { newton: self.settings.newton, ..ColdSettings::default() };
+        let cold = ColdSettings {
+            newton: self.settings.newton,
+            ..ColdSettings::default()
+        };
         let p = solve_cold(self.model, &self.last.target, &morph, &cold)?;
         self.settings.morph = morph;
         self.last = p;
@@ -162,13 +197,54 @@ impl<'m> Guidance<'m> {
     }
 
     fn solve(&self, target: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, TrimError> {
-        trim_two_angle(self.model, target, &self.settings.morph, Some(&from.controls), &self.settings.newton)
+        let p = trim_two_angle_cached(
+            self.model,
+            target,
+            &self.settings.morph,
+            Some(&from.controls),
+            &self.settings.newton,
+            &mut self.cache.borrow_mut(),
+        )?;
+        // Continuity: a converged solution whose controls jumped is on
+        // another branch (the continuation stepped over a fold).
+        let (a, b) = (&from.controls, &p.controls);
+        let (al, ar) = a.wing_angles();
+        let (bl, br) = b.wing_angles();
+        let mut jump = (a.elevator - b.elevator)
+            .abs()
+            .max((a.rudder - b.rudder).abs());
+        for i in 0..3 {
+            jump = jump.max((al[i] - bl[i]).abs()).max((ar[i] - br[i]).abs());
+        }
+        let step = distance(&from.target, &p.target).max(1e-3);
+        if a.active == b.active && jump > self.settings.max_jump_ratio * step + 0.02 {
+            return Err(TrimError::NoConvergence {
+                iterations: p.iterations,
+                residual_norm: p.residual_norm,
+            });
+        }
+        Ok(p)
     }
 
-    /// One guidance tick towards `target`.
-    pub fn tick(&mut self, target: &TrimTarget) -> Result<&GuidanceCommand, GuidanceError> {
+    /// One guidance tick of `dt` seconds towards `target`.
+    pub fn tick(
+        &mut self,
+        target: &TrimTarget,
+        dt: f64,
+    ) -> Result<&GuidanceCommand, GuidanceError> {
         target.validate().map_err(GuidanceError::Rejected)?;
         self.out.requested = *target;
+        let requested = *target;
+        // Slew limit: the commanded target moves at most max_rate·dt.
+        let reach = self.settings.max_rate * dt.max(0.0);
+        let dist = distance(&self.last.target, &requested);
+        let slewed = dist > reach && reach > 0.0;
+        let limited = if slewed {
+            lerp(&self.last.target, &requested, reach / dist)
+        } else {
+            requested
+        };
+        let target = &limited;
         let mut solves = 0u32;
         let mut base = self.last;
         let mut limiting: Option<&'static str> = None;
@@ -176,12 +252,25 @@ impl<'m> Guidance<'m> {
         let mut failed_any = false;
         // Continuation in sub-steps towards the target.
         let d = distance(&base.target, target).max((base.target.speed - target.speed).abs() / 5.0);
-        let n = ((d / self.settings.max_substep).ceil() as usize).clamp(1, self.settings.max_substeps);
+        let n =
+            ((d / self.settings.max_substep).ceil() as usize).clamp(1, self.settings.max_substeps);
         let start = base.target;
-        let step_len = if d > 0.0 { (self.settings.max_substep / d).min(1.0) } else { 1.0 };
+        let step_len = if d > 0.0 {
+            (self.settings.max_substep / d).min(1.0)
+        } else {
+            1.0
+        };
         for k in 1..=n {
-            let s = if k == n && (k as f64) * step_len >= 1.0 - 1e-12 { 1.0 } else { (k as f64 * step_len).min(1.0) };
-            let goal = if s >= 1.0 { *target } else { lerp(&start, target, s) };
+            let s = if k == n && (k as f64) * step_len >= 1.0 - 1e-12 {
+                1.0
+            } else {
+                (k as f64 * step_len).min(1.0)
+            };
+            let goal = if s >= 1.0 {
+                *target
+            } else {
+                lerp(&start, target, s)
+            };
             solves += 1;
             match self.solve(&goal, &base) {
                 Ok(p) => {
@@ -193,7 +282,10 @@ impl<'m> Guidance<'m> {
                 }
                 Err(e) => {
                     failed_any = true;
-                    if let TrimError::OutsideTrimSpace { limiting_control, .. } = e {
+                    if let TrimError::OutsideTrimSpace {
+                        limiting_control, ..
+                    } = e
+                    {
                         limiting = Some(limiting_control);
                     }
                     // Bisect between the last feasible point and the failure.
@@ -207,7 +299,10 @@ impl<'m> Guidance<'m> {
                                 lo = mid;
                             }
                             Err(e) => {
-                                if let TrimError::OutsideTrimSpace { limiting_control, .. } = e {
+                                if let TrimError::OutsideTrimSpace {
+                                    limiting_control, ..
+                                } = e
+                                {
                                     limiting = Some(limiting_control);
                                 }
                                 hi = mid;
@@ -217,6 +312,14 @@ impl<'m> Guidance<'m> {
                     break;
                 }
             }
+        }
+        // A non-limit failure is a fold of the trim branch (with the abrupt
+        // stall of the section data, lift curves fold over): continuation
+        // cannot pass it, and the solutions beyond belong to another branch
+        // (e.g. a stalled tail). The guidance treats the fold as the edge of
+        // the trim space rather than jumping branches mid-maneuver.
+        if !reached && failed_any && limiting.is_none() {
+            limiting = Some(FOLD);
         }
         let progressed = base.target != self.last.target || reached;
         self.out.solves = solves;
@@ -232,6 +335,7 @@ impl<'m> Guidance<'m> {
             }
         }
         self.out.clamped = !reached && limiting.is_some();
+        let _ = slewed;
         self.out.limiting_control = if self.out.clamped { limiting } else { None };
         if !reached && failed_any && limiting.is_none() && progressed {
             // Progress, but a non-limit failure stopped us: count it.
@@ -253,14 +357,31 @@ mod tests {
     #[test]
     fn holds_and_rejects_non_finite_targets() {
         let m = model();
-        let t0 = TrimTarget { speed: 25.0, alpha: 0.0, beta: 0.0, roll: 0.0 };
+        let t0 = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta: 0.0,
+            roll: 0.0,
+        };
         let mut g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
         let before = *g.command();
-        let bad = TrimTarget { alpha: f64::NAN, ..t0 };
-        let e = g.tick(&bad).unwrap_err().to_string();
+        let bad = TrimTarget {
+            alpha: f64::NAN,
+            ..t0
+        };
+        let e = g.tick(&bad, 0.02).unwrap_err().to_string();
         assert!(e.contains("alpha"), "{e}");
         assert_eq!(*g.command(), before, "a rejected target changes nothing");
-        let c = g.tick(&TrimTarget { alpha: 0.1, beta: 0.05, ..t0 }).unwrap();
+        let c = g
+            .tick(
+                &TrimTarget {
+                    alpha: 0.1,
+                    beta: 0.05,
+                    ..t0
+                },
+                0.2,
+            )
+            .unwrap();
         assert!(c.healthy && !c.clamped);
         assert!((c.commanded.alpha - 0.1).abs() < 1e-15);
     }
@@ -268,14 +389,22 @@ mod tests {
     #[test]
     fn far_targets_are_approached_in_substeps_and_clamped_at_the_edge() {
         let m = model();
-        let t0 = TrimTarget { speed: 25.0, alpha: 0.0, beta: 0.0, roll: 0.0 };
+        let t0 = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta: 0.0,
+            roll: 0.0,
+        };
         let mut g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
         // 1.2 rad of sideslip is far outside the trim space.
         let far = TrimTarget { beta: 1.2, ..t0 };
         let mut last_beta = 0.0;
-        for _ in 0..50 {
-            let c = *g.tick(&far).unwrap();
-            assert!(c.commanded.beta >= last_beta - 1e-12, "moves monotonically towards the target");
+        for _ in 0..200 {
+            let c = *g.tick(&far, 0.02).unwrap();
+            assert!(
+                c.commanded.beta >= last_beta - 1e-12,
+                "moves monotonically towards the target"
+            );
             last_beta = c.commanded.beta;
         }
         let c = g.command();

@@ -131,14 +131,27 @@ impl TargetPath {
             }
         };
         match self {
-            TargetPath::Scroll { period, alpha_amp, beta_amp, alpha_cp, beta_cp } => {
+            TargetPath::Scroll {
+                period,
+                alpha_amp,
+                beta_amp,
+                alpha_cp,
+                beta_cp,
+            } => {
                 positive("period", *period)?;
                 finite("alpha_amp", *alpha_amp)?;
                 finite("beta_amp", *beta_amp)?;
                 finite("alpha_cp", *alpha_cp)?;
                 finite("beta_cp", *beta_cp)
             }
-            TargetPath::Rectangle { period, left, right, upper, lower, init_time } => {
+            TargetPath::Rectangle {
+                period,
+                left,
+                right,
+                upper,
+                lower,
+                init_time,
+            } => {
                 positive("period", *period)?;
                 finite("left", *left)?;
                 finite("right", *right)?;
@@ -147,10 +160,10 @@ impl TargetPath {
                 if !(init_time.is_finite() && *init_time >= 0.0) {
                     return Err(format!("init_time = {init_time} must be ≥ 0"));
                 }
-                if !(left < right) {
+                if left >= right {
                     return Err(format!("left ({left}) must be < right ({right})"));
                 }
-                if !(lower < upper) {
+                if lower >= upper {
                     return Err(format!("lower ({lower}) must be < upper ({upper})"));
                 }
                 if !(*left <= 0.0 && *right >= 0.0) {
@@ -162,8 +175,21 @@ impl TargetPath {
                 finite("alpha", *alpha)?;
                 finite("beta", *beta)
             }
-            TargetPath::Step { alpha0, beta0, alpha1, beta1, at, ramp } => {
-                for (n, v) in [("alpha0", alpha0), ("beta0", beta0), ("alpha1", alpha1), ("beta1", beta1), ("at", at)] {
+            TargetPath::Step {
+                alpha0,
+                beta0,
+                alpha1,
+                beta1,
+                at,
+                ramp,
+            } => {
+                for (n, v) in [
+                    ("alpha0", alpha0),
+                    ("beta0", beta0),
+                    ("alpha1", alpha1),
+                    ("beta1", beta1),
+                    ("at", at),
+                ] {
                     finite(n, *v)?;
                 }
                 if !(ramp.is_finite() && *ramp >= 0.0) {
@@ -182,7 +208,11 @@ impl TargetPath {
                         }
                     }
                     if i > 0 && p.t <= points[i - 1].t {
-                        return Err(format!("points[{i}].t = {} must be after points[{}].t", p.t, i - 1));
+                        return Err(format!(
+                            "points[{i}].t = {} must be after points[{}].t",
+                            p.t,
+                            i - 1
+                        ));
                     }
                 }
                 Ok(())
@@ -193,12 +223,28 @@ impl TargetPath {
     /// Target (α, β) at time t.
     pub fn at(&self, t: f64) -> (f64, f64) {
         match *self {
-            TargetPath::Scroll { period, alpha_amp, beta_amp, alpha_cp, beta_cp } => {
+            TargetPath::Scroll {
+                period,
+                alpha_amp,
+                beta_amp,
+                alpha_cp,
+                beta_cp,
+            } => {
                 let r = scroll_ramp(t, period);
                 let ph = std::f64::consts::TAU * t / period;
-                (r * (alpha_amp * ph.cos() + alpha_cp), r * (beta_amp * ph.sin() + beta_cp))
+                (
+                    r * (alpha_amp * ph.cos() + alpha_cp),
+                    r * (beta_amp * ph.sin() + beta_cp),
+                )
             }
-            TargetPath::Rectangle { period, left, right, upper, lower, init_time } => {
+            TargetPath::Rectangle {
+                period,
+                left,
+                right,
+                upper,
+                lower,
+                init_time,
+            } => {
                 if t < init_time {
                     let s = if init_time > 0.0 { t / init_time } else { 1.0 };
                     return (s * upper, 0.0);
@@ -209,10 +255,21 @@ impl TargetPath {
                 let legs = [right, h, w, h, -left];
                 let perim: f64 = legs.iter().sum();
                 let mut d = ((t - init_time) / period).fract() * perim;
-                let corners = [(0.0, upper), (right, upper), (right, lower), (left, lower), (left, upper), (0.0, upper)];
+                let corners = [
+                    (0.0, upper),
+                    (right, upper),
+                    (right, lower),
+                    (left, lower),
+                    (left, upper),
+                    (0.0, upper),
+                ];
                 for (k, len) in legs.iter().enumerate() {
                     if d <= *len || k == legs.len() - 1 {
-                        let s = if *len > 0.0 { (d / len).clamp(0.0, 1.0) } else { 1.0 };
+                        let s = if *len > 0.0 {
+                            (d / len).clamp(0.0, 1.0)
+                        } else {
+                            1.0
+                        };
                         let (b0, a0) = corners[k];
                         let (b1, a1) = corners[k + 1];
                         return (a0 + s * (a1 - a0), b0 + s * (b1 - b0));
@@ -222,8 +279,21 @@ impl TargetPath {
                 (upper, 0.0)
             }
             TargetPath::Hold { alpha, beta } => (alpha, beta),
-            TargetPath::Step { alpha0, beta0, alpha1, beta1, at, ramp } => {
-                let s = if ramp > 0.0 { smootherstep((t - at) / ramp) } else if t >= at { 1.0 } else { 0.0 };
+            TargetPath::Step {
+                alpha0,
+                beta0,
+                alpha1,
+                beta1,
+                at,
+                ramp,
+            } => {
+                let s = if ramp > 0.0 {
+                    smootherstep((t - at) / ramp)
+                } else if t >= at {
+                    1.0
+                } else {
+                    0.0
+                };
                 (alpha0 + s * (alpha1 - alpha0), beta0 + s * (beta1 - beta0))
             }
             TargetPath::Waypoints { ref points } => {
@@ -234,7 +304,10 @@ impl TargetPath {
                 for w in points.windows(2) {
                     if t <= w[1].t {
                         let s = (t - w[0].t) / (w[1].t - w[0].t);
-                        return (w[0].alpha + s * (w[1].alpha - w[0].alpha), w[0].beta + s * (w[1].beta - w[0].beta));
+                        return (
+                            w[0].alpha + s * (w[1].alpha - w[0].alpha),
+                            w[0].beta + s * (w[1].beta - w[0].beta),
+                        );
                     }
                 }
                 let last = points[points.len() - 1];
@@ -247,7 +320,9 @@ impl TargetPath {
     /// frequency), if it has one.
     pub fn period(&self) -> Option<f64> {
         match self {
-            TargetPath::Scroll { period, .. } | TargetPath::Rectangle { period, .. } => Some(*period),
+            TargetPath::Scroll { period, .. } | TargetPath::Rectangle { period, .. } => {
+                Some(*period)
+            }
             _ => None,
         }
     }
@@ -261,10 +336,20 @@ mod tests {
     #[test]
     fn scroll_is_equation_nine() {
         let (t_p, aa, ba, acp, bcp) = (10.0, 0.2, 0.4, 0.2, 0.1);
-        let p = TargetPath::Scroll { period: t_p, alpha_amp: aa, beta_amp: ba, alpha_cp: acp, beta_cp: bcp };
+        let p = TargetPath::Scroll {
+            period: t_p,
+            alpha_amp: aa,
+            beta_amp: ba,
+            alpha_cp: acp,
+            beta_cp: bcp,
+        };
         for k in 0..=300 {
             let t = k as f64 * 0.1;
-            let r = if t <= t_p / 2.0 { 0.5 * (1.0 - (2.0 * std::f64::consts::PI * t / t_p).cos()) } else { 1.0 };
+            let r = if t <= t_p / 2.0 {
+                0.5 * (1.0 - (2.0 * std::f64::consts::PI * t / t_p).cos())
+            } else {
+                1.0
+            };
             let a = r * (aa * (2.0 * std::f64::consts::PI * t / t_p).cos() + acp);
             let b = r * (ba * (2.0 * std::f64::consts::PI * t / t_p).sin() + bcp);
             let (ga, gb) = p.at(t);
@@ -278,7 +363,14 @@ mod tests {
 
     #[test]
     fn rectangle_visits_its_corners_in_order() {
-        let p = TargetPath::Rectangle { period: 40.0, left: -0.3, right: 0.3, upper: 0.3, lower: -0.1, init_time: 5.0 };
+        let p = TargetPath::Rectangle {
+            period: 40.0,
+            left: -0.3,
+            right: 0.3,
+            upper: 0.3,
+            lower: -0.1,
+            init_time: 5.0,
+        };
         p.validate().unwrap();
         assert_eq!(p.at(0.0), (0.0, 0.0));
         let (a, b) = p.at(5.0);
@@ -297,17 +389,48 @@ mod tests {
     #[test]
     fn waypoints_and_steps() {
         let p = TargetPath::Waypoints {
-            points: vec![Waypoint { t: 1.0, alpha: 0.0, beta: 0.0 }, Waypoint { t: 3.0, alpha: 0.2, beta: -0.1 }],
+            points: vec![
+                Waypoint {
+                    t: 1.0,
+                    alpha: 0.0,
+                    beta: 0.0,
+                },
+                Waypoint {
+                    t: 3.0,
+                    alpha: 0.2,
+                    beta: -0.1,
+                },
+            ],
         };
         assert_eq!(p.at(0.0), (0.0, 0.0));
         let (a, b) = p.at(2.0);
         assert!((a - 0.1).abs() < 1e-15 && (b + 0.05).abs() < 1e-15);
         assert_eq!(p.at(9.0), (0.2, -0.1));
-        let s = TargetPath::Step { alpha0: 0.0, beta0: 0.0, alpha1: 0.1, beta1: 0.0, at: 2.0, ramp: 1.0 };
+        let s = TargetPath::Step {
+            alpha0: 0.0,
+            beta0: 0.0,
+            alpha1: 0.1,
+            beta1: 0.0,
+            at: 2.0,
+            ramp: 1.0,
+        };
         assert_eq!(s.at(1.9).0, 0.0);
         assert!((s.at(2.5).0 - 0.05).abs() < 1e-15);
         assert_eq!(s.at(3.1).0, 0.1);
-        let bad = TargetPath::Waypoints { points: vec![Waypoint { t: 1.0, alpha: 0.0, beta: 0.0 }, Waypoint { t: 1.0, alpha: 0.1, beta: 0.0 }] };
+        let bad = TargetPath::Waypoints {
+            points: vec![
+                Waypoint {
+                    t: 1.0,
+                    alpha: 0.0,
+                    beta: 0.0,
+                },
+                Waypoint {
+                    t: 1.0,
+                    alpha: 0.1,
+                    beta: 0.0,
+                },
+            ],
+        };
         assert!(bad.validate().unwrap_err().contains("points[1].t"));
     }
 }

@@ -101,7 +101,10 @@ pub fn timeseries_csv(r: &MissionResult) -> String {
 /// Write report.json, timeseries.csv and the plots into `dir`.
 pub fn write_outputs(r: &MissionResult, dir: &Path, wall_s: f64) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report_json(r, wall_s)).unwrap_or_default())?;
+    std::fs::write(
+        dir.join("report.json"),
+        serde_json::to_string_pretty(&report_json(r, wall_s)).unwrap_or_default(),
+    )?;
     std::fs::write(dir.join("timeseries.csv"), timeseries_csv(r))?;
     if !r.samples.is_empty() {
         write_plots(r, dir).map_err(|e| std::io::Error::other(e.to_string()))?;
@@ -112,62 +115,169 @@ pub fn write_outputs(r: &MissionResult, dir: &Path, wall_s: f64) -> std::io::Res
 fn write_plots(r: &MissionResult, dir: &Path) -> Result<(), plot::PlotError> {
     let deg = |v: f64| v.to_degrees();
     let t: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
-    let col = |f: &dyn Fn(&super::run::MissionSample) -> f64| r.samples.iter().map(f).collect::<Vec<f64>>();
+    let col = |f: &dyn Fn(&super::run::MissionSample) -> f64| {
+        r.samples.iter().map(f).collect::<Vec<f64>>()
+    };
     let name = &r.spec.name;
     // Fig. 9A/11A: target and response loci in (β, α).
-    let locus = Panel::new(format!("{name}: target vs response"), "sideslip β [deg]", "angle of attack α [deg]")
-        .with_series(Series::new("target", col(&|s| deg(s.target.1)), col(&|s| deg(s.target.0))).dashed())
-        .with_series(Series::new("response", col(&|s| deg(s.response.1)), col(&|s| deg(s.response.0))));
+    let locus = Panel::new(
+        format!("{name}: target vs response"),
+        "sideslip β [deg]",
+        "angle of attack α [deg]",
+    )
+    .with_series(
+        Series::new(
+            "target",
+            col(&|s| deg(s.target.1)),
+            col(&|s| deg(s.target.0)),
+        )
+        .dashed(),
+    )
+    .with_series(Series::new(
+        "response",
+        col(&|s| deg(s.response.1)),
+        col(&|s| deg(s.response.0)),
+    ));
     plot::write_xy(&dir.join("locus.svg"), &locus)?;
     // Histories: α, β, roll (Fig. 10A–C, 11B).
     let hist = vec![
         Panel::new("Angle of attack", "t [s]", "deg")
             .with_series(Series::new("target", t.clone(), col(&|s| deg(s.target.0))).dashed())
-            .with_series(Series::new("response", t.clone(), col(&|s| deg(s.response.0)))),
+            .with_series(Series::new(
+                "response",
+                t.clone(),
+                col(&|s| deg(s.response.0)),
+            )),
         Panel::new("Sideslip", "t [s]", "deg")
             .with_series(Series::new("target", t.clone(), col(&|s| deg(s.target.1))).dashed())
-            .with_series(Series::new("response", t.clone(), col(&|s| deg(s.response.1)))),
+            .with_series(Series::new(
+                "response",
+                t.clone(),
+                col(&|s| deg(s.response.1)),
+            )),
         Panel::new("Roll", "t [s]", "deg")
             .with_series(Series::new("target", t.clone(), col(&|s| deg(s.target.2))).dashed())
-            .with_series(Series::new("response", t.clone(), col(&|s| deg(s.response.2)))),
-        Panel::new("Airspeed", "t [s]", "m/s").with_series(Series::new("airspeed", t.clone(), col(&|s| s.airspeed))),
+            .with_series(Series::new(
+                "response",
+                t.clone(),
+                col(&|s| deg(s.response.2)),
+            )),
+        Panel::new("Airspeed", "t [s]", "m/s").with_series(Series::new(
+            "airspeed",
+            t.clone(),
+            col(&|s| s.airspeed),
+        )),
     ];
-    plot::write_panels(&dir.join("tracking.svg"), &format!("{name}: tracking"), &hist, 2)?;
+    plot::write_panels(
+        &dir.join("tracking.svg"),
+        &format!("{name}: tracking"),
+        &hist,
+        2,
+    )?;
     // Controls (Fig. 12C).
     let ctl = vec![
         Panel::new("Surfaces", "t [s]", "deg")
-            .with_series(Series::new("elevator", t.clone(), col(&|s| deg(s.u.elevator))))
+            .with_series(Series::new(
+                "elevator",
+                t.clone(),
+                col(&|s| deg(s.u.elevator)),
+            ))
             .with_series(Series::new("rudder", t.clone(), col(&|s| deg(s.u.rudder)))),
-        Panel::new("Thrust", "t [s]", "N").with_series(Series::new("thrust", t.clone(), col(&|s| s.u.thrust))),
+        Panel::new("Thrust", "t [s]", "N").with_series(Series::new(
+            "thrust",
+            t.clone(),
+            col(&|s| s.u.thrust),
+        )),
         Panel::new("Dihedral", "t [s]", "deg")
-            .with_series(Series::new("left", t.clone(), col(&|s| deg(s.u.left.angles[1]))))
-            .with_series(Series::new("right", t.clone(), col(&|s| deg(s.u.right.angles[1])))),
+            .with_series(Series::new(
+                "left",
+                t.clone(),
+                col(&|s| deg(s.u.left.angles[1])),
+            ))
+            .with_series(Series::new(
+                "right",
+                t.clone(),
+                col(&|s| deg(s.u.right.angles[1])),
+            )),
         Panel::new("Incidence and sweep", "t [s]", "deg")
-            .with_series(Series::new("left incidence", t.clone(), col(&|s| deg(s.u.left.angles[2]))))
-            .with_series(Series::new("right incidence", t.clone(), col(&|s| deg(s.u.right.angles[2]))))
-            .with_series(Series::new("left sweep", t.clone(), col(&|s| deg(s.u.left.angles[0]))))
-            .with_series(Series::new("right sweep", t.clone(), col(&|s| deg(s.u.right.angles[0])))),
+            .with_series(Series::new(
+                "left incidence",
+                t.clone(),
+                col(&|s| deg(s.u.left.angles[2])),
+            ))
+            .with_series(Series::new(
+                "right incidence",
+                t.clone(),
+                col(&|s| deg(s.u.right.angles[2])),
+            ))
+            .with_series(Series::new(
+                "left sweep",
+                t.clone(),
+                col(&|s| deg(s.u.left.angles[0])),
+            ))
+            .with_series(Series::new(
+                "right sweep",
+                t.clone(),
+                col(&|s| deg(s.u.right.angles[0])),
+            )),
     ];
-    plot::write_panels(&dir.join("controls.svg"), &format!("{name}: commands"), &ctl, 2)?;
+    plot::write_panels(
+        &dir.join("controls.svg"),
+        &format!("{name}: commands"),
+        &ctl,
+        2,
+    )?;
     // Tip angles of attack (Fig. 9B/10D/11C) and their κ spectra (9C/10E/11D).
-    let mut tips = Panel::new(format!("{name}: lifting-surface tip effective angle of attack"), "t [s]", "deg");
+    let mut tips = Panel::new(
+        format!("{name}: lifting-surface tip effective angle of attack"),
+        "t [s]",
+        "deg",
+    );
     for (i, n) in r.surfaces.iter().enumerate() {
-        tips = tips.with_series(Series::new(n.clone(), t.clone(), col(&|s| deg(s.tips[i].0))));
+        tips = tips.with_series(Series::new(
+            n.clone(),
+            t.clone(),
+            col(&|s| deg(s.tips[i].0)),
+        ));
     }
     plot::write_xy(&dir.join("tip_alpha.svg"), &tips)?;
-    let mut spec_panel = Panel::new(format!("{name}: reduced-frequency spectra (min/max-V bounds)"), "reduced frequency κ", "amplitude [deg]");
+    let mut spec_panel = Panel::new(
+        format!("{name}: reduced-frequency spectra (min/max-V bounds)"),
+        "reduced frequency κ",
+        "amplitude [deg]",
+    );
     spec_panel.log_x = true;
     spec_panel.log_y = true;
-    spec_panel.v_lines.push(RefLine::new(KAPPA_THRESHOLD, "κ = 0.01"));
+    spec_panel
+        .v_lines
+        .push(RefLine::new(KAPPA_THRESHOLD, "κ = 0.01"));
     for (i, s) in r.spectra.iter().enumerate() {
         let amp: Vec<f64> = s.amplitude.iter().map(|a| a.to_degrees()).collect();
         spec_panel = spec_panel
-            .with_series(Series::new(format!("{} (κ hi)", s.surface), s.kappa_hi.clone(), amp.clone()).with_color(i))
-            .with_series(Series::new(format!("{} (κ lo)", s.surface), s.kappa_lo.clone(), amp).with_color(i).dashed());
+            .with_series(
+                Series::new(
+                    format!("{} (κ hi)", s.surface),
+                    s.kappa_hi.clone(),
+                    amp.clone(),
+                )
+                .with_color(i),
+            )
+            .with_series(
+                Series::new(format!("{} (κ lo)", s.surface), s.kappa_lo.clone(), amp)
+                    .with_color(i)
+                    .dashed(),
+            );
         if let (Some(p), true) = (r.spec.path.period(), i == 0) {
             let w = std::f64::consts::TAU / p;
-            let semis = s.kappa_hi.first().zip(s.omega.first()).map(|(k, o)| k / o).unwrap_or(0.0);
-            spec_panel.v_lines.push(RefLine::new(semis * w, "target 1/T"));
+            let semis = s
+                .kappa_hi
+                .first()
+                .zip(s.omega.first())
+                .map(|(k, o)| k / o)
+                .unwrap_or(0.0);
+            spec_panel
+                .v_lines
+                .push(RefLine::new(semis * w, "target 1/T"));
         }
     }
     plot::write_xy(&dir.join("spectra.svg"), &spec_panel)?;
@@ -175,7 +285,10 @@ fn write_plots(r: &MissionResult, dir: &Path) -> Result<(), plot::PlotError> {
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// JUnit XML for CI (one test case per mission).
@@ -187,12 +300,31 @@ pub fn junit_xml(results: &[(MissionResult, f64)]) -> String {
         results.len()
     );
     for (r, w) in results {
-        let src = r.spec.source.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-        let _ = write!(s, "  <testcase classname=\"mission\" name=\"{}\" file=\"{}\" time=\"{w:.3}\">", xml_escape(&r.spec.name), xml_escape(&src));
+        let src = r
+            .spec
+            .source
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        let _ = write!(
+            s,
+            "  <testcase classname=\"mission\" name=\"{}\" file=\"{}\" time=\"{w:.3}\">",
+            xml_escape(&r.spec.name),
+            xml_escape(&src)
+        );
         if !r.passed() {
-            let _ = write!(s, "<failure message=\"{}\">{}</failure>", xml_escape(&r.reason()), xml_escape(&summary_line(r)));
+            let _ = write!(
+                s,
+                "<failure message=\"{}\">{}</failure>",
+                xml_escape(&r.reason()),
+                xml_escape(&summary_line(r))
+            );
         } else {
-            let _ = write!(s, "<system-out>{}</system-out>", xml_escape(&summary_line(r)));
+            let _ = write!(
+                s,
+                "<system-out>{}</system-out>",
+                xml_escape(&summary_line(r))
+            );
         }
         s.push_str("</testcase>\n");
     }

@@ -14,6 +14,11 @@ use crate::integrate::{Dopri5, DopriSettings};
 use crate::sim::tip_flow;
 use crate::trim::{MorphConfig, NewtonSettings, TrimTarget};
 
+/// |α| beyond which a mission counts as departed (70°).
+pub const DEPARTURE_ALPHA: f64 = 70.0 * std::f64::consts::PI / 180.0;
+/// Body rate beyond which a mission counts as departed, rad/s.
+pub const DEPARTURE_RATE: f64 = 10.0;
+
 /// One sample of a mission (at every guidance tick).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MissionSample {
@@ -145,8 +150,28 @@ fn limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
     };
     let (el, ru) = (lim(ControlRole::Elevator), lim(ControlRole::Rudder));
     let l = &ac.wing.limits;
-    let lo = [ac.thrust.limits[0], -el, -ru, l.sweep[0], l.dihedral[0], l.incidence[0], l.sweep[0], l.dihedral[0], l.incidence[0]];
-    let hi = [ac.thrust.limits[1], el, ru, l.sweep[1], l.dihedral[1], l.incidence[1], l.sweep[1], l.dihedral[1], l.incidence[1]];
+    let lo = [
+        ac.thrust.limits[0],
+        -el,
+        -ru,
+        l.sweep[0],
+        l.dihedral[0],
+        l.incidence[0],
+        l.sweep[0],
+        l.dihedral[0],
+        l.incidence[0],
+    ];
+    let hi = [
+        ac.thrust.limits[1],
+        el,
+        ru,
+        l.sweep[1],
+        l.dihedral[1],
+        l.incidence[1],
+        l.sweep[1],
+        l.dihedral[1],
+        l.incidence[1],
+    ];
     (lo, hi)
 }
 
@@ -176,13 +201,22 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     let weight = model.mass() * ac.gravity;
     let v = &spec.vehicle;
     let settings = GuidanceSettings {
-        morph: MorphConfig { gamma: v.gamma, side: v.constraint, dof: v.morph },
+        morph: MorphConfig {
+            gamma: v.gamma,
+            side: v.constraint,
+            dof: v.morph,
+        },
         newton: NewtonSettings::default(),
         ..GuidanceSettings::default()
     };
     let target_at = |t: f64| {
         let (a, b) = spec.path.at(t);
-        TrimTarget { speed: v.speed, alpha: a, beta: b, roll: v.roll }
+        TrimTarget {
+            speed: v.speed,
+            alpha: a,
+            beta: b,
+            roll: v.roll,
+        }
     };
     let mut guidance = match Guidance::new(&model, settings, &target_at(0.0)) {
         Ok(g) => g,
@@ -200,33 +234,53 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
         GuidanceMode::Precomputed => 1.0,
         GuidanceMode::Guidance => 0.0,
     };
+    let clock = std::time::Instant::now();
     let mut commands = Vec::with_capacity(n);
     if spec.run.mode == GuidanceMode::Precomputed {
         for k in 0..n {
-            match guidance.tick(&target_at((k as f64 + lookahead) * dt)) {
+            match guidance.tick(&target_at((k as f64 + lookahead) * dt), dt) {
                 Ok(c) => commands.push(*c),
-                Err(e) => return fail(format!("guidance at t = {:.3} s: {e}", k as f64 * dt), weight),
+                Err(e) => {
+                    return fail(
+                        format!("guidance at t = {:.3} s: {e}", k as f64 * dt),
+                        weight,
+                    )
+                }
             }
         }
     }
-    let mut dp = Dopri5::new(DopriSettings { rtol: spec.run.rtol, atol: spec.run.atol, h_max: dt, ..DopriSettings::default() });
+    if std::env::var_os("MORPHWING_DEBUG_STATS").is_some() {
+        eprintln!(
+            "{}: precompute {:.1} ms",
+            spec.name,
+            clock.elapsed().as_secs_f64() * 1e3
+        );
+    }
+    let mut dp = Dopri5::new(DopriSettings {
+        rtol: spec.run.rtol,
+        atol: spec.run.atol,
+        h_max: dt,
+        max_steps: 5000,
+        ..DopriSettings::default()
+    });
     let surfaces = model.surface_names();
     let mut samples = Vec::with_capacity(n + 1);
-    let record = |t: f64, x: &StateVec, u: &Inputs, clamped: bool, limiting: Option<&'static str>| {
-        let s = FlightSnapshot::of(x);
-        let (a, b) = spec.path.at(t);
-        MissionSample {
-            t,
-            target: (a, b, v.roll),
-            response: (s.alpha, s.beta, s.euler.0),
-            airspeed: s.airspeed,
-            x: *x,
-            u: *u,
-            tips: tip_flow(&model, x, u),
-            clamped,
-            limiting,
-        }
-    };
+    let record =
+        |t: f64, x: &StateVec, u: &Inputs, clamped: bool, limiting: Option<&'static str>| {
+            let s = FlightSnapshot::of(x);
+            let (a, b) = spec.path.at(t);
+            MissionSample {
+                t,
+                target: (a, b, v.roll),
+                response: (s.alpha, s.beta, s.euler.0),
+                airspeed: s.airspeed,
+                x: *x,
+                u: *u,
+                tips: tip_flow(&model, x, u),
+                clamped,
+                limiting,
+            }
+        };
     samples.push(record(0.0, &x, &bank.inputs_at(0.0), false, None));
     let mut t = 0.0;
     let mut error = None;
@@ -234,8 +288,11 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     for k in 0..n {
         let tk = k as f64 * dt;
         let cmd = match spec.run.mode {
-            GuidanceMode::Precomputed => commands[k],
-            GuidanceMode::Guidance => match guidance.tick(&target_at(tk)) {
+            GuidanceMode::Precomputed => match commands.get(k) {
+                Some(c) => *c,
+                None => break,
+            },
+            GuidanceMode::Guidance => match guidance.tick(&target_at(tk), dt) {
                 Ok(c) => *c,
                 Err(e) => {
                     error = Some(format!("guidance at t = {tk:.3} s: {e}"));
@@ -252,7 +309,41 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             error = Some(format!("simulation diverged: {e}"));
             break;
         }
-        samples.push(record(t1, &x, &bank.inputs_at(t1), cmd.clamped, cmd.limiting_control));
+        let rec = record(
+            t1,
+            &x,
+            &bank.inputs_at(t1),
+            cmd.clamped,
+            cmd.limiting_control,
+        );
+        let w_norm = nalgebra::Vector3::new(x[10], x[11], x[12]).norm();
+        let departed = if rec.airspeed < 0.3 * v.speed {
+            Some(format!("airspeed {:.1} m/s", rec.airspeed))
+        } else if rec.response.0.abs() > DEPARTURE_ALPHA {
+            Some(format!(
+                "angle of attack {:.0}°",
+                rec.response.0.to_degrees()
+            ))
+        } else if w_norm > DEPARTURE_RATE {
+            Some(format!("body rate {w_norm:.1} rad/s"))
+        } else {
+            None
+        };
+        samples.push(rec);
+        if let Some(why) = departed {
+            error = Some(format!(
+                "departed from controlled flight at t = {t1:.2} s ({why})"
+            ));
+            break;
+        }
+    }
+    if std::env::var_os("MORPHWING_DEBUG_STATS").is_some() {
+        eprintln!(
+            "{}: integrator {:?}, {:.1} ms",
+            spec.name,
+            dp.stats(),
+            clock.elapsed().as_secs_f64() * 1e3
+        );
     }
     let mut res = MissionResult {
         spec: spec.clone(),
@@ -271,7 +362,11 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
 fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     let spec = &res.spec;
     let [w0, w1] = spec.window();
-    let win: Vec<&MissionSample> = res.samples.iter().filter(|s| s.t >= w0 - 1e-9 && s.t <= w1 + 1e-9).collect();
+    let win: Vec<&MissionSample> = res
+        .samples
+        .iter()
+        .filter(|s| s.t >= w0 - 1e-9 && s.t <= w1 + 1e-9)
+        .collect();
     if win.len() < 2 {
         return;
     }
@@ -287,7 +382,8 @@ fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     let roll = stats(&|s| s.response.2 - s.target.2);
     let roll_abs_max = win.iter().fold(0.0f64, |m, s| m.max(s.response.2.abs()));
     let thrust_max_n = res.samples.iter().fold(0.0f64, |m, s| m.max(s.u.thrust));
-    let clamped_fraction = res.samples.iter().filter(|s| s.clamped).count() as f64 / res.samples.len() as f64;
+    let clamped_fraction =
+        res.samples.iter().filter(|s| s.clamped).count() as f64 / res.samples.len() as f64;
     let semis = model.surface_semichords();
     res.spectra = res
         .surfaces
@@ -318,7 +414,12 @@ fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     let mut checks = Vec::new();
     let mut check = |name: &str, value: f64, limit: Option<f64>| {
         if let Some(limit) = limit {
-            checks.push(Check { name: name.into(), value, limit, pass: value <= limit });
+            checks.push(Check {
+                name: name.into(),
+                value,
+                limit,
+                pass: value <= limit,
+            });
         }
     };
     check("alpha_rms_max", m.alpha.rms, c.alpha_rms_max);
@@ -328,19 +429,32 @@ fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     check("roll_rms_max", m.roll.rms, c.roll_rms_max);
     check("roll_max", m.roll_abs_max, c.roll_max);
     check("thrust_max_g", m.thrust_max_g, c.thrust_max_g);
-    check("clamped_fraction_max", m.clamped_fraction, c.clamped_fraction_max);
+    check(
+        "clamped_fraction_max",
+        m.clamped_fraction,
+        c.clamped_fraction_max,
+    );
     if let Some(q) = c.quasisteady {
         // value 1 = quasisteady, limit: 1 when required (pass if equal)
         let val = if m.quasisteady { 0.0 } else { 1.0 };
         let lim = if q { 0.0 } else { 1.0 };
-        checks.push(Check { name: "quasisteady".into(), value: val, limit: lim, pass: val <= lim });
+        checks.push(Check {
+            name: "quasisteady".into(),
+            value: val,
+            limit: lim,
+            pass: val <= lim,
+        });
     }
     res.checks = checks;
     res.metrics = Some(m);
 }
 
 /// Run many missions on up to `threads` threads, reporting progress.
-pub fn run_many(specs: &[MissionSpec], threads: usize, progress: &(dyn Fn(&MissionResult) + Sync)) -> Vec<MissionResult> {
+pub fn run_many(
+    specs: &[MissionSpec],
+    threads: usize,
+    progress: &(dyn Fn(&MissionResult) + Sync),
+) -> Vec<MissionResult> {
     let next = std::sync::atomic::AtomicUsize::new(0);
     let out = std::sync::Mutex::new(Vec::with_capacity(specs.len()));
     std::thread::scope(|s| {

@@ -179,7 +179,10 @@ impl MissionSpec {
     /// Read a spec file.
     pub fn from_file(path: &Path) -> Result<Self, SpecError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io { path: p.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
+            path: p.clone(),
+            source,
+        })?;
         let mut s = Self::from_toml_str(&text, &p)?;
         s.source = Some(path.to_path_buf());
         Ok(s)
@@ -194,9 +197,16 @@ impl MissionSpec {
     }
 
     fn validate(&self, path: &str) -> Result<(), SpecError> {
-        let bad = |field: &str, problem: String| SpecError::Invalid { path: path.into(), field: field.into(), problem };
+        let bad = |field: &str, problem: String| SpecError::Invalid {
+            path: path.into(),
+            field: field.into(),
+            problem,
+        };
         if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
-            return Err(bad("name", "must be a non-empty name without slashes".into()));
+            return Err(bad(
+                "name",
+                "must be a non-empty name without slashes".into(),
+            ));
         }
         let v = &self.vehicle;
         if !(v.speed.is_finite() && v.speed > 0.0) {
@@ -215,17 +225,29 @@ impl MissionSpec {
         if !(r.duration.is_finite() && r.duration > 0.0) {
             return Err(bad("run.duration", format!("{} must be > 0 s", r.duration)));
         }
-        if !(r.guidance_rate_hz.is_finite() && r.guidance_rate_hz >= 1.0 && r.guidance_rate_hz <= 1000.0) {
-            return Err(bad("run.guidance_rate_hz", format!("{} must be in [1, 1000] Hz", r.guidance_rate_hz)));
+        if !(r.guidance_rate_hz.is_finite()
+            && r.guidance_rate_hz >= 1.0
+            && r.guidance_rate_hz <= 1000.0)
+        {
+            return Err(bad(
+                "run.guidance_rate_hz",
+                format!("{} must be in [1, 1000] Hz", r.guidance_rate_hz),
+            ));
         }
         if !(r.rtol > 0.0 && r.rtol < 1e-2 && r.atol > 0.0 && r.atol.is_finite()) {
-            return Err(bad("run.rtol", "rtol must be in (0, 1e-2) and atol > 0".into()));
+            return Err(bad(
+                "run.rtol",
+                "rtol must be in (0, 1e-2) and atol > 0".into(),
+            ));
         }
         r.actuator.validate().map_err(|p| bad("run.actuator", p))?;
         let c = &self.criteria;
         if let Some([a, b]) = c.window {
             if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b && b <= r.duration) {
-                return Err(bad("criteria.window", format!("[{a}, {b}] must satisfy 0 ≤ t0 < t1 ≤ run.duration")));
+                return Err(bad(
+                    "criteria.window",
+                    format!("[{a}, {b}] must satisfy 0 ≤ t0 < t1 ≤ run.duration"),
+                ));
             }
         }
         for (f, x) in [
@@ -267,9 +289,15 @@ impl MissionSpec {
 pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> {
     let mut out = Vec::new();
     fn walk(p: &Path, out: &mut Vec<PathBuf>) -> Result<(), SpecError> {
-        let io = |source| SpecError::Io { path: p.display().to_string(), source };
+        let io = |source| SpecError::Io {
+            path: p.display().to_string(),
+            source,
+        };
         if p.is_dir() {
-            let mut entries: Vec<PathBuf> = std::fs::read_dir(p).map_err(io)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(io)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .collect();
             entries.sort();
             for e in entries {
                 if e.is_dir() || e.extension().is_some_and(|x| x == "toml") {
@@ -279,7 +307,10 @@ pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> 
         } else if p.exists() {
             out.push(p.to_path_buf());
         } else {
-            return Err(SpecError::Io { path: p.display().to_string(), source: std::io::Error::from(std::io::ErrorKind::NotFound) });
+            return Err(SpecError::Io {
+                path: p.display().to_string(),
+                source: std::io::Error::from(std::io::ErrorKind::NotFound),
+            });
         }
         Ok(())
     }
@@ -318,17 +349,42 @@ beta_rms_max = 0.05
 
     #[test]
     fn unknown_fields_and_bad_values_name_file_and_field() {
-        let e = MissionSpec::from_toml_str(&GOOD.replace("gamma", "gama"), "bad.toml").unwrap_err().to_string();
+        let e = MissionSpec::from_toml_str(&GOOD.replace("gamma", "gama"), "bad.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("bad.toml") && e.contains("gama"), "{e}");
-        let e = MissionSpec::from_toml_str(&GOOD.replace("period = 10.0", "period = -1.0"), "bad.toml").unwrap_err().to_string();
+        let e =
+            MissionSpec::from_toml_str(&GOOD.replace("period = 10.0", "period = -1.0"), "bad.toml")
+                .unwrap_err()
+                .to_string();
         assert!(e.contains("bad.toml") && e.contains("path.period"), "{e}");
-        let e = MissionSpec::from_toml_str(&GOOD.replace("kind = \"scroll\"", "kind = \"spiral\""), "bad.toml").unwrap_err().to_string();
+        let e = MissionSpec::from_toml_str(
+            &GOOD.replace("kind = \"scroll\"", "kind = \"spiral\""),
+            "bad.toml",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("spiral"), "{e}");
-        let e = MissionSpec::from_toml_str(&GOOD.replace("duration = 20.0", "duration = nan"), "bad.toml").unwrap_err().to_string();
+        let e = MissionSpec::from_toml_str(
+            &GOOD.replace("duration = 20.0", "duration = nan"),
+            "bad.toml",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("run.duration"), "{e}");
-        let e = MissionSpec::from_toml_str(&GOOD.replace("beta_rms_max = 0.05", "beta_rms_max = 0.05\nwindow = [3.0, 99.0]"), "bad.toml").unwrap_err().to_string();
+        let e = MissionSpec::from_toml_str(
+            &GOOD.replace(
+                "beta_rms_max = 0.05",
+                "beta_rms_max = 0.05\nwindow = [3.0, 99.0]",
+            ),
+            "bad.toml",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("criteria.window"), "{e}");
-        let e = MissionSpec::from_toml_str("name = \"x\"\n[vehicle\n", "broken.toml").unwrap_err().to_string();
+        let e = MissionSpec::from_toml_str("name = \"x\"\n[vehicle\n", "broken.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("broken.toml"), "{e}");
     }
 }

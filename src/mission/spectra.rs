@@ -65,13 +65,23 @@ impl SurfaceSpectrum {
 /// Analyse one uniformly sampled history `alpha` (rad) with tip speeds
 /// `speed` (m/s), sample period `dt`, semichord `b`, and an optional target
 /// period.
-pub fn analyse(surface: &str, alpha: &[f64], speed: &[f64], dt: f64, b: f64, period: Option<f64>) -> SurfaceSpectrum {
+pub fn analyse(
+    surface: &str,
+    alpha: &[f64],
+    speed: &[f64],
+    dt: f64,
+    b: f64,
+    period: Option<f64>,
+) -> SurfaceSpectrum {
     let n = alpha.len();
     let (vmin, vmax) = speed
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    let range = alpha.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - alpha.iter().cloned().fold(f64::INFINITY, f64::min);
-    if n < 4 || !(vmin > 0.0) {
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    let range = alpha.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - alpha.iter().cloned().fold(f64::INFINITY, f64::min);
+    if n < 4 || vmin.is_nan() || vmin <= 0.0 {
         return SurfaceSpectrum {
             surface: surface.into(),
             omega: vec![],
@@ -87,13 +97,21 @@ pub fn analyse(surface: &str, alpha: &[f64], speed: &[f64], dt: f64, b: f64, per
         };
     }
     let mean = alpha.iter().sum::<f64>() / n as f64;
-    let w: Vec<f64> = (0..n).map(|i| 0.5 * (1.0 - (std::f64::consts::TAU * i as f64 / (n - 1) as f64).cos())).collect();
+    let w: Vec<f64> = (0..n)
+        .map(|i| 0.5 * (1.0 - (std::f64::consts::TAU * i as f64 / (n - 1) as f64).cos()))
+        .collect();
     let wsum: f64 = w.iter().sum();
-    let mut buf: Vec<Complex<f64>> = alpha.iter().zip(&w).map(|(a, wi)| Complex::new((a - mean) * wi, 0.0)).collect();
+    let mut buf: Vec<Complex<f64>> = alpha
+        .iter()
+        .zip(&w)
+        .map(|(a, wi)| Complex::new((a - mean) * wi, 0.0))
+        .collect();
     FftPlanner::new().plan_fft_forward(n).process(&mut buf);
     let half = n / 2;
     let df = 1.0 / (n as f64 * dt);
-    let omega: Vec<f64> = (1..=half).map(|k| std::f64::consts::TAU * k as f64 * df).collect();
+    let omega: Vec<f64> = (1..=half)
+        .map(|k| std::f64::consts::TAU * k as f64 * df)
+        .collect();
     let amplitude: Vec<f64> = (1..=half).map(|k| 2.0 * buf[k].norm() / wsum).collect();
     let kappa_lo: Vec<f64> = omega.iter().map(|o| b * o / vmax).collect();
     let kappa_hi: Vec<f64> = omega.iter().map(|o| b * o / vmin).collect();
@@ -110,9 +128,14 @@ pub fn analyse(surface: &str, alpha: &[f64], speed: &[f64], dt: f64, b: f64, per
         let w0 = std::f64::consts::TAU / p;
         // Largest amplitude within ±1 bin of the forcing frequency.
         let k0 = ((w0 / (std::f64::consts::TAU * df)).round() as isize - 1).max(1) as usize;
-        (k0..=k0 + 2).filter(|k| *k <= half).map(|k| amplitude[k - 1]).fold(0.0, f64::max)
+        (k0..=k0 + 2)
+            .filter(|k| *k <= half)
+            .map(|k| amplitude[k - 1])
+            .fold(0.0, f64::max)
     });
-    let power_factor = target_peak.filter(|t| *t > 0.0).map(|t| (peak_above / t).powi(2));
+    let power_factor = target_peak
+        .filter(|t| *t > 0.0)
+        .map(|t| (peak_above / t).powi(2));
     SurfaceSpectrum {
         surface: surface.into(),
         omega,
@@ -139,20 +162,36 @@ mod tests {
         let (dt, n) = (0.02, 5000); // 100 s
         let f = 0.5; // Hz → ω = π rad/s
         let amp = 0.03;
-        let alpha: Vec<f64> = (0..n).map(|i| 0.1 + amp * (std::f64::consts::TAU * f * i as f64 * dt).sin()).collect();
+        let alpha: Vec<f64> = (0..n)
+            .map(|i| 0.1 + amp * (std::f64::consts::TAU * f * i as f64 * dt).sin())
+            .collect();
         let speed = vec![20.0; n];
         let b = 0.075;
         let s = analyse("t", &alpha, &speed, dt, b, Some(1.0 / f));
-        let (k, a) = s.amplitude.iter().enumerate().fold((0, 0.0), |(bk, ba), (k, a)| if *a > ba { (k, *a) } else { (bk, ba) });
+        let (k, a) =
+            s.amplitude.iter().enumerate().fold(
+                (0, 0.0),
+                |(bk, ba), (k, a)| if *a > ba { (k, *a) } else { (bk, ba) },
+            );
         let kappa_expected = b * std::f64::consts::TAU * f / 20.0;
-        assert!((s.kappa_hi[k] - kappa_expected).abs() < 0.01 * kappa_expected, "{} vs {kappa_expected}", s.kappa_hi[k]);
+        assert!(
+            (s.kappa_hi[k] - kappa_expected).abs() < 0.01 * kappa_expected,
+            "{} vs {kappa_expected}",
+            s.kappa_hi[k]
+        );
         assert!((a - amp).abs() < 0.02 * amp, "amplitude {a}");
         // κ = 0.0118 > 0.01: the whole signal is above the threshold.
         assert!(s.share_above > 0.99 && !s.quasisteady());
         // Slow the same sinusoid down five times: now quasisteady.
-        let slow: Vec<f64> = (0..n).map(|i| 0.1 + amp * (std::f64::consts::TAU * f / 5.0 * i as f64 * dt).sin()).collect();
+        let slow: Vec<f64> = (0..n)
+            .map(|i| 0.1 + amp * (std::f64::consts::TAU * f / 5.0 * i as f64 * dt).sin())
+            .collect();
         let s = analyse("t", &slow, &speed, dt, b, Some(5.0 / f));
-        assert!(s.share_above < 1e-3 && s.quasisteady(), "{:?}", (s.share_above, s.peak_above));
+        assert!(
+            s.share_above < 1e-3 && s.quasisteady(),
+            "{:?}",
+            (s.share_above, s.peak_above)
+        );
     }
 
     #[test]

@@ -479,6 +479,34 @@ pub fn trim_two_angle(
     guess: Option<&Controls>,
     settings: &NewtonSettings,
 ) -> Result<TrimPoint, TrimError> {
+    trim_two_angle_cached(
+        model,
+        target,
+        config,
+        guess,
+        settings,
+        &mut TrimCache::default(),
+    )
+}
+
+/// A Jacobian kept between nearby two-angle solves (see
+/// [`newton::solve_cached`]); invalidated when the active wing or the morph
+/// configuration changes.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrimCache {
+    jac: Option<nalgebra::Matrix6<f64>>,
+    key: Option<(Side, MorphConfig)>,
+}
+
+/// As [`trim_two_angle`], reusing `cache` (the guidance tick).
+pub fn trim_two_angle_cached(
+    model: &Model,
+    target: &TrimTarget,
+    config: &MorphConfig,
+    guess: Option<&Controls>,
+    settings: &NewtonSettings,
+    cache: &mut TrimCache,
+) -> Result<TrimPoint, TrimError> {
     target.validate()?;
     let ac = model.aircraft();
     let el = control_limit(model, ControlRole::Elevator);
@@ -520,7 +548,11 @@ pub fn trim_two_angle(
         g.incidence_asym,
         g.morph,
     );
-    match newton::solve(&p, &x0, settings) {
+    if cache.key != Some((active, *config)) {
+        cache.jac = None;
+        cache.key = Some((active, *config));
+    }
+    match newton::solve_cached(&p, &x0, settings, &mut cache.jac) {
         Ok(s) => Ok(TrimPoint {
             target: *target,
             controls: p.controls(&s.x),

@@ -139,6 +139,21 @@ pub fn solve<R: Residual<N>, const N: usize>(
     x0: &SVector<f64, N>,
     s: &NewtonSettings,
 ) -> Result<Solution<N>, Failure<N>> {
+    solve_cached(r, x0, s, &mut None)
+}
+
+/// As [`solve`], reusing a Jacobian from an earlier, nearby solve (natural
+/// continuation: the guidance tick). With `cache = Some(J)` it first takes
+/// up to four chord steps with Broyden rank-one updates of J — one residual
+/// evaluation each instead of N + 1 — and falls back to full Newton (which
+/// refreshes the cache) as soon as the residual does not at least halve.
+/// Converged solutions meet the same tolerance either way.
+pub fn solve_cached<R: Residual<N>, const N: usize>(
+    r: &R,
+    x0: &SVector<f64, N>,
+    s: &NewtonSettings,
+    cache: &mut Option<SMatrix<f64, N, N>>,
+) -> Result<Solution<N>, Failure<N>> {
     let (lo, hi) = r.bounds();
     let mut x = clamp(x0, &lo, &hi);
     let mut f = r.residual(&x);
@@ -149,6 +164,40 @@ pub fn solve<R: Residual<N>, const N: usize>(
         f64::INFINITY
     };
     let mut it = 0;
+    if let Some(mut jac) = *cache {
+        let mut chord = 0;
+        while norm > s.tol && norm.is_finite() && chord < 4 {
+            let Some(dx) = solve_linear(&jac, &(-f)) else {
+                break;
+            };
+            let xt = clamp(&(x + dx), &lo, &hi);
+            let ft = r.residual(&xt);
+            evals += 1;
+            let nt = ft.norm();
+            if !(nt.is_finite() && nt <= 0.5 * norm) {
+                break;
+            }
+            let step = xt - x;
+            let ss = step.norm_squared();
+            if ss > 0.0 {
+                jac += ((ft - f) - jac * step) * step.transpose() / ss;
+            }
+            x = xt;
+            f = ft;
+            norm = nt;
+            chord += 1;
+        }
+        it += chord;
+        *cache = Some(jac);
+        if norm <= s.tol {
+            return Ok(Solution {
+                x,
+                residual_norm: norm,
+                iterations: it,
+                evaluations: evals,
+            });
+        }
+    }
     let mut last_step = SVector::<f64, N>::zeros();
     loop {
         if norm <= s.tol {
@@ -176,6 +225,7 @@ pub fn solve<R: Residual<N>, const N: usize>(
             evals += 1;
             jac.set_column(j, &((fp - f) / h));
         }
+        *cache = Some(jac);
         let step = match solve_linear(&jac, &(-f)) {
             Some(d) if d.iter().all(|v| v.is_finite()) => d,
             // Singular Jacobian: fall back to steepest descent on ½‖r‖².
