@@ -60,6 +60,14 @@ enum Cmd {
     ///   morphwing trim --speed 25 --alpha 0.2
     ///   morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
     Trim(TrimArgs),
+    /// Linearize the full nonlinear model at a trim point: eigenvalues, modes
+    /// (short period, phugoid, Dutch roll, roll subsidence, spiral) and the
+    /// yaw-perturbation metrics of Eq. 7.
+    ///
+    /// Examples:
+    ///   morphwing stability --speed 25 --alpha 0
+    ///   morphwing stability --alpha -0.2 --beta 0.1 --gamma 0.3 --constraint inboard --json
+    Stability(Box<StabilityArgs>),
     /// Run mission specs (maneuvers as tests) or list them.
     #[command(subcommand)]
     Mission(MissionCmd),
@@ -211,6 +219,15 @@ enum DofArg {
 }
 
 #[derive(Args)]
+struct StabilityArgs {
+    #[command(flatten)]
+    point: TrimArgs,
+    /// Skip the yaw-perturbation simulation (δψ, δφ of Eq. 7).
+    #[arg(long)]
+    no_perturbation: bool,
+}
+
+#[derive(Args)]
 struct TrimArgs {
     #[command(flatten)]
     aircraft: AircraftArg,
@@ -270,6 +287,7 @@ fn run(cli: Cli) -> Result<i32> {
         }) => aircraft_show(&aircraft.load()?, write.as_deref(), speed),
         Cmd::Sim(a) => run_sim(*a),
         Cmd::Trim(a) => run_trim(a),
+        Cmd::Stability(a) => run_stability(*a),
         Cmd::Mission(MissionCmd::Run {
             specs,
             out,
@@ -547,37 +565,102 @@ fn plot_sim(path: &Path, samples: &[sim::Sample], names: &[String]) -> Result<()
     Ok(())
 }
 
+/// A robust (cold) trim solve: natural continuation from level flight to the
+/// target, so the physically meaningful branch is found.
+fn solve_point(
+    model: &Model,
+    target: &TrimTarget,
+    config: &MorphConfig,
+    two_angle: bool,
+) -> Result<trim::TrimPoint, TrimError> {
+    let cs = trim::cold::ColdSettings::default();
+    if two_angle {
+        trim::cold::solve_cold(model, target, config, &cs)
+    } else {
+        trim::cold::solve_cold_pitch_plane(model, target.speed, target.alpha, config.gamma, &cs)
+    }
+}
+
+fn morph_config(gamma: f64, constraint: Option<SideArg>, morph: Option<DofArg>) -> MorphConfig {
+    MorphConfig {
+        gamma,
+        side: match constraint.unwrap_or(SideArg::Inboard) {
+            SideArg::Inboard => ConstraintSide::Inboard,
+            SideArg::Outboard => ConstraintSide::Outboard,
+        },
+        dof: match morph.unwrap_or(DofArg::Dihedral) {
+            DofArg::Dihedral => MorphDof::Dihedral,
+            DofArg::Sweep => MorphDof::Sweep,
+        },
+    }
+}
+
+fn run_stability(a: StabilityArgs) -> Result<i32> {
+    let t = &a.point;
+    let ac = t.aircraft.load()?;
+    let model = Model::new(&ac)?;
+    let two_angle = !t.pitch_plane
+        && (t.beta != 0.0
+            || t.roll != 0.0
+            || t.constraint.is_some()
+            || t.morph.is_some()
+            || t.gamma != 0.0);
+    let config = morph_config(t.gamma, t.constraint, t.morph);
+    let target = TrimTarget {
+        speed: t.speed,
+        alpha: t.alpha,
+        beta: t.beta,
+        roll: t.roll,
+    };
+    let point = match solve_point(&model, &target, &config, two_angle) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: no trim at this point: {e}");
+            return Ok(match e {
+                TrimError::InvalidTarget { .. } => 2,
+                _ => 1,
+            });
+        }
+    };
+    let report = morphwing::stability::stability_report(&model, &point);
+    let dev = (!a.no_perturbation)
+        .then(|| morphwing::stability::yaw_deviation(&model, &point, &Default::default()));
+    if a.point.json {
+        let mut j = serde_json::to_value(&report)?;
+        if let Some(d) = &dev {
+            j["yaw_perturbation"] = serde_json::to_value(d)?;
+        }
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        println!("{report}");
+        if let Some(d) = &dev {
+            println!(
+                "yaw perturbation Δψ = 0.05 rad, t_end = 15 s (Eq. 7): δψ = {:.3}, δφ = {:.3}{}",
+                d.delta_psi,
+                d.delta_phi,
+                if d.diverged { "  (diverged)" } else { "" }
+            );
+        }
+    }
+    Ok(0)
+}
+
 fn run_trim(a: TrimArgs) -> Result<i32> {
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let two_angle = !a.pitch_plane
         && (a.beta != 0.0 || a.roll != 0.0 || a.constraint.is_some() || a.morph.is_some());
-    let config = MorphConfig {
-        gamma: a.gamma,
-        side: match a.constraint.unwrap_or(SideArg::Inboard) {
-            SideArg::Inboard => ConstraintSide::Inboard,
-            SideArg::Outboard => ConstraintSide::Outboard,
-        },
-        dof: match a.morph.unwrap_or(DofArg::Dihedral) {
-            DofArg::Dihedral => MorphDof::Dihedral,
-            DofArg::Sweep => MorphDof::Sweep,
-        },
-    };
+    let config = morph_config(a.gamma, a.constraint, a.morph);
     let target = TrimTarget {
         speed: a.speed,
         alpha: a.alpha,
         beta: a.beta,
         roll: a.roll,
     };
-    let s = NewtonSettings::default();
-    let res = if two_angle {
-        trim::trim_two_angle(&model, &target, &config, None, &s)
-    } else {
-        if a.beta != 0.0 || a.roll != 0.0 {
-            bail!("--pitch-plane needs --beta 0 and --roll 0");
-        }
-        trim::trim_pitch_plane(&model, a.speed, a.alpha, a.gamma, None, &s)
-    };
+    if a.pitch_plane && (a.beta != 0.0 || a.roll != 0.0) {
+        bail!("--pitch-plane needs --beta 0 and --roll 0");
+    }
+    let res = solve_point(&model, &target, &config, two_angle);
     let set = if two_angle {
         "two-angle"
     } else {

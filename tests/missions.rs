@@ -1,0 +1,195 @@
+//! Mission runner tests: each can fail.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use morphwing::mission::{run_mission, MissionSpec};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn spec(rel: &str) -> MissionSpec {
+    MissionSpec::from_file(&root().join(rel)).unwrap()
+}
+
+/// A hold at a trim point tracks with (numerically) zero error: the guidance
+/// commands the exact trim and the aircraft is stable there.
+#[test]
+fn hold_at_a_trim_point_tracks_with_zero_error() {
+    let r = run_mission(&spec("mission_specs/examples/hold_trim.toml"));
+    let m = r.metrics.as_ref().unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    assert!(
+        m.alpha.max < 1e-5 && m.beta.max < 1e-5 && m.roll_abs_max < 1e-5,
+        "{m:?}"
+    );
+    assert!(r.passed());
+}
+
+/// The paper's key §6.2 finding: at the same period, yaw-axis tracking is
+/// more precise (relative to the amplitude) than pitch-axis tracking, and the
+/// imprecision of yaw tracking shows in roll instead.
+#[test]
+fn yaw_axis_tracking_beats_pitch_axis_tracking() {
+    for t in [10, 20] {
+        let p = run_mission(&spec(&format!(
+            "mission_specs/paper/pitch_scroll_T{t}.toml"
+        )));
+        let y = run_mission(&spec(&format!("mission_specs/paper/yaw_scroll_T{t}.toml")));
+        let (pm, ym) = (p.metrics.unwrap(), y.metrics.unwrap());
+        let pitch_rel = pm.alpha.rms / 0.2;
+        let yaw_rel = ym.beta.rms / 0.2;
+        assert!(
+            yaw_rel < 0.5 * pitch_rel,
+            "T = {t}: yaw {yaw_rel:.3} vs pitch {pitch_rel:.3}"
+        );
+        assert!(
+            ym.roll_abs_max > 10.0 * ym.beta.rms,
+            "yaw imprecision should appear in roll"
+        );
+    }
+}
+
+/// Commands of the precomputed control path are independent of the period
+/// up to time scaling (the paper's Fig. 12C).
+#[test]
+fn precomputed_commands_are_independent_of_the_period() {
+    let a = spec("mission_specs/paper/yaw_scroll_T10.toml");
+    let mut b = a.clone();
+    if let morphwing::guidance::TargetPath::Scroll { period, .. } = &mut b.path {
+        *period = 20.0;
+    }
+    b.run.duration = 60.0;
+    let (ra, rb) = (run_mission(&a), run_mission(&b));
+    // Compare commands at the same phase: sample k of run a ↔ 2k of run b.
+    let mut worst: f64 = 0.0;
+    for k in (100..1400).step_by(37) {
+        let (ua, ub) = (&ra.samples[k].u, &rb.samples[2 * k].u);
+        worst = worst
+            .max((ua.rudder - ub.rudder).abs())
+            .max((ua.left.angles[1] - ub.left.angles[1]).abs());
+    }
+    assert!(
+        worst < 2e-3,
+        "commands differ by {worst} rad at equal phase"
+    );
+}
+
+/// A malformed spec fails with a message naming the file and the field.
+#[test]
+fn malformed_specs_get_precise_messages() {
+    let dir = std::env::temp_dir().join(format!("morphwing-bad-spec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good =
+        std::fs::read_to_string(root().join("mission_specs/examples/hold_trim.toml")).unwrap();
+    let cases = [
+        (
+            "unknown.toml",
+            good.replace("gamma = 0.3", "gamma = 0.3\nwingspan = 2.0"),
+            "wingspan",
+        ),
+        (
+            "negative.toml",
+            good.replace("duration = 20.0", "duration = -5.0"),
+            "run.duration",
+        ),
+        (
+            "syntax.toml",
+            good.replace("[path]", "[path"),
+            "syntax.toml",
+        ),
+        (
+            "kind.toml",
+            good.replace("kind = \"hold\"", "kind = \"loop\""),
+            "loop",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let e = MissionSpec::from_file(&p).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains(needle), "{name}: {e}");
+        // The binary refuses it with exit status 2 and the same message.
+        let out = Command::new(env!("CARGO_BIN_EXE_morphwing"))
+            .args(["mission", "run"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(needle));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The quick subset of the paper set and examples runs through the binary,
+/// passes, and writes reports, plots and JUnit.
+#[test]
+fn quick_subset_runs_and_passes() {
+    let out_dir = std::env::temp_dir().join(format!("morphwing-quick-{}", std::process::id()));
+    let junit = out_dir.join("junit.xml");
+    let out = Command::new(env!("CARGO_BIN_EXE_morphwing"))
+        .args(["mission", "run", "mission_specs", "--tag", "quick", "--out"])
+        .arg(&out_dir)
+        .arg("--junit")
+        .arg(&junit)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(
+        xml.contains("<testsuite")
+            && xml.contains("paper-yaw-scroll-T10")
+            && !xml.contains("<failure")
+    );
+    for f in [
+        "report.json",
+        "timeseries.csv",
+        "locus.svg",
+        "tracking.svg",
+        "spectra.svg",
+        "tip_alpha.svg",
+        "controls.svg",
+    ] {
+        assert!(
+            Path::new(&out_dir)
+                .join("paper-yaw-scroll-T10")
+                .join(f)
+                .exists(),
+            "{f}"
+        );
+    }
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out_dir.join("paper-yaw-scroll-T10/report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["passed"], true);
+    assert!(report["spectra"].as_array().unwrap().len() == 4);
+    std::fs::remove_dir_all(&out_dir).ok();
+}
+
+/// A failing criterion makes the run fail with a non-zero exit status.
+#[test]
+fn a_failing_criterion_fails_the_run() {
+    let dir = std::env::temp_dir().join(format!("morphwing-fail-spec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root().join("mission_specs/paper/pitch_scroll_T10.toml"))
+        .unwrap()
+        .replace("alpha_rms_max = 0.05", "alpha_rms_max = 0.0001");
+    let p = dir.join("strict.toml");
+    std::fs::write(&p, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_morphwing"))
+        .args(["mission", "run", "--out"])
+        .arg(dir.join("out"))
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("alpha_rms_max"));
+    std::fs::remove_dir_all(&dir).ok();
+}
