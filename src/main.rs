@@ -60,6 +60,16 @@ enum Cmd {
     ///   morphwing trim --speed 25 --alpha 0.2
     ///   morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
     Trim(TrimArgs),
+    /// Map the trim space by natural continuation over an (α, β) grid (and
+    /// the pitch plane over α): CSV of every point, extents, plots like
+    /// Figs. 4–5; `--stability` adds the Dutch-roll damping map (Fig. 7A),
+    /// `--deviation` the δψ, δφ maps of Eq. 7.
+    ///
+    /// Examples:
+    ///   morphwing trim-space --gamma 0.3 --constraint inboard
+    ///   morphwing trim-space --morph sweep --n-alpha 100 --n-beta 100 --json
+    ///   morphwing trim-space --speeds 25,30,40,50        # airspeed sweep of the extents
+    TrimSpace(Box<TrimSpaceArgs>),
     /// Linearize the full nonlinear model at a trim point: eigenvalues, modes
     /// (short period, phugoid, Dutch roll, roll subsidence, spiral) and the
     /// yaw-perturbation metrics of Eq. 7.
@@ -219,6 +229,51 @@ enum DofArg {
 }
 
 #[derive(Args)]
+struct TrimSpaceArgs {
+    #[command(flatten)]
+    aircraft: AircraftArg,
+    /// Airspeed, m/s.
+    #[arg(long, default_value_t = 25.0)]
+    speed: f64,
+    /// Dihedral constraint Γ, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    gamma: f64,
+    /// Which wing is held at Γ.
+    #[arg(long, value_enum)]
+    constraint: Option<SideArg>,
+    /// Single-wing morph DOF.
+    #[arg(long, value_enum)]
+    morph: Option<DofArg>,
+    /// α range, rad.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
+    alpha: Vec<f64>,
+    /// β range, rad.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
+    beta: Vec<f64>,
+    /// Grid points in α.
+    #[arg(long, default_value_t = 49)]
+    n_alpha: usize,
+    /// Grid points in β.
+    #[arg(long, default_value_t = 49)]
+    n_beta: usize,
+    /// Also sweep these airspeeds (comma-separated) and print the extents.
+    #[arg(long, value_delimiter = ',')]
+    speeds: Vec<f64>,
+    /// Add the Dutch-roll damping map over the feasible points.
+    #[arg(long)]
+    stability: bool,
+    /// Add the yaw-perturbation deviation maps (slow: one 15 s run per point).
+    #[arg(long)]
+    deviation: bool,
+    /// Output directory.
+    #[arg(long, default_value = "out/trim_space")]
+    out: PathBuf,
+    /// Print the extents as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
 struct StabilityArgs {
     #[command(flatten)]
     point: TrimArgs,
@@ -288,6 +343,7 @@ fn run(cli: Cli) -> Result<i32> {
         Cmd::Sim(a) => run_sim(*a),
         Cmd::Trim(a) => run_trim(a),
         Cmd::Stability(a) => run_stability(*a),
+        Cmd::TrimSpace(a) => run_trim_space(*a),
         Cmd::Mission(MissionCmd::Run {
             specs,
             out,
@@ -908,4 +964,157 @@ fn mission_run(
             .with_context(|| format!("writing {}", j.display()))?;
     }
     Ok(if failed > 0 { 1 } else { 0 })
+}
+
+fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
+    use morphwing::trim::space::{
+        map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapSettings,
+    };
+    if !(a.speed.is_finite() && a.speed > 0.0) {
+        bail!("--speed must be > 0 m/s, got {}", a.speed);
+    }
+    if a.n_alpha < 2 || a.n_beta < 2 || a.n_alpha * a.n_beta > 1_000_000 {
+        bail!("--n-alpha and --n-beta must be ≥ 2 (and the grid at most 10⁶ points)");
+    }
+    for (name, r) in [("--alpha", &a.alpha), ("--beta", &a.beta)] {
+        if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1] && r[0] > -1.5 && r[1] < 1.5) {
+            bail!(
+                "{name} needs MIN < MAX within ±1.5 rad, got {} {}",
+                r[0],
+                r[1]
+            );
+        }
+    }
+    let ac = a.aircraft.load()?;
+    let model = Model::new(&ac)?;
+    let config = morph_config(a.gamma, a.constraint, a.morph);
+    let spec = GridSpec::uniform(
+        (a.alpha[0], a.alpha[1]),
+        a.n_alpha,
+        (a.beta[0], a.beta[1]),
+        a.n_beta,
+        a.speed,
+        config,
+    );
+    let settings = MapSettings::default();
+    let total = a.n_alpha * a.n_beta;
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} trim points  {elapsed_precise}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let wall = Instant::now();
+    let map = map_trim_space(&model, &spec, &settings, &|done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let map_s = wall.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    std::fs::write(a.out.join("trim_space.csv"), map.to_csv())?;
+    let plots = map.write_plots(&a.out)?;
+    let ext = map.extents();
+    std::fs::write(
+        a.out.join("extents.json"),
+        serde_json::to_string_pretty(&ext)?,
+    )?;
+    let alphas: Vec<f64> =
+        morphwing::trim::space::linspace(a.alpha[0].max(-0.5), a.alpha[1].min(0.8), 131);
+    if let Ok(pp) = map_pitch_plane(&model, a.speed, &alphas, a.gamma, &settings) {
+        std::fs::write(a.out.join("pitch_plane.csv"), pp.to_csv())?;
+        pp.write_plot(&a.out.join("pitch_plane.svg"))?;
+        std::fs::write(
+            a.out.join("pitch_plane.json"),
+            serde_json::to_string_pretty(&pp.extents())?,
+        )?;
+    }
+    let mut sweep_json = serde_json::Value::Null;
+    if !a.speeds.is_empty() {
+        let sw = sweep_speeds(&model, &spec, &a.speeds, &settings, &|_, _| {})?;
+        sweep_json = serde_json::to_value(&sw)?;
+        std::fs::write(
+            a.out.join("speed_sweep.json"),
+            serde_json::to_string_pretty(&sw)?,
+        )?;
+    }
+    if a.stability || a.deviation {
+        let sp = a.speed;
+        let pts: Vec<(f64, f64, Option<trim::TrimPoint>)> = map
+            .points
+            .iter()
+            .map(|p| {
+                let tp = p.controls.filter(|_| p.feasible).map(|c| trim::TrimPoint {
+                    target: TrimTarget {
+                        speed: sp,
+                        alpha: p.alpha,
+                        beta: p.beta,
+                        roll: 0.0,
+                    },
+                    controls: c,
+                    residual_norm: p.residual_norm,
+                    iterations: p.iterations,
+                    evaluations: 0,
+                });
+                (p.alpha, p.beta, tp)
+            })
+            .collect();
+        if a.stability {
+            let cells = morphwing::stability::dutch_roll_map(&model, &pts, &|_, _| {});
+            morphwing::stability::write_dutch_roll_csv(&a.out.join("dutch_roll.csv"), &cells)?;
+            morphwing::stability::plot_dutch_roll_map(
+                &a.out.join("dutch_roll.svg"),
+                "Dutch-roll damping over the trim space (Fig. 7A)",
+                &cells,
+            )?;
+        }
+        if a.deviation {
+            let cells =
+                morphwing::stability::deviation_map(&model, &pts, &Default::default(), &|_, _| {});
+            morphwing::stability::write_deviation_csv(&a.out.join("deviation.csv"), &cells)?;
+            morphwing::stability::plot_deviation_maps(
+                &a.out.join("delta_psi.svg"),
+                &a.out.join("delta_phi.svg"),
+                "Yaw-perturbation deviation (Eq. 7, Δψ = 0.05 rad, 15 s)",
+                &cells,
+            )?;
+        }
+    }
+    if a.json {
+        let mut j = serde_json::to_value(&ext)?;
+        j["map_wall_s"] = serde_json::json!(map_s);
+        j["speed_sweep"] = sweep_json;
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        let o = &ext.origin_branch;
+        let deg = |v: Option<f64>| {
+            v.map(|x| format!("{:.1}°", x.to_degrees()))
+                .unwrap_or_else(|| "-".into())
+        };
+        println!(
+            "trim space at {} m/s, Γ = {} rad, {:?} constraint, {:?} control ({}×{} grid)",
+            a.speed, a.gamma, config.side, config.dof, ext.grid.0, ext.grid.1
+        );
+        println!(
+            "  branch of level flight: {} points ({:.1} % of the grid), α at β=0 from {} to {}, |β| at α=0 up to {}, |β| max {}",
+            o.points,
+            100.0 * o.fraction,
+            deg(o.alpha_min_at_beta0),
+            deg(o.alpha_max_at_beta0),
+            deg(o.beta_abs_max_at_alpha0),
+            deg(o.beta_abs_max)
+        );
+        let lims: Vec<String> = o
+            .edge_limits
+            .iter()
+            .map(|c| format!("{} ×{}", c.control, c.count))
+            .collect();
+        println!("  edge bounded by: {}", lims.join(", "));
+        println!(
+            "  all feasible points: {}, trim branches found: {}",
+            ext.all.points, ext.branches
+        );
+        println!("{total} points mapped in {map_s:.3} s; wrote {} (trim_space.csv, extents.json, {} plots, pitch_plane.*)", a.out.display(), plots.len());
+    }
+    Ok(0)
 }

@@ -543,11 +543,19 @@ mod tests {
     #[test]
     fn default_static_margin_is_about_ten_percent() {
         let ac = Aircraft::default();
-        let sm = crate::dynamics::Model::new(&ac).unwrap().static_margin(25.0);
-        assert!((sm.margin - 0.10).abs() < 0.005, "static margin {}", sm.margin);
+        let sm = crate::dynamics::Model::new(&ac)
+            .unwrap()
+            .static_margin(25.0);
+        assert!(
+            (sm.margin - 0.10).abs() < 0.005,
+            "static margin {}",
+            sm.margin
+        );
         let mut fwd = ac.clone();
         fwd.balance_mass.position[0] += 0.1;
-        let sm2 = crate::dynamics::Model::new(&fwd).unwrap().static_margin(25.0);
+        let sm2 = crate::dynamics::Model::new(&fwd)
+            .unwrap()
+            .static_margin(25.0);
         let expect = sm.margin + 0.1 * fwd.balance_mass.mass / 8.0 / ac.wing.chord;
         assert!((sm2.margin - expect).abs() < 1e-9);
     }

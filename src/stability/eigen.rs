@@ -215,18 +215,14 @@ impl ComplexLu {
         let n = self.n;
         let mut x: Vec<C64> = self.perm.iter().map(|&p| b[p]).collect();
         for i in 0..n {
-            let mut s = x[i];
-            for j in 0..i {
-                s -= self.lu[i * n + j] * x[j];
-            }
-            x[i] = s;
+            let row = &self.lu[i * n..i * n + i];
+            let s: C64 = row.iter().zip(&x[..i]).map(|(l, v)| l * v).sum();
+            x[i] -= s;
         }
         for i in (0..n).rev() {
-            let mut s = x[i];
-            for j in i + 1..n {
-                s -= self.lu[i * n + j] * x[j];
-            }
-            x[i] = s / self.lu[i * n + i];
+            let row = &self.lu[i * n + i + 1..(i + 1) * n];
+            let s: C64 = row.iter().zip(&x[i + 1..]).map(|(u, v)| u * v).sum();
+            x[i] = (x[i] - s) / self.lu[i * n + i];
         }
         x
     }
@@ -271,7 +267,11 @@ fn residual(a: &DMatrix<f64>, lambda: C64, v: &[C64]) -> f64 {
 
 fn inverse_iteration(b: &DMatrix<f64>, lambda: C64) -> Vec<C64> {
     let n = b.nrows();
-    let scale = b.iter().map(|v| v.abs()).fold(0.0, f64::max).max(lambda.norm());
+    let scale = b
+        .iter()
+        .map(|v| v.abs())
+        .fold(0.0, f64::max)
+        .max(lambda.norm());
     let floor = f64::EPSILON * scale.max(f64::MIN_POSITIVE);
     let mut m = vec![C64::new(0.0, 0.0); n * n];
     for i in 0..n {
@@ -400,7 +400,12 @@ mod tests {
         }
         for p in &pairs {
             assert!((p.vector.norm() - 1.0).abs() < 1e-12);
-            assert!(p.residual < 1e-10 * an, "{} residual {}", p.value, p.residual);
+            assert!(
+                p.residual < 1e-10 * an,
+                "{} residual {}",
+                p.value,
+                p.residual
+            );
             // Independent check of the residual.
             let ac = a.map(|v| C64::new(v, 0.0));
             let r = (&ac * &p.vector - p.vector.map(|z| z * p.value)).norm();

@@ -267,7 +267,11 @@ mod tests {
     /// Jacobian is known in closed form.
     #[test]
     fn linearizes_a_known_system() {
-        let k = |s: f64| Matrix3::from_fn(|i, j| s * ((i * 3 + j) as f64 * 0.37).sin());
+        let k = |s: f64| {
+            Matrix3::from_fn(|i, j| {
+                s * (((i * 3 + j) * (i + 2)) as f64 * 0.37).sin() + if i == j { s } else { 0.0 }
+            })
+        };
         let (k1, k2, k3, k4) = (k(1.0), k(0.5), k(-0.2), k(2.0));
         let g_n = Vector3::new(0.0, 0.0, 9.81);
         let q_tr = quat_from_euler(0.2, 0.3, -0.4);
@@ -299,7 +303,8 @@ mod tests {
         let mut e = ErrMatrix::zeros();
         e.fixed_view_mut::<3, 3>(E_VEL, E_VEL).copy_from(&k1);
         e.fixed_view_mut::<3, 3>(E_VEL, E_OMEGA).copy_from(&k2);
-        e.fixed_view_mut::<3, 3>(E_VEL, E_ATT).copy_from(&skew(&g_b));
+        e.fixed_view_mut::<3, 3>(E_VEL, E_ATT)
+            .copy_from(&skew(&g_b));
         e.fixed_view_mut::<3, 3>(E_OMEGA, E_VEL).copy_from(&k3);
         e.fixed_view_mut::<3, 3>(E_OMEGA, E_OMEGA).copy_from(&k4);
         e.fixed_view_mut::<3, 3>(E_ATT, E_OMEGA)
@@ -318,7 +323,8 @@ mod tests {
         x.fixed_rows_mut::<4>(QUAT)
             .copy_from(&quat_from_euler(0.1, -0.7, 2.0));
         x[VEL] = 25.0;
-        let dx = ErrVec::from_fn(|i, _| 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 });
+        let dx =
+            ErrVec::from_fn(|i, _| 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 });
         let back = local(&x, &retract(&x, &dx));
         assert!((back - dx).norm() < 1e-13);
         // The attitude rate: J_r⁻¹ against a finite difference of log.

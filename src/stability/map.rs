@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::Serialize;
 
+use super::linearize::linearize;
 use super::modes::{identify_modes, Mode, ModeKind};
 use super::perturb::{yaw_deviation, YawDeviation, YawPerturbation};
-use super::linearize::linearize;
 use crate::dynamics::Model;
 use crate::plot::{write_heatmap, PlotError};
 use crate::trim::TrimPoint;
@@ -94,7 +94,11 @@ pub(crate) fn par_map<T: Sync, R: Send>(
 }
 
 /// The Dutch roll over a set of trim points.
-pub fn dutch_roll_map(model: &Model, points: &[MapPoint], progress: Progress) -> Vec<DutchRollCell> {
+pub fn dutch_roll_map(
+    model: &Model,
+    points: &[MapPoint],
+    progress: Progress,
+) -> Vec<DutchRollCell> {
     par_map(
         points,
         &|(alpha, beta, tp): &MapPoint| {
@@ -258,7 +262,11 @@ fn grid(points: &[(f64, f64, Option<f64>)]) -> (Vec<f64>, Vec<f64>, Vec<Vec<Opti
 
 /// SVG heatmap of the Dutch-roll damping ratio over (β, α) in degrees; grey
 /// cells are infeasible or have no oscillatory Dutch roll.
-pub fn plot_dutch_roll_map(path: &Path, title: &str, cells: &[DutchRollCell]) -> Result<(), PlotError> {
+pub fn plot_dutch_roll_map(
+    path: &Path,
+    title: &str,
+    cells: &[DutchRollCell],
+) -> Result<(), PlotError> {
     let pts: Vec<_> = cells
         .iter()
         .map(|c| (c.alpha, c.beta, c.dutch_roll.as_ref().map(|m| m.zeta)))

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector};
 use serde::Serialize;
 
 use super::eigen::{eigen, EigenError, C64};
-use super::linearize::{Linearization, ErrVec, N_ERR};
+use super::linearize::{ErrVec, Linearization, N_ERR};
 use crate::dynamics::frames::{air_angles, dcm_from_quat, euler_321, rot_y, rot_z};
 use crate::dynamics::{StateVec, OMEGA, QUAT, VEL};
 
@@ -157,7 +157,9 @@ pub struct Mode {
     pub longitudinal_share: f64,
     /// Share in (β, p, r, μ, χ) (= 1 − longitudinal share).
     pub lateral_share: f64,
-    /// The mode mixes the axes (minority-axis share ≥ 0.2).
+    /// The mode mixes the axes: less than 80 % of the scaled eigenvector
+    /// lies in the label's own axis (longitudinal for short period and
+    /// phugoid, lateral for the others).
     pub coupled: bool,
     /// Mode shape in the flight coordinates.
     pub shape: Vec<ShapeComponent>,
@@ -197,7 +199,11 @@ impl Mode {
             stable: re < 0.0,
             longitudinal_share: p.lon,
             lateral_share: 1.0 - p.lon,
-            coupled: p.lon.min(1.0 - p.lon) >= 0.2,
+            coupled: if matches!(kind, ModeKind::ShortPeriod | ModeKind::Phugoid) {
+                p.lon < 0.8
+            } else {
+                1.0 - p.lon < 0.8
+            },
             shape: p.shape.clone(),
             eigenvector: p.dx.clone(),
             flight_vector: p.y.clone(),
@@ -223,16 +229,6 @@ struct Unit {
 impl Unit {
     fn speed(&self) -> f64 {
         self.value.norm()
-    }
-
-    fn part(&self, idx: &[usize], of: &[usize]) -> f64 {
-        let num: f64 = idx.iter().map(|&i| self.share[i]).sum();
-        let den: f64 = of.iter().map(|&i| self.share[i]).sum();
-        if den > 0.0 {
-            num / den
-        } else {
-            0.5
-        }
     }
 }
 
@@ -277,17 +273,13 @@ fn shape_of(y: &[C64], speed: f64, lambda: C64) -> ([f64; 9], Vec<ShapeComponent
             share[i] = z[i].norm_sqr() / tot;
         }
     }
-    let (imax, zmax) = z
-        .iter()
-        .enumerate()
-        .fold((0, C64::new(0.0, 0.0)), |(bi, bz), (i, v)| {
-            if v.norm() > bz.norm() {
-                (i, *v)
-            } else {
-                (bi, bz)
-            }
-        });
-    let _ = imax;
+    let zmax = z.iter().fold(C64::new(0.0, 0.0), |bz, v| {
+        if v.norm() > bz.norm() {
+            *v
+        } else {
+            bz
+        }
+    });
     let shape = (0..9)
         .map(|i| ShapeComponent {
             coord: FLIGHT_COORDS[i],
@@ -309,7 +301,7 @@ fn shape_of(y: &[C64], speed: f64, lambda: C64) -> ([f64; 9], Vec<ShapeComponent
 }
 
 /// Eigen-decompose a linearization and label its modes (see the module docs
-/// for the rules). `speed` scales the airspeed component of the shapes.
+/// of [`crate::stability`] for the coordinates and the rules).
 pub fn identify_modes(lin: &Linearization) -> Result<ModeSet, EigenError> {
     let speed = lin.x_trim.fixed_rows::<3>(VEL).norm();
     let a12 = DMatrix::from_iterator(N_ERR, N_ERR, lin.a.iter().copied());
@@ -353,9 +345,8 @@ pub fn identify_modes(lin: &Linearization) -> Result<ModeSet, EigenError> {
         // Back to error coordinates.
         let yv = DVector::from_vec(y.clone());
         let tc = t_inv.map(|v| C64::new(v, 0.0));
-        let dx9: SVector<C64, 9> = SVector::from_iterator((0..9).map(|i| {
-            (0..9).map(|j| tc[(i, j)] * yv[j]).sum::<C64>()
-        }));
+        let dx9: SVector<C64, 9> =
+            SVector::from_iterator((0..9).map(|i| (0..9).map(|j| tc[(i, j)] * yv[j]).sum::<C64>()));
         let mut dx: Vec<C64> = dx9.iter().copied().collect();
         for i in 0..3 {
             let r: C64 = (0..9).map(|j| dx9[j] * a_pos[(i, j)]).sum();
@@ -400,142 +391,142 @@ pub fn identify_modes(lin: &Linearization) -> Result<ModeSet, EigenError> {
     })
 }
 
-/// Split into a longitudinal and a lateral group of equal total weight
-/// (4 + 4 eigenvalues) maximising the longitudinal share of the first, then
-/// label within each group.
-fn classify(units: &[Unit]) -> Vec<Mode> {
-    let total: usize = units.iter().map(|u| u.weight).sum();
-    let half = total / 2;
-    let n = units.len();
-    let mut best: Option<(f64, u32)> = None;
-    if n <= 20 {
-        for mask in 0u32..(1u32 << n) {
-            let w: usize = (0..n)
-                .filter(|i| mask >> i & 1 == 1)
-                .map(|i| units[i].weight)
-                .sum();
-            if w != half {
-                continue;
+/// Labels in report order.
+const KINDS: [ModeKind; 6] = [
+    ModeKind::ShortPeriod,
+    ModeKind::Phugoid,
+    ModeKind::DutchRoll,
+    ModeKind::RollSubsidence,
+    ModeKind::Spiral,
+    ModeKind::RollSpiral,
+];
+
+/// How well a unit's shape fits a label: the shares of the coordinates
+/// that characterise it; a coordinate that two labels commonly share is
+/// split between them (q and γ: short period / phugoid, which are then told
+/// apart by α against V; r and μ: Dutch roll or roll / spiral).
+fn fitness(u: &Unit, k: ModeKind) -> f64 {
+    let s = &u.share;
+    match k {
+        ModeKind::ShortPeriod => s[Y_ALPHA] + 0.5 * (s[Y_Q] + s[Y_GAMMA]),
+        ModeKind::Phugoid => s[Y_V] + 0.5 * (s[Y_Q] + s[Y_GAMMA]),
+        ModeKind::DutchRoll => s[Y_BETA] + 0.5 * s[Y_R],
+        ModeKind::RollSubsidence => s[Y_P] + 0.5 * s[Y_MU],
+        ModeKind::Spiral => s[Y_CHI] + 0.5 * (s[Y_R] + s[Y_MU]),
+        ModeKind::RollSpiral => 0.5 * (s[Y_P] + s[Y_MU] + s[Y_R] + s[Y_CHI]),
+    }
+}
+
+/// Best-scoring assignment of units to labels (exhaustive backtracking).
+struct Assign<'a> {
+    units: &'a [Unit],
+    /// Units per label (indices into `units`), same order as [`KINDS`].
+    slots: [Vec<usize>; 6],
+    best: Option<(f64, Vec<usize>)>,
+    current: Vec<usize>,
+}
+
+impl Assign<'_> {
+    fn admissible(&self, ui: usize, ki: usize) -> bool {
+        let u = &self.units[ui];
+        let pair = u.weight == 2;
+        let slot = &self.slots[ki];
+        let has_pair = slot.iter().any(|&j| self.units[j].weight == 2);
+        let kind = KINDS[ki];
+        let cap_ok = match kind {
+            // One pair, or up to two reals (a pair split on the real axis).
+            ModeKind::ShortPeriod | ModeKind::Phugoid | ModeKind::DutchRoll => {
+                if pair {
+                    slot.is_empty()
+                } else {
+                    !has_pair && slot.len() < 2
+                }
             }
-            let score: f64 = (0..n)
-                .map(|i| {
-                    let u = &units[i];
-                    let s = if mask >> i & 1 == 1 { u.lon } else { 1.0 - u.lon };
-                    s * u.weight as f64
-                })
-                .sum();
-            let better = match best {
+            ModeKind::RollSubsidence => !pair && slot.is_empty() && self.slots[5].is_empty(),
+            ModeKind::Spiral => slot.is_empty() && self.slots[5].is_empty(),
+            ModeKind::RollSpiral => {
+                pair && slot.is_empty() && self.slots[3].is_empty() && self.slots[4].is_empty()
+            }
+        };
+        if !cap_ok {
+            return false;
+        }
+        // Speed order: short period faster than phugoid; spiral slower than
+        // roll and Dutch roll.
+        let sp = u.speed();
+        let faster_than_all = |k: usize| self.slots[k].iter().all(|&j| sp > self.units[j].speed());
+        let slower_than_all = |k: usize| self.slots[k].iter().all(|&j| sp < self.units[j].speed());
+        match kind {
+            ModeKind::ShortPeriod => faster_than_all(1),
+            ModeKind::Phugoid => slower_than_all(0),
+            ModeKind::DutchRoll => faster_than_all(4),
+            ModeKind::RollSubsidence => faster_than_all(4),
+            ModeKind::Spiral => slower_than_all(2) && slower_than_all(3),
+            _ => true,
+        }
+    }
+
+    fn search(&mut self, ui: usize, score: f64) {
+        if ui == self.units.len() {
+            let better = match &self.best {
                 None => true,
-                Some((b, _)) => score > b + 1e-12,
+                Some((b, _)) => score > *b + 1e-12,
             };
             if better {
-                best = Some((score, mask));
+                self.best = Some((score, self.current.clone()));
             }
+            return;
+        }
+        for (ki, &kind) in KINDS.iter().enumerate() {
+            if !self.admissible(ui, ki) {
+                continue;
+            }
+            let u = &self.units[ui];
+            let gain = fitness(u, kind) * u.weight as f64;
+            self.slots[ki].push(ui);
+            self.current.push(ki);
+            self.search(ui + 1, score + gain);
+            self.current.pop();
+            self.slots[ki].pop();
         }
     }
-    let mask = match best {
-        Some((_, m)) => m,
-        // Odd total or too many units: threshold split.
-        None => (0..n.min(32))
-            .filter(|&i| units[i].lon >= 0.5)
-            .fold(0u32, |m, i| m | 1 << i),
+}
+
+/// Label every unit: the assignment maximising the total fitness, subject
+/// to the label capacities and speed orders (see the module docs).
+fn classify(units: &[Unit]) -> Vec<Mode> {
+    let mut a = Assign {
+        units,
+        slots: Default::default(),
+        best: None,
+        current: Vec::new(),
     };
-    let lon: Vec<&Unit> = (0..n).filter(|i| mask >> i & 1 == 1).map(|i| &units[i]).collect();
-    let lat: Vec<&Unit> = (0..n).filter(|i| mask >> i & 1 == 0).map(|i| &units[i]).collect();
-    let mut modes = label_longitudinal(&lon);
-    modes.extend(label_lateral(&lat));
-    modes
-}
-
-fn by_speed_desc<'a>(v: &[&'a Unit]) -> Vec<&'a Unit> {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| b.speed().total_cmp(&a.speed()));
-    s
-}
-
-fn label_longitudinal(group: &[&Unit]) -> Vec<Mode> {
-    use ModeKind::*;
-    let pairs = by_speed_desc(&group.iter().copied().filter(|u| u.weight == 2).collect::<Vec<_>>());
-    let reals = by_speed_desc(&group.iter().copied().filter(|u| u.weight == 1).collect::<Vec<_>>());
-    let sp_score = |u: &Unit| u.part(&[Y_ALPHA, Y_Q], &LONGITUDINAL);
-    let mut out = Vec::new();
-    match (pairs.len(), reals.len()) {
-        (2, 0) => {
-            out.push(Mode::new(ShortPeriod, pairs[0]));
-            out.push(Mode::new(Phugoid, pairs[1]));
-        }
-        (1, 2) => {
-            let p = pairs[0];
-            let (rmax, rmin) = (reals[0].speed(), reals[1].speed());
-            let pair_is_sp = if p.speed() > rmax {
-                true
-            } else if p.speed() < rmin {
-                false
-            } else {
-                sp_score(p) >= 0.5
-            };
-            if pair_is_sp {
-                out.push(Mode::new(ShortPeriod, p));
-                out.extend(reals.iter().map(|u| Mode::new(Phugoid, u)));
-            } else {
-                out.extend(reals.iter().map(|u| Mode::new(ShortPeriod, u)));
-                out.push(Mode::new(Phugoid, p));
-            }
-        }
-        _ => {
-            // Four reals (or an unusual split): fastest half short period.
-            let mut all = by_speed_desc(group);
-            let h = all.iter().map(|u| u.weight).sum::<usize>() / 2;
-            let mut acc = 0;
-            for u in all.drain(..) {
-                let kind = if acc < h.max(1) { ShortPeriod } else { Phugoid };
-                acc += u.weight;
-                out.push(Mode::new(kind, u));
-            }
-        }
+    if units.len() <= 12 {
+        a.search(0, 0.0);
     }
-    out
-}
-
-fn label_lateral(group: &[&Unit]) -> Vec<Mode> {
-    use ModeKind::*;
-    let pairs = by_speed_desc(&group.iter().copied().filter(|u| u.weight == 2).collect::<Vec<_>>());
-    let reals = by_speed_desc(&group.iter().copied().filter(|u| u.weight == 1).collect::<Vec<_>>());
-    let dr_score = |u: &Unit| u.part(&[Y_BETA, Y_R], &LATERAL);
-    let mut out = Vec::new();
-    match (pairs.len(), reals.len()) {
-        (1, 2) => {
-            out.push(Mode::new(DutchRoll, pairs[0]));
-            out.push(Mode::new(RollSubsidence, reals[0]));
-            out.push(Mode::new(Spiral, reals[1]));
-        }
-        (2, 0) => {
-            let (d, o) = if dr_score(pairs[0]) >= dr_score(pairs[1]) {
-                (pairs[0], pairs[1])
-            } else {
-                (pairs[1], pairs[0])
-            };
-            out.push(Mode::new(DutchRoll, d));
-            out.push(Mode::new(RollSpiral, o));
-        }
-        (0, 4) => {
-            out.push(Mode::new(RollSubsidence, reals[0]));
-            out.push(Mode::new(DutchRoll, reals[1]));
-            out.push(Mode::new(DutchRoll, reals[2]));
-            out.push(Mode::new(Spiral, reals[3]));
-        }
-        _ => {
-            // Unusual split: pairs are Dutch roll, reals fastest-first roll
-            // subsidence, the rest spiral.
-            for p in &pairs {
-                out.push(Mode::new(DutchRoll, p));
-            }
-            for (i, r) in reals.iter().enumerate() {
-                out.push(Mode::new(if i == 0 { RollSubsidence } else { Spiral }, r));
-            }
-        }
-    }
-    out
+    let labels: Vec<usize> = match a.best {
+        Some((_, l)) => l,
+        // Unusual dimension: each unit its best-fitting label.
+        None => units
+            .iter()
+            .map(|u| {
+                (0..KINDS.len())
+                    .filter(|&k| u.weight == 2 || KINDS[k] != ModeKind::RollSpiral)
+                    .max_by(|&i, &j| fitness(u, KINDS[i]).total_cmp(&fitness(u, KINDS[j])))
+                    .unwrap_or(0)
+            })
+            .collect(),
+    };
+    let mut order: Vec<usize> = (0..units.len()).collect();
+    order.sort_by(|&i, &j| {
+        labels[i]
+            .cmp(&labels[j])
+            .then(units[j].speed().total_cmp(&units[i].speed()))
+    });
+    order
+        .into_iter()
+        .map(|i| Mode::new(KINDS[labels[i]], &units[i]))
+        .collect()
 }
 
 impl ModeSet {

@@ -1,6 +1,8 @@
 //! Nonlinear perturbation responses: the yaw-perturbation deviation metrics
 //! of Eq. 7 and the fits that compare simulated responses with eigenvalues.
 
+use std::f64::consts::{FRAC_PI_2, PI};
+
 use serde::Serialize;
 
 use crate::dynamics::frames::{dcm_from_quat, euler_321, quat_mul, rot_z};
@@ -94,8 +96,11 @@ pub struct YawDeviation {
     pub phi_rel_rad: f64,
     /// Time reached, s (t_end unless the run stopped).
     pub t_reached_s: f64,
-    /// The run departed or the integration failed; the metrics are then
-    /// those at `t_reached_s`.
+    /// The run left the small-perturbation regime: the integration failed
+    /// or the flight departed (airspeed outside 0.3–3 U or |α| > 80°; the
+    /// run stops and the metrics are those at `t_reached_s`), or the
+    /// attitude strayed more than 90° in roll or 180° in yaw from the trim
+    /// (the run continues to t_end).
     pub diverged: bool,
     /// Why the run stopped early.
     pub reason: Option<String>,
@@ -150,7 +155,8 @@ pub fn yaw_deviation_state(
     let mut t = 0.0;
     let mut psi_prev = euler(&x).2;
     let mut psi_unwrapped = wrap(psi_prev - psi_tr);
-    let mut reason = None;
+    let mut reason: Option<String> = None;
+    let mut excursion: Option<String> = None;
     let n = (settings.t_end / chunk).ceil().max(1.0) as usize;
     for k in 1..=n {
         let t1 = (k as f64 * chunk).min(settings.t_end);
@@ -158,16 +164,16 @@ pub fn yaw_deviation_state(
             reason = Some(e.to_string());
             break;
         }
-        let (_, _, psi) = euler(&x);
+        if !x.iter().all(|v| v.is_finite()) {
+            reason = Some("non-finite state".into());
+            break;
+        }
+        let (phi, _, psi) = euler(&x);
         psi_unwrapped += wrap(psi - psi_prev);
         psi_prev = psi;
         let v = x.fixed_rows::<3>(VEL);
         let sp = v.norm();
         let alpha = v.z.atan2(v.x);
-        if !x.iter().all(|v| v.is_finite()) {
-            reason = Some("non-finite state".into());
-            break;
-        }
         if !(0.3 * speed_tr..=3.0 * speed_tr).contains(&sp) || alpha.abs() > 1.4 {
             reason = Some(format!(
                 "departed at t = {t:.2} s (airspeed {sp:.1} m/s, alpha {:.0} deg)",
@@ -175,7 +181,16 @@ pub fn yaw_deviation_state(
             ));
             break;
         }
+        let phi_rel = wrap(phi - phi_tr);
+        if excursion.is_none() && (phi_rel.abs() > FRAC_PI_2 || psi_unwrapped.abs() > PI) {
+            excursion = Some(format!(
+                "attitude excursion at t = {t:.2} s (roll {:.0} deg, yaw {:.0} deg from trim)",
+                phi_rel.to_degrees(),
+                psi_unwrapped.to_degrees()
+            ));
+        }
     }
+    let reason = reason.or(excursion);
     let (phi, _, _) = euler(&x);
     let phi_rel = wrap(phi - phi_tr);
     let dpsi = settings.delta_psi.abs().max(f64::MIN_POSITIVE);
@@ -254,7 +269,11 @@ pub fn fit_damped_oscillation(t: &[f64], y: &[f64]) -> Option<OscillationFit> {
             // Parabola through three samples (uniform spacing assumed).
             let (ym, y0, yp) = (y[km - 1], y[km], y[km + 1]);
             let den = ym - 2.0 * y0 + yp;
-            let d = if den != 0.0 { 0.5 * (ym - yp) / den } else { 0.0 };
+            let d = if den != 0.0 {
+                0.5 * (ym - yp) / den
+            } else {
+                0.0
+            };
             let d = d.clamp(-1.0, 1.0);
             let h = t[km + 1] - t[km];
             (t[km] + d * h, y0 - 0.25 * (ym - yp) * d)
@@ -296,7 +315,10 @@ mod tests {
             .map(|&t| 1e-3 * (sigma * t).exp() * (wd * t + 0.4).cos())
             .collect();
         let f = fit_damped_oscillation(&t, &y).unwrap();
-        assert!((f.period_s - std::f64::consts::TAU / wd).abs() < 1e-4, "{f:?}");
+        assert!(
+            (f.period_s - std::f64::consts::TAU / wd).abs() < 1e-4,
+            "{f:?}"
+        );
         assert!((f.sigma - sigma).abs() < 1e-4, "{f:?}");
         assert!(fit_damped_oscillation(&t[..100], &y[..100]).is_none());
     }

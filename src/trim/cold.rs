@@ -16,13 +16,19 @@
 //! 2. follows the straight segment in (α, β, roll) to the target by natural
 //!    continuation ([`continue_two_angle`]): steps of at most
 //!    [`ColdSettings::max_step`] rad, a secant predictor, and the step halved
-//!    (up to [`ColdSettings::max_halvings`] times in a row) when Newton fails.
+//!    (down to `max_step / 2^`[`ColdSettings::max_halvings`]) when Newton fails.
 //!
-//! If the segment leaves the trim space, the error of the first point past
+//! If the segment leaves the trim space (and the α-then-β path of the maps
+//! does not reach the target either), the error of the first point past
 //! the edge is returned ([`TrimError::OutsideTrimSpace`] names the limiting
-//! control); the last trim point reached is available from
-//! [`continue_two_angle`]. [`solve_cold_pitch_plane`] is the same for the
-//! pitch-plane control set.
+//! control; [`TrimError::NoConvergence`] there means a fold of the branch —
+//! a stall — with every control free); the last trim point reached is
+//! available from [`continue_two_angle`]. [`solve_cold_pitch_plane`] is the
+//! same for the pitch-plane control set.
+//!
+//! Cost (default aircraft, 2-core VM): about 0.03 ms at the origin, 0.2–0.4
+//! ms for targets 0.2–0.35 rad away, 1–2 ms for a target outside the trim
+//! space (the halved steps at the edge).
 
 use super::{
     trim_pitch_plane, trim_two_angle, Controls, MorphConfig, NewtonSettings, TrimError, TrimPoint,
@@ -40,9 +46,9 @@ pub struct ColdSettings {
     /// Largest airspeed change per step, m/s (paths that change speed).
     /// Default 2.5.
     pub max_speed_step: f64,
-    /// How many times in a row a failed step is halved before the path is
-    /// declared to leave the trim space. Default 5 (smallest step
-    /// `max_step / 32`).
+    /// A failed step is halved down to `max_step / 2^max_halvings`; when a
+    /// step that small fails, the path is declared to leave the trim space
+    /// there. Default 5 (smallest step `max_step / 32`, about 0.09°).
     pub max_halvings: u32,
 }
 
@@ -150,7 +156,9 @@ fn follow(
     let mut cur = start;
     let mut prev: Option<(f64, Controls)> = None;
     let (mut steps, mut iterations, mut evaluations) = (0, start.iterations, start.evaluations);
-    let mut halvings = 0;
+    // The smallest step: near a fold of the trim branch (e.g. the tail
+    // stall) the accepted steps would otherwise shrink without end.
+    let ds_min = ds_max * 0.5f64.powi(settings.max_halvings.min(60) as i32);
     while s < 1.0 {
         let s_try = if s + ds >= 1.0 - 1e-12 { 1.0 } else { s + ds };
         let h = s_try - s;
@@ -178,11 +186,10 @@ fn follow(
                 cur = p;
                 s = s_try;
                 steps += 1;
-                halvings = 0;
                 ds = (ds * 2.0).min(ds_max);
             }
             Err(e) => {
-                if halvings >= settings.max_halvings {
+                if h <= ds_min * (1.0 + 1e-9) {
                     return PathOutcome {
                         last: cur,
                         fraction: s,
@@ -192,8 +199,7 @@ fn follow(
                         evaluations,
                     };
                 }
-                halvings += 1;
-                ds *= 0.5;
+                ds = (0.5 * h).max(ds_min);
             }
         }
     }
@@ -309,8 +315,12 @@ pub fn continue_two_angle(
 }
 
 /// Robust cold two-angle trim at `target`: level trim at (U, 0, 0, 0), then
-/// continuation along the straight segment to (α, β, roll). Iterations and
-/// evaluations of the result are summed over the whole path.
+/// continuation along the straight segment to (α, β, roll). If that segment
+/// leaves the trim space, the path the trim-space maps take is tried too —
+/// first along α at β = 0 (with the target roll), then along β — since the
+/// space need not be convex; if neither reaches the target, the error is
+/// the straight segment's (where it first leaves the trim space).
+/// Iterations and evaluations of the result are summed over the path taken.
 pub fn solve_cold(
     model: &Model,
     target: &TrimTarget,
@@ -323,6 +333,23 @@ pub fn solve_cold(
     let mut out = continue_two_angle(model, &origin, target, config, settings)?;
     out.iterations += origin.iterations;
     out.evaluations += origin.evaluations;
+    if out.stop.is_none() || target.beta == 0.0 || target.alpha == 0.0 {
+        return out.into_result();
+    }
+    // α first, then β.
+    let corner = TrimTarget {
+        beta: 0.0,
+        ..*target
+    };
+    let leg = continue_two_angle(model, &origin, &corner, config, settings)?;
+    if leg.stop.is_none() {
+        let mut second = continue_two_angle(model, &leg.last, target, config, settings)?;
+        if second.stop.is_none() {
+            second.iterations += origin.iterations + leg.iterations;
+            second.evaluations += origin.evaluations + leg.evaluations;
+            return second.into_result();
+        }
+    }
     out.into_result()
 }
 
@@ -378,48 +405,140 @@ pub fn solve_cold_pitch_plane(
 mod tests {
     use super::*;
     use crate::aircraft::Aircraft;
+    use crate::dynamics::{Side, State};
     use crate::trim::{ConstraintSide, MorphDof};
+    use nalgebra::Vector3;
 
     fn model() -> Model {
         Model::new(&Aircraft::default()).unwrap()
     }
 
+    /// ‖(v̇, ω̇)‖ from the controls through `Model::rhs`, state built here.
+    fn residual(m: &Model, t: &TrimTarget, c: &Controls) -> f64 {
+        let x = State::flight(t.speed, t.alpha, t.beta, t.roll, 0.0, Vector3::zeros()).to_vec();
+        m.rhs(&x, &c.inputs()).fixed_rows::<6>(7).norm()
+    }
+
     #[test]
-    #[ignore]
-    fn explore() {
+    fn cold_two_angle_solves_reach_targets_in_every_configuration() {
         let m = model();
-        let t0 = std::time::Instant::now();
-        let x = TrimTarget::level(25.0, 0.1).state();
-        let u = Controls::neutral(MorphConfig::default(), 0.0).inputs();
-        let n = 200_000;
-        let mut acc = 0.0;
-        for k in 0..n {
-            let mut xx = x;
-            xx[7] += k as f64 * 1e-9;
-            acc += m.rhs(&xx, &u)[8];
-        }
-        println!("rhs: {:.3} us ({acc})", t0.elapsed().as_secs_f64() / n as f64 * 1e6);
         let s = ColdSettings::default();
-        for a in [0.0, 0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, -0.1, -0.2, -0.3] {
-            match solve_cold_pitch_plane(&m, 25.0, a, 0.0, &s) {
-                Ok(p) => println!("pp a={a}: {:?} evals {}", (p.controls.thrust, p.controls.elevator, p.controls.incidence_sym), p.evaluations),
-                Err(e) => println!("pp a={a}: {e}"),
-            }
+        // α = 0.1, β = 0.2 is the point a Newton solve from neutral controls
+        // does not reach (see the module docs); the others cover each side,
+        // sign of β and morph DOF.
+        let cases = [
+            (0.1, 0.2, 0.0, ConstraintSide::Inboard, MorphDof::Dihedral),
+            (0.2, -0.3, 0.0, ConstraintSide::Inboard, MorphDof::Dihedral),
+            (-0.2, 0.2, 0.3, ConstraintSide::Inboard, MorphDof::Dihedral),
+            (0.1, 0.2, 0.0, ConstraintSide::Outboard, MorphDof::Dihedral),
+            (0.1, -0.2, 0.3, ConstraintSide::Outboard, MorphDof::Dihedral),
+            (0.1, 0.05, 0.0, ConstraintSide::Inboard, MorphDof::Sweep),
+        ];
+        for (alpha, beta, gamma, side, dof) in cases {
+            let cfg = MorphConfig { gamma, side, dof };
+            let t = TrimTarget {
+                speed: 25.0,
+                alpha,
+                beta,
+                roll: 0.0,
+            };
+            let p = solve_cold(&m, &t, &cfg, &s)
+                .unwrap_or_else(|e| panic!("({alpha}, {beta}) {cfg:?}: {e}"));
+            assert_eq!(p.target, t);
+            assert_eq!(p.controls.active, cfg.active_wing(beta));
+            let r = residual(&m, &t, &p.controls);
+            assert!(r <= 1e-8, "({alpha}, {beta}) {cfg:?}: residual {r:e}");
+            // The level-flight branch: thrust near the level-flight drag.
+            assert!(p.controls.thrust < 20.0, "{p:?}");
+            assert!(p.evaluations > p.iterations);
         }
-        for dof in [MorphDof::Dihedral, MorphDof::Sweep] {
-            for side in [ConstraintSide::Inboard, ConstraintSide::Outboard] {
-                let c = MorphConfig { gamma: 0.0, side, dof };
-                for (a, b) in [(0.1, 0.2), (0.0, 0.3), (0.3, 0.3), (0.4, 0.2), (0.2, -0.3), (-0.2, 0.2)] {
-                    let t = TrimTarget { speed: 25.0, alpha: a, beta: b, roll: 0.0 };
-                    let t0 = std::time::Instant::now();
-                    let r = solve_cold(&m, &t, &c, &s);
-                    let dt = t0.elapsed().as_secs_f64() * 1e3;
-                    match r {
-                        Ok(p) => println!("{dof:?} {side:?} ({a},{b}): {dt:.2} ms evals {} thr {:.2} el {:.3} ru {:.3} is {:.3} ia {:.3} m {:.3} {:?}", p.evaluations, p.controls.thrust, p.controls.elevator, p.controls.rudder, p.controls.incidence_sym, p.controls.incidence_asym, p.controls.morph, p.controls.active),
-                        Err(e) => println!("{dof:?} {side:?} ({a},{b}): {dt:.2} ms {e}"),
-                    }
-                }
-            }
-        }
+    }
+
+    #[test]
+    fn cold_pitch_plane_follows_the_branch_connected_to_level_flight() {
+        let m = model();
+        let s = ColdSettings::default();
+        let level = solve_cold_pitch_plane(&m, 25.0, 0.0, 0.0, &s).unwrap();
+        let p = solve_cold_pitch_plane(&m, 25.0, 0.25, 0.0, &s).unwrap();
+        let t = TrimTarget::level(25.0, 0.25);
+        assert!(residual(&m, &t, &p.controls) <= 1e-8);
+        // Tail lift held by the elevator (trailing edge up), wing angle of
+        // attack held by the incidence, thrust near the level value.
+        let c = p.controls;
+        assert!(c.elevator < level.controls.elevator - 0.2, "{c:?}");
+        let wing = 0.25 + c.incidence_sym;
+        assert!((wing - level.controls.incidence_sym).abs() < 0.03, "{c:?}");
+        assert!(c.thrust < 1.2 * level.controls.thrust, "{c:?}");
+    }
+
+    #[test]
+    fn a_path_past_a_fold_stops_there_with_the_last_trim() {
+        // The elevator-held tail stalls near α ≈ 0.27 rad at 25 m/s (the
+        // NACA 0012 table's abrupt stall): the branch folds, Newton finds
+        // no trim with every control free just past it.
+        let m = model();
+        let s = ColdSettings::default();
+        let level = level_trim(&m, 25.0, 0.0, &s.newton).unwrap();
+        let out = continue_pitch_plane(&m, &level, 0.35, &s).unwrap();
+        let stop = out.stop.clone().expect("the path stops");
+        assert!(matches!(stop, TrimError::NoConvergence { .. }), "{stop:?}");
+        let a = out.last.target.alpha;
+        assert!(a > 0.2 && a < 0.35 && out.fraction < 1.0, "{out:?}");
+        assert!((out.fraction * 0.35 - a).abs() < 1e-12);
+        assert!(residual(&m, &out.last.target, &out.last.controls) <= 1e-8);
+        assert_eq!(out.into_result(), Err(stop));
+    }
+
+    #[test]
+    fn continuation_through_zero_sideslip_switches_the_active_wing() {
+        let m = model();
+        let s = ColdSettings::default();
+        let cfg = MorphConfig::default();
+        let t = |beta| TrimTarget {
+            speed: 25.0,
+            alpha: 0.1,
+            beta,
+            roll: 0.0,
+        };
+        let start = solve_cold(&m, &t(0.2), &cfg, &s).unwrap();
+        let out = continue_two_angle(&m, &start, &t(-0.2), &cfg, &s).unwrap();
+        assert!(out.stop.is_none(), "{out:?}");
+        let (a, b) = (start.controls, out.last.controls);
+        assert_eq!(a.active, Side::Left);
+        assert_eq!(b.active, Side::Right);
+        // Γ = 0: the mirror image.
+        assert!((a.rudder + b.rudder).abs() < 1e-6, "{a:?} {b:?}");
+        assert!((a.incidence_asym + b.incidence_asym).abs() < 1e-6);
+        assert!((a.morph - b.morph).abs() < 1e-6);
+        assert!((a.thrust - b.thrust).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_targets_and_settings_are_refused() {
+        let m = model();
+        let cfg = MorphConfig::default();
+        let s = ColdSettings::default();
+        let t = TrimTarget {
+            speed: 25.0,
+            alpha: f64::NAN,
+            beta: 0.0,
+            roll: 0.0,
+        };
+        assert!(matches!(
+            solve_cold(&m, &t, &cfg, &s),
+            Err(TrimError::InvalidTarget { field: "alpha", .. })
+        ));
+        let bad = ColdSettings { max_step: 0.0, ..s };
+        assert!(matches!(
+            solve_cold(&m, &TrimTarget::level(25.0, 0.1), &cfg, &bad),
+            Err(TrimError::InvalidTarget {
+                field: "max_step",
+                ..
+            })
+        ));
+        assert!(matches!(
+            solve_cold_pitch_plane(&m, 0.0, 0.1, 0.0, &s),
+            Err(TrimError::InvalidTarget { field: "speed", .. })
+        ));
     }
 }

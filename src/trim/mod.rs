@@ -38,7 +38,10 @@ use crate::aircraft::ControlRole;
 use crate::dynamics::{Inputs, Model, Side, State, StateVec, WingMorph, DIHEDRAL, SWEEP};
 pub use cold::{solve_cold, solve_cold_pitch_plane, ColdSettings, PathOutcome};
 pub use newton::{Failure, NewtonSettings, Residual, Solution};
-pub use space::{map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapPoint, TrimSpaceMap};
+pub use space::{
+    map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapPoint, MapSettings, PitchPlaneMap,
+    TrimSpaceExtents, TrimSpaceMap,
+};
 
 /// Errors of a trim solve, as values.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,0 +1,146 @@
+//! Guidance and mission benchmarks (a bench binary, not a timed test):
+//! one guidance tick along a multiaxis scroll (p50 / p99 over thousands of
+//! ticks), a whole scroll mission's wall time, and the full paper set's wall
+//! time on all cores.
+//!
+//! `cargo bench --bench missions [-- --json FILE]`
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use morphwing::aircraft::Aircraft;
+use morphwing::dynamics::Model;
+use morphwing::guidance::{Guidance, GuidanceSettings, TargetPath};
+use morphwing::mission::{collect_spec_files, run_many, run_mission, MissionSpec};
+use morphwing::trim::{ConstraintSide, MorphConfig, MorphDof, TrimTarget};
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    // `cargo bench` passes --bench; `cargo test --all-targets` does not: then
+    // only check that the benchmark runs (one short mission), quickly.
+    if !args.iter().any(|a| a == "--bench") {
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        let spec = MissionSpec::from_file(&root.join("mission_specs/examples/hold_trim.toml"))
+            .expect("spec");
+        assert!(run_mission(&spec).passed());
+        println!("missions bench: smoke run ok (use `cargo bench --bench missions` for figures)");
+        return;
+    }
+    let json_path = args
+        .windows(2)
+        .find(|w| w[0] == "--json")
+        .map(|w| PathBuf::from(&w[1]));
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+
+    // 1. Guidance tick along the paper's multiaxis scroll (the part inside
+    // the trim space: T = 25 s, first 15 s), 50 Hz, repeated.
+    let model = Model::new(&Aircraft::default()).expect("default aircraft");
+    let path = TargetPath::Scroll {
+        period: 25.0,
+        alpha_amp: 0.2,
+        beta_amp: 0.4,
+        alpha_cp: 0.2,
+        beta_cp: 0.0,
+    };
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Dihedral,
+        },
+        ..GuidanceSettings::default()
+    };
+    let mut ticks = Vec::new();
+    for _rep in 0..5 {
+        let t0 = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta: 0.0,
+            roll: 0.0,
+        };
+        let mut g = Guidance::new(&model, settings, &t0).expect("initial trim");
+        for k in 0..750 {
+            let t = k as f64 * 0.02;
+            let (a, b) = path.at(t);
+            let target = TrimTarget {
+                speed: 25.0,
+                alpha: a,
+                beta: b,
+                roll: 0.0,
+            };
+            let s = Instant::now();
+            let _ = std::hint::black_box(g.tick(&target, 0.02));
+            ticks.push(s.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    let (p50, p99, max) = {
+        let mut v = ticks.clone();
+        (
+            percentile(&mut v, 0.5),
+            percentile(&mut v, 0.99),
+            percentile(&mut v, 1.0),
+        )
+    };
+    println!("guidance tick (multiaxis scroll, {} ticks): p50 {p50:.1} µs, p99 {p99:.1} µs, max {max:.1} µs", ticks.len());
+
+    // 2. Whole missions, one thread: a 30 s yaw scroll and a 75 s-class run.
+    let mut single = Vec::new();
+    for rel in [
+        "mission_specs/paper/yaw_scroll_T10.toml",
+        "mission_specs/paper/pitch_scroll_T40.toml",
+        "mission_specs/examples/waypoints.toml",
+    ] {
+        let spec = MissionSpec::from_file(&root.join(rel)).expect("spec");
+        let mut walls = Vec::new();
+        for _ in 0..5 {
+            let s = Instant::now();
+            let r = run_mission(&spec);
+            walls.push(s.elapsed().as_secs_f64());
+            std::hint::black_box(r.samples.len());
+        }
+        let w = percentile(&mut walls, 0.5);
+        println!(
+            "mission {:<28} {:>6.1} s simulated in {:>7.1} ms wall: {:>6.0}× real time",
+            spec.name,
+            spec.run.duration,
+            w * 1e3,
+            spec.run.duration / w
+        );
+        single.push(serde_json::json!({"name": spec.name, "duration_s": spec.run.duration, "wall_s": w, "realtime_factor": spec.run.duration / w}));
+    }
+
+    // 3. The full paper set, all cores.
+    let files = collect_spec_files(&[root.join("mission_specs/paper")]).expect("paper specs");
+    let specs: Vec<MissionSpec> = files
+        .iter()
+        .map(|f| MissionSpec::from_file(f).expect("spec"))
+        .collect();
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let s = Instant::now();
+    let results = run_many(&specs, threads, &|_| {});
+    let wall = s.elapsed().as_secs_f64();
+    let sim: f64 = specs.iter().map(|s| s.run.duration).sum();
+    let passed = results.iter().filter(|r| r.passed()).count();
+    println!("paper set: {} missions ({passed} pass), {sim:.0} s simulated in {wall:.2} s wall on {threads} threads", specs.len());
+
+    if let Some(p) = json_path {
+        let j = serde_json::json!({
+            "guidance_tick_us": {"p50": p50, "p99": p99, "max": max, "ticks": ticks.len()},
+            "missions": single,
+            "paper_set": {"missions": specs.len(), "passed": passed, "simulated_s": sim, "wall_s": wall, "threads": threads},
+        });
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d).ok();
+        }
+        std::fs::write(&p, serde_json::to_string_pretty(&j).unwrap_or_default())
+            .expect("write json");
+        println!("wrote {}", p.display());
+    }
+}
