@@ -400,9 +400,36 @@ fn run_sim(a: SimArgs) -> Result<i32> {
         ("--speed", a.speed),
         ("--duration", a.duration),
         ("--sample-dt", a.sample_dt),
+        ("--dt", a.dt),
+        ("--rtol", a.rtol),
+        ("--atol", a.atol),
     ] {
         if !(v.is_finite() && v > 0.0) {
             bail!("{name} must be a positive number, got {v}");
+        }
+    }
+    if a.rtol >= 0.1 {
+        bail!("--rtol must be below 0.1, got {}", a.rtol);
+    }
+    let rate_vals = a.rates.clone().unwrap_or_default();
+    let control_vals = [a.thrust, a.elevator, a.rudder, a.incidence]
+        .into_iter()
+        .flatten();
+    let wing_vals = a.left.iter().chain(a.right.iter()).flatten().copied();
+    for (name, v) in [
+        ("--alpha", a.alpha),
+        ("--beta", a.beta),
+        ("--roll", a.roll),
+        ("--path", a.path),
+        ("--gamma", a.gamma),
+    ]
+    .into_iter()
+    .chain(rate_vals.into_iter().map(|v| ("--rates", v)))
+    .chain(control_vals.map(|v| ("a control (--thrust/--elevator/--rudder/--incidence)", v)))
+    .chain(wing_vals.map(|v| ("--left/--right", v)))
+    {
+        if !v.is_finite() {
+            bail!("{name} must be a finite number, got {v}");
         }
     }
     let ac = a.aircraft.load()?;
