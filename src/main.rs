@@ -955,26 +955,9 @@ fn mission_run(
         with_time.push((r, w));
     }
     println!();
-    println!(
-        "{:<6} {:<34} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}  reason",
-        "result", "mission", "α rms°", "α max°", "β rms°", "β max°", "roll°", "T [g]"
-    );
+    println!("{}", morphwing::mission::report::TABLE_HEADER);
     for (r, _) in &with_time {
-        let v = if r.passed() { "PASS" } else { "FAIL" };
-        match &r.metrics {
-            Some(m) => println!(
-                "{v:<6} {:<34} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>8.2} {:>7.3}  {}",
-                r.spec.name,
-                m.alpha.rms.to_degrees(),
-                m.alpha.max.to_degrees(),
-                m.beta.rms.to_degrees(),
-                m.beta.max.to_degrees(),
-                m.roll_abs_max.to_degrees(),
-                m.thrust_max_g,
-                r.reason()
-            ),
-            None => println!("{v:<6} {:<34} {}", r.spec.name, r.reason()),
-        }
+        println!("{}", morphwing::mission::report::summary_line(r));
     }
     let sim_s: f64 = with_time.iter().map(|(r, _)| r.spec.run.duration).sum();
     println!(

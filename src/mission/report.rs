@@ -8,12 +8,17 @@ use super::run::MissionResult;
 use super::spectra::KAPPA_THRESHOLD;
 use crate::plot::{self, Panel, RefLine, Series};
 
-/// One summary line: PASS/FAIL, name, key figures, reason.
+/// Column header of [`summary_line`] rows.
+pub const TABLE_HEADER: &str =
+    "result mission                                 α rms°    α max°    β rms°    β max°    roll°   T [g]  result details";
+
+/// One summary line: PASS/FAIL, name, tracking (deg), max roll (deg),
+/// thrust (g), and the reason.
 pub fn summary_line(r: &MissionResult) -> String {
     let verdict = if r.passed() { "PASS" } else { "FAIL" };
     match &r.metrics {
         Some(m) => format!(
-            "{verdict}  {:<34} α rms {:6.3}° max {:6.3}° | β rms {:6.3}° max {:6.3}° | roll max {:6.2}° | thrust {:.2} g | {} | {}",
+            "{verdict:<6} {:<38} {:>7.3} {:>9.3} {:>9.3} {:>9.3} {:>8.2} {:>7.3}  {}, {}",
             r.spec.name,
             m.alpha.rms.to_degrees(),
             m.alpha.max.to_degrees(),
@@ -21,10 +26,14 @@ pub fn summary_line(r: &MissionResult) -> String {
             m.beta.max.to_degrees(),
             m.roll_abs_max.to_degrees(),
             m.thrust_max_g,
-            if m.quasisteady { "quasisteady" } else { "UNSTEADY" },
+            if m.quasisteady {
+                "quasisteady"
+            } else {
+                "UNSTEADY"
+            },
             r.reason()
         ),
-        None => format!("{verdict}  {:<34} {}", r.spec.name, r.reason()),
+        None => format!("{verdict:<6} {:<38} {}", r.spec.name, r.reason()),
     }
 }
 
