@@ -41,7 +41,7 @@ use crate::aero::FlapConfig;
 #[derive(Debug, thiserror::Error)]
 pub enum AircraftError {
     /// The file could not be read.
-    #[error("cannot read aircraft file {path}: {source}")]
+    #[error("cannot read aircraft file {path}")]
     Io {
         /// The file.
         path: String,

@@ -15,7 +15,7 @@ use crate::trim::{ConstraintSide, MorphDof};
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
     /// Unreadable file.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read")]
     Io {
         /// File.
         path: String,

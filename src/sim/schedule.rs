@@ -27,7 +27,7 @@ use crate::dynamics::{Inputs, WingMorph};
 #[derive(Debug, thiserror::Error)]
 pub enum ScheduleError {
     /// Unreadable file.
-    #[error("cannot read schedule {path}: {source}")]
+    #[error("cannot read schedule {path}")]
     Io {
         /// File.
         path: String,
