@@ -6,7 +6,7 @@ use morphwing::dynamics::{
     normalize_quat, FlightSnapshot, Inputs, LoadSwitches, Model, State, StateVec, WingMorph,
 };
 use morphwing::integrate::rk4_step;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 fn model() -> Model {
     Model::new(&Aircraft::default()).unwrap()
@@ -151,7 +151,6 @@ fn frozen_wings_equal_one_rigid_body() {
         assert!((mp.mass - 8.0).abs() < 1e-12);
         // The model's own centre of mass agrees with the aggregate.
         assert!((m.cg_b(&u) - c).norm() < 1e-12);
-        let _ = Matrix3::<f64>::identity();
     }
 }
 

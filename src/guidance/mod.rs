@@ -335,7 +335,6 @@ impl<'m> Guidance<'m> {
             }
         }
         self.out.clamped = !reached && limiting.is_some();
-        let _ = slewed;
         self.out.limiting_control = if self.out.clamped { limiting } else { None };
         if !reached && failed_any && limiting.is_none() && progressed {
             // Progress, but a non-limit failure stopped us: count it.

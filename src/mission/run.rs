@@ -234,7 +234,6 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
         GuidanceMode::Precomputed => 1.0,
         GuidanceMode::Guidance => 0.0,
     };
-    let clock = std::time::Instant::now();
     let mut commands = Vec::with_capacity(n);
     if spec.run.mode == GuidanceMode::Precomputed {
         for k in 0..n {
@@ -248,13 +247,6 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
                 }
             }
         }
-    }
-    if std::env::var_os("MORPHWING_DEBUG_STATS").is_some() {
-        eprintln!(
-            "{}: precompute {:.1} ms",
-            spec.name,
-            clock.elapsed().as_secs_f64() * 1e3
-        );
     }
     let mut dp = Dopri5::new(DopriSettings {
         rtol: spec.run.rtol,
@@ -336,14 +328,6 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             ));
             break;
         }
-    }
-    if std::env::var_os("MORPHWING_DEBUG_STATS").is_some() {
-        eprintln!(
-            "{}: integrator {:?}, {:.1} ms",
-            spec.name,
-            dp.stats(),
-            clock.elapsed().as_secs_f64() * 1e3
-        );
     }
     let mut res = MissionResult {
         spec: spec.clone(),
