@@ -25,5 +25,6 @@ pub mod integrate;
 pub mod mission;
 pub mod plot;
 pub mod sim;
+pub mod sitl;
 pub mod stability;
 pub mod trim;

@@ -139,7 +139,7 @@ impl MissionResult {
     }
 }
 
-fn limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+pub(crate) fn limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
     let lim = |role| {
         ac.stabilizers
             .iter()

@@ -1,0 +1,18 @@
+//! The MAVLink SITL vehicle (`morphwing serve`): a PX4-flavoured MAVLink 2
+//! autopilot on UDP whose onboard QNPAS guidance turns attitude targets into
+//! morph and surface commands, flying the full nonlinear model.
+//!
+//! - [`vehicle`]: one vehicle as a pure state machine (messages in and out,
+//!   one guidance tick at a time; no sockets, no clock).
+//! - [`server`]: links, pacing (real time, speed-up, lockstep), tlog.
+//! - [`wire`]: framing, CRC and signing on datagrams, never panicking on
+//!   what a peer sends.
+//! - [`params`]: the parameter table.
+//! - [`dialect`]: the generated morphwing dialect (common.xml + ours).
+
+pub use morphwing_dialect as dialect;
+
+pub mod params;
+pub mod server;
+pub mod vehicle;
+pub mod wire;

@@ -1,0 +1,665 @@
+//! The SITL server: UDP links, pacing (real time, speed-up, lockstep), the
+//! tlog, and one task per vehicle on a tokio runtime.
+//!
+//! Links follow PX4 SITL. Vehicle `k` (instance offset plus its index in the
+//! process) has
+//! - a ground-station link: local port 18570+k, sending to 127.0.0.1:14550;
+//! - an API link: local port 14580+k, sending to 127.0.0.1:14540+k;
+//! - any extra `--link LOCAL[:HOST:REMOTE]` links, both ports offset by k.
+//!
+//! Each link sends every frame to its configured remote and to every peer
+//! that has spoken to it in the last [`PEER_TIMEOUT`] (fan-out: several
+//! clients on one link each get everything), so clients can come, go and
+//! come back on a new port without a restart.
+
+use std::collections::VecDeque;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use mavlink_core::MavHeader;
+use serde::Serialize;
+use tokio::net::UdpSocket;
+use tokio::sync::{mpsc, watch};
+use tokio::time::Instant;
+
+use super::dialect::morphwing::*;
+use super::vehicle::{Timed, Vehicle, VehicleConfig};
+use super::wire::{self, Drop, RxStats, Signing};
+use crate::aircraft::Aircraft;
+use crate::dynamics::Model;
+
+/// A peer that has been silent this long stops getting frames (the
+/// configured remote always gets them).
+pub const PEER_TIMEOUT: Duration = Duration::from_secs(10);
+/// At most this many peers per link.
+pub const MAX_PEERS: usize = 16;
+/// Ticks run per scheduling round before yielding (a lagging vehicle does
+/// not starve the others).
+const MAX_TICKS_PER_ROUND: usize = 25;
+/// Received datagrams queued per vehicle before further ones are dropped
+/// (flood protection).
+const RX_QUEUE: usize = 4096;
+
+/// One UDP link.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkSpec {
+    /// Name in logs.
+    pub name: String,
+    /// Local port (before the instance offset).
+    pub local_port: u16,
+    /// Where to send unsolicited frames (port before the offset).
+    pub remote: Option<(String, u16)>,
+    /// Offset the remote port by the instance number too.
+    pub offset_remote: bool,
+}
+
+impl LinkSpec {
+    /// Parse `LOCAL` or `LOCAL:HOST:REMOTE`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let port = |p: &str| {
+            p.parse::<u16>()
+                .map_err(|e| format!("--link {s:?}: bad port {p:?} ({e})"))
+        };
+        match parts.as_slice() {
+            [l] => Ok(Self {
+                name: format!("link:{l}"),
+                local_port: port(l)?,
+                remote: None,
+                offset_remote: true,
+            }),
+            [l, h, r] => Ok(Self {
+                name: format!("link:{l}"),
+                local_port: port(l)?,
+                remote: Some((h.to_string(), port(r)?)),
+                offset_remote: true,
+            }),
+            _ => Err(format!(
+                "--link {s:?}: expected LOCAL_PORT or LOCAL_PORT:HOST:REMOTE_PORT"
+            )),
+        }
+    }
+}
+
+/// The server's setup.
+#[derive(Debug, Clone)]
+pub struct ServeConfig {
+    /// The airframe.
+    pub aircraft: Aircraft,
+    /// First vehicle's setup (later vehicles get system ids +1, +2, …).
+    pub vehicle: VehicleConfig,
+    /// Number of vehicles in this process.
+    pub vehicles: usize,
+    /// Instance offset of the first vehicle (ports).
+    pub instance: u16,
+    /// Address to bind the local ports on.
+    pub bind: String,
+    /// Links (the defaults are [`ServeConfig::default_links`]).
+    pub links: Vec<LinkSpec>,
+    /// Record every frame (both directions) to this tlog.
+    pub tlog: Option<PathBuf>,
+    /// MAVLink 2 signing key.
+    pub signing_key: Option<[u8; 32]>,
+    /// Stop after this much wall-clock time.
+    pub duration: Option<Duration>,
+    /// Write the final statistics as JSON here.
+    pub stats_json: Option<PathBuf>,
+    /// Print the connection help and periodic status to stdout.
+    pub verbose: bool,
+}
+
+impl ServeConfig {
+    /// PX4 SITL's links: GCS (18570 → 14550) and API (14580 → 14540).
+    pub fn default_links(gcs: (String, u16), api: (String, u16)) -> Vec<LinkSpec> {
+        vec![
+            LinkSpec {
+                name: "gcs".into(),
+                local_port: 18570,
+                remote: Some(gcs),
+                offset_remote: false,
+            },
+            LinkSpec {
+                name: "api".into(),
+                local_port: 14580,
+                remote: Some(api),
+                offset_remote: true,
+            },
+        ]
+    }
+}
+
+/// Final statistics of one vehicle.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct VehicleReport {
+    /// System id.
+    pub system_id: u8,
+    /// Simulation time reached, s.
+    pub sim_time: f64,
+    /// Wall time run, s.
+    pub wall_time: f64,
+    /// Achieved speed-up (sim / wall).
+    pub speedup: f64,
+    /// Largest lag of the simulation behind its schedule, s (simulated).
+    pub max_lag: f64,
+    /// Guidance ticks.
+    pub ticks: u64,
+    /// Frames sent (each counted once, however many peers got it).
+    pub frames_sent: u64,
+    /// Datagrams received.
+    pub datagrams: u64,
+    /// Frames decoded.
+    pub frames_received: u64,
+    /// MAVLink 1 frames among them.
+    pub v1_frames: u64,
+    /// Drops by reason.
+    pub dropped: std::collections::BTreeMap<String, u64>,
+    /// Datagrams dropped because the receive queue was full.
+    pub flood_dropped: u64,
+    /// Messages addressed to another system or component.
+    pub wrong_target: u64,
+    /// Commands handled.
+    pub commands: u64,
+    /// Attitude setpoints accepted.
+    pub setpoints: u64,
+    /// Attitude setpoints refused.
+    pub rejected_setpoints: u64,
+    /// Failsafes.
+    pub failsafes: u64,
+    /// Restarts after departures.
+    pub resets: u64,
+    /// Peers seen.
+    pub peers: Vec<String>,
+}
+
+/// Shared tlog writer: 8-byte big-endian µs since the Unix epoch, then the
+/// raw frame (the format MAVProxy writes and `mavlogdump.py` reads).
+#[derive(Debug, Clone)]
+pub struct Tlog {
+    w: Arc<Mutex<std::io::BufWriter<std::fs::File>>>,
+}
+
+impl Tlog {
+    /// Create (truncate) the file.
+    pub fn create(path: &std::path::Path) -> std::io::Result<Self> {
+        let f = std::fs::File::create(path)?;
+        Ok(Self {
+            w: Arc::new(Mutex::new(std::io::BufWriter::new(f))),
+        })
+    }
+
+    fn write(&self, frame: &[u8]) {
+        let us = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_micros() as u64)
+            .unwrap_or(0);
+        if let Ok(mut w) = self.w.lock() {
+            let _ = w.write_all(&us.to_be_bytes());
+            let _ = w.write_all(frame);
+        }
+    }
+
+    /// Flush to disk.
+    pub fn flush(&self) {
+        if let Ok(mut w) = self.w.lock() {
+            let _ = w.flush();
+        }
+    }
+}
+
+struct Link {
+    name: String,
+    sock: Arc<UdpSocket>,
+    remote: Option<SocketAddr>,
+    peers: Vec<(SocketAddr, Instant)>,
+}
+
+struct Runner {
+    v: Vehicle,
+    links: Vec<Link>,
+    signing: Option<Signing>,
+    tlog: Option<Tlog>,
+    seq: u8,
+    rx: RxStats,
+    flood: Arc<std::sync::atomic::AtomicU64>,
+    sent: u64,
+    queue: VecDeque<(f64, Vec<u8>)>,
+    max_lag: f64,
+    seen: Vec<String>,
+}
+
+impl Runner {
+    fn frame(&mut self, msg: &MavMessage) -> Vec<u8> {
+        let mut h: MavHeader = self.v.mav_header();
+        h.sequence = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        wire::encode(h, msg, self.signing.as_ref())
+    }
+
+    async fn send_raw(&mut self, frame: &[u8]) {
+        self.sent += 1;
+        if let Some(t) = &self.tlog {
+            t.write(frame);
+        }
+        let now = Instant::now();
+        for l in &mut self.links {
+            l.peers
+                .retain(|(_, seen)| now.duration_since(*seen) < PEER_TIMEOUT);
+            if let Some(r) = l.remote {
+                let _ = l.sock.send_to(frame, r).await;
+            }
+            for (p, _) in &l.peers {
+                if Some(*p) != l.remote {
+                    let _ = l.sock.send_to(frame, *p).await;
+                }
+            }
+        }
+    }
+
+    async fn send(&mut self, msg: &MavMessage) {
+        let f = self.frame(msg);
+        self.send_raw(&f).await;
+    }
+
+    async fn send_all(&mut self, msgs: Vec<MavMessage>) {
+        for m in msgs {
+            self.send(&m).await;
+        }
+    }
+
+    async fn flush_statustext(&mut self) {
+        let mut out = Vec::new();
+        self.v.drain_statustext(&mut out);
+        self.send_all(out).await;
+    }
+
+    fn queue_timed(&mut self, timed: Vec<Timed>) {
+        for (t, m) in timed {
+            let f = self.frame(&m);
+            self.queue.push_back((t, f));
+        }
+    }
+
+    /// Send every queued frame due by simulation time `t`.
+    async fn release(&mut self, t: f64) {
+        while self.queue.front().is_some_and(|(ts, _)| *ts <= t) {
+            if let Some((_, f)) = self.queue.pop_front() {
+                self.send_raw(&f).await;
+            }
+        }
+    }
+
+    fn link_errors(&self) -> u64 {
+        self.rx.dropped_total() + self.flood.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    async fn on_datagram(&mut self, link: usize, from: SocketAddr, data: &[u8]) {
+        let parsed = wire::parse_datagram(data, self.signing.as_ref(), &mut self.rx);
+        if parsed.frames.is_empty() && parsed.unknown_commands.is_empty() {
+            return;
+        }
+        if let Some(l) = self.links.get_mut(link) {
+            let now = Instant::now();
+            match l.peers.iter_mut().find(|(p, _)| *p == from) {
+                Some(p) => p.1 = now,
+                None => {
+                    if l.peers.len() >= MAX_PEERS {
+                        l.peers.sort_by_key(|p| p.1);
+                        l.peers.remove(0);
+                    }
+                    l.peers.push((from, now));
+                    let s = format!("{}:{from}", l.name);
+                    tracing::info!(sysid = self.v.system_id(), "new peer {s}");
+                    if !self.seen.contains(&s) && self.seen.len() < 256 {
+                        self.seen.push(s);
+                    }
+                }
+            }
+        }
+        for f in parsed.frames {
+            if let Some(t) = &self.tlog {
+                t.write(&f.raw);
+            }
+            // The lockstep step is run here: it owns the telemetry queue.
+            if let MavMessage::COMMAND_LONG(c) = &f.msg {
+                if c.command == MavCmd::MAV_CMD_MORPHWING_STEP
+                    && (c.target_system == 0 || c.target_system == self.v.system_id())
+                {
+                    let result = match self.v.step_request(c) {
+                        Ok(n) => {
+                            for _ in 0..n {
+                                let mut timed = Vec::new();
+                                self.v.tick(&mut timed);
+                                self.queue_timed(timed);
+                                self.flush_statustext().await;
+                            }
+                            let t = self.v.time();
+                            self.release(t).await;
+                            MavResult::MAV_RESULT_ACCEPTED
+                        }
+                        Err(e) => {
+                            self.v.note(MavSeverity::MAV_SEVERITY_WARNING, e);
+                            self.flush_statustext().await;
+                            MavResult::MAV_RESULT_DENIED
+                        }
+                    };
+                    let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                        command: c.command,
+                        result,
+                        progress: 0,
+                        result_param2: 0,
+                        target_system: f.header.system_id as u8,
+                        target_component: f.header.component_id,
+                    });
+                    self.send(&ack).await;
+                    continue;
+                }
+            }
+            let mut out = Vec::new();
+            self.v.set_link_errors(self.link_errors());
+            self.v.handle(f.header, &f.msg, &mut out);
+            self.send_all(out).await;
+            self.flush_statustext().await;
+        }
+        for c in parsed.unknown_commands {
+            if c.target_system != 0 && c.target_system != self.v.system_id() {
+                continue;
+            }
+            let mut h = self.v.mav_header();
+            h.sequence = self.seq;
+            self.seq = self.seq.wrapping_add(1);
+            let ack = wire::encode_unknown_command_ack(
+                h,
+                c.command,
+                MavResult::MAV_RESULT_UNSUPPORTED as u8,
+                c.header.system_id as u8,
+                c.header.component_id,
+                self.signing.as_ref(),
+            );
+            self.send_raw(&ack).await;
+        }
+    }
+
+    fn report(&self, wall: f64) -> VehicleReport {
+        let s = self.v.stats();
+        VehicleReport {
+            system_id: self.v.system_id(),
+            sim_time: self.v.time(),
+            wall_time: wall,
+            speedup: if wall > 0.0 {
+                self.v.time() / wall
+            } else {
+                0.0
+            },
+            max_lag: self.max_lag,
+            ticks: s.ticks,
+            frames_sent: self.sent,
+            datagrams: self.rx.datagrams,
+            frames_received: self.rx.frames,
+            v1_frames: self.rx.v1_frames,
+            dropped: Drop::ALL
+                .iter()
+                .map(|d| (d.name().to_string(), self.rx.dropped(*d)))
+                .collect(),
+            flood_dropped: self.flood.load(std::sync::atomic::Ordering::Relaxed),
+            wrong_target: s.wrong_target,
+            commands: s.commands,
+            setpoints: s.setpoints,
+            rejected_setpoints: s.rejected_setpoints,
+            failsafes: s.failsafes,
+            resets: s.resets,
+            peers: self.seen.clone(),
+        }
+    }
+}
+
+async fn resolve(host: &str, port: u16) -> Result<SocketAddr, String> {
+    tokio::net::lookup_host((host, port))
+        .await
+        .map_err(|e| format!("cannot resolve {host}:{port}: {e}"))?
+        .next()
+        .ok_or_else(|| format!("cannot resolve {host}:{port}"))
+}
+
+async fn run_vehicle(
+    mut r: Runner,
+    mut rx: mpsc::Receiver<(usize, SocketAddr, Vec<u8>)>,
+    mut shutdown: watch::Receiver<bool>,
+) -> VehicleReport {
+    let speedup = r.v.config().speedup;
+    let lockstep = r.v.config().lockstep;
+    let wall0 = Instant::now();
+    let wall_of = |t: f64| wall0 + Duration::from_secs_f64((t / speedup).max(0.0));
+    let sim_at = |w: Instant| w.duration_since(wall0).as_secs_f64() * speedup;
+    let mut next_hb = wall0;
+    loop {
+        let now = Instant::now();
+        if now >= next_hb {
+            let hb = r.v.heartbeat();
+            r.send(&hb).await;
+            next_hb += Duration::from_secs(1);
+            if next_hb < now {
+                next_hb = now + Duration::from_secs(1);
+            }
+        }
+        if !lockstep {
+            let target = sim_at(now);
+            let mut n = 0;
+            while r.v.time() <= target && n < MAX_TICKS_PER_ROUND {
+                let mut timed = Vec::new();
+                r.v.set_link_errors(r.link_errors());
+                r.v.tick(&mut timed);
+                r.queue_timed(timed);
+                r.flush_statustext().await;
+                n += 1;
+            }
+            r.max_lag = r.max_lag.max(target - r.v.time());
+            r.release(target).await;
+            if n == MAX_TICKS_PER_ROUND {
+                tokio::task::yield_now().await;
+                // Handle input before catching up further.
+                while let Ok((l, from, d)) = rx.try_recv() {
+                    r.on_datagram(l, from, &d).await;
+                }
+                continue;
+            }
+        }
+        let mut wake = next_hb;
+        if !lockstep {
+            wake = wake.min(wall_of(r.v.time()));
+            if let Some((t, _)) = r.queue.front() {
+                wake = wake.min(wall_of(*t));
+            }
+        }
+        tokio::select! {
+            _ = tokio::time::sleep_until(wake) => {}
+            m = rx.recv() => match m {
+                Some((l, from, d)) => r.on_datagram(l, from, &d).await,
+                None => break,
+            },
+            _ = shutdown.changed() => break,
+        }
+        if *shutdown.borrow() {
+            break;
+        }
+    }
+    r.report(wall0.elapsed().as_secs_f64())
+}
+
+/// What a running server prints about one vehicle.
+pub fn connection_help(cfg: &ServeConfig, k: usize, sysid: u8) -> String {
+    let off = cfg.instance as usize + k;
+    let mut s = format!("vehicle {} (system id {sysid}):", k + 1);
+    for l in &cfg.links {
+        let local = l.local_port as usize + off;
+        match &l.remote {
+            Some((h, p)) => {
+                let p = if l.offset_remote {
+                    *p as usize + off
+                } else {
+                    *p as usize
+                };
+                s += &format!("\n  {:<4} link: local UDP {local} -> {h}:{p}", l.name);
+            }
+            None => {
+                s += &format!(
+                    "\n  {:<4} link: local UDP {local} (serves whoever sends to it)",
+                    l.name
+                )
+            }
+        }
+    }
+    s
+}
+
+/// Run the server until Ctrl-C / SIGTERM (or `duration`); returns one
+/// report per vehicle.
+pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
+    let model = Model::new(&cfg.aircraft).map_err(|e| format!("aircraft: {e}"))?;
+    // One model shared by every vehicle for the life of the process.
+    let model: &'static Model = Box::leak(Box::new(model));
+    let tlog = match &cfg.tlog {
+        Some(p) => Some(Tlog::create(p).map_err(|e| format!("tlog {}: {e}", p.display()))?),
+        None => None,
+    };
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let mut handles = Vec::new();
+    for k in 0..cfg.vehicles.max(1) {
+        let off = cfg.instance as u32 + k as u32;
+        let sysid = cfg.vehicle.system_id as u32 + k as u32;
+        if sysid > 255 {
+            return Err(format!("system id {sysid} > 255 (vehicle {})", k + 1));
+        }
+        let vcfg = VehicleConfig {
+            system_id: sysid as u8,
+            ..cfg.vehicle.clone()
+        };
+        let v = Vehicle::new(model, &cfg.aircraft, vcfg)?;
+        let mut links = Vec::new();
+        let (tx, rx) = mpsc::channel(RX_QUEUE);
+        let flood = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        for (li, l) in cfg.links.iter().enumerate() {
+            let port = l.local_port as u32 + off;
+            let port =
+                u16::try_from(port).map_err(|_| format!("{}: port {port} > 65535", l.name))?;
+            let local = resolve(&cfg.bind, port).await?;
+            let sock = UdpSocket::bind(local)
+                .await
+                .map_err(|e| format!("{} link: cannot bind UDP {local}: {e}", l.name))?;
+            let sock = Arc::new(sock);
+            let remote = match &l.remote {
+                Some((h, p)) => {
+                    let p = if l.offset_remote {
+                        *p as u32 + off
+                    } else {
+                        *p as u32
+                    };
+                    let p =
+                        u16::try_from(p).map_err(|_| format!("{}: port {p} > 65535", l.name))?;
+                    Some(resolve(h, p).await?)
+                }
+                None => None,
+            };
+            let (s2, tx2, fl2, mut stop2) =
+                (sock.clone(), tx.clone(), flood.clone(), stop_rx.clone());
+            tokio::spawn(async move {
+                let mut buf = vec![0u8; 65536];
+                loop {
+                    tokio::select! {
+                        r = s2.recv_from(&mut buf) => match r {
+                            Ok((n, from)) => {
+                                if tx2.try_send((li, from, buf[..n].to_vec())).is_err() {
+                                    fl2.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                }
+                            }
+                            // ICMP errors from earlier sends (no one
+                            // listening) surface here: ignore them.
+                            Err(_) => tokio::time::sleep(Duration::from_millis(1)).await,
+                        },
+                        _ = stop2.changed() => break,
+                    }
+                }
+            });
+            links.push(Link {
+                name: l.name.clone(),
+                sock,
+                remote,
+                peers: Vec::new(),
+            });
+        }
+        drop(tx);
+        if cfg.verbose {
+            println!("{}", connection_help(&cfg, k, sysid as u8));
+        }
+        let runner = Runner {
+            v,
+            links,
+            signing: cfg.signing_key.map(|key| Signing::new(key, k as u8)),
+            tlog: tlog.clone(),
+            seq: 0,
+            rx: RxStats::default(),
+            flood,
+            sent: 0,
+            queue: VecDeque::new(),
+            max_lag: 0.0,
+            seen: Vec::new(),
+        };
+        handles.push(tokio::spawn(run_vehicle(runner, rx, stop_rx.clone())));
+    }
+    // Stop on Ctrl-C, SIGTERM or the duration.
+    let duration = cfg.duration;
+    let flusher = tlog.clone();
+    tokio::spawn(async move {
+        let dur = async {
+            match duration {
+                Some(d) => tokio::time::sleep(d).await,
+                None => std::future::pending::<()>().await,
+            }
+        };
+        let term = async {
+            #[cfg(unix)]
+            {
+                match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                    Ok(mut s) => {
+                        s.recv().await;
+                    }
+                    Err(_) => std::future::pending::<()>().await,
+                }
+            }
+            #[cfg(not(unix))]
+            std::future::pending::<()>().await
+        };
+        let flush = async {
+            loop {
+                tokio::time::sleep(Duration::from_secs(1)).await;
+                if let Some(t) = &flusher {
+                    t.flush();
+                }
+            }
+        };
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = term => {}
+            _ = dur => {}
+            _ = flush => {}
+        }
+        let _ = stop_tx.send(true);
+    });
+    let mut reports = Vec::new();
+    for h in handles {
+        match h.await {
+            Ok(r) => reports.push(r),
+            Err(e) => return Err(format!("vehicle task failed: {e}")),
+        }
+    }
+    if let Some(t) = &tlog {
+        t.flush();
+    }
+    if let Some(p) = &cfg.stats_json {
+        let s = serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?;
+        std::fs::write(p, s).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(reports)
+}

@@ -1,0 +1,1508 @@
+//! One SITL vehicle as a pure state machine: MAVLink messages in, MAVLink
+//! messages out, the simulation advanced one guidance tick at a time. No
+//! sockets and no clock here (the server in [`super::server`] owns those),
+//! so every behaviour is testable and a lockstep run is bit-for-bit
+//! reproducible.
+//!
+//! - Flight: the full nonlinear model (Dormand–Prince) driven by the onboard
+//!   QNPAS guidance through the actuator model, exactly as the headless
+//!   mission runner flies it.
+//! - Modes (PX4 encoding): HOLD (`AUTO.LOITER`, level trim at
+//!   `MW_HOLD_ALPHA`, zero β and roll) and OFFBOARD (attitude targets from
+//!   SET_ATTITUDE_TARGET). HOLD is also the failsafe: OFFBOARD without a
+//!   setpoint for `COM_OF_LOSS_T` falls back to it.
+//! - Telemetry: every streamed message at its own interval, sampled at its
+//!   exact simulation time from the integrator's dense output.
+
+use std::collections::VecDeque;
+
+use mavlink_core::{MavHeader, Message, MessageData};
+
+use super::dialect::morphwing::*;
+use super::params::{self, idx, ParamKind, Params};
+use crate::aircraft::Aircraft;
+use crate::dynamics::{
+    frames::{dcm_from_quat, euler_321},
+    normalize_quat, FlightSnapshot, Inputs, Model, StateVec,
+};
+use crate::guidance::{
+    actuator::CHANNELS, ActuatorBank, ActuatorModel, Guidance, GuidanceSettings,
+};
+use crate::integrate::{Dopri5, DopriSettings};
+use crate::trim::{ConstraintSide, MorphConfig, MorphDof, NewtonSettings, TrimTarget};
+use nalgebra::{Matrix3, Vector3};
+
+/// PX4 main mode AUTO.
+pub const PX4_MAIN_AUTO: u32 = 4;
+/// PX4 main mode OFFBOARD.
+pub const PX4_MAIN_OFFBOARD: u32 = 6;
+/// PX4 AUTO sub mode LOITER (MAVSDK's HOLD).
+pub const PX4_SUB_LOITER: u32 = 3;
+/// The force-disarm magic of MAV_CMD_COMPONENT_ARM_DISARM param 2.
+pub const FORCE_DISARM: f32 = 21196.0;
+
+/// |α| beyond which the vehicle counts as departed.
+pub const DEPARTURE_ALPHA: f64 = crate::mission::run::DEPARTURE_ALPHA;
+/// Body rate beyond which the vehicle counts as departed, rad/s.
+pub const DEPARTURE_RATE: f64 = crate::mission::run::DEPARTURE_RATE;
+
+/// Home: PX4 SITL's default location (Zürich), m above MSL.
+pub const HOME: (f64, f64, f64) = (47.397742, 8.545594, 488.0);
+/// Initial height above home, m.
+pub const START_HEIGHT: f64 = 100.0;
+const EARTH_RADIUS: f64 = 6_378_137.0;
+
+/// Flight mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// AUTO.LOITER: level trim.
+    Hold,
+    /// OFFBOARD: attitude targets from the client.
+    Offboard,
+}
+
+impl Mode {
+    /// PX4 `custom_mode` of HEARTBEAT.
+    pub fn custom_mode(self) -> u32 {
+        match self {
+            Mode::Hold => (PX4_MAIN_AUTO << 16) | (PX4_SUB_LOITER << 24),
+            Mode::Offboard => PX4_MAIN_OFFBOARD << 16,
+        }
+    }
+
+    /// Name as MAVSDK and QGroundControl show it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Hold => "HOLD",
+            Mode::Offboard => "OFFBOARD",
+        }
+    }
+}
+
+/// How a vehicle is set up (from the command line).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleConfig {
+    /// MAVLink system id.
+    pub system_id: u8,
+    /// Initial trim target (airspeed, α, β, roll).
+    pub initial: TrimTarget,
+    /// Morph configuration.
+    pub morph: MorphConfig,
+    /// Speed-up factor (1 = real time); scales the offboard-loss timeout so
+    /// that it stays the same in wall-clock time.
+    pub speedup: f64,
+    /// Lockstep: time advances only on MAV_CMD_MORPHWING_STEP.
+    pub lockstep: bool,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        Self {
+            system_id: 1,
+            initial: TrimTarget {
+                speed: 25.0,
+                alpha: 0.0,
+                beta: 0.0,
+                roll: 0.0,
+            },
+            morph: MorphConfig::default(),
+            speedup: 1.0,
+            lockstep: false,
+        }
+    }
+}
+
+/// Guidance health (the dialect's MORPHWING_GUIDANCE_HEALTH).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Health {
+    /// Last solve converged.
+    Ok,
+    /// Last solve failed; the last good command is held.
+    SolveFailed,
+    /// Last target refused.
+    TargetRejected,
+    /// Departed and was reset.
+    Diverged,
+}
+
+/// Counters a test or the operator can read.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct VehicleStats {
+    /// Guidance ticks run.
+    pub ticks: u64,
+    /// Attitude setpoints accepted.
+    pub setpoints: u64,
+    /// Attitude setpoints refused (NaN, absurd quaternion, body rates).
+    pub rejected_setpoints: u64,
+    /// Commands received.
+    pub commands: u64,
+    /// Messages ignored because they were addressed to another system or
+    /// component.
+    pub wrong_target: u64,
+    /// Restarts after a departure or a diverged integration.
+    pub resets: u64,
+    /// Failsafes (offboard setpoint loss).
+    pub failsafes: u64,
+    /// Telemetry messages produced.
+    pub telemetry: u64,
+}
+
+/// A streamed message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Stream {
+    id: u32,
+    default_interval: f64,
+    /// Interval, s (0: off).
+    interval: f64,
+    /// Next due simulation time.
+    next: f64,
+}
+
+/// The default telemetry table: (message id, rate Hz).
+pub const DEFAULT_STREAMS: [(u32, f64); 13] = [
+    (ATTITUDE_DATA::ID, 50.0),
+    (ATTITUDE_QUATERNION_DATA::ID, 50.0),
+    (GLOBAL_POSITION_INT_DATA::ID, 10.0),
+    (LOCAL_POSITION_NED_DATA::ID, 10.0),
+    (VFR_HUD_DATA::ID, 10.0),
+    (SYS_STATUS_DATA::ID, 2.0),
+    (EXTENDED_SYS_STATE_DATA::ID, 2.0),
+    (GPS_RAW_INT_DATA::ID, 5.0),
+    (HOME_POSITION_DATA::ID, 0.5),
+    (MORPHWING_MORPH_STATE_DATA::ID, 20.0),
+    (ACTUATOR_OUTPUT_STATUS_DATA::ID, 10.0),
+    (NAMED_VALUE_FLOAT_DATA::ID, 2.0),
+    (ATTITUDE_TARGET_DATA::ID, 10.0),
+];
+
+/// Highest stream rate, Hz.
+pub const MAX_RATE_HZ: f64 = 1000.0;
+
+/// The names of the NAMED_VALUE_FLOAT mirror, in order.
+pub const NAMED_VALUES: [&str; 9] = [
+    "alpha",
+    "beta",
+    "tgt_alpha",
+    "tgt_beta",
+    "dihed_L",
+    "dihed_R",
+    "elevator",
+    "rudder",
+    "clamped",
+];
+
+/// A message with the simulation time it describes.
+pub type Timed = (f64, MavMessage);
+
+/// One vehicle.
+pub struct Vehicle {
+    model: &'static Model,
+    lo: [f64; CHANNELS],
+    hi: [f64; CHANNELS],
+    cfg: VehicleConfig,
+    params: Params,
+    guidance: Guidance<'static>,
+    bank: ActuatorBank,
+    dp: Dopri5<13>,
+    x: StateVec,
+    t: f64,
+    /// Time of the start of the current flight (after a reset), s.
+    t_reset: f64,
+    armed: bool,
+    mode: Mode,
+    /// Latest accepted setpoint: unit quaternion and its arrival time.
+    setpoint: Option<([f64; 4], f64)>,
+    /// The flight path the attitude targets are relative to (unit, NED):
+    /// follows the flown path outside OFFBOARD, frozen while in it.
+    path_ref: Vector3<f64>,
+    health: Health,
+    streams: Vec<Stream>,
+    stats: VehicleStats,
+    statustext: VecDeque<(MavSeverity, String)>,
+    last_rejection_note: f64,
+    weight: f64,
+    link_errors: u64,
+}
+
+impl std::fmt::Debug for Vehicle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Vehicle")
+            .field("system_id", &self.cfg.system_id)
+            .field("t", &self.t)
+            .field("mode", &self.mode)
+            .field("armed", &self.armed)
+            .finish_non_exhaustive()
+    }
+}
+
+fn angle_wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let mut x = a % tau;
+    if x > std::f64::consts::PI {
+        x -= tau;
+    } else if x < -std::f64::consts::PI {
+        x += tau;
+    }
+    x
+}
+
+/// The (α, β, roll) target that an attitude quaternion (body → NED,
+/// `w, x, y, z`) means relative to a flight path of unit direction
+/// `path_n` (NED): the 3-2-1 Euler angles of the attitude in the path
+/// frame, with α = pitch, β = −yaw, roll = roll (the inverse of the trim's
+/// attitude, SPEC §1).
+pub fn target_from_attitude(q: &[f64; 4], path_n: &Vector3<f64>) -> (f64, f64, f64) {
+    let c_nb = dcm_from_quat(&nalgebra::Vector4::new(q[0], q[1], q[2], q[3]));
+    let chi = path_n.y.atan2(path_n.x);
+    let gam = (-path_n.z).clamp(-1.0, 1.0).asin();
+    // Path frame → NED: yaw χ, then pitch γ.
+    let c_np = crate::dynamics::frames::rot_z(chi) * crate::dynamics::frames::rot_y(gam);
+    let c_pb: Matrix3<f64> = c_np.transpose() * c_nb;
+    let (roll, pitch, yaw) = euler_321(&c_pb);
+    (pitch, -angle_wrap(yaw), roll)
+}
+
+impl Vehicle {
+    /// Build a vehicle trimmed at `cfg.initial`.
+    pub fn new(
+        model: &'static Model,
+        aircraft: &Aircraft,
+        cfg: VehicleConfig,
+    ) -> Result<Self, String> {
+        let (lo, hi) = crate::mission::run::limits(aircraft);
+        let mut params = Params::default();
+        params.force(idx::GAMMA, cfg.morph.gamma);
+        params.force(
+            idx::CONSTR_SIDE,
+            match cfg.morph.side {
+                ConstraintSide::Inboard => 0.0,
+                ConstraintSide::Outboard => 1.0,
+            },
+        );
+        params.force(
+            idx::MORPH_DOF,
+            match cfg.morph.dof {
+                MorphDof::Dihedral => 0.0,
+                MorphDof::Sweep => 1.0,
+            },
+        );
+        params.force(idx::AIRSPEED, cfg.initial.speed);
+        params.force(idx::HOLD_ALPHA, cfg.initial.alpha);
+        params.force(idx::SPEEDUP, cfg.speedup);
+        params.force(idx::LOCKSTEP, if cfg.lockstep { 1.0 } else { 0.0 });
+        params.force(idx::SYS_ID, cfg.system_id as f64);
+        let settings = Self::settings(&params);
+        let guidance = Guidance::new(model, settings, &cfg.initial)
+            .map_err(|e| format!("initial trim at {:?}: {e}", cfg.initial))?;
+        let start = *guidance.command();
+        let x = start.commanded.state();
+        let bank = ActuatorBank::new(
+            ActuatorModel::Perfect,
+            &start.controls.inputs(),
+            0.0,
+            lo,
+            hi,
+        );
+        let streams = DEFAULT_STREAMS
+            .iter()
+            .map(|&(id, hz)| Stream {
+                id,
+                default_interval: 1.0 / hz,
+                interval: 1.0 / hz,
+                next: 0.0,
+            })
+            .collect();
+        let mut v = Self {
+            model,
+            lo,
+            hi,
+            weight: model.mass() * aircraft.gravity,
+            dp: Dopri5::new(DopriSettings::default()),
+            cfg,
+            params,
+            guidance,
+            bank,
+            x,
+            t: 0.0,
+            t_reset: 0.0,
+            armed: true,
+            mode: Mode::Hold,
+            setpoint: None,
+            path_ref: Vector3::x(),
+            health: Health::Ok,
+            streams,
+            stats: VehicleStats::default(),
+            statustext: VecDeque::new(),
+            last_rejection_note: f64::NEG_INFINITY,
+            link_errors: 0,
+        };
+        v.dp = Dopri5::new(v.dopri_settings());
+        Ok(v)
+    }
+
+    fn settings(p: &Params) -> GuidanceSettings {
+        GuidanceSettings {
+            morph: Self::morph_of(p),
+            newton: NewtonSettings::default(),
+            max_rate: p.get(idx::MAX_RATE),
+            ..GuidanceSettings::default()
+        }
+    }
+
+    fn morph_of(p: &Params) -> MorphConfig {
+        MorphConfig {
+            gamma: p.get(idx::GAMMA),
+            side: if p.get(idx::CONSTR_SIDE) >= 0.5 {
+                ConstraintSide::Outboard
+            } else {
+                ConstraintSide::Inboard
+            },
+            dof: if p.get(idx::MORPH_DOF) >= 0.5 {
+                MorphDof::Sweep
+            } else {
+                MorphDof::Dihedral
+            },
+        }
+    }
+
+    fn dopri_settings(&self) -> DopriSettings {
+        DopriSettings {
+            rtol: self.params.get(idx::RTOL),
+            atol: self.params.get(idx::ATOL),
+            h_max: self.dt(),
+            max_steps: 5000,
+            ..DopriSettings::default()
+        }
+    }
+
+    /// Guidance tick length, s.
+    pub fn dt(&self) -> f64 {
+        1.0 / self.params.get(idx::GUID_RATE)
+    }
+
+    /// Simulation time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// System id.
+    pub fn system_id(&self) -> u8 {
+        self.cfg.system_id
+    }
+
+    /// Config.
+    pub fn config(&self) -> &VehicleConfig {
+        &self.cfg
+    }
+
+    /// Mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Armed.
+    pub fn armed(&self) -> bool {
+        self.armed
+    }
+
+    /// State vector.
+    pub fn state(&self) -> &StateVec {
+        &self.x
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> &VehicleStats {
+        &self.stats
+    }
+
+    /// Parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The guidance's current command.
+    pub fn command(&self) -> &crate::guidance::GuidanceCommand {
+        self.guidance.command()
+    }
+
+    /// Guidance health.
+    pub fn health(&self) -> Health {
+        self.health
+    }
+
+    /// Offboard-loss timeout in simulation seconds.
+    pub fn offboard_timeout(&self) -> f64 {
+        let t = self.params.get(idx::OF_LOSS_T);
+        if self.cfg.lockstep {
+            t
+        } else {
+            t * self.cfg.speedup.max(1e-9)
+        }
+    }
+
+    /// Queue a STATUSTEXT.
+    pub fn note(&mut self, severity: MavSeverity, text: impl Into<String>) {
+        let text = text.into();
+        tracing::info!(sysid = self.cfg.system_id, "{text}");
+        if self.statustext.len() < 64 {
+            self.statustext.push_back((severity, text));
+        }
+    }
+
+    fn header(&self) -> MavHeader {
+        MavHeader {
+            system_id: self.cfg.system_id as u32,
+            component_id: 1,
+            sequence: 0,
+        }
+    }
+
+    /// HEARTBEAT (PX4 flavour, component 1).
+    pub fn heartbeat(&self) -> MavMessage {
+        let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+        if self.armed {
+            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
+        base |= MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+        if self.mode == Mode::Hold {
+            base |=
+                MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
+        } else {
+            base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
+        }
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: self.mode.custom_mode(),
+            mavtype: MavType::MAV_TYPE_FIXED_WING,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+            base_mode: base,
+            system_status: if self.health == Health::Diverged {
+                MavState::MAV_STATE_CRITICAL
+            } else {
+                MavState::MAV_STATE_ACTIVE
+            },
+            mavlink_version: 3,
+        })
+    }
+
+    /// Drain queued STATUSTEXTs.
+    pub fn drain_statustext(&mut self, out: &mut Vec<MavMessage>) {
+        while let Some((severity, text)) = self.statustext.pop_front() {
+            // STATUSTEXT carries 50 bytes: cut at a character boundary.
+            let mut cut = text.len().min(50);
+            while !text.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            out.push(MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity,
+                text: text[..cut].into(),
+                id: 0,
+                chunk_seq: 0,
+            }));
+        }
+    }
+
+    fn addressed_to_me(&self, msg: &MavMessage) -> bool {
+        let sys_ok = msg
+            .target_system_id()
+            .is_none_or(|s| s == 0 || s == self.cfg.system_id);
+        let comp_ok = msg.target_component_id().is_none_or(|c| c == 0 || c == 1);
+        sys_ok && comp_ok
+    }
+
+    /// Handle one received message; immediate answers go to `out`.
+    pub fn handle(&mut self, from: MavHeader, msg: &MavMessage, out: &mut Vec<MavMessage>) {
+        if !self.addressed_to_me(msg) {
+            self.stats.wrong_target += 1;
+            return;
+        }
+        match msg {
+            MavMessage::COMMAND_LONG(c) => {
+                self.stats.commands += 1;
+                let (result, param2) = self.run_command(c, out);
+                out.push(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                    command: c.command,
+                    result,
+                    progress: 0,
+                    result_param2: param2,
+                    target_system: from.system_id as u8,
+                    target_component: from.component_id,
+                }));
+            }
+            MavMessage::COMMAND_INT(c) => {
+                self.stats.commands += 1;
+                let long = COMMAND_LONG_DATA {
+                    param1: c.param1,
+                    param2: c.param2,
+                    param3: c.param3,
+                    param4: c.param4,
+                    param5: c.x as f32,
+                    param6: c.y as f32,
+                    param7: c.z,
+                    command: c.command,
+                    target_system: c.target_system,
+                    target_component: c.target_component,
+                    confirmation: 0,
+                };
+                let (result, param2) = self.run_command(&long, out);
+                out.push(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                    command: c.command,
+                    result,
+                    progress: 0,
+                    result_param2: param2,
+                    target_system: from.system_id as u8,
+                    target_component: from.component_id,
+                }));
+            }
+            MavMessage::SET_ATTITUDE_TARGET(s) => self.attitude_target(s),
+            MavMessage::PARAM_REQUEST_LIST(_) => {
+                for i in 0..self.params.len() {
+                    out.push(self.param_value(i));
+                }
+            }
+            MavMessage::PARAM_REQUEST_READ(r) => {
+                let i = if r.param_index >= 0 {
+                    Some(r.param_index as usize).filter(|i| *i < self.params.len())
+                } else {
+                    r.param_id.to_str().ok().and_then(params::find)
+                };
+                match i {
+                    Some(i) => out.push(self.param_value(i)),
+                    None => {
+                        let name = r.param_id.to_str().unwrap_or("?").to_string();
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_WARNING,
+                            format!("param read: no {name} (index {})", r.param_index),
+                        );
+                    }
+                }
+            }
+            MavMessage::PARAM_SET(s) => {
+                let name = s.param_id.to_str().unwrap_or("").to_string();
+                match self.params.check(&name, s.param_value) {
+                    Ok((i, v)) => {
+                        if let Err(e) = self.apply_param(i, v) {
+                            self.note(MavSeverity::MAV_SEVERITY_WARNING, e);
+                        }
+                        out.push(self.param_value(i));
+                    }
+                    Err(e) => {
+                        self.note(MavSeverity::MAV_SEVERITY_WARNING, e.to_string());
+                        // Answer with the unchanged value, as PX4 does.
+                        if let Some(i) = params::find(&name) {
+                            out.push(self.param_value(i));
+                        }
+                    }
+                }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                // MAVFTP is not implemented: NAK every request at once
+                // (opcode 129, error 9 = unknown command), so that MAVProxy
+                // and QGroundControl fall back to the parameter protocol.
+                let mut payload = [0u8; 251];
+                payload[..2].copy_from_slice(&f.payload[..2]);
+                payload[2] = f.payload[2];
+                payload[3] = 129;
+                payload[4] = 1;
+                payload[5] = f.payload[3];
+                payload[12] = 9;
+                out.push(MavMessage::FILE_TRANSFER_PROTOCOL(
+                    FILE_TRANSFER_PROTOCOL_DATA {
+                        target_network: 0,
+                        target_system: from.system_id as u8,
+                        target_component: from.component_id,
+                        payload,
+                    },
+                ));
+            }
+            #[allow(deprecated)]
+            MavMessage::PING(p) if p.target_system == 0 => {
+                out.push(MavMessage::PING(PING_DATA {
+                    time_usec: p.time_usec,
+                    seq: p.seq,
+                    target_system: from.system_id as u8,
+                    target_component: from.component_id,
+                }));
+            }
+            MavMessage::TIMESYNC(ts) if ts.tc1 == 0 => {
+                out.push(MavMessage::TIMESYNC(TIMESYNC_DATA {
+                    tc1: (self.t * 1e9) as i64,
+                    ts1: ts.ts1,
+                    target_system: from.system_id as u8,
+                    target_component: from.component_id,
+                }));
+            }
+            // GCS heartbeats and everything else: nothing to answer.
+            _ => {}
+        }
+    }
+
+    fn param_value(&self, i: usize) -> MavMessage {
+        let d = &params::DEFS[i.min(params::DEFS.len() - 1)];
+        MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+            param_value: params::encode(d.kind, self.params.get(i)),
+            param_count: self.params.len() as u16,
+            param_index: i as u16,
+            param_id: d.name.into(),
+            param_type: match d.kind {
+                ParamKind::Float => MavParamType::MAV_PARAM_TYPE_REAL32,
+                ParamKind::Int => MavParamType::MAV_PARAM_TYPE_INT32,
+            },
+        })
+    }
+
+    fn apply_param(&mut self, i: usize, v: f64) -> Result<(), String> {
+        let old = self.params.get(i);
+        self.params.force(i, v);
+        match i {
+            idx::GAMMA | idx::CONSTR_SIDE | idx::MORPH_DOF => {
+                let morph = Self::morph_of(&self.params);
+                if let Err(e) = self.guidance.set_morph(morph) {
+                    self.params.force(i, old);
+                    return Err(format!(
+                        "{}: no trim with the new morph setting ({e}); kept {old}",
+                        params::DEFS[i].name
+                    ));
+                }
+            }
+            idx::MAX_RATE => {
+                let mut g = Guidance::from_point(
+                    self.model,
+                    Self::settings(&self.params),
+                    self.guidance_point(),
+                );
+                std::mem::swap(&mut g, &mut self.guidance);
+            }
+            idx::GUID_RATE | idx::RTOL | idx::ATOL => {
+                self.dp = Dopri5::new(self.dopri_settings());
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn guidance_point(&self) -> crate::trim::TrimPoint {
+        let c = self.guidance.command();
+        crate::trim::TrimPoint {
+            target: c.commanded,
+            controls: c.controls,
+            iterations: 0,
+            evaluations: 0,
+            residual_norm: 0.0,
+        }
+    }
+
+    fn run_command(
+        &mut self,
+        c: &COMMAND_LONG_DATA,
+        out: &mut Vec<MavMessage>,
+    ) -> (MavResult, i32) {
+        use MavResult::*;
+        let finite_or = |x: f32, d: f32| if x.is_finite() { x } else { d };
+        match c.command {
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
+                let arm = finite_or(c.param1, 0.0) >= 0.5;
+                if arm {
+                    if !self.armed {
+                        self.note(MavSeverity::MAV_SEVERITY_INFO, "Armed: thrust restored");
+                    }
+                    self.armed = true;
+                    (MAV_RESULT_ACCEPTED, 0)
+                } else if c.param2 == FORCE_DISARM {
+                    self.armed = false;
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        "Force-disarmed in flight: thrust cut",
+                    );
+                    (MAV_RESULT_ACCEPTED, 0)
+                } else {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_CRITICAL,
+                        "Disarm refused: in flight (force with param2 21196)",
+                    );
+                    (MAV_RESULT_DENIED, 0)
+                }
+            }
+            MavCmd::MAV_CMD_DO_SET_MODE => {
+                let base = finite_or(c.param1, 0.0) as u32;
+                if base & 1 == 0 {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        "Set mode: only PX4 custom modes (param1 with flag 1)",
+                    );
+                    return (MAV_RESULT_UNSUPPORTED, 0);
+                }
+                let main = finite_or(c.param2, 0.0) as u32;
+                let sub = finite_or(c.param3, 0.0) as u32;
+                match (main, sub) {
+                    (PX4_MAIN_OFFBOARD, _) => {
+                        let fresh = self
+                            .setpoint
+                            .is_some_and(|(_, ts)| self.t - ts <= self.offboard_timeout());
+                        if !fresh {
+                            self.note(
+                                MavSeverity::MAV_SEVERITY_CRITICAL,
+                                "Offboard refused: no attitude setpoints (stream them first)",
+                            );
+                            return (MAV_RESULT_DENIED, 0);
+                        }
+                        if self.mode != Mode::Offboard {
+                            self.path_ref = self.flight_path();
+                            self.note(MavSeverity::MAV_SEVERITY_INFO, "Mode: OFFBOARD");
+                        }
+                        self.mode = Mode::Offboard;
+                        (MAV_RESULT_ACCEPTED, 0)
+                    }
+                    (PX4_MAIN_AUTO, PX4_SUB_LOITER) => {
+                        if self.mode != Mode::Hold {
+                            self.note(MavSeverity::MAV_SEVERITY_INFO, "Mode: HOLD (level trim)");
+                        }
+                        self.mode = Mode::Hold;
+                        (MAV_RESULT_ACCEPTED, 0)
+                    }
+                    _ => {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_WARNING,
+                            format!(
+                                "Mode {main}/{sub} not available: use OFFBOARD (6) or HOLD (4/3)"
+                            ),
+                        );
+                        (MAV_RESULT_DENIED, 0)
+                    }
+                }
+            }
+            MavCmd::MAV_CMD_DO_CHANGE_SPEED => {
+                let u = c.param2 as f64;
+                if c.param2 == -1.0 || c.param2 == -2.0 {
+                    return (MAV_RESULT_ACCEPTED, 0);
+                }
+                let d = &params::DEFS[idx::AIRSPEED];
+                if !u.is_finite() || u < d.min || u > d.max {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        format!("Speed {u} m/s refused: airspeed in [{}, {}]", d.min, d.max),
+                    );
+                    return (MAV_RESULT_DENIED, 0);
+                }
+                self.params.force(idx::AIRSPEED, u);
+                (MAV_RESULT_ACCEPTED, 0)
+            }
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
+                let id = c.param1;
+                let us = c.param2;
+                if !id.is_finite() || id < 0.0 || !us.is_finite() {
+                    return (MAV_RESULT_DENIED, 0);
+                }
+                let id = id as u32;
+                if id == HEARTBEAT_DATA::ID {
+                    // Heartbeats keep wall-clock pace at 1 Hz.
+                    return (MAV_RESULT_ACCEPTED, 0);
+                }
+                let t = self.t;
+                let Some(s) = self.streams.iter_mut().find(|s| s.id == id) else {
+                    return (MAV_RESULT_UNSUPPORTED, 0);
+                };
+                s.interval = if us < 0.0 {
+                    0.0
+                } else if us == 0.0 {
+                    s.default_interval
+                } else {
+                    (us as f64 * 1e-6).max(1.0 / MAX_RATE_HZ)
+                };
+                s.next = t;
+                (MAV_RESULT_ACCEPTED, 0)
+            }
+            MavCmd::MAV_CMD_REQUEST_MESSAGE => {
+                let id = c.param1;
+                if !id.is_finite() || id < 0.0 {
+                    return (MAV_RESULT_DENIED, 0);
+                }
+                match self.message(
+                    id as u32,
+                    self.t,
+                    &self.x.clone(),
+                    &self.bank.inputs_at(self.t),
+                ) {
+                    Some(m) => {
+                        out.push(m);
+                        (MAV_RESULT_ACCEPTED, 0)
+                    }
+                    None => (MAV_RESULT_UNSUPPORTED, 0),
+                }
+            }
+            #[allow(deprecated)]
+            MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
+                out.push(self.autopilot_version());
+                (MAV_RESULT_ACCEPTED, 0)
+            }
+            MavCmd::MAV_CMD_MORPHWING_STEP => {
+                // Executed by the server (it owns the outgoing queue); the
+                // vehicle only validates it.
+                (MAV_RESULT_DENIED, 0)
+            }
+            MavCmd::MAV_CMD_MORPHWING_RESET => {
+                let pick = |x: f32, d: f64| {
+                    if x.is_finite() && x != 0.0 {
+                        x as f64
+                    } else {
+                        d
+                    }
+                };
+                let target = TrimTarget {
+                    speed: pick(c.param1, self.cfg.initial.speed),
+                    alpha: pick(c.param2, self.cfg.initial.alpha),
+                    beta: pick(c.param3, self.cfg.initial.beta),
+                    roll: pick(c.param4, self.cfg.initial.roll),
+                };
+                match self.reset_to(&target) {
+                    Ok(()) => (MAV_RESULT_ACCEPTED, 0),
+                    Err(e) => {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_WARNING,
+                            format!("Reset refused: {e}"),
+                        );
+                        (MAV_RESULT_FAILED, 0)
+                    }
+                }
+            }
+            other => {
+                tracing::debug!("unsupported command {other:?}");
+                (MAV_RESULT_UNSUPPORTED, 0)
+            }
+        }
+    }
+
+    /// Whether a command is the lockstep step (run by the server), and its
+    /// number of ticks; `Err` with the refusal reason.
+    pub fn step_request(&self, c: &COMMAND_LONG_DATA) -> Result<u64, String> {
+        if !self.cfg.lockstep {
+            return Err("MORPHWING_STEP refused: not in lockstep (serve --lockstep)".into());
+        }
+        let s = c.param1 as f64;
+        if !s.is_finite() || s < 0.0 || s > 3600.0 {
+            return Err(format!("MORPHWING_STEP refused: {s} s not in [0, 3600]"));
+        }
+        Ok((s / self.dt()).round() as u64)
+    }
+
+    /// Restart trimmed at `target` (time and position restart too).
+    pub fn reset_to(&mut self, target: &TrimTarget) -> Result<(), String> {
+        let g = Guidance::new(self.model, Self::settings(&self.params), target)
+            .map_err(|e| e.to_string())?;
+        let start = *g.command();
+        self.guidance = g;
+        self.x = start.commanded.state();
+        self.bank = ActuatorBank::new(
+            ActuatorModel::Perfect,
+            &start.controls.inputs(),
+            self.t,
+            self.lo,
+            self.hi,
+        );
+        self.dp = Dopri5::new(self.dopri_settings());
+        self.t_reset = self.t;
+        self.mode = Mode::Hold;
+        self.setpoint = None;
+        self.params.force(idx::AIRSPEED, target.speed);
+        Ok(())
+    }
+
+    fn attitude_target(&mut self, s: &SET_ATTITUDE_TARGET_DATA) {
+        let ignore_attitude = s
+            .type_mask
+            .contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE);
+        let reject = |v: &mut Self, why: String| {
+            v.stats.rejected_setpoints += 1;
+            v.health = Health::TargetRejected;
+            // One STATUSTEXT per second of simulation at most.
+            if v.t - v.last_rejection_note >= 1.0 {
+                v.last_rejection_note = v.t;
+                v.note(MavSeverity::MAV_SEVERITY_WARNING, why);
+            }
+        };
+        if ignore_attitude {
+            reject(
+                self,
+                "Body-rate targets refused: send an attitude (type_mask 7)".into(),
+            );
+            return;
+        }
+        let q = [s.q[0] as f64, s.q[1] as f64, s.q[2] as f64, s.q[3] as f64];
+        let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !n.is_finite() || !(0.9..=1.1).contains(&n) {
+            reject(
+                self,
+                format!("Attitude target refused: |q| = {n:.3} not a unit quaternion"),
+            );
+            return;
+        }
+        let q = q.map(|x| x / n);
+        self.setpoint = Some((q, self.t));
+        self.stats.setpoints += 1;
+        if self.health == Health::TargetRejected {
+            self.health = Health::Ok;
+        }
+    }
+
+    /// Unit direction of the flown path (NED).
+    pub fn flight_path(&self) -> Vector3<f64> {
+        let v_n = dcm_from_quat(&self.x.fixed_rows::<4>(3).into_owned())
+            * self.x.fixed_rows::<3>(7).into_owned();
+        let n = v_n.norm();
+        if n > 1e-6 && n.is_finite() {
+            v_n / n
+        } else {
+            Vector3::x()
+        }
+    }
+
+    /// The flight path the attitude targets are relative to.
+    pub fn path_reference(&self) -> Vector3<f64> {
+        self.path_ref
+    }
+
+    /// The trim target the guidance flies now.
+    pub fn trim_target(&self) -> TrimTarget {
+        let speed = self.params.get(idx::AIRSPEED);
+        match (self.mode, self.setpoint) {
+            (Mode::Offboard, Some((q, _))) => {
+                let (a, b, r) = target_from_attitude(&q, &self.path_ref);
+                // The guidance clamps to the trim space; keep the angles in
+                // its domain (|angle| < 90°) first.
+                let lim = 1.5;
+                TrimTarget {
+                    speed,
+                    alpha: a.clamp(-lim, lim),
+                    beta: b.clamp(-lim, lim),
+                    roll: r.clamp(-lim, lim),
+                }
+            }
+            _ => TrimTarget {
+                speed,
+                alpha: self.params.get(idx::HOLD_ALPHA),
+                beta: 0.0,
+                roll: 0.0,
+            },
+        }
+    }
+
+    /// The simulation time of the next stream sample after `t`, if any
+    /// stream is on.
+    fn due_times(&mut self, t0: f64, t1: f64) -> Vec<(f64, usize)> {
+        let mut due = Vec::new();
+        for (i, s) in self.streams.iter_mut().enumerate() {
+            if s.interval <= 0.0 {
+                continue;
+            }
+            if s.next < t0 {
+                // Catch up without a burst (after a rate change or reset).
+                s.next = t0;
+            }
+            while s.next <= t1 {
+                if s.next > t0 || (t0 == 0.0 && s.next == 0.0) {
+                    due.push((s.next, i));
+                }
+                s.next += s.interval;
+            }
+        }
+        due.sort_by(|a, b| a.0.total_cmp(&b.0));
+        due
+    }
+
+    /// Advance one guidance tick; telemetry sampled inside it goes to `out`
+    /// with its simulation time; immediate messages (STATUSTEXT) with the
+    /// tick's start time.
+    pub fn tick(&mut self, out: &mut Vec<Timed>) {
+        let dt = self.dt();
+        let t0 = self.t;
+        let t1 = t0 + dt;
+        // Failsafe: OFFBOARD without setpoints.
+        if self.mode == Mode::Offboard {
+            let last = self.setpoint.map(|(_, ts)| ts).unwrap_or(f64::NEG_INFINITY);
+            if t0 - last > self.offboard_timeout() {
+                self.mode = Mode::Hold;
+                self.stats.failsafes += 1;
+                self.note(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    format!(
+                        "Failsafe: no offboard setpoint for {:.2} s, HOLD",
+                        self.params.get(idx::OF_LOSS_T)
+                    ),
+                );
+            }
+        }
+        if self.mode != Mode::Offboard {
+            self.path_ref = self.flight_path();
+        }
+        let target = self.trim_target();
+        match self.guidance.tick(&target, dt) {
+            Ok(c) => {
+                let healthy = c.healthy;
+                if self.health != Health::TargetRejected || self.mode != Mode::Offboard {
+                    self.health = if healthy {
+                        Health::Ok
+                    } else {
+                        Health::SolveFailed
+                    };
+                }
+            }
+            Err(e) => {
+                self.health = Health::TargetRejected;
+                tracing::debug!("guidance refused {target:?}: {e}");
+            }
+        }
+        let mut u = self.guidance.command().controls.inputs();
+        if !self.armed {
+            u.thrust = 0.0;
+        }
+        self.bank.command(&u, t0, dt);
+        self.dp.invalidate_derivative();
+        let due = self.due_times(t0, t1);
+        let mut times: Vec<f64> = due.iter().map(|d| d.0).collect();
+        times.dedup();
+        let mut samples: Vec<(f64, StateVec)> = Vec::with_capacity(times.len());
+        let model = self.model;
+        let bank = &self.bank;
+        let mut f = |t: f64, x: &StateVec| model.rhs(x, &bank.inputs_at(t));
+        let mut t = t0;
+        let res = self.dp.integrate_dense(
+            &mut f,
+            &mut t,
+            &mut self.x,
+            t1,
+            times.iter(),
+            &mut normalize_quat,
+            &mut |ts, xs| samples.push((ts, *xs)),
+        );
+        self.t = t1;
+        self.stats.ticks += 1;
+        for (ts, i) in due {
+            let Some((_, xs)) = samples.iter().find(|s| s.0 == ts) else {
+                continue;
+            };
+            let xs = *xs;
+            let u = self.bank.inputs_at(ts);
+            let id = self.streams[i].id;
+            if id == NAMED_VALUE_FLOAT_DATA::ID {
+                for k in 0..NAMED_VALUES.len() {
+                    out.push((ts, self.named_value(k, ts, &xs, &u)));
+                }
+                self.stats.telemetry += NAMED_VALUES.len() as u64;
+            } else if let Some(m) = self.message(id, ts, &xs, &u) {
+                out.push((ts, m));
+                self.stats.telemetry += 1;
+            }
+        }
+        // Departure or divergence: report and restart.
+        let s = FlightSnapshot::of(&self.x);
+        let w = self.x.fixed_rows::<3>(10).norm();
+        let speed = self.params.get(idx::AIRSPEED);
+        let why = if let Err(e) = res {
+            Some(format!("integration failed ({e})"))
+        } else if !self.x.iter().all(|v| v.is_finite()) {
+            Some("non-finite state".to_string())
+        } else if s.alpha.abs() > DEPARTURE_ALPHA {
+            Some(format!("alpha {:.0} deg", s.alpha.to_degrees()))
+        } else if w > DEPARTURE_RATE {
+            Some(format!("body rate {w:.1} rad/s"))
+        } else if s.airspeed < 0.3 * speed {
+            Some(format!("airspeed {:.1} m/s", s.airspeed))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            self.stats.resets += 1;
+            self.note(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                format!("Departed at t={t1:.1}s: {why}"),
+            );
+            if self.params.get(idx::AUTO_RESET) >= 0.5 {
+                let level = TrimTarget {
+                    speed,
+                    alpha: self.params.get(idx::HOLD_ALPHA),
+                    beta: 0.0,
+                    roll: 0.0,
+                };
+                if let Err(e) = self.reset_to(&level) {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_EMERGENCY,
+                        format!("Reset failed: {e}"),
+                    );
+                } else {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        "Restarted in level trim, HOLD",
+                    );
+                }
+            }
+            self.health = Health::Diverged;
+        }
+    }
+
+    fn autopilot_version(&self) -> MavMessage {
+        let v = env!("CARGO_PKG_VERSION");
+        let mut parts = v.split('.').map(|p| p.parse::<u32>().unwrap_or(0));
+        let (ma, mi, pa) = (
+            parts.next().unwrap_or(0),
+            parts.next().unwrap_or(0),
+            parts.next().unwrap_or(0),
+        );
+        MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+            capabilities: MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+                | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT,
+            uid: 0x4d57_0000_0000_0000 | self.cfg.system_id as u64,
+            flight_sw_version: (ma << 24) | (mi << 16) | (pa << 8) | 0xff,
+            middleware_sw_version: 0,
+            os_sw_version: 0,
+            board_version: 0,
+            vendor_id: 0,
+            product_id: 0,
+            flight_custom_version: *b"morphwng",
+            middleware_custom_version: [0; 8],
+            os_custom_version: [0; 8],
+            uid2: [0; 18],
+        })
+    }
+
+    fn geo(&self, x: &StateVec) -> (i32, i32, i32, i32) {
+        let (lat0, lon0, alt0) = HOME;
+        let lat = lat0 + (x[0] / EARTH_RADIUS).to_degrees();
+        let lon = lon0 + (x[1] / (EARTH_RADIUS * lat0.to_radians().cos())).to_degrees();
+        let alt = alt0 + START_HEIGHT - x[2];
+        (
+            (lat * 1e7).round() as i32,
+            (lon * 1e7).round() as i32,
+            (alt * 1e3).round() as i32,
+            ((START_HEIGHT - x[2]) * 1e3).round() as i32,
+        )
+    }
+
+    fn named_value(&self, k: usize, ts: f64, x: &StateVec, u: &Inputs) -> MavMessage {
+        let s = FlightSnapshot::of(x);
+        let c = self.guidance.command();
+        let v = match k {
+            0 => s.alpha,
+            1 => s.beta,
+            2 => c.requested.alpha,
+            3 => c.requested.beta,
+            4 => u.left.angles[1],
+            5 => u.right.angles[1],
+            6 => u.elevator,
+            7 => u.rudder,
+            _ => {
+                if c.clamped {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        };
+        MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+            time_boot_ms: (ts * 1e3) as u32,
+            value: v as f32,
+            name: NAMED_VALUES[k.min(NAMED_VALUES.len() - 1)].into(),
+        })
+    }
+
+    fn limit_code(name: Option<&str>) -> MorphwingLimit {
+        use MorphwingLimit::*;
+        match name {
+            None => MORPHWING_LIMIT_NONE,
+            Some("thrust") => MORPHWING_LIMIT_THRUST,
+            Some("elevator") => MORPHWING_LIMIT_ELEVATOR,
+            Some("rudder") => MORPHWING_LIMIT_RUDDER,
+            Some("incidence_sym") => MORPHWING_LIMIT_INCIDENCE_SYM,
+            Some("incidence_asym") => MORPHWING_LIMIT_INCIDENCE_ASYM,
+            Some("dihedral") => MORPHWING_LIMIT_DIHEDRAL,
+            Some("sweep") => MORPHWING_LIMIT_SWEEP,
+            Some(crate::guidance::FOLD) => MORPHWING_LIMIT_BRANCH_FOLD,
+            Some(_) => MORPHWING_LIMIT_OTHER,
+        }
+    }
+
+    /// The morph-state message at time `ts`.
+    pub fn morph_state(&self, ts: f64, x: &StateVec, u: &Inputs) -> MORPHWING_MORPH_STATE_DATA {
+        let s = FlightSnapshot::of(x);
+        let c = self.guidance.command();
+        let cu = c.controls.inputs();
+        let (l, r) = (u.left.angles, u.right.angles);
+        let (cl, cr) = (cu.left.angles, cu.right.angles);
+        let morph = c.controls.config;
+        MORPHWING_MORPH_STATE_DATA {
+            time_boot_ms: (ts * 1e3) as u32,
+            sweep_left: l[0] as f32,
+            sweep_right: r[0] as f32,
+            dihedral_left: l[1] as f32,
+            dihedral_right: r[1] as f32,
+            incidence_left: l[2] as f32,
+            incidence_right: r[2] as f32,
+            sweep_left_cmd: cl[0] as f32,
+            sweep_right_cmd: cr[0] as f32,
+            dihedral_left_cmd: cl[1] as f32,
+            dihedral_right_cmd: cr[1] as f32,
+            incidence_left_cmd: cl[2] as f32,
+            incidence_right_cmd: cr[2] as f32,
+            elevator: u.elevator as f32,
+            rudder: u.rudder as f32,
+            thrust: u.thrust as f32,
+            elevator_cmd: cu.elevator as f32,
+            rudder_cmd: cu.rudder as f32,
+            thrust_cmd: if self.armed { cu.thrust as f32 } else { 0.0 },
+            target_alpha: c.requested.alpha as f32,
+            target_beta: c.requested.beta as f32,
+            target_roll: c.requested.roll as f32,
+            target_airspeed: c.requested.speed as f32,
+            trim_alpha: c.commanded.alpha as f32,
+            trim_beta: c.commanded.beta as f32,
+            alpha: s.alpha as f32,
+            beta: s.beta as f32,
+            airspeed: s.airspeed as f32,
+            gamma: morph.gamma as f32,
+            guidance_failures: c.failures.min(u32::MAX as u64) as u32,
+            clamped: c.clamped as u8,
+            limiting_control: Self::limit_code(c.limiting_control),
+            constraint_side: match morph.side {
+                ConstraintSide::Inboard => {
+                    MorphwingConstraintSide::MORPHWING_CONSTRAINT_SIDE_INBOARD
+                }
+                ConstraintSide::Outboard => {
+                    MorphwingConstraintSide::MORPHWING_CONSTRAINT_SIDE_OUTBOARD
+                }
+            },
+            morph_dof: match morph.dof {
+                MorphDof::Dihedral => MorphwingMorphDof::MORPHWING_MORPH_DOF_DIHEDRAL,
+                MorphDof::Sweep => MorphwingMorphDof::MORPHWING_MORPH_DOF_SWEEP,
+            },
+            active_wing: match c.controls.active {
+                crate::dynamics::Side::Left => 0,
+                crate::dynamics::Side::Right => 1,
+            },
+            guidance_health: match self.health {
+                Health::Ok => MorphwingGuidanceHealth::MORPHWING_GUIDANCE_HEALTH_OK,
+                Health::SolveFailed => {
+                    MorphwingGuidanceHealth::MORPHWING_GUIDANCE_HEALTH_SOLVE_FAILED
+                }
+                Health::TargetRejected => {
+                    MorphwingGuidanceHealth::MORPHWING_GUIDANCE_HEALTH_TARGET_REJECTED
+                }
+                Health::Diverged => MorphwingGuidanceHealth::MORPHWING_GUIDANCE_HEALTH_DIVERGED,
+            },
+        }
+    }
+
+    /// Any streamable message, at time `ts` for state `x` and inputs `u`.
+    pub fn message(&self, id: u32, ts: f64, x: &StateVec, u: &Inputs) -> Option<MavMessage> {
+        let ms = (ts * 1e3) as u32;
+        let us = (ts * 1e6) as u64;
+        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+        let v_n = c_nb * x.fixed_rows::<3>(7).into_owned();
+        let (roll, pitch, yaw) = euler_321(&c_nb);
+        let s = FlightSnapshot::of(x);
+        let (lat, lon, alt, rel) = self.geo(x);
+        let heading = yaw.to_degrees().rem_euclid(360.0);
+        let thrust_max = self.hi[0].max(1e-9);
+        Some(match id {
+            ATTITUDE_DATA::ID => MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: ms,
+                roll: roll as f32,
+                pitch: pitch as f32,
+                yaw: yaw as f32,
+                rollspeed: x[10] as f32,
+                pitchspeed: x[11] as f32,
+                yawspeed: x[12] as f32,
+            }),
+            ATTITUDE_QUATERNION_DATA::ID => {
+                MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+                    time_boot_ms: ms,
+                    q1: x[3] as f32,
+                    q2: x[4] as f32,
+                    q3: x[5] as f32,
+                    q4: x[6] as f32,
+                    rollspeed: x[10] as f32,
+                    pitchspeed: x[11] as f32,
+                    yawspeed: x[12] as f32,
+                    repr_offset_q: [0.0; 4],
+                })
+            }
+            GLOBAL_POSITION_INT_DATA::ID => {
+                MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                    time_boot_ms: ms,
+                    lat,
+                    lon,
+                    alt,
+                    relative_alt: rel,
+                    vx: (v_n.x * 100.0) as i16,
+                    vy: (v_n.y * 100.0) as i16,
+                    vz: (v_n.z * 100.0) as i16,
+                    hdg: (heading * 100.0) as u16,
+                })
+            }
+            LOCAL_POSITION_NED_DATA::ID => {
+                MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                    time_boot_ms: ms,
+                    x: x[0] as f32,
+                    y: x[1] as f32,
+                    z: (x[2] - START_HEIGHT) as f32,
+                    vx: v_n.x as f32,
+                    vy: v_n.y as f32,
+                    vz: v_n.z as f32,
+                })
+            }
+            VFR_HUD_DATA::ID => MavMessage::VFR_HUD(VFR_HUD_DATA {
+                airspeed: s.airspeed as f32,
+                groundspeed: (v_n.x.hypot(v_n.y)) as f32,
+                alt: (alt as f64 * 1e-3) as f32,
+                climb: (-v_n.z) as f32,
+                heading: heading as i16,
+                throttle: ((u.thrust / thrust_max).clamp(0.0, 1.0) * 100.0) as u16,
+            }),
+            SYS_STATUS_DATA::ID => {
+                use MavSysStatusSensor as S;
+                let present = S::MAV_SYS_STATUS_SENSOR_3D_GYRO
+                    | S::MAV_SYS_STATUS_SENSOR_3D_ACCEL
+                    | S::MAV_SYS_STATUS_SENSOR_3D_MAG
+                    | S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+                    | S::MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE
+                    | S::MAV_SYS_STATUS_SENSOR_GPS
+                    | S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+                    | S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+                    | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+                    | S::MAV_SYS_STATUS_AHRS
+                    | S::MAV_SYS_STATUS_SENSOR_BATTERY
+                    | S::MAV_SYS_STATUS_PREARM_CHECK;
+                let mut health = present;
+                if self.health != Health::Ok {
+                    health.remove(S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION);
+                }
+                MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+                    onboard_control_sensors_present: present,
+                    onboard_control_sensors_enabled: present,
+                    onboard_control_sensors_health: health,
+                    load: 0,
+                    voltage_battery: 16_800,
+                    current_battery: -1,
+                    drop_rate_comm: 0,
+                    errors_comm: self.link_errors.min(u16::MAX as u64) as u16,
+                    errors_count1: self.stats.rejected_setpoints.min(u16::MAX as u64) as u16,
+                    errors_count2: self.stats.wrong_target.min(u16::MAX as u64) as u16,
+                    errors_count3: 0,
+                    errors_count4: 0,
+                    battery_remaining: 100,
+                    onboard_control_sensors_present_extended: MavSysStatusSensorExtended::empty(),
+                    onboard_control_sensors_enabled_extended: MavSysStatusSensorExtended::empty(),
+                    onboard_control_sensors_health_extended: MavSysStatusSensorExtended::empty(),
+                })
+            }
+            EXTENDED_SYS_STATE_DATA::ID => {
+                MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+                    vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+                    landed_state: MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                })
+            }
+            GPS_RAW_INT_DATA::ID => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+                time_usec: us,
+                lat,
+                lon,
+                alt,
+                eph: 50,
+                epv: 80,
+                vel: (v_n.x.hypot(v_n.y) * 100.0) as u16,
+                cog: (v_n.y.atan2(v_n.x).to_degrees().rem_euclid(360.0) * 100.0) as u16,
+                fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+                satellites_visible: 16,
+                alt_ellipsoid: alt,
+                h_acc: 500,
+                v_acc: 800,
+                vel_acc: 100,
+                hdg_acc: 0,
+                yaw: 0,
+            }),
+            HOME_POSITION_DATA::ID => MavMessage::HOME_POSITION(HOME_POSITION_DATA {
+                latitude: (HOME.0 * 1e7) as i32,
+                longitude: (HOME.1 * 1e7) as i32,
+                altitude: (HOME.2 * 1e3) as i32,
+                x: 0.0,
+                y: 0.0,
+                z: START_HEIGHT as f32,
+                q: [1.0, 0.0, 0.0, 0.0],
+                approach_x: 0.0,
+                approach_y: 0.0,
+                approach_z: 0.0,
+                time_usec: us,
+            }),
+            MORPHWING_MORPH_STATE_DATA::ID => {
+                MavMessage::MORPHWING_MORPH_STATE(self.morph_state(ts, x, u))
+            }
+            ACTUATOR_OUTPUT_STATUS_DATA::ID => {
+                let mut a = [0f32; 32];
+                let ch = [
+                    u.thrust / thrust_max,
+                    u.elevator,
+                    u.rudder,
+                    u.left.angles[0],
+                    u.left.angles[1],
+                    u.left.angles[2],
+                    u.right.angles[0],
+                    u.right.angles[1],
+                    u.right.angles[2],
+                ];
+                for (d, s) in a.iter_mut().zip(ch) {
+                    *d = s as f32;
+                }
+                MavMessage::ACTUATOR_OUTPUT_STATUS(ACTUATOR_OUTPUT_STATUS_DATA {
+                    time_usec: us,
+                    active: ch.len() as u32,
+                    actuator: a,
+                })
+            }
+            ATTITUDE_TARGET_DATA::ID => {
+                let c = self.guidance.command();
+                let q = crate::dynamics::frames::quat_from_euler(
+                    c.commanded.roll,
+                    c.commanded.alpha,
+                    -c.commanded.beta,
+                );
+                MavMessage::ATTITUDE_TARGET(ATTITUDE_TARGET_DATA {
+                    time_boot_ms: ms,
+                    q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
+                    body_roll_rate: 0.0,
+                    body_pitch_rate: 0.0,
+                    body_yaw_rate: 0.0,
+                    thrust: ((c.controls.thrust / thrust_max).clamp(0.0, 1.0)) as f32,
+                    type_mask: AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+                        | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+                        | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE,
+                })
+            }
+            AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
+            HEARTBEAT_DATA::ID => self.heartbeat(),
+            NAMED_VALUE_FLOAT_DATA::ID => self.named_value(0, ts, x, u),
+            _ => return None,
+        })
+    }
+
+    /// Frames dropped on the links so far (reported in SYS_STATUS
+    /// `errors_comm`).
+    pub fn set_link_errors(&mut self, n: u64) {
+        self.link_errors = n;
+    }
+
+    /// The vehicle's weight, N.
+    pub fn weight(&self) -> f64 {
+        self.weight
+    }
+
+    /// Simulation time since the last reset, s.
+    pub fn flight_time(&self) -> f64 {
+        self.t - self.t_reset
+    }
+
+    /// MAVLink header of the vehicle's frames (sequence set by the sender).
+    pub fn mav_header(&self) -> MavHeader {
+        self.header()
+    }
+}
+
+#[cfg(test)]
+mod tests;
