@@ -8,8 +8,11 @@
   new fields go after <extensions/> only.
 
   Used by build.rs (mavlink-bindgen) for the vehicle, and by Python clients
-  through mavgen:  morphwing dialect write DIR   then
-  mavgen.py --lang=Python3 --wire-protocol=2.0 -o DIR/morphwing.py DIR/morphwing.xml
+  through mavgen: write the XML set with the binary's dialect command (option
+  write, into a folder DIR), then run mavgen.py on DIR/morphwing.xml with
+  language Python3 and wire protocol 2.0 (see scripts/load_dialect.py).
+  (No double hyphen may appear inside an XML comment: lxml, and so mavgen,
+  refuse the file.)
 -->
 <mavlink>
   <include>common.xml</include>
@@ -94,7 +97,7 @@
         <param index="7">Empty.</param>
       </entry>
       <entry value="44001" name="MAV_CMD_MORPHWING_RESET" hasLocation="false" isDestination="false">
-        <description>Restart the flight trimmed at a target (NaN or 0 keeps the default): position, time and guidance restart; mode becomes HOLD, disarmed state is kept.</description>
+        <description>Restart the flight trimmed at a target (NaN keeps the serve default): state, position and guidance restart (simulation time goes on); mode becomes HOLD; the armed state is kept.</description>
         <param index="1" label="Airspeed" units="m/s">Trim airspeed U.</param>
         <param index="2" label="Alpha" units="rad">Trim angle of attack.</param>
         <param index="3" label="Beta" units="rad">Trim sideslip.</param>

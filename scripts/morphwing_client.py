@@ -1,0 +1,499 @@
+"""Shared client code for the morphwing SITL vehicle (`morphwing serve`).
+
+One copy of everything the example scripts in scripts/ and the Python test
+suite in tests/python/ both need:
+
+- finding the `morphwing` binary and starting/stopping `morphwing serve`
+  (:class:`Sitl`);
+- generating the pymavlink dialect from `morphwing dialect --write` with
+  mavgen (MAVLink 2) and installing it into pymavlink (:func:`load_dialect`);
+- small pymavlink helpers (commands with their COMMAND_ACK, PX4 modes,
+  bytewise integer parameters, attitude setpoints);
+- the NPAS target profiles (a multiaxis scroll) and the quaternion of an
+  (alpha, beta, roll) target relative to the flight path.
+
+Import it from a script in scripts/ directly, or put scripts/ on sys.path.
+MAVLINK20=1 is set here before pymavlink is imported, so import this module
+before importing pymavlink yourself.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Optional
+
+os.environ.setdefault("MAVLINK20", "1")
+
+REPO = Path(__file__).resolve().parent.parent
+
+# PX4 custom modes (main_mode << 16 | sub_mode << 24), as the vehicle uses.
+PX4_MAIN_AUTO = 4
+PX4_SUB_LOITER = 3
+PX4_MAIN_OFFBOARD = 6
+MODE_HOLD = PX4_MAIN_AUTO << 16 | PX4_SUB_LOITER << 24  # 50593792, AUTO.LOITER
+MODE_OFFBOARD = PX4_MAIN_OFFBOARD << 16  # 393216
+
+MORPH_STATE_ID = 25000
+MAV_CMD_MORPHWING_STEP = 44000
+MAV_CMD_MORPHWING_RESET = 44001
+
+# ACTUATOR_OUTPUT_STATUS channel order of the standard mirror.
+ACTUATOR_CHANNELS = (
+    "thrust/max", "elevator", "rudder",
+    "sweep_L", "dihedral_L", "incidence_L",
+    "sweep_R", "dihedral_R", "incidence_R",
+)
+
+
+# --------------------------------------------------------------------------
+# The binary
+# --------------------------------------------------------------------------
+
+def find_binary() -> Path:
+    """The `morphwing` binary: $MORPHWING_BIN, else target/release/morphwing
+    if it exists, else target/debug/morphwing (relative to the repository)."""
+    env = os.environ.get("MORPHWING_BIN")
+    if env:
+        p = Path(env)
+        return p if p.is_absolute() else REPO / p
+    rel = REPO / "target" / "release" / "morphwing"
+    if rel.exists():
+        return rel
+    return REPO / "target" / "debug" / "morphwing"
+
+
+def free_udp_port() -> int:
+    """A UDP port that is free on loopback now (ask the OS)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def udp_ports_free(ports: Iterable[int]) -> bool:
+    socks = []
+    try:
+        for p in ports:
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            socks.append(s)
+            s.bind(("0.0.0.0", p))
+        return True
+    except OSError:
+        return False
+    finally:
+        for s in socks:
+            s.close()
+
+
+@dataclass
+class Sitl:
+    """A running `morphwing serve` process.
+
+    The vehicle's links are the PX4 SITL ones shifted by ``instance``: the
+    API link binds 14580+instance and sends to 127.0.0.1:14540+instance
+    (:attr:`api_port`, where a client listens with ``udpin``); the GCS link
+    binds 18570+instance and sends to ``gcs_port`` (a free port chosen here
+    unless given, so tests never talk to a real ground station on 14550).
+    """
+
+    instance: int
+    args: list = field(default_factory=list)
+    binary: Path = field(default_factory=find_binary)
+    stats_json: Optional[Path] = None
+    gcs_port: Optional[int] = None
+    quiet: bool = True
+    proc: Optional[subprocess.Popen] = None
+    stats: Optional[list] = None
+
+    @property
+    def api_port(self) -> int:
+        """Where the vehicle sends its API-link frames (client udpin port)."""
+        return 14540 + self.instance
+
+    @property
+    def api_local(self) -> int:
+        """The vehicle's own API-link port."""
+        return 14580 + self.instance
+
+    @property
+    def gcs_local(self) -> int:
+        """The vehicle's own GCS-link port."""
+        return 18570 + self.instance
+
+    def command_line(self) -> list:
+        cmd = [str(self.binary), "serve", "--instance", str(self.instance)]
+        if self.gcs_port is None:
+            self.gcs_port = free_udp_port()
+        cmd += ["--gcs", f"127.0.0.1:{self.gcs_port}"]
+        if self.quiet:
+            cmd.append("--quiet")
+        if self.stats_json is not None:
+            cmd += ["--stats-json", str(self.stats_json)]
+        return cmd + [str(a) for a in self.args]
+
+    def start(self) -> "Sitl":
+        if not self.binary.exists():
+            raise FileNotFoundError(
+                f"{self.binary} not found: build it (cargo build --release) "
+                "or set MORPHWING_BIN")
+        self.proc = subprocess.Popen(
+            self.command_line(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        return self
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGTERM, wait, read the stats JSON; returns the exit code."""
+        if self.proc is None:
+            return 0
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            rc = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            raise
+        if self.stats_json is not None and self.stats_json.exists():
+            self.stats = json.loads(self.stats_json.read_text())
+        return rc
+
+    def output(self) -> tuple:
+        out, err = self.proc.communicate() if self.proc else (b"", b"")
+        return out.decode(errors="replace"), err.decode(errors="replace")
+
+
+def pick_instance(lo: int = 1000, hi: int = 3900, tries: int = 200) -> int:
+    """An instance number whose default-link ports are all free (API remote
+    14540+k, API local 14580+k, GCS local 18570+k)."""
+    import random
+    rng = random.Random(os.getpid() ^ time.time_ns())
+    for _ in range(tries):
+        k = rng.randrange(lo, hi)
+        if udp_ports_free([14540 + k, 14580 + k, 18570 + k]):
+            return k
+    raise RuntimeError("no free instance ports")
+
+
+# --------------------------------------------------------------------------
+# The dialect
+# --------------------------------------------------------------------------
+
+def write_dialect_xml(dest: Path, binary: Optional[Path] = None) -> Path:
+    """`morphwing dialect --write DEST`: morphwing.xml plus its includes."""
+    binary = binary or find_binary()
+    dest.mkdir(parents=True, exist_ok=True)
+    subprocess.run([str(binary), "dialect", "--write", str(dest)],
+                   check=True, capture_output=True, timeout=30)
+    return dest / "morphwing.xml"
+
+
+def standalone_dialect_xml(binary: Optional[Path] = None) -> str:
+    """`morphwing dialect --standalone` (no <include>; for MAVSDK)."""
+    binary = binary or find_binary()
+    return subprocess.run([str(binary), "dialect", "--standalone"], check=True,
+                          capture_output=True, timeout=30, text=True).stdout
+
+
+def generate_dialect(dest: Path, binary: Optional[Path] = None) -> Path:
+    """Generate the pymavlink module morphwing.py in DEST with mavgen
+    (Python3, wire protocol 2.0) from the XML the binary writes."""
+    xml = write_dialect_xml(dest, binary)
+    out = dest / "morphwing.py"
+    env = dict(os.environ, MAVLINK20="1")
+    subprocess.run(
+        [sys.executable, "-m", "pymavlink.tools.mavgen", "--lang=Python3",
+         "--wire-protocol=2.0", f"--output={out}", str(xml)],
+        check=True, capture_output=True, timeout=120, env=env)
+    return out
+
+
+def load_dialect(module_path: Optional[Path] = None, install: bool = True):
+    """Import the generated dialect module (generating it into a temporary
+    folder if no path is given) and, with ``install``, make pymavlink's
+    mavutil use it for every connection created afterwards."""
+    if module_path is None:
+        module_path = generate_dialect(Path(tempfile.mkdtemp(prefix="mw_dialect_")))
+    spec = importlib.util.spec_from_file_location("morphwing_dialect", module_path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if install:
+        from pymavlink import mavutil
+        mavutil.mavlink = mod
+        mavutil.current_dialect = "morphwing"
+    return mod
+
+
+# --------------------------------------------------------------------------
+# pymavlink helpers
+# --------------------------------------------------------------------------
+
+def connect(url: str, source_system: int = 255, source_component: int = 190):
+    """A pymavlink connection (e.g. ``udpin:0.0.0.0:14540``), MAVLink 2."""
+    from pymavlink import mavutil
+    return mavutil.mavlink_connection(url, source_system=source_system,
+                                      source_component=source_component)
+
+
+def recv(conn, types=None, timeout: float = 5.0, cond: Optional[Callable] = None):
+    """The next message of one of ``types`` (name or list) satisfying
+    ``cond``, or None after ``timeout`` wall seconds."""
+    if isinstance(types, str):
+        types = [types]
+    deadline = time.monotonic() + timeout
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return None
+        m = conn.recv_match(type=types, blocking=True, timeout=min(left, 0.2))
+        if m is None:
+            continue
+        if m.get_type() == "BAD_DATA":
+            continue
+        if cond is None or cond(m):
+            return m
+
+
+def wait_heartbeat(conn, timeout: float = 10.0):
+    """The first HEARTBEAT from an autopilot (component 1); sets the
+    connection's target system/component."""
+    m = recv(conn, "HEARTBEAT", timeout,
+             cond=lambda m: m.get_srcComponent() == 1)
+    if m is None:
+        raise TimeoutError(f"no autopilot HEARTBEAT within {timeout} s")
+    conn.target_system = m.get_srcSystem()
+    conn.target_component = 1
+    return m
+
+
+def command_long(conn, command: int, *params: float, target_component: int = 1,
+                 timeout: float = 2.0, retries: int = 3):
+    """Send COMMAND_LONG and return its COMMAND_ACK (None if none came)."""
+    p = list(params) + [0.0] * (7 - len(params))
+    for _ in range(retries):
+        conn.mav.command_long_send(conn.target_system, target_component,
+                                   command, 0, *p[:7])
+        ack = recv(conn, "COMMAND_ACK", timeout, cond=lambda m: m.command == command)
+        if ack is not None:
+            return ack
+    return None
+
+
+def set_mode(conn, main: int, sub: int = 0):
+    """PX4 custom mode via MAV_CMD_DO_SET_MODE (176), param1 129 as MAVSDK."""
+    return command_long(conn, 176, 129, main, sub)
+
+
+def set_message_interval(conn, msg_id: int, rate_hz: float):
+    """MAV_CMD_SET_MESSAGE_INTERVAL (511); rate 0 → default, <0 → off."""
+    us = 0 if rate_hz == 0 else (-1 if rate_hz < 0 else 1e6 / rate_hz)
+    return command_long(conn, 511, msg_id, us)
+
+
+def request_message(conn, msg_id: int):
+    """MAV_CMD_REQUEST_MESSAGE (512)."""
+    return command_long(conn, 512, msg_id)
+
+
+def int_to_param_float(v: int) -> float:
+    """PX4 bytewise encoding: the int32 bits in the float."""
+    return struct.unpack("<f", struct.pack("<i", int(v)))[0]
+
+
+def param_float_to_int(f: float) -> int:
+    return struct.unpack("<i", struct.pack("<f", f))[0]
+
+
+def param_value(msg) -> float:
+    """A PARAM_VALUE's value, decoding integers bytewise."""
+    if msg.param_type in (5, 6):  # MAV_PARAM_TYPE_INT32 / UINT32... INT32 = 6
+        return float(param_float_to_int(msg.param_value))
+    return float(msg.param_value)
+
+
+def param_name(msg) -> str:
+    n = msg.param_id
+    if isinstance(n, bytes):
+        n = n.decode(errors="replace")
+    return n.rstrip("\x00")
+
+
+def read_param(conn, name: str, timeout: float = 2.0):
+    conn.mav.param_request_read_send(conn.target_system, 1, name.encode(), -1)
+    return recv(conn, "PARAM_VALUE", timeout, cond=lambda m: param_name(m) == name)
+
+
+def set_param(conn, name: str, value: float, is_int: bool = False,
+              timeout: float = 2.0):
+    """PARAM_SET; returns the PARAM_VALUE answer."""
+    v = int_to_param_float(int(value)) if is_int else float(value)
+    ptype = 6 if is_int else 9  # MAV_PARAM_TYPE_INT32 / REAL32
+    conn.mav.param_set_send(conn.target_system, 1, name.encode(), v, ptype)
+    return recv(conn, "PARAM_VALUE", timeout, cond=lambda m: param_name(m) == name)
+
+
+# --------------------------------------------------------------------------
+# Attitude targets
+# --------------------------------------------------------------------------
+
+def quat_mul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return [aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw]
+
+
+def quat_from_euler(roll: float, pitch: float, yaw: float):
+    """w, x, y, z of the 3-2-1 (yaw, pitch, roll) rotation body → NED."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return [cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy]
+
+
+def target_quaternion(alpha: float, beta: float, roll: float = 0.0,
+                      path_heading: float = 0.0, path_climb: float = 0.0):
+    """The fuselage attitude that means the trim target (alpha, beta, roll)
+    relative to a flight path of heading ``path_heading`` and climb angle
+    ``path_climb`` (the path the vehicle froze at OFFBOARD entry; about north
+    and level when it starts): the 3-2-1 angles (roll, alpha, -beta) in the
+    path frame."""
+    q_path = quat_from_euler(0.0, path_climb, path_heading)
+    return quat_mul(q_path, quat_from_euler(roll, alpha, -beta))
+
+
+def send_attitude_target(conn, q, thrust: float = 0.5, type_mask: int = 7,
+                         time_boot_ms: int = 0, body_rates=(0.0, 0.0, 0.0)):
+    """SET_ATTITUDE_TARGET as MAVSDK's set_attitude sends it (type_mask 7:
+    body rates ignored; thrust is ignored by the trim guidance)."""
+    conn.mav.set_attitude_target_send(
+        time_boot_ms, conn.target_system, 1, type_mask,
+        [float(x) for x in q], *body_rates, thrust)
+
+
+def smooth_ramp(t: float, ramp: float) -> float:
+    """0 → 1 over ``ramp`` seconds (half cosine), 1 after."""
+    if ramp <= 0 or t >= ramp:
+        return 1.0
+    if t <= 0:
+        return 0.0
+    return 0.5 * (1.0 - math.cos(math.pi * t / ramp))
+
+
+def scroll_target(t: float, alpha_amp: float = 0.1, beta_amp: float = 0.2,
+                  period: float = 15.0, ramp: float = 3.0, alpha0: float = 0.0):
+    """A multiaxis NPAS scroll: alpha = alpha0 + r(t) alpha_amp sin(wt),
+    beta = r(t) beta_amp cos(wt), r a smooth ramp-in (so the target starts
+    at the level trim and its rate stays bounded)."""
+    r = smooth_ramp(t, ramp)
+    w = 2 * math.pi / period
+    return alpha0 + r * alpha_amp * math.sin(w * t), r * beta_amp * math.cos(w * t)
+
+
+@dataclass
+class Sample:
+    """One MORPHWING_MORPH_STATE sample of a flown profile."""
+    wall: float            # wall seconds since the profile started
+    sim: float             # simulation time, s
+    sent_alpha: float      # what the client sent at receipt time, rad
+    sent_beta: float
+    target_alpha: float    # what the vehicle reports as requested, rad
+    target_beta: float
+    alpha: float           # achieved
+    beta: float
+    clamped: int
+
+
+def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
+                rate_hz: float = 20.0, on_sample: Optional[Callable] = None,
+                start_offboard: bool = True, stop_hold: bool = True):
+    """Stream SET_ATTITUDE_TARGET for ``profile(t) -> (alpha, beta)`` at
+    ``rate_hz`` for ``duration`` wall seconds, entering OFFBOARD after the
+    first setpoints (and back to HOLD at the end), and collect the
+    MORPHWING_MORPH_STATE telemetry (the dialect must be loaded).
+
+    Returns (samples, offboard_ack)."""
+    samples = []
+    t0 = time.monotonic()
+    next_send = t0
+    ack = None
+    sent = (0.0, 0.0)
+    n_sent = 0
+    while True:
+        now = time.monotonic()
+        t = now - t0
+        if t >= duration:
+            break
+        if now >= next_send:
+            sent = profile(t)
+            send_attitude_target(conn, target_quaternion(*sent))
+            n_sent += 1
+            next_send += 1.0 / rate_hz
+            if start_offboard and n_sent == 5:
+                conn.mav.command_long_send(conn.target_system, 1, 176, 0, 129,
+                                           PX4_MAIN_OFFBOARD, 0, 0, 0, 0, 0)
+        m = conn.recv_match(type=["MORPHWING_MORPH_STATE", "COMMAND_ACK"],
+                            blocking=True,
+                            timeout=max(0.0, min(next_send - time.monotonic(), 0.05)))
+        if m is None:
+            continue
+        if m.get_type() == "COMMAND_ACK":
+            if m.command == 176 and ack is None:
+                ack = m
+            continue
+        s = Sample(t, m.time_boot_ms * 1e-3, sent[0], sent[1], m.target_alpha,
+                   m.target_beta, m.alpha, m.beta, m.clamped)
+        samples.append(s)
+        if on_sample:
+            on_sample(s)
+    if stop_hold:
+        set_mode(conn, PX4_MAIN_AUTO, PX4_SUB_LOITER)
+    return samples, ack
+
+
+def tracking_errors(samples, skip: float = 0.0):
+    """Max and RMS |achieved - reported target| in alpha and beta over the
+    samples after ``skip`` wall seconds: dict of floats (rad)."""
+    sel = [s for s in samples if s.wall >= skip]
+    if not sel:
+        return {}
+    ea = [s.alpha - s.target_alpha for s in sel]
+    eb = [s.beta - s.target_beta for s in sel]
+    ra = [s.target_alpha - s.sent_alpha for s in sel]
+    rb = [s.target_beta - s.sent_beta for s in sel]
+    rms = lambda xs: math.sqrt(sum(x * x for x in xs) / len(xs))
+    return {
+        "n": len(sel),
+        "alpha_max": max(map(abs, ea)), "alpha_rms": rms(ea),
+        "beta_max": max(map(abs, eb)), "beta_rms": rms(eb),
+        "req_alpha_max": max(map(abs, ra)), "req_beta_max": max(map(abs, rb)),
+    }
+
+
+def write_csv(path: Path, samples) -> None:
+    import csv
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["wall_s", "sim_s", "sent_alpha", "sent_beta", "target_alpha",
+                    "target_beta", "alpha", "beta", "clamped"])
+        for s in samples:
+            w.writerow([f"{s.wall:.4f}", f"{s.sim:.4f}", s.sent_alpha, s.sent_beta,
+                        s.target_alpha, s.target_beta, s.alpha, s.beta, s.clamped])

@@ -1,0 +1,291 @@
+"""pymavlink against `morphwing serve`: identity, parameters, commands,
+stream rates, REQUEST_MESSAGE, offboard failsafe, airspeed, and an NPAS
+multiaxis scroll flown with SET_ATTITUDE_TARGET."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+import morphwing_client as mc
+
+MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED = 0, 2, 3
+
+
+def test_heartbeat_px4_fixed_wing(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    beats = []
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 3.6:
+        m = mc.recv(c, "HEARTBEAT", 2.0)
+        assert m is not None
+        beats.append((time.monotonic(), m))
+    hb = beats[-1][1]
+    assert hb.get_srcComponent() == 1
+    assert hb.type == 1  # MAV_TYPE_FIXED_WING
+    assert hb.autopilot == 12  # MAV_AUTOPILOT_PX4
+    assert hb.base_mode & 1  # CUSTOM_MODE_ENABLED
+    assert hb.base_mode & 128  # SAFETY_ARMED: starts armed, flying
+    assert hb.custom_mode == mc.MODE_HOLD == 50593792
+    assert hb.get_msgbuf()[0] == 0xFD  # MAVLink 2 frame
+    # 1 Hz wall clock.
+    gaps = [b[0] - a[0] for a, b in zip(beats, beats[1:])]
+    assert len(beats) >= 3
+    assert all(0.8 < g < 1.2 for g in gaps), gaps
+
+
+def test_parameters(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    c.mav.param_request_list_send(c.target_system, 1)
+    got = {}
+    count = None
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and (count is None or len(got) < count):
+        m = mc.recv(c, "PARAM_VALUE", 1.0)
+        if m is None:
+            continue
+        count = m.param_count
+        got[m.param_index] = (mc.param_name(m), m)
+    assert count and len(got) == count, (count, sorted(got))
+    names = {n for n, _ in got.values()}
+    for n in ("MW_GAMMA", "MW_CONSTR_SIDE", "MW_MORPH_DOF", "MW_GUID_RATE",
+              "MW_AIRSPEED", "COM_OF_LOSS_T"):
+        assert n in names
+    assert all(len(n) <= 16 for n in names)
+
+    # Read by name (index -1).
+    m = mc.read_param(c, "MW_AIRSPEED")
+    assert m is not None and m.param_type == 9 and abs(m.param_value - 25.0) < 1e-6
+    m = mc.read_param(c, "COM_OF_LOSS_T")
+    assert m is not None and abs(m.param_value - 0.5) < 1e-6
+
+    # Integers use PX4's bytewise encoding.
+    m = mc.read_param(c, "MW_CONSTR_SIDE")
+    assert m.param_type == 6 and mc.param_value(m) == 0
+    m = mc.set_param(c, "MW_CONSTR_SIDE", 1, is_int=True)
+    assert m is not None and m.param_type == 6, m
+    assert mc.param_float_to_int(m.param_value) == 1
+    assert mc.param_value(mc.read_param(c, "MW_CONSTR_SIDE")) == 1
+    mc.set_param(c, "MW_CONSTR_SIDE", 0, is_int=True)
+
+    # Refusals: out of range, non-finite, an integer as a plain float
+    # (1.0 is not the bytewise encoding of 1): answered with the unchanged
+    # value and a STATUSTEXT.
+    for name, val, is_int, keep in [
+        ("MW_CONSTR_SIDE", 7, True, 0),
+        ("MW_AIRSPEED", 500.0, False, 25.0),
+        ("MW_AIRSPEED", float("nan"), False, 25.0),
+        ("MW_GAMMA", float("inf"), False, 0.0),
+    ]:
+        m = mc.set_param(c, name, val, is_int=is_int)
+        assert m is not None, name
+        assert mc.param_value(m) == pytest.approx(keep), (name, val, m)
+        st = mc.recv(c, "STATUSTEXT", 1.0)
+        assert st is not None, f"no STATUSTEXT for refused {name}={val}"
+
+    # A float parameter is set.
+    m = mc.set_param(c, "COM_OF_LOSS_T", 0.8)
+    assert m.param_value == pytest.approx(0.8)
+    mc.set_param(c, "COM_OF_LOSS_T", 0.5)
+    # Unknown names: no PARAM_VALUE, but the vehicle keeps answering.
+    assert mc.read_param(c, "NO_SUCH_PARAM", timeout=0.6) is None
+    assert mc.read_param(c, "MW_GAMMA") is not None
+
+
+def test_commands_all_acked(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    cases = [
+        # (command, params, expected result)
+        (400, (1,), MAV_RESULT_ACCEPTED),            # arm (already armed)
+        (400, (0,), MAV_RESULT_DENIED),              # disarm in flight: refused
+        (176, (129, 6, 0), MAV_RESULT_DENIED),       # OFFBOARD without setpoints
+        (176, (129, 4, 3), MAV_RESULT_ACCEPTED),     # HOLD
+        (176, (29, 4, 3), MAV_RESULT_ACCEPTED),      # HOLD, other base flags
+        (176, (129, 1, 0), MAV_RESULT_DENIED),       # MANUAL: not available
+        (176, (1, 1, 0), MAV_RESULT_DENIED),         # idem
+        (176, (0, 0, 0), MAV_RESULT_UNSUPPORTED),    # non-custom mode
+        (178, (0, 28), MAV_RESULT_ACCEPTED),         # DO_CHANGE_SPEED
+        (178, (0, 300), MAV_RESULT_DENIED),
+        (511, (30, 1e6 / 25), MAV_RESULT_ACCEPTED),  # ATTITUDE at 25 Hz
+        (511, (65000, 1e5), MAV_RESULT_UNSUPPORTED),  # nothing to stream
+        (511, (float("nan"), 1e5), MAV_RESULT_DENIED),
+        (512, (148,), MAV_RESULT_ACCEPTED),          # AUTOPILOT_VERSION
+        (512, (242,), MAV_RESULT_ACCEPTED),          # HOME_POSITION
+        (512, (25000,), MAV_RESULT_ACCEPTED),        # MORPHWING_MORPH_STATE
+        (512, (65000,), MAV_RESULT_UNSUPPORTED),
+        (520, (1,), MAV_RESULT_ACCEPTED),            # autopilot capabilities
+        (22, (), MAV_RESULT_UNSUPPORTED),            # NAV_TAKEOFF
+        (246, (1,), MAV_RESULT_UNSUPPORTED),         # reboot
+        (44000, (1.0,), MAV_RESULT_DENIED),          # STEP, not in lockstep
+        (31999, (), MAV_RESULT_UNSUPPORTED),         # id unknown to any dialect
+        (65535, (), MAV_RESULT_UNSUPPORTED),
+        (400, (0, 21196), MAV_RESULT_ACCEPTED),      # force disarm
+        (400, (1,), MAV_RESULT_ACCEPTED),            # re-arm
+    ]
+    for cmd, params, want in cases:
+        ack = mc.command_long(c, cmd, *params, retries=1)
+        assert ack is not None, f"no COMMAND_ACK for {cmd} {params}"
+        assert ack.result == want, f"{cmd} {params}: {ack.result} != {want}"
+        assert ack.target_system == 255 and ack.target_component == 190
+    # target_component 0 (pymavlink's default) is accepted too.
+    ack = mc.command_long(c, 400, 1, target_component=0)
+    assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
+    # Addressed to another component: ignored.
+    ack = mc.command_long(c, 400, 1, target_component=42, timeout=0.5, retries=1)
+    assert ack is None
+    # COMMAND_INT is answered as well.
+    c.mav.command_int_send(c.target_system, 1, 0, 178, 0, 0, 0, 26, 0, 0, 0, 0, 0)
+    ack = mc.recv(c, "COMMAND_ACK", 2, cond=lambda m: m.command == 178)
+    assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
+    # Force-disarm shows in the HEARTBEAT, re-arm too.
+    assert mc.command_long(c, 400, 0, 21196).result == MAV_RESULT_ACCEPTED
+    hb = mc.recv(c, "HEARTBEAT", 2.5)
+    assert not hb.base_mode & 128
+    assert mc.command_long(c, 400, 1).result == MAV_RESULT_ACCEPTED
+    hb = mc.recv(c, "HEARTBEAT", 2.5)
+    assert hb.base_mode & 128
+
+
+def test_request_message(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    for msg_id, name in [(148, "AUTOPILOT_VERSION"), (242, "HOME_POSITION"),
+                         (25000, "MORPHWING_MORPH_STATE")]:
+        # Turn the periodic stream off first, so the one we get is the answer.
+        mc.set_message_interval(c, msg_id, -1)
+        c.mav.command_long_send(c.target_system, 1, 512, 0, msg_id, 0, 0, 0, 0, 0, 0)
+        seen = {}
+        deadline = time.monotonic() + 2
+        while time.monotonic() < deadline and len(seen) < 2:
+            m = mc.recv(c, [name, "COMMAND_ACK"], 0.5)
+            if m is not None and (m.get_type() == name or m.command == 512):
+                seen[m.get_type()] = m
+        assert name in seen and "COMMAND_ACK" in seen, (name, seen)
+        assert seen["COMMAND_ACK"].result == MAV_RESULT_ACCEPTED
+    av = seen.get("MORPHWING_MORPH_STATE")
+    assert av.target_airspeed == pytest.approx(25.0)
+
+
+@pytest.mark.parametrize("rates", [(50, 100, 250)])
+def test_message_interval_rates(sitl, mav, rates):
+    v = sitl()
+    c = mav(v)
+    measured = {}
+    for hz in rates:
+        ack = mc.set_message_interval(c, 30, hz)
+        assert ack.result == MAV_RESULT_ACCEPTED
+        time.sleep(0.3)
+        c.recv_match(blocking=False)  # drain the socket buffer a bit
+        while c.recv_match(blocking=False) is not None:
+            pass
+        t_wall, t_sim = [], []
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 3.0:
+            m = c.recv_match(type="ATTITUDE", blocking=True, timeout=0.5)
+            if m is not None:
+                t_wall.append(time.monotonic())
+                t_sim.append(m.time_boot_ms * 1e-3)
+        n = len(t_wall)
+        wall_rate = (n - 1) / (t_wall[-1] - t_wall[0])
+        sim_rate = (n - 1) / (t_sim[-1] - t_sim[0])
+        measured[hz] = (wall_rate, sim_rate)
+        print(f"ATTITUDE requested {hz} Hz: {wall_rate:.2f} Hz wall, "
+              f"{sim_rate:.2f} Hz sim ({n} msgs)")
+        assert abs(sim_rate / hz - 1) < 0.02, measured
+        assert abs(wall_rate / hz - 1) < 0.02, measured
+    # 0 restores the default (50 Hz); -1 stops the stream.
+    assert mc.set_message_interval(c, 30, 0).result == MAV_RESULT_ACCEPTED
+    assert mc.set_message_interval(c, 30, -1).result == MAV_RESULT_ACCEPTED
+    time.sleep(0.2)
+    while c.recv_match(blocking=False) is not None:
+        pass
+    assert mc.recv(c, "ATTITUDE", 1.0) is None
+
+
+def test_offboard_failsafe(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    q = mc.target_quaternion(0.05, 0.0)
+    for _ in range(5):
+        mc.send_attitude_target(c, q)
+        time.sleep(0.05)
+    ack = mc.set_mode(c, mc.PX4_MAIN_OFFBOARD)
+    assert ack.result == MAV_RESULT_ACCEPTED
+    t_end = time.monotonic() + 2.0
+    offboard_seen = False
+    while time.monotonic() < t_end:
+        mc.send_attitude_target(c, q)
+        t_last = time.monotonic()
+        m = c.recv_match(type="HEARTBEAT", blocking=True, timeout=0.05)
+        if m is not None and m.custom_mode == mc.MODE_OFFBOARD:
+            offboard_seen = True
+    assert offboard_seen
+    # Stop streaming: the failsafe comes after COM_OF_LOSS_T = 0.5 s.
+    st = mc.recv(c, "STATUSTEXT", 3.0, cond=lambda m: "Failsafe" in m.text)
+    dt = time.monotonic() - t_last
+    assert st is not None
+    print(f"failsafe {dt:.3f} s after the last setpoint")
+    assert 0.45 < dt < 0.8, dt
+    hb = mc.recv(c, "HEARTBEAT", 2.5)
+    assert hb.custom_mode == mc.MODE_HOLD
+    assert v.stop() == 0
+    assert v.stats[0]["failsafes"] == 1
+
+
+def test_do_change_speed(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    ack = mc.command_long(c, 178, 0, 30.0, -1)
+    assert ack.result == MAV_RESULT_ACCEPTED
+    m = mc.read_param(c, "MW_AIRSPEED")
+    assert m.param_value == pytest.approx(30.0)
+    ms = mc.recv(c, "MORPHWING_MORPH_STATE", 2.0)
+    assert ms.target_airspeed == pytest.approx(30.0)
+    # The guidance retrims: the airspeed heads for 30 m/s.
+    t0 = time.monotonic()
+    hud = None
+    while time.monotonic() - t0 < 8:
+        hud = mc.recv(c, "VFR_HUD", 1.0)
+        if hud is not None and abs(hud.airspeed - 30.0) < 0.5:
+            break
+    print(f"airspeed {hud.airspeed:.2f} m/s after {time.monotonic() - t0:.1f} s")
+    assert abs(hud.airspeed - 30.0) < 0.5
+    assert mc.command_long(c, 178, 0, 5.0).result == MAV_RESULT_DENIED
+    assert mc.command_long(c, 178, 0, float("nan")).result == MAV_RESULT_DENIED
+
+
+# NPAS multiaxis scroll: alpha = 0.1 sin(wt), beta = 0.2 cos(wt) with a 3 s
+# ramp, T = 12 s, flown for 15 s at 20 Hz.
+SCROLL = dict(alpha_amp=0.1, beta_amp=0.2, period=12.0, ramp=3.0)
+# Tolerances (rad), after the first 1 s: achieved vs the vehicle-reported
+# requested target; reported target vs what was sent at receipt time
+# (includes one setpoint period of latency: |d target/dt| * 0.1 s).
+TOL_TRACK_MAX = 0.02     # ~1.1 deg
+TOL_TRACK_RMS = 0.008
+TOL_REQUEST = 0.015
+
+
+def test_npas_scroll_tracking(sitl, mav):
+    v = sitl()
+    c = mav(v)
+    samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0)
+    assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
+    e = mc.tracking_errors(samples, skip=1.0)
+    print("scroll tracking (rad):", {k: round(x, 5) for k, x in e.items()})
+    assert e["n"] > 200
+    assert not any(s.clamped for s in samples)
+    assert e["req_alpha_max"] < TOL_REQUEST and e["req_beta_max"] < TOL_REQUEST, e
+    assert e["alpha_max"] < TOL_TRACK_MAX and e["beta_max"] < TOL_TRACK_MAX, e
+    assert e["alpha_rms"] < TOL_TRACK_RMS and e["beta_rms"] < TOL_TRACK_RMS, e
+    # The scroll really was flown (amplitudes reached).
+    assert max(s.alpha for s in samples) > 0.08
+    assert max(s.beta for s in samples) > 0.15 and min(s.beta for s in samples) < -0.15
+    hb = mc.recv(c, "HEARTBEAT", 2.5)
+    assert hb.custom_mode == mc.MODE_HOLD
+    assert v.stop() == 0
+    assert v.stats[0]["failsafes"] == 0 and v.stats[0]["resets"] == 0
