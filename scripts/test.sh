@@ -10,7 +10,8 @@
 #   3. cargo test --all-targets, then cargo test --doc   (--locked if Cargo.lock exists)
 #   4. Python venv at .venv from scripts/requirements-test.txt
 #      (reinstalled only when that file or the interpreter changes)
-#   5. pytest tests/python                                (skipped if it has no tests)
+#   5. cargo build --bin morphwing, then pytest tests/python with real
+#      MAVSDK / pymavlink / MAVProxy clients against it   (skipped if no tests)
 #
 # Options:
 #   --quick          skip clippy (fmt + tests only)
@@ -21,6 +22,8 @@
 # Environment:
 #   PYTHON           interpreter for the venv (default: python3.11, else python3)
 #   CI=true          non-interactive, no colours (set by CI)
+#   MORPHWING_BIN    vehicle binary for the client tests (default: build
+#                    target/debug/morphwing, optimised by the dev profile)
 set -euo pipefail
 
 usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "${BASH_SOURCE[0]}"; }
@@ -190,7 +193,13 @@ else
     if ! has_python_tests; then
         skip "pytest $PY_TEST_DIR" "no test_*.py / *_test.py files there yet"
     else
-        step "pytest $PY_TEST_DIR"
+        if [[ -z ${MORPHWING_BIN:-} ]]; then
+            step "cargo build --bin morphwing (the vehicle the client tests fly)"
+            cargo build ${LOCKED[@]+"${LOCKED[@]}"} --bin morphwing
+            step_done
+            export MORPHWING_BIN=$ROOT/target/debug/morphwing
+        fi
+        step "pytest $PY_TEST_DIR (MORPHWING_BIN=$MORPHWING_BIN)"
         rc=0
         "$VENV/bin/python" -m pytest "$PY_TEST_DIR" -ra || rc=$?
         if ((rc == 5)); then

@@ -197,6 +197,8 @@ enum MissionCmd {
     ///   morphwing mission run mission_specs/paper/*.toml
     ///   morphwing mission run mission_specs --junit out/missions.xml
     ///   morphwing mission run mission_specs --tag quick
+    ///   morphwing mission run mission_specs/examples/hold_trim.toml --via spawn
+    ///   morphwing mission run spec.toml --via udpout:127.0.0.1:14580   # a running `serve`
     Run {
         /// Spec files or folders (searched for *.toml).
         #[arg(required = true)]
@@ -213,6 +215,16 @@ enum MissionCmd {
         /// Worker threads (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Fly over MAVLink instead of headless: `udpout:HOST:PORT` (a
+        /// running vehicle's local port, e.g. 127.0.0.1:14580),
+        /// `udpin:HOST:PORT` (listen where the vehicle sends, e.g.
+        /// 0.0.0.0:14540), or `spawn` (start a lockstep vehicle). Same
+        /// criteria as headless; specs run one after another.
+        #[arg(long, value_name = "LINK")]
+        via: Option<String>,
+        /// Seconds to wait for any one answer over MAVLink.
+        #[arg(long, default_value_t = 5.0)]
+        via_timeout: f64,
     },
     /// List mission specs with their path and criteria.
     List {
@@ -492,7 +504,25 @@ fn run(cli: Cli) -> Result<i32> {
             junit,
             tag,
             jobs,
-        }) => mission_run(&specs, &out, junit.as_deref(), tag.as_deref(), jobs),
+            via,
+            via_timeout,
+        }) => {
+            let remote = match via {
+                Some(v) => {
+                    if !(via_timeout.is_finite() && via_timeout > 0.0) {
+                        bail!("--via-timeout {via_timeout}: must be a positive number of seconds");
+                    }
+                    Some(morphwing::mission::remote::RemoteOptions {
+                        via: morphwing::mission::remote::Via::parse(&v)
+                            .map_err(anyhow::Error::msg)?,
+                        bin: std::env::current_exe().context("locating the morphwing binary")?,
+                        timeout: std::time::Duration::from_secs_f64(via_timeout),
+                    })
+                }
+                None => None,
+            };
+            mission_run(&specs, &out, junit.as_deref(), tag.as_deref(), jobs, remote)
+        }
         Cmd::Mission(MissionCmd::List { specs }) => mission_list(&specs),
         Cmd::Serve(a) => run_serve(*a),
         Cmd::Dialect { standalone, write } => {
@@ -1220,6 +1250,7 @@ fn mission_run(
     junit: Option<&Path>,
     tag: Option<&str>,
     jobs: Option<usize>,
+    remote: Option<morphwing::mission::remote::RemoteOptions>,
 ) -> Result<i32> {
     let specs = load_specs(paths, tag)?;
     if specs.is_empty() {
@@ -1239,7 +1270,7 @@ fn mission_run(
     );
     let wall = Instant::now();
     let starts = std::sync::Mutex::new(std::collections::HashMap::new());
-    let results = morphwing::mission::run_many(&specs, threads, &|r| {
+    let progress = |r: &morphwing::mission::MissionResult| {
         bar.inc(1);
         bar.set_message(r.spec.name.clone());
         if bar.is_hidden() {
@@ -1250,7 +1281,18 @@ fn mission_run(
         if let Ok(mut m) = starts.lock() {
             m.insert(r.spec.name.clone(), wall.elapsed().as_secs_f64());
         }
-    });
+    };
+    let results = match &remote {
+        None => morphwing::mission::run_many(&specs, threads, &progress),
+        Some(opts) => specs
+            .iter()
+            .map(|s| {
+                let r = morphwing::mission::remote::run_mission_remote(s, opts);
+                progress(&r);
+                r
+            })
+            .collect(),
+    };
     bar.finish_and_clear();
     let total = wall.elapsed().as_secs_f64();
     // Per-mission wall time is approximated from completion order within the

@@ -193,3 +193,37 @@ fn a_failing_criterion_fails_the_run() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("alpha_rms_max"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The same mission flown over MAVLink against a spawned lockstep vehicle
+/// (`serve --lockstep`, SET_ATTITUDE_TARGET per tick, MORPHWING_STEP) gives
+/// the headless runner's result: the same physics and guidance, with only
+/// the f32 rounding of the wire in between.
+#[test]
+fn a_mission_over_mavlink_matches_the_headless_run() {
+    use morphwing::mission::remote::{run_mission_remote, RemoteOptions, Via};
+    let s = spec("mission_specs/paper/yaw_scroll_T10.toml");
+    let headless = run_mission(&s);
+    let opts = RemoteOptions {
+        via: Via::Spawn,
+        bin: PathBuf::from(env!("CARGO_BIN_EXE_morphwing")),
+        timeout: std::time::Duration::from_secs(10),
+    };
+    let wire = run_mission_remote(&s, &opts);
+    assert!(wire.error.is_none(), "{:?}", wire.error);
+    assert!(headless.passed() && wire.passed(), "{}", wire.reason());
+    let (h, w) = (
+        headless.metrics.as_ref().expect("metrics"),
+        wire.metrics.as_ref().expect("metrics"),
+    );
+    for (name, a, b) in [
+        ("alpha rms", h.alpha.rms, w.alpha.rms),
+        ("alpha max", h.alpha.max, w.alpha.max),
+        ("beta rms", h.beta.rms, w.beta.rms),
+        ("beta max", h.beta.max, w.beta.max),
+        ("roll max", h.roll_abs_max, w.roll_abs_max),
+    ] {
+        assert!((a - b).abs() < 2e-5, "{name}: headless {a} vs MAVLink {b}");
+    }
+    assert!((h.thrust_max_n - w.thrust_max_n).abs() < 1e-3);
+    assert!(wire.samples.len() + 2 >= headless.samples.len());
+}

@@ -6,6 +6,7 @@
 //! - [`spectra`]: the unsteadiness analysis of §6.2;
 //! - [`report`]: summary lines, JSON, CSV, SVG plots, JUnit XML.
 
+pub mod remote;
 pub mod report;
 pub mod run;
 pub mod spec;

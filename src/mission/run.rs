@@ -343,7 +343,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     res
 }
 
-fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
+pub(crate) fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     let spec = &res.spec;
     let [w0, w1] = spec.window();
     let win: Vec<&MissionSample> = res

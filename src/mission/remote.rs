@@ -1,0 +1,639 @@
+//! Missions over the wire: fly a mission spec against a running SITL
+//! vehicle by MAVLink (`morphwing mission run --via …`) and judge it with
+//! the same criteria as the headless runner.
+//!
+//! The runner sets the vehicle up by parameters (Γ, constraint side, morph
+//! DOF, guidance rate, tolerances), restarts it trimmed at the path's start
+//! (MAV_CMD_MORPHWING_RESET), asks for the state telemetry at the guidance
+//! rate, enters OFFBOARD and streams one SET_ATTITUDE_TARGET per guidance
+//! tick (in `precomputed` mode the next tick's target, as the headless
+//! runner's precomputed commands know it). On a lockstep vehicle each tick
+//! is one MAV_CMD_MORPHWING_STEP, so the flight is the headless one; on a
+//! real-time vehicle the setpoints keep wall-clock pace (`SIM_SPEEDUP`).
+//!
+//! The flown state is rebuilt from ATTITUDE_QUATERNION, LOCAL_POSITION_NED
+//! and ACTUATOR_OUTPUT_STATUS at common time stamps, and the tip flow for
+//! the reduced-frequency spectra is evaluated from it with the local model
+//! (morph rates are not on the wire: wings are taken as momentarily still).
+
+use std::collections::{BTreeMap, VecDeque};
+use std::net::{SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use mavlink_core::{MavHeader, MessageData};
+
+use super::run::{evaluate, MissionResult, MissionSample, DEPARTURE_ALPHA, DEPARTURE_RATE};
+use super::spec::{GuidanceMode, MissionSpec};
+use crate::aircraft::Aircraft;
+use crate::dynamics::frames::{dcm_from_quat, quat_from_euler};
+use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, WingMorph};
+use crate::guidance::ActuatorModel;
+use crate::sim::tip_flow;
+use crate::sitl::dialect::morphwing::*;
+use crate::sitl::params::{self, ParamKind};
+use crate::sitl::vehicle::START_HEIGHT;
+use crate::sitl::wire::{self, RxStats};
+use crate::trim::{ConstraintSide, MorphDof};
+
+/// Where the vehicle is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Via {
+    /// Listen here for the vehicle's frames (as MAVSDK's `udpin://`).
+    Udpin(SocketAddr),
+    /// Send to the vehicle's local port; it answers its peers.
+    Udpout(SocketAddr),
+    /// Start a lockstep vehicle (`morphwing serve --lockstep`) for the run.
+    Spawn,
+}
+
+impl Via {
+    /// Parse `udpin:HOST:PORT`, `udpout:HOST:PORT` or `spawn`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let addr = |a: &str| {
+            use std::net::ToSocketAddrs;
+            a.to_socket_addrs()
+                .map_err(|e| format!("--via {s:?}: {e}"))?
+                .next()
+                .ok_or_else(|| format!("--via {s:?}: no address"))
+        };
+        if s == "spawn" {
+            Ok(Via::Spawn)
+        } else if let Some(a) = s.strip_prefix("udpin:") {
+            Ok(Via::Udpin(addr(a)?))
+        } else if let Some(a) = s.strip_prefix("udpout:") {
+            Ok(Via::Udpout(addr(a)?))
+        } else {
+            Err(format!(
+                "--via {s:?}: expected udpin:HOST:PORT, udpout:HOST:PORT or spawn"
+            ))
+        }
+    }
+}
+
+/// Options of a remote run.
+#[derive(Debug, Clone)]
+pub struct RemoteOptions {
+    /// The vehicle.
+    pub via: Via,
+    /// The `morphwing` binary for [`Via::Spawn`].
+    pub bin: PathBuf,
+    /// How long to wait for any one answer.
+    pub timeout: Duration,
+}
+
+struct Client {
+    sock: UdpSocket,
+    peer: Option<SocketAddr>,
+    sysid: u8,
+    seq: u8,
+    rx: RxStats,
+    inbox: VecDeque<(MavHeader, MavMessage)>,
+    timeout: Duration,
+    child: Option<std::process::Child>,
+}
+
+impl Drop for Client {
+    fn drop(&mut self) {
+        if let Some(c) = &mut self.child {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Client {
+    fn send(&mut self, msg: &MavMessage) -> Result<(), String> {
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        let f = wire::encode(h, msg, None);
+        let Some(p) = self.peer else {
+            return Err("no vehicle address yet".into());
+        };
+        self.sock
+            .send_to(&f, p)
+            .map(|_| ())
+            .map_err(|e| format!("send to {p}: {e}"))
+    }
+
+    /// Next frame from the vehicle, or None at the deadline.
+    fn recv(&mut self, deadline: Instant) -> Option<(MavHeader, MavMessage)> {
+        let mut buf = [0u8; 2048];
+        loop {
+            if let Some(m) = self.inbox.pop_front() {
+                return Some(m);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return None;
+            }
+            let _ = self
+                .sock
+                .set_read_timeout(Some((deadline - now).max(Duration::from_millis(1))));
+            let Ok((n, from)) = self.sock.recv_from(&mut buf) else {
+                continue;
+            };
+            let parsed = wire::parse_datagram(&buf[..n], None, &mut self.rx);
+            for f in parsed.frames {
+                if f.header.component_id != 1 {
+                    continue;
+                }
+                if self.peer.is_none() {
+                    self.peer = Some(from);
+                }
+                if self.sysid == 0 {
+                    self.sysid = f.header.system_id as u8;
+                }
+                if f.header.system_id as u8 == self.sysid {
+                    self.inbox.push_back((f.header, f.msg));
+                }
+            }
+        }
+    }
+
+    fn command(
+        &mut self,
+        command: MavCmd,
+        p: [f32; 7],
+        on_msg: &mut dyn FnMut(&MavMessage),
+    ) -> Result<MavResult, String> {
+        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: self.sysid,
+            target_component: 1,
+            confirmation: 0,
+        });
+        self.send(&msg)?;
+        let deadline = Instant::now() + self.timeout;
+        while let Some((_, m)) = self.recv(deadline) {
+            if let MavMessage::COMMAND_ACK(a) = &m {
+                if a.command == command {
+                    return Ok(a.result);
+                }
+            }
+            on_msg(&m);
+        }
+        Err(format!(
+            "no COMMAND_ACK for {command:?} within {:?}",
+            self.timeout
+        ))
+    }
+
+    fn param_set(&mut self, name: &str, v: f64) -> Result<(), String> {
+        let i = params::find(name).ok_or_else(|| format!("unknown parameter {name}"))?;
+        let kind = params::DEFS[i].kind;
+        self.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: params::encode(kind, v),
+            target_system: self.sysid,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: match kind {
+                ParamKind::Float => MavParamType::MAV_PARAM_TYPE_REAL32,
+                ParamKind::Int => MavParamType::MAV_PARAM_TYPE_INT32,
+            },
+        }))?;
+        let got = self.param_wait(name)?;
+        let want = params::decode(kind, params::encode(kind, v));
+        if (got - want).abs() > 1e-6 * want.abs().max(1.0) {
+            return Err(format!("vehicle refused {name} = {v} (kept {got})"));
+        }
+        Ok(())
+    }
+
+    fn param_get(&mut self, name: &str) -> Result<f64, String> {
+        self.send(&MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            target_system: self.sysid,
+            target_component: 1,
+            param_id: name.into(),
+        }))?;
+        self.param_wait(name)
+    }
+
+    fn param_wait(&mut self, name: &str) -> Result<f64, String> {
+        let deadline = Instant::now() + self.timeout;
+        while let Some((_, m)) = self.recv(deadline) {
+            if let MavMessage::PARAM_VALUE(p) = &m {
+                if p.param_id.to_str().ok() == Some(name) {
+                    let kind = match p.param_type {
+                        MavParamType::MAV_PARAM_TYPE_INT32 => ParamKind::Int,
+                        _ => ParamKind::Float,
+                    };
+                    return Ok(params::decode(kind, p.param_value));
+                }
+            }
+        }
+        Err(format!(
+            "no PARAM_VALUE for {name} within {:?}",
+            self.timeout
+        ))
+    }
+}
+
+fn connect(opts: &RemoteOptions) -> Result<Client, String> {
+    let (bind, peer, child) = match &opts.via {
+        Via::Udpin(a) => (*a, None, None),
+        Via::Udpout(a) => (SocketAddr::from(([0, 0, 0, 0], 0)), Some(*a), None),
+        Via::Spawn => {
+            let probe = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+            let port = probe.local_addr().map_err(|e| e.to_string())?.port();
+            drop(probe);
+            let child = std::process::Command::new(&opts.bin)
+                .args([
+                    "serve",
+                    "--lockstep",
+                    "--quiet",
+                    "--no-default-links",
+                    "--bind",
+                    "127.0.0.1",
+                    "--link",
+                    &port.to_string(),
+                ])
+                .stdin(std::process::Stdio::null())
+                .spawn()
+                .map_err(|e| format!("cannot start {}: {e}", opts.bin.display()))?;
+            (
+                SocketAddr::from(([127, 0, 0, 1], 0)),
+                Some(SocketAddr::from(([127, 0, 0, 1], port))),
+                Some(child),
+            )
+        }
+    };
+    let sock = UdpSocket::bind(bind).map_err(|e| format!("cannot bind UDP {bind}: {e}"))?;
+    let mut c = Client {
+        sock,
+        peer,
+        sysid: 0,
+        seq: 0,
+        rx: RxStats::default(),
+        inbox: VecDeque::new(),
+        timeout: opts.timeout,
+        child,
+    };
+    // Announce ourselves (udpout) and wait for the autopilot's heartbeat.
+    let deadline = Instant::now() + opts.timeout.max(Duration::from_secs(5));
+    let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: MavType::MAV_TYPE_GCS,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: MavModeFlag::empty(),
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    });
+    loop {
+        if c.peer.is_some() {
+            let _ = c.send(&hb);
+        }
+        let step = (Instant::now() + Duration::from_millis(200)).min(deadline);
+        while let Some((h, m)) = c.recv(step) {
+            if matches!(m, MavMessage::HEARTBEAT(_)) {
+                c.sysid = h.system_id as u8;
+                c.inbox.clear();
+                return Ok(c);
+            }
+        }
+        if Instant::now() >= deadline {
+            return Err(format!(
+                "no vehicle heartbeat via {:?} within {:?}",
+                opts.via,
+                opts.timeout.max(Duration::from_secs(5))
+            ));
+        }
+    }
+}
+
+#[derive(Default, Clone)]
+struct Row {
+    q: Option<[f64; 4]>,
+    w: Option<[f64; 3]>,
+    pos: Option<[f64; 3]>,
+    v_n: Option<[f64; 3]>,
+    act: Option<[f64; 9]>,
+    clamped: bool,
+    limiting: Option<&'static str>,
+    failures: u64,
+}
+
+fn limit_name(l: MorphwingLimit) -> Option<&'static str> {
+    use MorphwingLimit::*;
+    match l {
+        MORPHWING_LIMIT_NONE => None,
+        MORPHWING_LIMIT_THRUST => Some("thrust"),
+        MORPHWING_LIMIT_ELEVATOR => Some("elevator"),
+        MORPHWING_LIMIT_RUDDER => Some("rudder"),
+        MORPHWING_LIMIT_INCIDENCE_SYM => Some("incidence_sym"),
+        MORPHWING_LIMIT_INCIDENCE_ASYM => Some("incidence_asym"),
+        MORPHWING_LIMIT_DIHEDRAL => Some("dihedral"),
+        MORPHWING_LIMIT_SWEEP => Some("sweep"),
+        MORPHWING_LIMIT_BRANCH_FOLD => Some(crate::guidance::FOLD),
+        MORPHWING_LIMIT_OTHER => Some("other"),
+    }
+}
+
+fn collect(rows: &mut BTreeMap<u32, Row>, m: &MavMessage) {
+    match m {
+        MavMessage::ATTITUDE_QUATERNION(a) => {
+            let r = rows.entry(a.time_boot_ms).or_default();
+            r.q = Some([a.q1 as f64, a.q2 as f64, a.q3 as f64, a.q4 as f64]);
+            r.w = Some([a.rollspeed as f64, a.pitchspeed as f64, a.yawspeed as f64]);
+        }
+        MavMessage::LOCAL_POSITION_NED(l) => {
+            let r = rows.entry(l.time_boot_ms).or_default();
+            r.pos = Some([l.x as f64, l.y as f64, l.z as f64 + START_HEIGHT]);
+            r.v_n = Some([l.vx as f64, l.vy as f64, l.vz as f64]);
+        }
+        MavMessage::ACTUATOR_OUTPUT_STATUS(a) => {
+            let r = rows.entry((a.time_usec / 1000) as u32).or_default();
+            r.act = Some(std::array::from_fn(|i| a.actuator[i] as f64));
+        }
+        MavMessage::MORPHWING_MORPH_STATE(s) => {
+            let r = rows.entry(s.time_boot_ms).or_default();
+            r.clamped = s.clamped != 0;
+            r.limiting = limit_name(s.limiting_control);
+            r.failures = s.guidance_failures as u64;
+        }
+        _ => {}
+    }
+}
+
+/// Fly `spec` against a vehicle over MAVLink and judge it.
+pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionResult {
+    let fail = |e: String| MissionResult {
+        spec: spec.clone(),
+        samples: vec![],
+        surfaces: vec![],
+        metrics: None,
+        spectra: vec![],
+        checks: vec![],
+        error: Some(e),
+        weight_n: 0.0,
+    };
+    match fly(spec, opts) {
+        Ok(r) => r,
+        Err(e) => fail(format!("over MAVLink ({:?}): {e}", opts.via)),
+    }
+}
+
+fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String> {
+    if spec.run.actuator != ActuatorModel::Perfect {
+        return Err(format!(
+            "actuator model {:?}: the SITL vehicle's actuators are perfect; run this spec headless",
+            spec.run.actuator
+        ));
+    }
+    let ac = match spec.aircraft_path() {
+        Some(p) => Aircraft::from_file(&p).map_err(|e| e.to_string())?,
+        None => Aircraft::default(),
+    };
+    let model = Model::new(&ac).map_err(|e| e.to_string())?;
+    let weight = model.mass() * ac.gravity;
+    let thrust_max = ac.thrust.limits[1];
+    let mut c = connect(opts)?;
+    let lockstep = c.param_get("SIM_LOCKSTEP")? >= 0.5;
+    let speedup = c.param_get("SIM_SPEEDUP")?.max(1e-6);
+    let v = &spec.vehicle;
+    let dt = 1.0 / spec.run.guidance_rate_hz;
+    c.param_set("MW_AUTO_RESET", 0.0)?;
+    c.param_set("MW_GUID_RATE", spec.run.guidance_rate_hz)?;
+    c.param_set("MW_RTOL", spec.run.rtol)?;
+    c.param_set("MW_ATOL", spec.run.atol)?;
+    c.param_set("MW_GAMMA", v.gamma)?;
+    c.param_set(
+        "MW_CONSTR_SIDE",
+        if v.constraint == ConstraintSide::Outboard {
+            1.0
+        } else {
+            0.0
+        },
+    )?;
+    c.param_set(
+        "MW_MORPH_DOF",
+        if v.morph == MorphDof::Sweep { 1.0 } else { 0.0 },
+    )?;
+    let (a0, b0) = spec.path.at(0.0);
+    let r = c.command(
+        MavCmd::MAV_CMD_MORPHWING_RESET,
+        [
+            v.speed as f32,
+            a0 as f32,
+            b0 as f32,
+            v.roll as f32,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        &mut |_| {},
+    )?;
+    if r != MavResult::MAV_RESULT_ACCEPTED {
+        return Err(format!("MORPHWING_RESET to the path start: {r:?}"));
+    }
+    // The reset time: the vehicle's clock now.
+    let mut t_start = None;
+    let r = c.command(
+        MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        [
+            MORPHWING_MORPH_STATE_DATA::ID as f32,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        &mut |m| {
+            if let MavMessage::MORPHWING_MORPH_STATE(s) = m {
+                t_start = Some(s.time_boot_ms);
+            }
+        },
+    )?;
+    if r != MavResult::MAV_RESULT_ACCEPTED {
+        return Err(format!("REQUEST_MESSAGE MORPHWING_MORPH_STATE: {r:?}"));
+    }
+    let deadline = Instant::now() + c.timeout;
+    while t_start.is_none() {
+        match c.recv(deadline) {
+            Some((_, MavMessage::MORPHWING_MORPH_STATE(s))) => t_start = Some(s.time_boot_ms),
+            Some(_) => {}
+            None => return Err("no MORPHWING_MORPH_STATE after the reset".into()),
+        }
+    }
+    let t_start = t_start.unwrap_or(0);
+    let us = (dt * 1e6) as f32;
+    for id in [
+        ATTITUDE_QUATERNION_DATA::ID,
+        LOCAL_POSITION_NED_DATA::ID,
+        ACTUATOR_OUTPUT_STATUS_DATA::ID,
+        MORPHWING_MORPH_STATE_DATA::ID,
+    ] {
+        let r = c.command(
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [id as f32, us, 0.0, 0.0, 0.0, 0.0, 0.0],
+            &mut |_| {},
+        )?;
+        if r != MavResult::MAV_RESULT_ACCEPTED {
+            return Err(format!("SET_MESSAGE_INTERVAL {id}: {r:?}"));
+        }
+    }
+    let lookahead = match spec.run.mode {
+        GuidanceMode::Precomputed => 1.0,
+        GuidanceMode::Guidance => 0.0,
+    };
+    let setpoint = |t: f64| {
+        let (a, b) = spec.path.at(t);
+        let q = quat_from_euler(v.roll, a, -b);
+        MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+            time_boot_ms: 0,
+            q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
+            body_roll_rate: 0.0,
+            body_pitch_rate: 0.0,
+            body_yaw_rate: 0.0,
+            thrust: 0.5,
+            target_system: 0,
+            target_component: 0,
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+            thrust_body: [0.0; 3],
+        })
+    };
+    let mut rows: BTreeMap<u32, Row> = BTreeMap::new();
+    let mut sp0 = setpoint(lookahead * dt);
+    if let MavMessage::SET_ATTITUDE_TARGET(s) = &mut sp0 {
+        s.target_system = c.sysid;
+        s.target_component = 1;
+    }
+    c.send(&sp0)?;
+    let r = c.command(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        &mut |m| collect(&mut rows, m),
+    )?;
+    if r != MavResult::MAV_RESULT_ACCEPTED {
+        return Err(format!("DO_SET_MODE OFFBOARD: {r:?}"));
+    }
+    let n = (spec.run.duration / dt).round() as usize;
+    let wall0 = Instant::now();
+    for k in 0..n {
+        let mut sp = setpoint((k as f64 + lookahead) * dt);
+        if let MavMessage::SET_ATTITUDE_TARGET(s) = &mut sp {
+            s.target_system = c.sysid;
+            s.target_component = 1;
+        }
+        c.send(&sp)?;
+        if lockstep {
+            let r = c.command(
+                MavCmd::MAV_CMD_MORPHWING_STEP,
+                [dt as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                &mut |m| collect(&mut rows, m),
+            )?;
+            if r != MavResult::MAV_RESULT_ACCEPTED {
+                return Err(format!("MORPHWING_STEP: {r:?}"));
+            }
+        } else {
+            let due = wall0 + Duration::from_secs_f64((k + 1) as f64 * dt / speedup);
+            while let Some((_, m)) = c.recv(due) {
+                collect(&mut rows, &m);
+            }
+        }
+    }
+    // Back to HOLD, restore the reset behaviour.
+    let _ = c.command(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0],
+        &mut |m| collect(&mut rows, m),
+    );
+    let _ = c.param_set("MW_AUTO_RESET", 1.0);
+    // Rebuild the flown samples.
+    let surfaces = model.surface_names();
+    let mut samples = Vec::new();
+    let mut failures = 0;
+    let mut error = None;
+    for (ms, r) in &rows {
+        if *ms < t_start {
+            continue;
+        }
+        let (Some(q), Some(w), Some(pos), Some(v_n), Some(a)) = (r.q, r.w, r.pos, r.v_n, r.act)
+        else {
+            continue;
+        };
+        let t = (*ms - t_start) as f64 * 1e-3;
+        if t > spec.run.duration + 1e-9 {
+            break;
+        }
+        let qv = nalgebra::Vector4::new(q[0], q[1], q[2], q[3]);
+        let qv = qv / qv.norm();
+        let v_b = dcm_from_quat(&qv).transpose() * nalgebra::Vector3::from(v_n);
+        let mut x = StateVec::zeros();
+        x.fixed_rows_mut::<3>(0)
+            .copy_from(&nalgebra::Vector3::from(pos));
+        x.fixed_rows_mut::<4>(3).copy_from(&qv);
+        x.fixed_rows_mut::<3>(7).copy_from(&v_b);
+        x.fixed_rows_mut::<3>(10)
+            .copy_from(&nalgebra::Vector3::from(w));
+        let u = Inputs {
+            thrust: a[0] * thrust_max,
+            elevator: a[1],
+            rudder: a[2],
+            left: WingMorph::fixed([a[3], a[4], a[5]]),
+            right: WingMorph::fixed([a[6], a[7], a[8]]),
+        };
+        let s = FlightSnapshot::of(&x);
+        let (ta, tb) = spec.path.at(t);
+        failures = r.failures;
+        samples.push(MissionSample {
+            t,
+            target: (ta, tb, v.roll),
+            response: (s.alpha, s.beta, s.euler.0),
+            airspeed: s.airspeed,
+            x,
+            u,
+            tips: tip_flow(&model, &x, &u),
+            clamped: r.clamped,
+            limiting: r.limiting,
+        });
+        let wn = x.fixed_rows::<3>(10).norm();
+        let why = if s.airspeed < 0.3 * v.speed {
+            Some(format!("airspeed {:.1} m/s", s.airspeed))
+        } else if s.alpha.abs() > DEPARTURE_ALPHA {
+            Some(format!("angle of attack {:.0}°", s.alpha.to_degrees()))
+        } else if wn > DEPARTURE_RATE {
+            Some(format!("body rate {wn:.1} rad/s"))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            error = Some(format!(
+                "departed from controlled flight at t = {t:.2} s ({why})"
+            ));
+            break;
+        }
+    }
+    let expected = n + 1;
+    if error.is_none() && samples.len() + 2 < expected {
+        error = Some(format!(
+            "telemetry incomplete: {} of {expected} samples (lost datagrams?)",
+            samples.len()
+        ));
+    }
+    let mut res = MissionResult {
+        spec: spec.clone(),
+        samples,
+        surfaces,
+        metrics: None,
+        spectra: vec![],
+        checks: vec![],
+        error,
+        weight_n: weight,
+    };
+    evaluate(&mut res, &model, dt, failures);
+    Ok(res)
+}
