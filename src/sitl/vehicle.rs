@@ -840,13 +840,7 @@ impl Vehicle {
                 (MAV_RESULT_DENIED, 0)
             }
             MavCmd::MAV_CMD_MORPHWING_RESET => {
-                let pick = |x: f32, d: f64| {
-                    if x.is_finite() && x != 0.0 {
-                        x as f64
-                    } else {
-                        d
-                    }
-                };
+                let pick = |x: f32, d: f64| if x.is_finite() { x as f64 } else { d };
                 let target = TrimTarget {
                     speed: pick(c.param1, self.cfg.initial.speed),
                     alpha: pick(c.param2, self.cfg.initial.alpha),
@@ -1199,7 +1193,7 @@ impl Vehicle {
             }
         };
         MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
-            time_boot_ms: (ts * 1e3) as u32,
+            time_boot_ms: (ts * 1e3).round() as u32,
             value: v as f32,
             name: NAMED_VALUES[k.min(NAMED_VALUES.len() - 1)].into(),
         })
@@ -1230,7 +1224,7 @@ impl Vehicle {
         let (cl, cr) = (cu.left.angles, cu.right.angles);
         let morph = c.controls.config;
         MORPHWING_MORPH_STATE_DATA {
-            time_boot_ms: (ts * 1e3) as u32,
+            time_boot_ms: (ts * 1e3).round() as u32,
             sweep_left: l[0] as f32,
             sweep_right: r[0] as f32,
             dihedral_left: l[1] as f32,
@@ -1293,8 +1287,8 @@ impl Vehicle {
 
     /// Any streamable message, at time `ts` for state `x` and inputs `u`.
     pub fn message(&self, id: u32, ts: f64, x: &StateVec, u: &Inputs) -> Option<MavMessage> {
-        let ms = (ts * 1e3) as u32;
-        let us = (ts * 1e6) as u64;
+        let ms = (ts * 1e3).round() as u32;
+        let us = (ts * 1e6).round() as u64;
         let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
         let v_n = c_nb * x.fixed_rows::<3>(7).into_owned();
         let (roll, pitch, yaw) = euler_321(&c_nb);

@@ -1,0 +1,403 @@
+//! SITL benchmarks (a bench binary, not a timed test), all over real UDP on
+//! loopback against the in-process server:
+//!
+//! 1. vehicles per process at real time: N vehicles (full physics and
+//!    guidance, telemetry at the default rates to a counting sink) for a
+//!    few seconds each; a vehicle is "at real time" when it ends within one
+//!    guidance tick of its schedule (`max_lag`) and simulated ≥ 99.5 % of
+//!    the wall time;
+//! 2. the achieved ATTITUDE rate against the requested one (10–250 Hz),
+//!    counted at the client over several wall-clock seconds;
+//! 3. the latency from a SET_ATTITUDE_TARGET leaving the client to the
+//!    guidance acting on it, seen as the first MORPHWING_MORPH_STATE (at
+//!    1 kHz, so ≤ 1 ms sampling) carrying the new target.
+//!
+//! `cargo bench --bench sitl [-- --json FILE] [-- --max-vehicles N]`
+//! Without `--bench` (as `cargo test --all-targets` runs it): a short smoke
+//! pass of each part.
+
+use std::net::UdpSocket;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use mavlink_core::{MavHeader, MessageData};
+use morphwing::aircraft::Aircraft;
+use morphwing::dynamics::frames::quat_from_euler;
+use morphwing::sitl::dialect::morphwing::*;
+use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport};
+use morphwing::sitl::vehicle::VehicleConfig;
+use morphwing::sitl::wire::{self, RxStats};
+
+fn config(vehicles: usize, local_port: u16, sink_port: u16, secs: f64) -> ServeConfig {
+    ServeConfig {
+        aircraft: Aircraft::default(),
+        vehicle: VehicleConfig::default(),
+        vehicles,
+        instance: 0,
+        bind: "127.0.0.1".into(),
+        links: vec![LinkSpec {
+            name: "bench".into(),
+            local_port,
+            remote: Some(("127.0.0.1".into(), sink_port)),
+            offset_remote: false,
+        }],
+        tlog: None,
+        signing_key: None,
+        duration: Some(Duration::from_secs_f64(secs)),
+        stats_json: None,
+        verbose: false,
+    }
+}
+
+fn run_server(cfg: ServeConfig) -> Vec<VehicleReport> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .expect("tokio runtime");
+    rt.block_on(serve(cfg)).expect("server")
+}
+
+/// A UDP sink counting datagrams until `stop`.
+fn sink() -> (
+    u16,
+    Arc<AtomicU64>,
+    Arc<AtomicBool>,
+    std::thread::JoinHandle<()>,
+) {
+    let s = UdpSocket::bind("127.0.0.1:0").expect("bind sink");
+    let port = s.local_addr().expect("addr").port();
+    s.set_read_timeout(Some(Duration::from_millis(50))).ok();
+    let n = Arc::new(AtomicU64::new(0));
+    let stop = Arc::new(AtomicBool::new(false));
+    let (n2, stop2) = (n.clone(), stop.clone());
+    let h = std::thread::spawn(move || {
+        let mut buf = [0u8; 2048];
+        while !stop2.load(Ordering::Relaxed) {
+            if s.recv_from(&mut buf).is_ok() {
+                n2.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    });
+    (port, n, stop, h)
+}
+
+fn free_port_block(n: u16) -> u16 {
+    // A base port with n free ports above it (best effort).
+    for base in (20000u16..60000).step_by(997) {
+        let ok = (0..n).all(|k| UdpSocket::bind(("127.0.0.1", base + k)).is_ok());
+        if ok {
+            return base;
+        }
+    }
+    40000
+}
+
+struct Capacity {
+    vehicles: usize,
+    realtime: usize,
+    min_speedup: f64,
+    max_lag: f64,
+    datagrams_per_s: f64,
+}
+
+fn capacity(n: usize, secs: f64) -> Capacity {
+    let (sink_port, count, stop, h) = sink();
+    let base = free_port_block(n as u16);
+    let reports = run_server(config(n, base, sink_port, secs));
+    stop.store(true, Ordering::Relaxed);
+    let _ = h.join();
+    // Real time: within one tick (20 ms) of the schedule at every round,
+    // and the simulated time covers the wall time.
+    let ok = |r: &VehicleReport| r.max_lag <= 0.02 + 1e-9 && r.speedup >= 0.995;
+    Capacity {
+        vehicles: n,
+        realtime: reports.iter().filter(|r| ok(r)).count(),
+        min_speedup: reports
+            .iter()
+            .map(|r| r.speedup)
+            .fold(f64::INFINITY, f64::min),
+        max_lag: reports.iter().map(|r| r.max_lag).fold(0.0, f64::max),
+        datagrams_per_s: count.load(Ordering::Relaxed) as f64 / secs,
+    }
+}
+
+struct Client {
+    sock: UdpSocket,
+    vehicle: std::net::SocketAddr,
+    seq: u8,
+    rx: RxStats,
+}
+
+impl Client {
+    fn new(sock: UdpSocket, vehicle_port: u16) -> Self {
+        sock.set_read_timeout(Some(Duration::from_millis(20))).ok();
+        Self {
+            sock,
+            vehicle: ([127, 0, 0, 1], vehicle_port).into(),
+            seq: 0,
+            rx: RxStats::default(),
+        }
+    }
+    fn send(&mut self, m: &MavMessage) {
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        let _ = self.sock.send_to(&wire::encode(h, m, None), self.vehicle);
+    }
+    fn recv(&mut self) -> Vec<MavMessage> {
+        let mut buf = [0u8; 2048];
+        match self.sock.recv_from(&mut buf) {
+            Ok((n, _)) => wire::parse_datagram(&buf[..n], None, &mut self.rx)
+                .frames
+                .into_iter()
+                .map(|f| f.msg)
+                .collect(),
+            Err(_) => vec![],
+        }
+    }
+    fn command(&mut self, command: MavCmd, p1: f32, p2: f32, p3: f32) {
+        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p1,
+            param2: p2,
+            param3: p3,
+            command,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        }));
+    }
+    fn setpoint(&mut self, alpha: f64) {
+        let q = quat_from_euler(0.0, alpha, 0.0);
+        self.send(&MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+            q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        }));
+    }
+}
+
+/// One vehicle in a server thread, a client socket as its link's remote.
+fn with_vehicle<T>(secs: f64, f: impl FnOnce(&mut Client) -> T) -> T {
+    let sock = UdpSocket::bind("127.0.0.1:0").expect("bind client");
+    let port = sock.local_addr().expect("addr").port();
+    let base = free_port_block(1);
+    let cfg = config(1, base, port, secs);
+    let server = std::thread::spawn(move || run_server(cfg));
+    let mut c = Client::new(sock, base);
+    // Wait for the first heartbeat.
+    let t0 = Instant::now();
+    'wait: while t0.elapsed() < Duration::from_secs(5) {
+        for m in c.recv() {
+            if matches!(m, MavMessage::HEARTBEAT(_)) {
+                break 'wait;
+            }
+        }
+    }
+    let out = f(&mut c);
+    let _ = server.join();
+    out
+}
+
+fn attitude_rates(rates: &[f64], secs: f64) -> Vec<(f64, f64)> {
+    let total = rates.len() as f64 * (secs + 0.6) + 3.0;
+    with_vehicle(total, |c| {
+        rates
+            .iter()
+            .map(|&hz| {
+                c.command(
+                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                    ATTITUDE_DATA::ID as f32,
+                    (1e6 / hz) as f32,
+                    0.0,
+                );
+                // Settle, then count.
+                let settle = Instant::now();
+                while settle.elapsed() < Duration::from_millis(500) {
+                    c.recv();
+                }
+                let t0 = Instant::now();
+                let mut n = 0u64;
+                while t0.elapsed() < Duration::from_secs_f64(secs) {
+                    n += c
+                        .recv()
+                        .iter()
+                        .filter(|m| matches!(m, MavMessage::ATTITUDE(_)))
+                        .count() as u64;
+                }
+                (hz, n as f64 / t0.elapsed().as_secs_f64())
+            })
+            .collect()
+    })
+}
+
+fn latencies(trials: usize) -> Vec<f64> {
+    let secs = trials as f64 * 0.2 + 4.0;
+    with_vehicle(secs, |c| {
+        c.setpoint(0.0);
+        c.command(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
+        c.command(
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            MORPHWING_MORPH_STATE_DATA::ID as f32,
+            1000.0,
+            0.0,
+        );
+        let mut out = Vec::new();
+        let mut alpha = 0.0;
+        // Keep the offboard stream alive between trials.
+        let mut k = 0u64;
+        for i in 0..trials {
+            // A phase unrelated to the 20 ms tick.
+            let wait = Instant::now();
+            let pause = Duration::from_micros(40_000 + (k * 7919 % 20_000));
+            k += 1;
+            while wait.elapsed() < pause {
+                c.recv();
+            }
+            alpha = if i % 2 == 0 { 0.03 } else { 0.0 };
+            let sent = Instant::now();
+            c.setpoint(alpha);
+            let mut got = None;
+            while sent.elapsed() < Duration::from_millis(500) && got.is_none() {
+                for m in c.recv() {
+                    if let MavMessage::MORPHWING_MORPH_STATE(s) = m {
+                        if (s.target_alpha as f64 - alpha).abs() < 1e-4 {
+                            got = Some(sent.elapsed().as_secs_f64());
+                        }
+                    }
+                }
+            }
+            if let Some(l) = got {
+                out.push(l);
+            }
+        }
+        let _ = alpha;
+        out
+    })
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let bench = args.iter().any(|a| a == "--bench");
+    let json_path = args
+        .windows(2)
+        .find(|w| w[0] == "--json")
+        .map(|w| PathBuf::from(&w[1]));
+    let max_vehicles: usize = args
+        .windows(2)
+        .find(|w| w[0] == "--max-vehicles")
+        .and_then(|w| w[1].parse().ok())
+        .unwrap_or(150);
+    if !bench {
+        let c = capacity(2, 1.5);
+        assert_eq!(c.realtime, 2, "two vehicles keep real time");
+        let r = attitude_rates(&[50.0], 1.0);
+        assert!(
+            (r[0].1 / 50.0 - 1.0).abs() < 0.1,
+            "ATTITUDE at {} Hz",
+            r[0].1
+        );
+        let l = latencies(3);
+        assert!(!l.is_empty(), "the guidance acted on a setpoint");
+        println!("sitl bench: smoke run ok (use `cargo bench --bench sitl` for figures)");
+        return;
+    }
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_default();
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    println!("machine: {cpu}, {cores} cores");
+    // 1. Capacity.
+    println!("\n1. vehicles per process at real time (8 s each, default telemetry to a UDP sink)");
+    println!("   vehicles  at-real-time  min speed-up  max lag [ms]  datagrams/s");
+    let mut cap = Vec::new();
+    let mut n = 25;
+    while n <= max_vehicles {
+        let c = capacity(n, 8.0);
+        println!(
+            "   {:>8}  {:>12}  {:>12.4}  {:>12.1}  {:>11.0}",
+            c.vehicles,
+            c.realtime,
+            c.min_speedup,
+            c.max_lag * 1e3,
+            c.datagrams_per_s
+        );
+        let all = c.realtime == c.vehicles;
+        cap.push(c);
+        if !all {
+            break;
+        }
+        n += 25;
+    }
+    let best = cap
+        .iter()
+        .filter(|c| c.realtime == c.vehicles)
+        .map(|c| c.vehicles)
+        .max()
+        .unwrap_or(0);
+    println!("   => {best} vehicles at real time in one process");
+    // 2. ATTITUDE rates.
+    println!("\n2. ATTITUDE rate, requested vs achieved (5 s each, wall clock at the client)");
+    let rates = attitude_rates(&[10.0, 50.0, 100.0, 200.0, 250.0], 5.0);
+    for (want, got) in &rates {
+        println!(
+            "   {:>6.1} Hz -> {:>7.2} Hz ({:+.2} %)",
+            want,
+            got,
+            100.0 * (got / want - 1.0)
+        );
+    }
+    // 3. Latency.
+    println!(
+        "\n3. SET_ATTITUDE_TARGET -> guidance acting (first 1 kHz MORPH_STATE with the new target)"
+    );
+    let mut lat = latencies(60);
+    let (p50, p99, max) = (
+        percentile(&mut lat, 0.5),
+        percentile(&mut lat, 0.99),
+        lat.iter().cloned().fold(0.0, f64::max),
+    );
+    println!(
+        "   {} trials: p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms (bound: one 20 ms tick + 1 ms)",
+        lat.len(),
+        p50 * 1e3,
+        p99 * 1e3,
+        max * 1e3
+    );
+    if let Some(p) = json_path {
+        let j = serde_json::json!({
+            "machine": {"cpu": cpu, "cores": cores},
+            "capacity": cap.iter().map(|c| serde_json::json!({
+                "vehicles": c.vehicles, "at_real_time": c.realtime,
+                "min_speedup": c.min_speedup, "max_lag_s": c.max_lag,
+                "datagrams_per_s": c.datagrams_per_s})).collect::<Vec<_>>(),
+            "vehicles_at_real_time": best,
+            "attitude_rates_hz": rates.iter().map(|(w, g)| serde_json::json!({"requested": w, "achieved": g})).collect::<Vec<_>>(),
+            "latency_s": {"p50": p50, "p99": p99, "max": max, "trials": lat.len()},
+        });
+        if let Err(e) = std::fs::write(&p, serde_json::to_string_pretty(&j).unwrap_or_default()) {
+            eprintln!("cannot write {}: {e}", p.display());
+        }
+    }
+}
