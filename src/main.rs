@@ -149,6 +149,12 @@ struct ServeArgs {
     /// Initial (and HOLD) angle of attack, rad.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     alpha: f64,
+    /// Initial sideslip, rad (HOLD then returns to zero).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    beta: f64,
+    /// Initial roll, rad (HOLD then returns to zero).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    roll: f64,
     /// Dihedral constraint Γ, rad.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     gamma: f64,
