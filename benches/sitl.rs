@@ -249,18 +249,14 @@ fn latencies(trials: usize) -> Vec<f64> {
             0.0,
         );
         let mut out = Vec::new();
-        let mut alpha = 0.0;
-        // Keep the offboard stream alive between trials.
-        let mut k = 0u64;
         for i in 0..trials {
             // A phase unrelated to the 20 ms tick.
             let wait = Instant::now();
-            let pause = Duration::from_micros(40_000 + (k * 7919 % 20_000));
-            k += 1;
+            let pause = Duration::from_micros(40_000 + (i as u64 * 7919 % 20_000));
             while wait.elapsed() < pause {
                 c.recv();
             }
-            alpha = if i % 2 == 0 { 0.03 } else { 0.0 };
+            let alpha = if i % 2 == 0 { 0.03 } else { 0.0 };
             let sent = Instant::now();
             c.setpoint(alpha);
             let mut got = None;
@@ -277,7 +273,6 @@ fn latencies(trials: usize) -> Vec<f64> {
                 out.push(l);
             }
         }
-        let _ = alpha;
         out
     })
 }

@@ -194,7 +194,7 @@ pub fn parse_datagram(buf: &[u8], signing: Option<&Signing>, stats: &mut RxStats
                         if f.version == MavlinkVersion::V1 {
                             stats.v1_frames += 1;
                         }
-                        out.frames.push(f);
+                        out.frames.push(*f);
                     }
                     Item::UnknownCommand(c) => {
                         stats.frames += 1;
@@ -218,7 +218,7 @@ pub fn parse_datagram(buf: &[u8], signing: Option<&Signing>, stats: &mut RxStats
 }
 
 enum Item {
-    Frame(Frame),
+    Frame(Box<Frame>),
     UnknownCommand(UnknownCommand),
 }
 
@@ -239,12 +239,12 @@ fn decode(
     match MavMessage::parse(version, id, payload) {
         Ok(msg) => Ok((
             len,
-            Item::Frame(Frame {
+            Item::Frame(Box::new(Frame {
                 header,
                 version,
                 msg,
                 raw: raw.to_vec(),
-            }),
+            })),
         )),
         Err(_) if id == 76 && payload.len() >= 30 => {
             // COMMAND_LONG with a command id outside the dialect's MAV_CMD.
