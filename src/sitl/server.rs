@@ -228,6 +228,9 @@ struct Runner {
     queue: VecDeque<(f64, Vec<u8>)>,
     max_lag: f64,
     seen: Vec<String>,
+    /// Wall-clock start and speed-up (real-time pacing only): maps the
+    /// arrival of a datagram to the simulation time it stands for.
+    clock: Option<(Instant, f64)>,
 }
 
 impl Runner {
@@ -296,6 +299,10 @@ impl Runner {
     }
 
     async fn on_datagram(&mut self, link: usize, from: SocketAddr, data: &[u8]) {
+        if let Some((wall0, speedup)) = self.clock {
+            let sched = Instant::now().duration_since(wall0).as_secs_f64() * speedup;
+            self.v.set_receive_time(sched);
+        }
         let parsed = wire::parse_datagram(data, self.signing.as_ref(), &mut self.rx);
         if parsed.frames.is_empty() && parsed.unknown_commands.is_empty() {
             return;
@@ -431,6 +438,9 @@ async fn run_vehicle(
     let speedup = r.v.config().speedup;
     let lockstep = r.v.config().lockstep;
     let wall0 = Instant::now();
+    if !lockstep {
+        r.clock = Some((wall0, speedup));
+    }
     let wall_of = |t: f64| wall0 + Duration::from_secs_f64((t / speedup).max(0.0));
     let sim_at = |w: Instant| w.duration_since(wall0).as_secs_f64() * speedup;
     let mut next_hb = wall0;
@@ -605,6 +615,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             queue: VecDeque::new(),
             max_lag: 0.0,
             seen: Vec::new(),
+            clock: None,
         };
         handles.push(tokio::spawn(run_vehicle(runner, rx, stop_rx.clone())));
     }

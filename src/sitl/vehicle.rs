@@ -220,6 +220,10 @@ pub struct Vehicle {
     stats: VehicleStats,
     statustext: VecDeque<(MavSeverity, String)>,
     last_rejection_note: f64,
+    /// Simulation time the wall clock stands for when a message arrives
+    /// (ahead of `t` while the simulation lags its schedule); setpoints are
+    /// stamped with it so that a lag cannot trip the failsafe early.
+    rx_time: f64,
     weight: f64,
     link_errors: u64,
 }
@@ -334,6 +338,7 @@ impl Vehicle {
             stats: VehicleStats::default(),
             statustext: VecDeque::new(),
             last_rejection_note: f64::NEG_INFINITY,
+            rx_time: 0.0,
             link_errors: 0,
         };
         v.dp = Dopri5::new(v.dopri_settings());
@@ -596,15 +601,18 @@ impl Vehicle {
             }
             MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
                 // MAVFTP is not implemented: NAK every request at once
-                // (opcode 129, error 9 = unknown command), so that MAVProxy
+                // (opcode 129 with the request's opcode; error FileNotFound
+                // for an open, UnknownCommand otherwise), so that MAVProxy
                 // and QGroundControl fall back to the parameter protocol.
+                let req = f.payload[3];
+                let seq = u16::from_le_bytes([f.payload[0], f.payload[1]]).wrapping_add(1);
                 let mut payload = [0u8; 251];
-                payload[..2].copy_from_slice(&f.payload[..2]);
+                payload[..2].copy_from_slice(&seq.to_le_bytes());
                 payload[2] = f.payload[2];
                 payload[3] = 129;
                 payload[4] = 1;
-                payload[5] = f.payload[3];
-                payload[12] = 9;
+                payload[5] = req;
+                payload[12] = if req == 4 || req == 14 { 10 } else { 7 };
                 out.push(MavMessage::FILE_TRANSFER_PROTOCOL(
                     FILE_TRANSFER_PROTOCOL_DATA {
                         target_network: 0,
@@ -872,7 +880,7 @@ impl Vehicle {
             return Err("MORPHWING_STEP refused: not in lockstep (serve --lockstep)".into());
         }
         let s = c.param1 as f64;
-        if !s.is_finite() || s < 0.0 || s > 3600.0 {
+        if !(0.0..=3600.0).contains(&s) {
             return Err(format!("MORPHWING_STEP refused: {s} s not in [0, 3600]"));
         }
         Ok((s / self.dt()).round() as u64)
@@ -930,7 +938,7 @@ impl Vehicle {
             return;
         }
         let q = q.map(|x| x / n);
-        self.setpoint = Some((q, self.t));
+        self.setpoint = Some((q, self.t.max(self.rx_time)));
         self.stats.setpoints += 1;
         if self.health == Health::TargetRejected {
             self.health = Health::Ok;
@@ -1474,6 +1482,13 @@ impl Vehicle {
             NAMED_VALUE_FLOAT_DATA::ID => self.named_value(0, ts, x, u),
             _ => return None,
         })
+    }
+
+    /// The simulation time the wall clock stands for now (real-time and
+    /// speed-up pacing; never set in lockstep): incoming setpoints are
+    /// stamped with the later of it and the simulation time.
+    pub fn set_receive_time(&mut self, t: f64) {
+        self.rx_time = if t.is_finite() { t } else { self.t };
     }
 
     /// Frames dropped on the links so far (reported in SYS_STATUS

@@ -1,0 +1,118 @@
+"""MAVProxy (non-interactive) and tlog + mavlogdump.py against the vehicle."""
+
+from __future__ import annotations
+
+import json
+import os
+import selectors
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import morphwing_client as mc
+
+BIN = Path(sys.executable).parent
+
+
+def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
+    v = sitl()
+    mavproxy = BIN / "mavproxy.py"
+    if not mavproxy.exists():
+        pytest.skip("mavproxy.py not installed")
+    # MAVProxy 1.8.75: --daemon --non-interactive with --cmd works; `watch`
+    # prints every matching message. Without the dialect the morph message
+    # shows as UNKNOWN_25000; the NAMED_VALUE_FLOAT mirror decodes anyway.
+    cmd = [sys.executable, str(mavproxy), f"--master=udpin:127.0.0.1:{v.gcs_port}",
+           "--daemon", "--non-interactive", f"--state-basedir={tmp_path}",
+           "--cmd=set shownoise false; watch ATTITUDE UNKNOWN_25000 NAMED_VALUE_FLOAT"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         stdin=subprocess.DEVNULL, cwd=tmp_path)
+    seen = {"ATTITUDE": 0, "UNKNOWN_25000": 0, "NAMED_VALUE_FLOAT": 0,
+            "online": 0}
+    text = []
+    try:
+        sel = selectors.DefaultSelector()
+        sel.register(p.stdout, selectors.EVENT_READ)
+        buf = b""
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline and not all(n >= 3 for n in seen.values()):
+            if not sel.select(timeout=0.5):
+                if p.poll() is not None:
+                    break
+                continue
+            chunk = os.read(p.stdout.fileno(), 65536)
+            if not chunk:
+                break
+            buf += chunk
+            *lines, buf = buf.split(b"\n")
+            for ln in lines:
+                s = ln.decode(errors="replace")
+                text.append(s)
+                for k in ("ATTITUDE", "UNKNOWN_25000", "NAMED_VALUE_FLOAT"):
+                    if s.startswith(f"< {k} "):
+                        seen[k] += 1
+                if "online system 1" in s or "Detected vehicle 1:1" in s:
+                    seen["online"] += 3
+    finally:
+        p.terminate()
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    assert all(n >= 3 for n in seen.values()), (seen, "\n".join(text[:40]))
+    att = next(s for s in text if s.startswith("< ATTITUDE "))
+    assert "pitch" in att and "nan" not in att.lower()
+    assert any("alpha" in s for s in text if s.startswith("< NAMED_VALUE_FLOAT"))
+
+
+def test_tlog_reads_back_with_mavlogdump(sitl, mav, tmp_path):
+    tlog = tmp_path / "flight.tlog"
+    v = sitl("--tlog", tlog)
+    c = mav(v)
+    # Some inbound traffic too (the tlog records both directions).
+    for _ in range(3):
+        mc.command_long(c, 400, 1)
+    mc.recv(c, "MORPHWING_MORPH_STATE", 2)
+    time.sleep(2.0)
+    assert v.stop() == 0
+    assert tlog.stat().st_size > 1000
+    out = subprocess.run(
+        [sys.executable, str(BIN / "mavlogdump.py"), "--format", "json", str(tlog)],
+        capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    types = {}
+    stamps = []
+    for line in out.stdout.splitlines():
+        if not line.startswith("{"):
+            continue
+        d = json.loads(line)
+        t = d["meta"]["type"]
+        types[t] = types.get(t, 0) + 1
+        stamps.append(d["meta"]["timestamp"])
+    print("tlog types:", types)
+    for t in ("HEARTBEAT", "ATTITUDE", "COMMAND_LONG", "COMMAND_ACK"):
+        assert types.get(t, 0) > 0, (t, types)
+    assert types.get("UNKNOWN_25000", 0) + types.get("MORPHWING_MORPH_STATE", 0) > 10
+    assert "BAD_DATA" not in types
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])), "timestamps not monotonic"
+    assert stamps[-1] - stamps[0] > 1.5
+    # With the generated dialect the morph message decodes by name.
+    mod_dir = Path(mc.generate_dialect(tmp_path / "d"))
+    code = (
+        "import sys; sys.path.insert(0, %r); import morphwing_client as mc;"
+        "mc.load_dialect(%r); from pymavlink import mavutil;"
+        "m = mavutil.mavlink_connection(%r); n = 0\n"
+        "while True:\n"
+        "    x = m.recv_match(type='MORPHWING_MORPH_STATE')\n"
+        "    if x is None: break\n"
+        "    n += 1; assert x.target_airspeed == 25.0\n"
+        "print(n)"
+    ) % (str(mc.REPO / "scripts"), str(mod_dir), str(tlog))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout.strip()) > 10
