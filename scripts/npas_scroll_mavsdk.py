@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Fly an NPAS multiaxis scroll with MAVSDK-Python 4.x (offboard.set_attitude).
+
+    cargo run --release -- serve        # in another terminal
+    .venv/bin/python scripts/npas_scroll_mavsdk.py
+
+With zero roll and the flight path frozen at OFFBOARD entry (north, level
+at start): pitch = alpha, yaw = -beta. MAVSDK streams the last set_attitude
+at 20 Hz; we update it at 20 Hz. The achieved (alpha, beta) are decoded from
+MORPHWING_MORPH_STATE via MavlinkDirect.load_custom_xml (standalone XML).
+Thrust is ignored by the vehicle's trim guidance.
+"""
+import argparse
+import asyncio
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import morphwing_client as mc  # noqa: E402
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
+from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E402
+
+
+async def fly(a):
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(a.url)
+    system = await sdk.first_autopilot(timeout_s=15)
+    if system is None:
+        sys.exit("no autopilot found")
+    async with sdk:
+        off, direct = OffboardAsync(system), MavlinkDirectAsync(system)
+        await direct.load_custom_xml(mc.standalone_dialect_xml(a.binary))
+        latest = {}
+
+        async def morph():
+            async for m in direct.subscribe_message("MORPHWING_MORPH_STATE"):
+                latest.update(json.loads(m.fields_json))
+        task = asyncio.create_task(morph())
+        await off.set_attitude(Attitude(0.0, 0.0, 0.0, 0.5))
+        await off.start()
+        t0, last, errs = time.monotonic(), -1.0, []
+        while (t := time.monotonic() - t0) < a.duration:
+            al, be = mc.scroll_target(t, a.alpha, a.beta, a.period, a.ramp)
+            await off.set_attitude(Attitude(0.0, math.degrees(al), math.degrees(-be), 0.5))
+            if latest and t > 1.0:
+                errs.append((latest["alpha"] - latest["target_alpha"],
+                             latest["beta"] - latest["target_beta"]))
+            if latest and t - last >= 1.0:
+                last = t
+                print(f"t={t:5.1f}s target a={latest['target_alpha']:+.3f} b={latest['target_beta']:+.3f}"
+                      f" achieved a={latest['alpha']:+.3f} b={latest['beta']:+.3f}")
+            await asyncio.sleep(0.05)
+        await off.stop()
+        task.cancel()
+        if errs:
+            print(f"tracking error max (rad): alpha {max(abs(e[0]) for e in errs):.4f},"
+                  f" beta {max(abs(e[1]) for e in errs):.4f}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
+    ap.add_argument("--binary", type=Path, help="morphwing binary (for the dialect XML)")
+    ap.add_argument("--alpha", type=float, default=0.1)
+    ap.add_argument("--beta", type=float, default=0.2)
+    ap.add_argument("--period", type=float, default=15.0)
+    ap.add_argument("--ramp", type=float, default=3.0)
+    ap.add_argument("--duration", type=float, default=20.0)
+    asyncio.run(fly(ap.parse_args()))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+#!/usr/bin/env python3
+"""Fly an NPAS multiaxis scroll on the morphwing SITL vehicle with pymavlink.
+
+Start the vehicle first:   cargo run --release -- serve
+then:                      .venv/bin/python scripts/npas_scroll_pymavlink.py
+
+The scroll is alpha = A sin(wt), beta = B cos(wt) with a smooth ramp-in,
+streamed as SET_ATTITUDE_TARGET (type_mask 7) at 20 Hz; the vehicle enters
+OFFBOARD after the first setpoints, and goes back to HOLD at the end. The
+achieved (alpha, beta) come from MORPHWING_MORPH_STATE (the dialect is
+generated on the fly with mavgen from `morphwing dialect --write`).
+"""
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import morphwing_client as mc  # noqa: E402  (sets MAVLINK20=1)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--url", default="udpin:0.0.0.0:14540",
+                    help="pymavlink connection (default: the API link, udpin:0.0.0.0:14540)")
+    ap.add_argument("--alpha", type=float, default=0.1, help="alpha amplitude, rad")
+    ap.add_argument("--beta", type=float, default=0.2, help="beta amplitude, rad")
+    ap.add_argument("--period", type=float, default=15.0, help="scroll period, s")
+    ap.add_argument("--ramp", type=float, default=3.0, help="ramp-in time, s")
+    ap.add_argument("--duration", type=float, default=20.0, help="flight time, s")
+    ap.add_argument("--csv", type=Path, help="write the samples to this CSV file")
+    a = ap.parse_args()
+
+    mc.load_dialect()
+    c = mc.connect(a.url)
+    hb = mc.wait_heartbeat(c, 15)
+    print(f"vehicle {c.target_system}: custom_mode {hb.custom_mode}")
+    last = [-1.0]
+
+    def show(s):
+        if s.wall - last[0] >= 1.0:
+            last[0] = s.wall
+            print(f"t={s.wall:5.1f}s  target a={s.target_alpha:+.3f} b={s.target_beta:+.3f}"
+                  f"  achieved a={s.alpha:+.3f} b={s.beta:+.3f}  clamped={s.clamped}")
+
+    prof = lambda t: mc.scroll_target(t, a.alpha, a.beta, a.period, a.ramp)
+    samples, ack = mc.fly_profile(c, prof, a.duration, on_sample=show)
+    print("OFFBOARD:", "accepted" if ack is not None and ack.result == 0 else f"refused ({ack})")
+    e = mc.tracking_errors(samples, skip=1.0)
+    if e:
+        print(f"tracking error (rad): alpha max {e['alpha_max']:.4f} rms {e['alpha_rms']:.4f},"
+              f" beta max {e['beta_max']:.4f} rms {e['beta_rms']:.4f} ({e['n']} samples)")
+    if a.csv:
+        mc.write_csv(a.csv, samples)
+        print("wrote", a.csv)
+
+
+if __name__ == "__main__":
+    main()
