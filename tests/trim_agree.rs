@@ -47,45 +47,94 @@ fn pitch_plane_and_two_angle_solvers_agree_at_zero_sideslip() {
     }
 }
 
-/// Cold trims converge inside the trim space at 25 and 50 m/s for Γ ∈ {0,
-/// 0.3}, both constraint sides and both morph DOFs, and are true trims.
+/// Cold trims converge everywhere inside the trim space at 25 and 50 m/s
+/// for Γ ∈ {0, 0.3}, both constraint sides and both morph DOFs, are true
+/// trims, and land on the mapped branch. "Inside" is taken from the
+/// continuation map itself: every grid point of the level-flight branch
+/// whose four grid neighbours are on it too. (Sweep control's trim space is
+/// small — at 50 m/s with Γ = 0.3 outboard |β| < 0.7° — so its grid is
+/// finer in β: the paper's "poorer performance" of sweep.) Dihedral-control
+/// trims land on the mapped branch.
 #[test]
-fn trim_converges_inside_the_trim_space_in_every_configuration() {
+fn trim_converges_everywhere_inside_the_trim_space_in_every_configuration() {
+    use morphwing::trim::space::{linspace, map_trim_space, GridSpec, MapSettings};
     let m = Model::new(&Aircraft::default()).unwrap();
+    let mut checked = 0;
     for &speed in &[25.0, 50.0] {
         for &gamma in &[0.0, 0.3] {
             for side in [ConstraintSide::Inboard, ConstraintSide::Outboard] {
                 for dof in [MorphDof::Dihedral, MorphDof::Sweep] {
-                    // Known gap (README): at 50 m/s sweep control does not
-                    // trim even (0.1, 0.02) with Γ = 0.3 outboard.
-                    if dof == MorphDof::Sweep && speed > 25.0 {
-                        continue;
-                    }
-                    let cfg = MorphConfig { gamma, side, dof };
-                    // Sweep control's trim space is small and, at low α,
-                    // almost only β = 0 (the paper: "poorer performance at
-                    // low angles"); its points are chosen inside it.
-                    let points: &[(f64, f64)] = match dof {
-                        MorphDof::Dihedral => {
-                            &[(0.0, 0.0), (0.1, 0.15), (0.05, -0.15), (-0.05, 0.075)]
-                        }
-                        MorphDof::Sweep => &[(0.0, 0.0), (0.1, 0.02), (0.1, -0.02), (0.15, 0.01)],
+                    let config = MorphConfig { gamma, side, dof };
+                    let betas = match dof {
+                        MorphDof::Dihedral => linspace(-0.3, 0.3, 13),
+                        MorphDof::Sweep => linspace(-0.03, 0.03, 13),
                     };
-                    for &(a, b) in points {
-                        let target = TrimTarget {
-                            speed,
-                            alpha: a,
-                            beta: b,
-                            roll: 0.0,
-                        };
-                        let p = solve_cold(&m, &target, &cfg, &ColdSettings::default())
-                            .unwrap_or_else(|e| panic!("{speed} m/s {cfg:?} ({a}, {b}): {e}"));
-                        let d = m.rhs(&p.state(), &p.controls.inputs());
-                        let r = Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
-                        assert!(r < 1e-8, "{speed} m/s {cfg:?} ({a}, {b}): residual {r}");
+                    let spec = GridSpec {
+                        alphas: linspace(-0.15, 0.2, 8),
+                        betas,
+                        speed,
+                        roll: 0.0,
+                        config,
+                    };
+                    let map = map_trim_space(&m, &spec, &MapSettings::default(), &|_, _| {})
+                        .unwrap_or_else(|e| panic!("{speed} m/s {config:?}: map: {e}"));
+                    let (na, nb) = (map.spec.alphas.len(), map.spec.betas.len());
+                    let on = |i: usize, j: usize| {
+                        let p = &map.points[i * nb + j];
+                        p.feasible && p.branch == Some(0)
+                    };
+                    let mut interior = 0;
+                    for i in 1..na - 1 {
+                        for j in 1..nb - 1 {
+                            if !(on(i, j)
+                                && on(i - 1, j)
+                                && on(i + 1, j)
+                                && on(i, j - 1)
+                                && on(i, j + 1))
+                            {
+                                continue;
+                            }
+                            interior += 1;
+                            let mp = &map.points[i * nb + j];
+                            let target = TrimTarget {
+                                speed,
+                                alpha: mp.alpha,
+                                beta: mp.beta,
+                                roll: 0.0,
+                            };
+                            let p = solve_cold(&m, &target, &config, &ColdSettings::default())
+                                .unwrap_or_else(|e| {
+                                    panic!(
+                                        "{speed} m/s {config:?} ({}, {}): {e}",
+                                        mp.alpha, mp.beta
+                                    )
+                                });
+                            let d = m.rhs(&p.state(), &p.controls.inputs());
+                            let r = Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
+                            assert!(r < 1e-8, "{speed} m/s {config:?}: residual {r}");
+                            let c = mp.controls.expect("feasible point has controls");
+                            // Dihedral control has one trim per target here;
+                            // sweep control has two near zero sweep (± a root
+                            // of β), and the cold solve keeps the one with
+                            // the least sweep, which may be the other one.
+                            assert!(
+                                dof == MorphDof::Sweep
+                                    || (c.morph - p.controls.morph).abs() < 1e-5
+                                        && (c.rudder - p.controls.rudder).abs() < 1e-5,
+                                "{speed} m/s {config:?} ({}, {}): cold solve on another branch",
+                                mp.alpha,
+                                mp.beta
+                            );
+                        }
                     }
+                    assert!(
+                        interior > 0,
+                        "{speed} m/s {config:?}: no interior point mapped"
+                    );
+                    checked += interior;
                 }
             }
         }
     }
+    assert!(checked > 100, "{checked} points");
 }

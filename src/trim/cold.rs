@@ -31,8 +31,8 @@
 //! space (the halved steps at the edge).
 
 use super::{
-    trim_pitch_plane, trim_two_angle, Controls, MorphConfig, NewtonSettings, TrimError, TrimPoint,
-    TrimTarget,
+    trim_pitch_plane, trim_two_angle, Controls, MorphConfig, MorphDof, NewtonSettings, TrimError,
+    TrimPoint, TrimTarget,
 };
 use crate::dynamics::Model;
 
@@ -348,6 +348,31 @@ pub fn solve_cold(
             second.iterations += origin.iterations + leg.iterations;
             second.evaluations += origin.evaluations + leg.evaluations;
             return second.into_result();
+        }
+        // Sweep of one wing is a quadratic yaw effector about zero sweep:
+        // the trim's sweep grows like a root of β there and the Jacobian is
+        // singular at the symmetric start, so continuation in β from it can
+        // stall. Start Newton off the singular point instead, on either side,
+        // and keep the converged trim with the least sweep.
+        if config.dof == MorphDof::Sweep {
+            let base = leg.last.controls;
+            let mut best: Option<TrimPoint> = None;
+            for m in [0.15, -0.15, 0.3, -0.3, 0.6, -0.6] {
+                let guess = Controls {
+                    morph: m,
+                    active: config.active_wing(target.beta),
+                    ..base
+                };
+                if let Ok(p) = trim_two_angle(model, target, config, Some(&guess), &settings.newton)
+                {
+                    if best.is_none_or(|b| p.controls.morph.abs() < b.controls.morph.abs()) {
+                        best = Some(p);
+                    }
+                }
+            }
+            if let Some(p) = best {
+                return Ok(p);
+            }
         }
     }
     out.into_result()
