@@ -15,7 +15,7 @@ import pytest
 
 import morphwing_client as mc
 
-mavsdk = pytest.importorskip("mavsdk")
+import mavsdk  # noqa: E402  (pinned in scripts/requirements-test.txt: a missing client is a failure)
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402

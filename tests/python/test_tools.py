@@ -20,8 +20,8 @@ BIN = Path(sys.executable).parent
 def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
     v = sitl()
     mavproxy = BIN / "mavproxy.py"
-    if not mavproxy.exists():
-        pytest.skip("mavproxy.py not installed")
+    # Pinned in scripts/requirements-test.txt: a missing client is a failure.
+    assert mavproxy.exists(), f"{mavproxy} not installed (scripts/test.sh installs it)"
     # MAVProxy 1.8.75: --daemon --non-interactive with --cmd works; `watch`
     # prints every matching message. Without the dialect the morph message
     # shows as UNKNOWN_25000; the NAMED_VALUE_FLOAT mirror decodes anyway.
