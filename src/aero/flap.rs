@@ -98,6 +98,7 @@
 //!   and J. Aircraft 51(6) 2014 (doi 10.2514/1.C032370); its flap equations
 //!   were not available, the blend above is our own.
 
+use std::cell::OnceCell;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use serde::{Deserialize, Serialize};
@@ -299,7 +300,7 @@ impl FlapModel {
 
     /// Weight of the attached-flow model at leading-edge-equivalent angle
     /// `a_le`, and the sign of the camber lift (+1 forward, −1 reversed).
-    #[inline]
+    #[inline(always)]
     fn attached_weight(a_le: f64) -> (f64, f64) {
         let y = wrap_pi(a_le).abs();
         let width = STALL_BLEND_END - STALL_BLEND_START;
@@ -310,53 +311,28 @@ impl FlapModel {
         }
     }
 
-    /// Attached-flow part (forward `sign = 1`, reversed `sign = −1`).
+    /// Everything of the model that depends on the deflection only,
+    /// computed once: [`FlapAt::coeffs`] then costs one or two table
+    /// lookups per angle of attack (three in the stall blend). The flight
+    /// model prepares this once per surface and right-hand side instead of
+    /// once per strip. `self.at(delta).coeffs(table, alpha)` is bit for bit
+    /// [`FlapModel::coeffs`]`(table, alpha, delta)` (which is implemented
+    /// that way).
     #[inline]
-    fn attached(
-        &self,
-        table: &SectionTable,
-        alpha: f64,
-        a_le: f64,
-        de: f64,
-        sign: f64,
-    ) -> SectionCoeffs {
-        let le = table.coeffs(a_le);
-        let cd = table
-            .coeffs(alpha + (self.le_shift + sign * self.camber) * de)
-            .cd;
-        SectionCoeffs {
-            cl: le.cl + sign * 2.0 * PI * self.camber * de,
-            cd,
-            cm: le.cm + self.dcm * de,
-        }
-    }
-
-    /// Separated-flow part: bent flat plate along the effective chord.
-    fn separated(&self, table: &SectionTable, alpha: f64, delta: f64) -> SectionCoeffs {
-        let e = self.chord_ratio;
-        let (sd, cd) = delta.sin_cos();
-        // Deflected trailing edge; x aft along the undeflected chord from the
-        // leading edge, z towards the suction side at positive alpha (the
-        // trailing edge moves to −z for δ > 0).
-        let (tx, tz) = (1.0 - e * (1.0 - cd), -e * sd);
-        let rot = (-tz).atan2(tx);
-        let len = (tx * tx + tz * tz).sqrt();
-        let (ex, ez) = (tx / len, tz / len);
-        let s = table.coeffs(alpha + rot);
-        // Quarter chord of the clean chord centred on the effective chord's
-        // mid-point, relative to the real quarter chord (0.25, 0).
-        let rx = 0.5 * tx - 0.25 * ex - 0.25;
-        let rz = 0.5 * tz - 0.25 * ez;
-        // Force in the same axes: drag along the flow u = (cos α, sin α),
-        // lift along (−sin α, cos α).
-        let (sa, ca) = alpha.sin_cos();
-        let fx = -s.cl * sa + s.cd * ca;
-        let fz = s.cl * ca + s.cd * sa;
-        SectionCoeffs {
-            cl: s.cl,
-            cd: s.cd,
-            // Nose-up moment of force F at offset r: r_z F_x − r_x F_z.
-            cm: s.cm + rz * fx - rx * fz,
+    pub fn at(&self, delta: f64) -> FlapAt {
+        let de = effective_deflection(delta);
+        FlapAt {
+            chord_ratio: self.chord_ratio,
+            delta,
+            zero: delta == 0.0,
+            le_de: self.le_shift * de,
+            cd_shift: [
+                (self.le_shift + self.camber) * de,
+                (self.le_shift - self.camber) * de,
+            ],
+            camber_cl: 2.0 * PI * self.camber * de,
+            dcm_de: self.dcm * de,
+            separated: OnceCell::new(),
         }
     }
 
@@ -369,17 +345,129 @@ impl FlapModel {
         if delta == 0.0 {
             return table.coeffs(alpha);
         }
-        let de = effective_deflection(delta);
-        let a_le = alpha + self.le_shift * de;
-        let (w, sign) = Self::attached_weight(a_le);
-        if w >= 1.0 {
-            return self.attached(table, alpha, a_le, de, sign);
+        self.at(delta).coeffs(table, alpha)
+    }
+}
+
+/// A [`FlapModel`] at one fixed deflection (from [`FlapModel::at`]): the
+/// deflection-dependent constants of the attached part, and those of the
+/// separated part once the first angle of attack needs them (they cost
+/// trigonometry that attached flow does not).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlapAt {
+    chord_ratio: f64,
+    delta: f64,
+    /// `delta == 0`: the clean table, exactly.
+    zero: bool,
+    /// k·δₑ (leading-edge shift).
+    le_de: f64,
+    /// (k ± c)·δₑ: the drag angle shift, forward and reversed flow.
+    cd_shift: [f64; 2],
+    /// 2π·c·δₑ (camber lift, forward flow).
+    camber_cl: f64,
+    /// dcm/dδ·δₑ.
+    dcm_de: f64,
+    /// Geometry of the separated-flow plate, on first use.
+    separated: OnceCell<SeparatedGeometry>,
+}
+
+/// The bent flat plate of the separated-flow part at one deflection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SeparatedGeometry {
+    /// Rotation of the effective chord, rad.
+    rot: f64,
+    /// Offset of the moved quarter chord from the real one (x, z), chords.
+    rx: f64,
+    rz: f64,
+}
+
+impl SeparatedGeometry {
+    fn new(e: f64, delta: f64) -> Self {
+        let (sd, cd) = delta.sin_cos();
+        // Deflected trailing edge; x aft along the undeflected chord from the
+        // leading edge, z towards the suction side at positive alpha (the
+        // trailing edge moves to −z for δ > 0).
+        let (tx, tz) = (1.0 - e * (1.0 - cd), -e * sd);
+        let rot = (-tz).atan2(tx);
+        let len = (tx * tx + tz * tz).sqrt();
+        let (ex, ez) = (tx / len, tz / len);
+        Self {
+            rot,
+            // Quarter chord of the clean chord centred on the effective
+            // chord's mid-point, relative to the real quarter chord (0.25, 0).
+            rx: 0.5 * tx - 0.25 * ex - 0.25,
+            rz: 0.5 * tz - 0.25 * ez,
         }
-        let sep = self.separated(table, alpha, delta);
+    }
+}
+
+impl FlapAt {
+    /// Attached-flow part (forward `sign = 1`, reversed `sign = −1`).
+    #[inline(always)]
+    fn attached(&self, table: &SectionTable, alpha: f64, a_le: f64, sign: f64) -> SectionCoeffs {
+        let le = table.coeffs(a_le);
+        let shift = if sign > 0.0 {
+            self.cd_shift[0]
+        } else {
+            self.cd_shift[1]
+        };
+        let cd = table.coeffs(alpha + shift).cd;
+        SectionCoeffs {
+            cl: le.cl + sign * self.camber_cl,
+            cd,
+            cm: le.cm + self.dcm_de,
+        }
+    }
+
+    /// Separated-flow part: bent flat plate along the effective chord.
+    fn separated(&self, table: &SectionTable, alpha: f64) -> SectionCoeffs {
+        let g = self
+            .separated
+            .get_or_init(|| SeparatedGeometry::new(self.chord_ratio, self.delta));
+        let s = table.coeffs(alpha + g.rot);
+        // Force in the same axes: drag along the flow u = (cos α, sin α),
+        // lift along (−sin α, cos α).
+        let (sa, ca) = alpha.sin_cos();
+        let fx = -s.cl * sa + s.cd * ca;
+        let fz = s.cl * ca + s.cd * sa;
+        SectionCoeffs {
+            cl: s.cl,
+            cd: s.cd,
+            // Nose-up moment of force F at offset r: r_z F_x − r_x F_z.
+            cm: s.cm + g.rz * fx - g.rx * fz,
+        }
+    }
+
+    /// Section coefficients at angle of attack `alpha` (rad, of the
+    /// undeflected chord) at this deflection: see [`FlapModel::coeffs`].
+    #[inline(always)]
+    pub fn coeffs(&self, table: &SectionTable, alpha: f64) -> SectionCoeffs {
+        if self.zero {
+            return table.coeffs(alpha);
+        }
+        let a_le = alpha + self.le_de;
+        let (w, sign) = FlapModel::attached_weight(a_le);
+        if w >= 1.0 {
+            return self.attached(table, alpha, a_le, sign);
+        }
+        self.blended(table, alpha, a_le, w, sign)
+    }
+
+    /// Separated flow, or the blend of attached and separated flow.
+    #[inline(never)]
+    fn blended(
+        &self,
+        table: &SectionTable,
+        alpha: f64,
+        a_le: f64,
+        w: f64,
+        sign: f64,
+    ) -> SectionCoeffs {
+        let sep = self.separated(table, alpha);
         if w <= 0.0 {
             return sep;
         }
-        let att = self.attached(table, alpha, a_le, de, sign);
+        let att = self.attached(table, alpha, a_le, sign);
         SectionCoeffs {
             cl: sep.cl + w * (att.cl - sep.cl),
             cd: sep.cd + w * (att.cd - sep.cd),

@@ -37,11 +37,13 @@
 //!   full-envelope approach.
 
 mod error;
+pub mod fastmath;
 pub mod flap;
 pub mod section;
 
 pub use error::AeroError;
-pub use flap::{FlapConfig, FlapModel};
+pub use fastmath::atan2_odd;
+pub use flap::{FlapAt, FlapConfig, FlapModel};
 pub use section::{
     wrap_pi, Breakpoint, Column, SectionCoeffs, SectionColumns, SectionTable, SheldahlKlimasRe,
     TABLE_NAMES,

@@ -45,7 +45,7 @@ use nalgebra::{Matrix3, SVector, Vector3, Vector4};
 
 use super::frames::{air_angles, dcm_from_quat, euler_321, quat_derivative, quat_from_euler};
 use super::kinematics::{hinge_b, wing_kinematics, Side, WingKinematics, WingMorph};
-use crate::aero::{FlapModel, SectionCoeffs, SectionTable};
+use crate::aero::{atan2_odd, FlapModel, SectionCoeffs, SectionTable};
 use crate::aircraft::{v3, Aircraft, AircraftError, BodyInertia, ControlRole};
 
 /// Number of states: position (3), quaternion (4), velocity (3), rates (3).
@@ -149,11 +149,17 @@ impl State {
     }
 }
 
-/// One blade-element strip of a fixed surface.
+/// One fixed lifting surface, split into blade-element strips.
 #[derive(Debug, Clone)]
 struct FixedSurface {
     name: String,
-    stations_b: Vec<Vector3<f64>>,
+    /// Mid-span point of the quarter-chord line, body axes.
+    centre_b: Vector3<f64>,
+    /// Unit span direction.
+    span_dir_b: Vector3<f64>,
+    /// Station k is at `centre_b + station_t[k] · span_dir_b`; mirror-image
+    /// stations (k, n − 1 − k) have exactly opposite `t`.
+    station_t: Vec<f64>,
     /// ρ · semichord · strip width.
     k_force: f64,
     semichord: f64,
@@ -291,16 +297,17 @@ impl Model {
             let n = v3(s.normal);
             surfaces.push(FixedSurface {
                 name: s.name.clone(),
+                centre_b: root + 0.5 * s.span * sd,
+                span_dir_b: sd,
                 // From the centre outwards, so mirror-image stations are exact
                 // mirror images.
-                stations_b: (0..s.stations)
+                station_t: (0..s.stations)
                     .map(|k| {
-                        let centre = root + 0.5 * s.span * sd;
                         let n = s.stations;
                         let inner = k.min(n - 1 - k) as f64;
                         let o = 0.5 - (inner + 0.5) / n as f64;
                         let o = if k < n - 1 - k { -o } else { o };
-                        centre + o * s.span * sd
+                        o * s.span
                     })
                     .collect(),
                 k_force: rho * 0.5 * s.chord * ds,
@@ -377,7 +384,7 @@ impl Model {
     /// Number of stations of each lifting surface, same order.
     pub fn surface_station_counts(&self) -> Vec<usize> {
         let mut v = vec![self.wing_station_r.len(); 2];
-        v.extend(self.surfaces.iter().map(|s| s.stations_b.len()));
+        v.extend(self.surfaces.iter().map(|s| s.station_t.len()));
         v
     }
 
@@ -521,28 +528,34 @@ impl Model {
         // Wings, with morphing-induced station velocities. Each wing is
         // summed on its own and the two are added last, so that mirror-image
         // wings in mirror-image flow cancel exactly in the lateral axes.
+        //
+        // Along a straight strip line every station velocity is affine in the
+        // station coordinate: at r = H + s·ŝ, v_k = (v + ω×H) + s·(ω×ŝ + u×ŝ),
+        // so its chordwise and normal components are two scalars each, and
+        // the strip forces f = f_c·ĉ + f_n·n̂ sum to
+        //   F = (Σ f_c) ĉ + (Σ f_n) n̂,
+        //   M = H × F + ŝ × ((Σ s f_c) ĉ + (Σ s f_n) n̂) + (Σ m) (n̂ × ĉ).
         let wt = &self.tables[self.wing_table];
         let mut per_wing = [(Vector3::zeros(), Vector3::zeros()); 2];
         for (si, k) in wings.iter().enumerate() {
-            let mac = k.normal_b.cross(&k.chord_b);
-            let (fw, mw) = &mut per_wing[si];
+            let (c, n) = (&k.chord_b, &k.normal_b);
+            let base = v + w.cross(&k.hinge_b);
+            let slope = w.cross(&k.span_b) + k.u_b.cross(&k.span_b);
+            let (bc, bn) = (base.dot(c), base.dot(n));
+            let (sc, sn) = (slope.dot(c), slope.dot(n));
+            let mut acc = StripSums::default();
             for (j, &s) in self.wing_station_r.iter().enumerate() {
-                let arm = s * k.span_b;
-                let r = k.hinge_b + arm;
-                let vk = v + w.cross(&r) + k.u_b.cross(&arm);
-                let (fk, mk) = strip_load(
-                    &vk,
-                    &k.chord_b,
-                    &k.normal_b,
-                    &mac,
+                let st = strip_load(
+                    bc + s * sc,
+                    bn + s * sn,
                     self.wing_k_force,
                     self.wing_semichord,
                     |a| wt.coeffs(a),
                     |a, sp| sink.station(si, j, a, sp),
                 );
-                *fw += fk;
-                *mw += r.cross(&fk) + mk;
+                acc.add(s, &st);
             }
+            per_wing[si] = acc.loads(&k.hinge_b, &k.span_b, c, n, &n.cross(c));
         }
         f += per_wing[0].0 + per_wing[1].0;
         mo += per_wing[0].1 + per_wing[1].1;
@@ -550,53 +563,49 @@ impl Model {
         // symmetric about the x–z plane contributes no lateral rounding.
         for (i, s) in self.surfaces.iter().enumerate() {
             let t = &self.tables[s.table];
-            let delta = s.flap.as_ref().map(|(role, _, lim)| {
-                match role {
+            let flap = s.flap.as_ref().map(|(role, flap, lim)| {
+                flap.at(match role {
                     ControlRole::Elevator => u.elevator,
                     ControlRole::Rudder => u.rudder,
                 }
-                .clamp(-lim, *lim)
+                .clamp(-lim, *lim))
             });
+            let (c, n) = (&s.chord_b, &s.normal_b);
+            let base = v + w.cross(&s.centre_b);
+            let slope = w.cross(&s.span_dir_b);
+            let (bc, bn) = (base.dot(c), base.dot(n));
+            let (sc, sn) = (slope.dot(c), slope.dot(n));
             let mut one = |j: usize| {
-                let r = &s.stations_b[j];
-                let vk = v + w.cross(r);
+                let tj = s.station_t[j];
+                let (vc, vn) = (bc + tj * sc, bn + tj * sn);
                 let record = |a, sp| sink.station(2 + i, j, a, sp);
-                let (fk, mk) = match (&s.flap, delta) {
-                    (Some((_, flap, _)), Some(d)) => strip_load(
-                        &vk,
-                        &s.chord_b,
-                        &s.normal_b,
-                        &s.moment_axis_b,
+                let st = match &flap {
+                    Some(fa) => strip_load(
+                        vc,
+                        vn,
                         s.k_force,
                         s.semichord,
-                        |a| flap.coeffs(t, a, d),
+                        |a| fa.coeffs(t, a),
                         record,
                     ),
-                    _ => strip_load(
-                        &vk,
-                        &s.chord_b,
-                        &s.normal_b,
-                        &s.moment_axis_b,
-                        s.k_force,
-                        s.semichord,
-                        |a| t.coeffs(a),
-                        record,
-                    ),
+                    None => strip_load(vc, vn, s.k_force, s.semichord, |a| t.coeffs(a), record),
                 };
-                (fk, r.cross(&fk) + mk)
+                (tj, st)
             };
-            let n = s.stations_b.len();
-            for j in 0..n / 2 {
-                let (fa, ma) = one(j);
-                let (fb, mb) = one(n - 1 - j);
-                f += fa + fb;
-                mo += ma + mb;
+            let nst = s.station_t.len();
+            let mut acc = StripSums::default();
+            for j in 0..nst / 2 {
+                let (ta, a) = one(j);
+                let (tb, b) = one(nst - 1 - j);
+                acc.add_pair(ta, &a, tb, &b);
             }
-            if n % 2 == 1 {
-                let (fa, ma) = one(n / 2);
-                f += fa;
-                mo += ma;
+            if nst % 2 == 1 {
+                let (ta, a) = one(nst / 2);
+                acc.add(ta, &a);
             }
+            let (fs, ms) = acc.loads(&s.centre_b, &s.span_dir_b, c, n, &s.moment_axis_b);
+            f += fs;
+            mo += ms;
         }
         Loads {
             force_b: f,
@@ -636,38 +645,93 @@ impl Model {
     }
 }
 
-/// Load of one blade-element strip: force and pitching moment (about the
-/// quarter chord), body axes. `k_force` is ρ·semichord·strip width.
-#[allow(clippy::too_many_arguments)]
+/// Load of one blade-element strip in the strip's own axes: force
+/// `fc·ĉ + fn·n̂` and pitching moment `m` (about the quarter chord, along
+/// the surface's moment axis n̂ × ĉ).
+#[derive(Debug, Clone, Copy, Default)]
+struct StripLoad {
+    fc: f64,
+    fn_: f64,
+    m: f64,
+}
+
+/// Running sums of the strip loads along one strip line (see `loads_with`).
+#[derive(Debug, Clone, Copy, Default)]
+struct StripSums {
+    fc: f64,
+    fn_: f64,
+    s_fc: f64,
+    s_fn: f64,
+    m: f64,
+}
+
+impl StripSums {
+    #[inline(always)]
+    fn add(&mut self, s: f64, l: &StripLoad) {
+        self.fc += l.fc;
+        self.fn_ += l.fn_;
+        self.s_fc += s * l.fc;
+        self.s_fn += s * l.fn_;
+        self.m += l.m;
+    }
+
+    /// Two stations at once, each pair summed first (mirror-image pairs then
+    /// give mirror-image sums bit for bit).
+    #[inline(always)]
+    fn add_pair(&mut self, sa: f64, a: &StripLoad, sb: f64, b: &StripLoad) {
+        self.fc += a.fc + b.fc;
+        self.fn_ += a.fn_ + b.fn_;
+        self.s_fc += sa * a.fc + sb * b.fc;
+        self.s_fn += sa * a.fn_ + sb * b.fn_;
+        self.m += a.m + b.m;
+    }
+
+    /// Force and moment about S of strips at `origin + s·dir`.
+    #[inline(always)]
+    fn loads(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Vector3<f64>,
+        c: &Vector3<f64>,
+        n: &Vector3<f64>,
+        moment_axis: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let f = self.fc * c + self.fn_ * n;
+        let first = self.s_fc * c + self.s_fn * n;
+        let m = origin.cross(&f) + dir.cross(&first) + self.m * moment_axis;
+        (f, m)
+    }
+}
+
+/// Load of one blade-element strip from the chordwise and normal components
+/// `vc`, `vn` of its in-plane velocity. `k_force` is ρ·semichord·strip width.
 #[inline(always)]
 fn strip_load(
-    v_k: &Vector3<f64>,
-    c: &Vector3<f64>,
-    n: &Vector3<f64>,
-    moment_axis: &Vector3<f64>,
+    vc: f64,
+    vn: f64,
     k_force: f64,
     semichord: f64,
     coeffs: impl FnOnce(f64) -> SectionCoeffs,
     record: impl FnOnce(f64, f64),
-) -> (Vector3<f64>, Vector3<f64>) {
-    let vc = v_k.dot(c);
-    let vn = v_k.dot(n);
+) -> StripLoad {
     let v2 = vc * vc + vn * vn;
     if v2 < 1e-18 {
         record(0.0, 0.0);
-        return (Vector3::zeros(), Vector3::zeros());
+        return StripLoad::default();
     }
     let speed = v2.sqrt();
-    let alpha = vn.atan2(vc);
+    let alpha = atan2_odd(vn, vc);
     record(alpha, speed);
     let co = coeffs(alpha);
-    // Lift ⟂ in-plane velocity, drag along −velocity (Eq. 3).
-    let lift_dir = vn * c - vc * n; // |·| = V
-    let drag_dir = -(vc * c + vn * n); // |·| = V
-    let f = (k_force * speed) * (co.cl * lift_dir + co.cd * drag_dir);
-    // Standard section cm: M′ = ½ρV²c²·cm = ρV²·b·(2b)·cm (see the module docs).
-    let m = (k_force * 2.0 * semichord * v2 * co.cm) * moment_axis;
-    (f, m)
+    // Lift ⟂ in-plane velocity, drag along −velocity (Eq. 3):
+    // f = kV·(cl·(vn ĉ − vc n̂) − cd·(vc ĉ + vn n̂)).
+    let kv = k_force * speed;
+    StripLoad {
+        fc: kv * (co.cl * vn - co.cd * vc),
+        fn_: -kv * (co.cl * vc + co.cd * vn),
+        // Standard section cm: M′ = ½ρV²c²·cm = ρV²·b·(2b)·cm (see the module docs).
+        m: k_force * 2.0 * semichord * v2 * co.cm,
+    }
 }
 
 /// Report quantities derived from a state (for CSV output and telemetry).
