@@ -544,16 +544,25 @@ impl Model {
             let (bc, bn) = (base.dot(c), base.dot(n));
             let (sc, sn) = (slope.dot(c), slope.dot(n));
             let mut acc = StripSums::default();
-            for (j, &s) in self.wing_station_r.iter().enumerate() {
-                let st = strip_load(
-                    bc + s * sc,
-                    bn + s * sn,
-                    self.wing_k_force,
-                    self.wing_semichord,
-                    |a| wt.coeffs(a),
-                    |a, sp| sink.station(si, j, a, sp),
-                );
-                acc.add(s, &st);
+            // In chunks: first the flow angles of a chunk of strips (no
+            // dependencies between them: the divisions, square roots and
+            // polynomials overlap), then their table lookups and loads.
+            const CHUNK: usize = 8;
+            for (ci, chunk) in self.wing_station_r.chunks(CHUNK).enumerate() {
+                let mut flow = [(0.0, 0.0, 0.0, 0.0, 0.0); CHUNK];
+                for (fl, &s) in flow.iter_mut().zip(chunk) {
+                    *fl = strip_flow(bc + s * sc, bn + s * sn);
+                }
+                for (jj, (fl, &s)) in flow.iter().zip(chunk).enumerate() {
+                    let st = strip_load_from_flow(
+                        *fl,
+                        self.wing_k_force,
+                        self.wing_semichord,
+                        |a| wt.coeffs(a),
+                        |a, sp| sink.station(si, ci * CHUNK + jj, a, sp),
+                    );
+                    acc.add(s, &st);
+                }
             }
             per_wing[si] = acc.loads(&k.hinge_b, &k.span_b, c, n, &n.cross(c));
         }
@@ -575,24 +584,39 @@ impl Model {
             let slope = w.cross(&s.span_dir_b);
             let (bc, bn) = (base.dot(c), base.dot(n));
             let (sc, sn) = (slope.dot(c), slope.dot(n));
-            let mut one = |j: usize| {
+            // The flow angles of all strips first (independent of each
+            // other), then the lookups; surfaces with more than
+            // `MAX_FLOW` stations compute each flow when it is needed.
+            const MAX_FLOW: usize = 16;
+            let nst = s.station_t.len();
+            let flow_at = |j: usize| {
                 let tj = s.station_t[j];
-                let (vc, vn) = (bc + tj * sc, bn + tj * sn);
+                strip_flow(bc + tj * sc, bn + tj * sn)
+            };
+            let mut flows = [(0.0, 0.0, 0.0, 0.0, 0.0); MAX_FLOW];
+            let precomputed = nst <= MAX_FLOW;
+            if precomputed {
+                for (j, fl) in flows.iter_mut().enumerate().take(nst) {
+                    *fl = flow_at(j);
+                }
+            }
+            let mut one = |j: usize| {
+                let fl = if precomputed { flows[j] } else { flow_at(j) };
                 let record = |a, sp| sink.station(2 + i, j, a, sp);
                 let st = match &flap {
-                    Some(fa) => strip_load(
-                        vc,
-                        vn,
+                    Some(fa) => strip_load_from_flow(
+                        fl,
                         s.k_force,
                         s.semichord,
                         |a| fa.coeffs(t, a),
                         record,
                     ),
-                    None => strip_load(vc, vn, s.k_force, s.semichord, |a| t.coeffs(a), record),
+                    None => {
+                        strip_load_from_flow(fl, s.k_force, s.semichord, |a| t.coeffs(a), record)
+                    }
                 };
-                (tj, st)
+                (s.station_t[j], st)
             };
-            let nst = s.station_t.len();
             let mut acc = StripSums::default();
             for j in 0..nst / 2 {
                 let (ta, a) = one(j);
@@ -703,24 +727,32 @@ impl StripSums {
     }
 }
 
-/// Load of one blade-element strip from the chordwise and normal components
-/// `vc`, `vn` of its in-plane velocity. `k_force` is ρ·semichord·strip width.
+/// Flow at one strip: `(vc, vn, V², V, α)`; `V² < 1e-18` counts as no flow
+/// (then V = α = 0).
 #[inline(always)]
-fn strip_load(
-    vc: f64,
-    vn: f64,
+fn strip_flow(vc: f64, vn: f64) -> (f64, f64, f64, f64, f64) {
+    let v2 = vc * vc + vn * vn;
+    if v2 < 1e-18 {
+        return (vc, vn, v2, 0.0, 0.0);
+    }
+    (vc, vn, v2, v2.sqrt(), atan2_odd(vn, vc))
+}
+
+/// Load of one blade-element strip from its flow ([`strip_flow`] of the
+/// chordwise and normal components `vc`, `vn` of its in-plane velocity).
+/// `k_force` is ρ·semichord·strip width.
+#[inline(always)]
+fn strip_load_from_flow(
+    (vc, vn, v2, speed, alpha): (f64, f64, f64, f64, f64),
     k_force: f64,
     semichord: f64,
     coeffs: impl FnOnce(f64) -> SectionCoeffs,
     record: impl FnOnce(f64, f64),
 ) -> StripLoad {
-    let v2 = vc * vc + vn * vn;
     if v2 < 1e-18 {
         record(0.0, 0.0);
         return StripLoad::default();
     }
-    let speed = v2.sqrt();
-    let alpha = atan2_odd(vn, vc);
     record(alpha, speed);
     let co = coeffs(alpha);
     // Lift ⟂ in-plane velocity, drag along −velocity (Eq. 3):
