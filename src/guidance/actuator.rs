@@ -97,7 +97,7 @@ impl Segment {
     }
 
     /// (value, rate, acceleration) at t, clamped to the segment's interval.
-    #[inline]
+    #[inline(always)]
     fn eval(&self, t: f64) -> (f64, f64, f64) {
         let c = &self.c;
         let s = (t - self.t0).clamp(0.0, self.h);
@@ -105,6 +105,25 @@ impl Segment {
         let v = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * (4.0 * c[4] + s * 5.0 * c[5])));
         let a = 2.0 * c[2] + s * (6.0 * c[3] + s * (12.0 * c[4] + s * 20.0 * c[5]));
         (y, v, a)
+    }
+}
+
+/// Magnitudes below this (in rad, rad/s, rad/s², N, ...) are set to zero at
+/// the start of each segment. A channel that lags towards zero otherwise
+/// decays geometrically, tick after tick, into the subnormal range
+/// (≈ 1e-308), where every floating-point operation on it, in the
+/// actuator and in the whole right-hand side (wing kinematics, loads), takes
+/// a microcode assist ~100× slower than normal: the 30 s yaw scroll spent
+/// over half its time there. 1e-60 is far below anything that can change a
+/// sum with physical quantities (their ulp is ≥ 1e-20).
+const FLUSH_TINY: f64 = 1e-60;
+
+#[inline(always)]
+fn flush_tiny(x: f64) -> f64 {
+    if x.abs() < FLUSH_TINY {
+        0.0
+    } else {
+        x
     }
 }
 
@@ -154,7 +173,8 @@ impl ActuatorBank {
         let target = to_channels(cmd);
         for (i, &cmd_i) in target.iter().enumerate() {
             let (y0, v0, a0) = self.seg[i].eval(t0);
-            let mut y1 = cmd_i.clamp(self.lo[i], self.hi[i]);
+            let (y0, v0, a0) = (flush_tiny(y0), flush_tiny(v0), flush_tiny(a0));
+            let mut y1 = flush_tiny(cmd_i).clamp(self.lo[i], self.hi[i]);
             if let ActuatorModel::RateLimited {
                 bandwidth_hz,
                 surface_rate,
@@ -179,7 +199,10 @@ impl ActuatorBank {
     /// The inputs (with morph rates and accelerations) at time t.
     #[inline]
     pub fn inputs_at(&self, t: f64) -> Inputs {
-        let e: [(f64, f64, f64); CHANNELS] = std::array::from_fn(|i| self.seg[i].eval(t));
+        let mut e = [(0.0, 0.0, 0.0); CHANNELS];
+        for (ei, seg) in e.iter_mut().zip(&self.seg) {
+            *ei = seg.eval(t);
+        }
         let wing = |k: usize| WingMorph {
             angles: [e[k].0, e[k + 1].0, e[k + 2].0],
             rates: [e[k].1, e[k + 1].1, e[k + 2].1],
