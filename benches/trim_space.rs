@@ -119,7 +119,9 @@ fn main() {
         map_json.push(serde_json::json!({"settings": name, "n_alpha": n, "n_beta": n, "median_s": med, "best_s": best, "feasible": feasible}));
     }
     if !full {
-        println!("trim_space bench: smoke run ok (use `cargo bench --bench trim_space` for figures)");
+        println!(
+            "trim_space bench: smoke run ok (use `cargo bench --bench trim_space` for figures)"
+        );
         return;
     }
     if let Some(p) = json_path {

@@ -79,6 +79,7 @@ pub fn atan2_odd(y: f64, x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::TAU;
 
     struct Lcg(u64);
     impl Lcg {
@@ -114,6 +115,38 @@ mod tests {
             assert!((-PI..=PI).contains(&got));
         }
         assert!(worst <= 2e-15, "max |error| {worst:e} rad");
+    }
+
+    /// What the fast atan2 changes in the section coefficients the strips
+    /// use: over a dense sweep of flow directions (10⁶ over the circle, plus
+    /// 10⁵ over ±30°), |Δcl|, |Δcd|, |Δcm| of the default table at
+    /// `atan2_odd` vs at `f64::atan2` stay below 1e-13 (6e-15 observed), ten orders of
+    /// magnitude below the data's own resolution (cl, cd tabulated to
+    /// 1e-4..1e-3).
+    #[test]
+    fn section_coefficients_change_by_less_than_1e_13() {
+        let t = crate::aero::SectionTable::naca0012_default();
+        let mut worst = [0.0f64; 3];
+        let n = 1_000_000;
+        let m = 100_000;
+        for k in 0..n + m {
+            let th = if k < n {
+                -PI + TAU * (k as f64 + 0.37) / n as f64
+            } else {
+                (-30.0 + 60.0 * (k - n) as f64 / m as f64).to_radians()
+            };
+            let (vn, vc) = (25.0 * th.sin(), 25.0 * th.cos());
+            let a = t.coeffs(atan2_odd(vn, vc));
+            let b = t.coeffs(vn.atan2(vc));
+            worst[0] = worst[0].max((a.cl - b.cl).abs());
+            worst[1] = worst[1].max((a.cd - b.cd).abs());
+            worst[2] = worst[2].max((a.cm - b.cm).abs());
+        }
+        println!(
+            "max |dcl| {:e}, |dcd| {:e}, |dcm| {:e}",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(worst.iter().all(|&w| w < 1e-13), "{worst:?}");
     }
 
     #[test]
