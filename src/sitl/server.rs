@@ -142,8 +142,13 @@ pub struct VehicleReport {
     pub wall_time: f64,
     /// Achieved speed-up (sim / wall).
     pub speedup: f64,
-    /// Largest lag of the simulation behind its schedule, s (simulated).
+    /// Largest lateness of a guidance tick behind its wall-clock schedule, s.
     pub max_lag: f64,
+    /// Lateness of the guidance ticks behind their wall-clock schedule, s:
+    /// (p50, p99, max, count) (real-time pacing).
+    pub tick_lateness: (f64, f64, f64, usize),
+    /// 95th percentile of the tick lateness, s.
+    pub tick_lateness_p95: f64,
     /// Guidance ticks.
     pub ticks: u64,
     /// Frames sent (each counted once, however many peers got it).
@@ -172,6 +177,14 @@ pub struct VehicleReport {
     pub resets: u64,
     /// Peers seen.
     pub peers: Vec<String>,
+    /// Wall-clock time from a SET_ATTITUDE_TARGET arriving to the guidance
+    /// tick that acts on it being computed, s: (p50, p99, max, count)
+    /// (real-time pacing; includes the timer's 1 ms granularity).
+    pub setpoint_latency: (f64, f64, f64, usize),
+    /// Time from a SET_ATTITUDE_TARGET arriving to the moment of the flight
+    /// from which the commands it produced fly (the tick's start, in
+    /// simulation time mapped to wall seconds), s: (p50, p99, max, count).
+    pub setpoint_effect_latency: (f64, f64, f64, usize),
 }
 
 /// Shared tlog writer: 8-byte big-endian µs since the Unix epoch, then the
@@ -231,6 +244,14 @@ struct Runner {
     /// Wall-clock start and speed-up (real-time pacing only): maps the
     /// arrival of a datagram to the simulation time it stands for.
     clock: Option<(Instant, f64)>,
+    /// Arrival of the oldest setpoint not yet acted on.
+    pending_setpoint: Option<Instant>,
+    /// Arrival-to-tick latencies, s (bounded).
+    latencies: Vec<f64>,
+    /// Arrival-to-effect latencies, s (bounded).
+    effect_latencies: Vec<f64>,
+    /// Tick lateness, s (bounded).
+    lateness: Vec<f64>,
 }
 
 impl Runner {
@@ -364,6 +385,11 @@ impl Runner {
                     continue;
                 }
             }
+            if matches!(f.msg, MavMessage::SET_ATTITUDE_TARGET(_))
+                && self.pending_setpoint.is_none()
+            {
+                self.pending_setpoint = Some(Instant::now());
+            }
             let mut out = Vec::new();
             self.v.set_link_errors(self.link_errors());
             self.v.handle(f.header, &f.msg, &mut out);
@@ -418,8 +444,32 @@ impl Runner {
             failsafes: s.failsafes,
             resets: s.resets,
             peers: self.seen.clone(),
+            tick_lateness: percentiles(&self.lateness),
+            tick_lateness_p95: {
+                let mut l = self.lateness.clone();
+                l.sort_by(|a, b| a.total_cmp(b));
+                l.get(((l.len().max(1) - 1) as f64 * 0.95).round() as usize)
+                    .copied()
+                    .unwrap_or(0.0)
+            },
+            setpoint_latency: percentiles(&self.latencies),
+            setpoint_effect_latency: percentiles(&self.effect_latencies),
         }
     }
+}
+
+/// (p50, p99, max, count) of a sample.
+fn percentiles(v: &[f64]) -> (f64, f64, f64, usize) {
+    let mut l = v.to_vec();
+    l.sort_by(|a, b| a.total_cmp(b));
+    let at = |p: f64| {
+        if l.is_empty() {
+            0.0
+        } else {
+            l[((l.len() - 1) as f64 * p).round() as usize]
+        }
+    };
+    (at(0.5), at(0.99), l.last().copied().unwrap_or(0.0), l.len())
 }
 
 async fn resolve(host: &str, port: u16) -> Result<SocketAddr, String> {
@@ -455,9 +505,27 @@ async fn run_vehicle(
             }
         }
         if !lockstep {
-            let target = sim_at(now);
+            // Apply everything that arrived before this tick is computed:
+            // a setpoint that came in just before the tick time must not
+            // wait for the next one.
+            while let Ok((l, from, d)) = rx.try_recv() {
+                r.on_datagram(l, from, &d).await;
+            }
+            let target = sim_at(Instant::now());
             let mut n = 0;
             while r.v.time() <= target && n < MAX_TICKS_PER_ROUND {
+                let late = (target - r.v.time()) / speedup;
+                r.max_lag = r.max_lag.max(late);
+                if r.lateness.len() < 1_000_000 {
+                    r.lateness.push(late);
+                }
+                if let Some(a) = r.pending_setpoint.take() {
+                    if r.latencies.len() < 1_000_000 {
+                        r.latencies.push(a.elapsed().as_secs_f64());
+                        r.effect_latencies
+                            .push(((r.v.time() - sim_at(a)) / speedup).max(0.0));
+                    }
+                }
                 let mut timed = Vec::new();
                 r.v.set_link_errors(r.link_errors());
                 r.v.tick(&mut timed);
@@ -465,7 +533,6 @@ async fn run_vehicle(
                 r.flush_statustext().await;
                 n += 1;
             }
-            r.max_lag = r.max_lag.max(target - r.v.time());
             r.release(target).await;
             if n == MAX_TICKS_PER_ROUND {
                 tokio::task::yield_now().await;
@@ -535,7 +602,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
         None => None,
     };
     let (stop_tx, stop_rx) = watch::channel(false);
-    let mut handles = Vec::new();
+    let mut runners = Vec::new();
     for k in 0..cfg.vehicles.max(1) {
         let off = cfg.instance as u32 + k as u32;
         let sysid = cfg.vehicle.system_id as u32 + k as u32;
@@ -616,7 +683,17 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             max_lag: 0.0,
             seen: Vec::new(),
             clock: None,
+            pending_setpoint: None,
+            latencies: Vec::new(),
+            effect_latencies: Vec::new(),
+            lateness: Vec::new(),
         };
+        runners.push((runner, rx));
+    }
+    // Every vehicle is built (trimmed, sockets bound) before any flies, so
+    // that building the later ones does not delay the first ones' ticks.
+    let mut handles = Vec::new();
+    for (runner, rx) in runners {
         handles.push(tokio::spawn(run_vehicle(runner, rx, stop_rx.clone())));
     }
     // Stop on Ctrl-C, SIGTERM or the duration.
