@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 
 use mavlink_core::{MavHeader, MessageData};
 
-use super::run::{evaluate, MissionResult, MissionSample, DEPARTURE_ALPHA, DEPARTURE_RATE};
+use super::run::{departure, judge, MissionResult, MissionSample};
 use super::spec::{GuidanceMode, MissionSpec};
 use crate::aircraft::Aircraft;
 use crate::dynamics::frames::{dcm_from_quat, quat_from_euler};
@@ -600,16 +600,7 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
             clamped: r.clamped,
             limiting: r.limiting,
         });
-        let wn = x.fixed_rows::<3>(10).norm();
-        let why = if s.airspeed < 0.3 * v.speed {
-            Some(format!("airspeed {:.1} m/s", s.airspeed))
-        } else if s.alpha.abs() > DEPARTURE_ALPHA {
-            Some(format!("angle of attack {:.0}°", s.alpha.to_degrees()))
-        } else if wn > DEPARTURE_RATE {
-            Some(format!("body rate {wn:.1} rad/s"))
-        } else {
-            None
-        };
+        let why = departure(&x, v.speed);
         if let Some(why) = why {
             error = Some(format!(
                 "departed from controlled flight at t = {t:.2} s ({why})"
@@ -624,16 +615,7 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
             samples.len()
         ));
     }
-    let mut res = MissionResult {
-        spec: spec.clone(),
-        samples,
-        surfaces,
-        metrics: None,
-        spectra: vec![],
-        checks: vec![],
-        error,
-        weight_n: weight,
-    };
-    evaluate(&mut res, &model, dt, failures);
-    Ok(res)
+    Ok(judge(
+        spec, samples, surfaces, error, weight, &model, dt, failures,
+    ))
 }

@@ -308,19 +308,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             cmd.clamped,
             cmd.limiting_control,
         );
-        let w_norm = nalgebra::Vector3::new(x[10], x[11], x[12]).norm();
-        let departed = if rec.airspeed < 0.3 * v.speed {
-            Some(format!("airspeed {:.1} m/s", rec.airspeed))
-        } else if rec.response.0.abs() > DEPARTURE_ALPHA {
-            Some(format!(
-                "angle of attack {:.0}°",
-                rec.response.0.to_degrees()
-            ))
-        } else if w_norm > DEPARTURE_RATE {
-            Some(format!("body rate {w_norm:.1} rad/s"))
-        } else {
-            None
-        };
+        let departed = departure(&x, v.speed);
         samples.push(rec);
         if let Some(why) = departed {
             error = Some(format!(
@@ -329,6 +317,41 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             break;
         }
     }
+    judge(spec, samples, surfaces, error, weight, &model, dt, failures)
+}
+
+/// Why the flown state `x` counts as departed from controlled flight at
+/// guidance airspeed `speed` (|α| > 70°, |ω| > 10 rad/s, airspeed below
+/// 30 % of U), if it does: the one definition the headless runner, the
+/// runner over MAVLink and the SITL vehicle share.
+pub fn departure(x: &StateVec, speed: f64) -> Option<String> {
+    let s = FlightSnapshot::of(x);
+    let w_norm = nalgebra::Vector3::new(x[10], x[11], x[12]).norm();
+    if !x.iter().all(|v| v.is_finite()) {
+        Some("non-finite state".into())
+    } else if s.airspeed < 0.3 * speed {
+        Some(format!("airspeed {:.1} m/s", s.airspeed))
+    } else if s.alpha.abs() > DEPARTURE_ALPHA {
+        Some(format!("angle of attack {:.0}°", s.alpha.to_degrees()))
+    } else if w_norm > DEPARTURE_RATE {
+        Some(format!("body rate {w_norm:.1} rad/s"))
+    } else {
+        None
+    }
+}
+
+/// Assemble a mission's result from its flown samples and judge it.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn judge(
+    spec: &MissionSpec,
+    samples: Vec<MissionSample>,
+    surfaces: Vec<String>,
+    error: Option<String>,
+    weight_n: f64,
+    model: &Model,
+    dt: f64,
+    failures: u64,
+) -> MissionResult {
     let mut res = MissionResult {
         spec: spec.clone(),
         samples,
@@ -337,13 +360,13 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
         spectra: vec![],
         checks: vec![],
         error,
-        weight_n: weight,
+        weight_n,
     };
-    evaluate(&mut res, &model, dt, failures);
+    evaluate(&mut res, model, dt, failures);
     res
 }
 
-pub(crate) fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
+fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     let spec = &res.spec;
     let [w0, w1] = spec.window();
     let win: Vec<&MissionSample> = res

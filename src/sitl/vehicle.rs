@@ -41,11 +41,6 @@ pub const PX4_SUB_LOITER: u32 = 3;
 /// The force-disarm magic of MAV_CMD_COMPONENT_ARM_DISARM param 2.
 pub const FORCE_DISARM: f32 = 21196.0;
 
-/// |α| beyond which the vehicle counts as departed.
-pub const DEPARTURE_ALPHA: f64 = crate::mission::run::DEPARTURE_ALPHA;
-/// Body rate beyond which the vehicle counts as departed, rad/s.
-pub const DEPARTURE_RATE: f64 = crate::mission::run::DEPARTURE_RATE;
-
 /// Home: PX4 SITL's default location (Zürich), m above MSL.
 pub const HOME: (f64, f64, f64) = (47.397742, 8.545594, 488.0);
 /// Initial height above home, m.
@@ -1095,21 +1090,10 @@ impl Vehicle {
             }
         }
         // Departure or divergence: report and restart.
-        let s = FlightSnapshot::of(&self.x);
-        let w = self.x.fixed_rows::<3>(10).norm();
         let speed = self.params.get(idx::AIRSPEED);
-        let why = if let Err(e) = res {
-            Some(format!("integration failed ({e})"))
-        } else if !self.x.iter().all(|v| v.is_finite()) {
-            Some("non-finite state".to_string())
-        } else if s.alpha.abs() > DEPARTURE_ALPHA {
-            Some(format!("alpha {:.0} deg", s.alpha.to_degrees()))
-        } else if w > DEPARTURE_RATE {
-            Some(format!("body rate {w:.1} rad/s"))
-        } else if s.airspeed < 0.3 * speed {
-            Some(format!("airspeed {:.1} m/s", s.airspeed))
-        } else {
-            None
+        let why = match res {
+            Err(e) => Some(format!("integration failed ({e})")),
+            Ok(_) => crate::mission::run::departure(&self.x, speed),
         };
         if let Some(why) = why {
             self.stats.resets += 1;
