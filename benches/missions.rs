@@ -88,10 +88,13 @@ fn main() {
     };
     println!("guidance tick (multiaxis scroll, {} ticks): p50 {p50:.1} µs, p99 {p99:.1} µs, max {max:.1} µs", ticks.len());
 
-    // 2. Whole missions, one thread: a 30 s yaw scroll and a 75 s-class run.
+    // 2. Whole missions, one thread: a 30 s and a 90 s yaw scroll (the
+    // costliest kind: the Dutch roll is excited all along), a 120 s pitch
+    // scroll and a 60 s waypoint mission.
     let mut single = Vec::new();
     for rel in [
         "mission_specs/paper/yaw_scroll_T10.toml",
+        "mission_specs/paper/yaw_scroll_T30.toml",
         "mission_specs/paper/pitch_scroll_T40.toml",
         "mission_specs/examples/waypoints.toml",
     ] {

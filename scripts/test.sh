@@ -22,8 +22,9 @@
 # Environment:
 #   PYTHON           interpreter for the venv (default: python3.11, else python3)
 #   CI=true          non-interactive, no colours (set by CI)
-#   MORPHWING_BIN    vehicle binary for the client tests (default: build
-#                    target/debug/morphwing, optimised by the dev profile)
+#   MORPHWING_BIN    vehicle binary for the client tests (default: the
+#                    target/debug/morphwing that step 3 built, else built
+#                    by cargo build; optimised by the dev/test profiles)
 set -euo pipefail
 
 usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "${BASH_SOURCE[0]}"; }
@@ -124,6 +125,11 @@ else
         cargo test --doc ${LOCKED[@]+"${LOCKED[@]}"}
     fi
     step_done
+    # cargo test has just built the binary for the integration tests: the
+    # client tests fly that one (no second build).
+    if [[ -z ${MORPHWING_BIN:-} && -x target/debug/morphwing ]]; then
+        export MORPHWING_BIN=$ROOT/target/debug/morphwing
+    fi
 fi
 
 # ---- Python -----------------------------------------------------------------
