@@ -19,6 +19,7 @@ else target/debug/morphwing (CI runs the suite after `cargo test`).
 from __future__ import annotations
 
 import sys
+import os
 import time
 from pathlib import Path
 
@@ -60,7 +61,13 @@ class _Vehicles:
     def __call__(self, *args, wait: bool = True, timeout: float = 10.0,
                  instance: int | None = None) -> mc.Sitl:
         k = mc.pick_instance() if instance is None else instance
-        v = mc.Sitl(k, args=list(args), binary=self.binary,
+        args = list(args)
+        # MORPHWING_TEST_SPEEDUP=K runs every vehicle that does not choose
+        # its own pacing at K× (to see which client tests hold at speed-up).
+        speedup = os.environ.get("MORPHWING_TEST_SPEEDUP")
+        if speedup and not {"--speedup", "--lockstep"} & set(args):
+            args += ["--speedup", speedup]
+        v = mc.Sitl(k, args=args, binary=self.binary,
                     stats_json=self.tmp / f"stats_{k}_{len(self.started)}.json")
         v.start()
         self.started.append(v)
