@@ -584,49 +584,10 @@ impl Model {
             let slope = w.cross(&s.span_dir_b);
             let (bc, bn) = (base.dot(c), base.dot(n));
             let (sc, sn) = (slope.dot(c), slope.dot(n));
-            // The flow angles of all strips first (independent of each
-            // other), then the lookups; surfaces with more than
-            // `MAX_FLOW` stations compute each flow when it is needed.
-            const MAX_FLOW: usize = 16;
-            let nst = s.station_t.len();
-            let flow_at = |j: usize| {
-                let tj = s.station_t[j];
-                strip_flow(bc + tj * sc, bn + tj * sn)
+            let acc = match &flap {
+                Some(fa) => surface_strips(s, 2 + i, bc, bn, sc, sn, |a| fa.coeffs(t, a), sink),
+                None => surface_strips(s, 2 + i, bc, bn, sc, sn, |a| t.coeffs(a), sink),
             };
-            let mut flows = [(0.0, 0.0, 0.0, 0.0, 0.0); MAX_FLOW];
-            let precomputed = nst <= MAX_FLOW;
-            if precomputed {
-                for (j, fl) in flows.iter_mut().enumerate().take(nst) {
-                    *fl = flow_at(j);
-                }
-            }
-            let mut one = |j: usize| {
-                let fl = if precomputed { flows[j] } else { flow_at(j) };
-                let record = |a, sp| sink.station(2 + i, j, a, sp);
-                let st = match &flap {
-                    Some(fa) => strip_load_from_flow(
-                        fl,
-                        s.k_force,
-                        s.semichord,
-                        |a| fa.coeffs(t, a),
-                        record,
-                    ),
-                    None => {
-                        strip_load_from_flow(fl, s.k_force, s.semichord, |a| t.coeffs(a), record)
-                    }
-                };
-                (s.station_t[j], st)
-            };
-            let mut acc = StripSums::default();
-            for j in 0..nst / 2 {
-                let (ta, a) = one(j);
-                let (tb, b) = one(nst - 1 - j);
-                acc.add_pair(ta, &a, tb, &b);
-            }
-            if nst % 2 == 1 {
-                let (ta, a) = one(nst / 2);
-                acc.add(ta, &a);
-            }
             let (fs, ms) = acc.loads(&s.centre_b, &s.span_dir_b, c, n, &s.moment_axis_b);
             f += fs;
             mo += ms;
@@ -725,6 +686,67 @@ impl StripSums {
         let m = origin.cross(&f) + dir.cross(&first) + self.m * moment_axis;
         (f, m)
     }
+}
+
+/// Strip sums of one fixed surface whose station velocities have chordwise
+/// and normal components `bc + t·sc`, `bn + t·sn` at station coordinate `t`.
+/// The flow angles of all strips first (independent of each other: their
+/// divisions and square roots overlap), then the lookups in the order
+/// 0, n − 1, 1, n − 2, … (the order the sink sees), then the sums in pairs
+/// from both ends, so a surface symmetric about the x–z plane contributes no
+/// lateral rounding. Surfaces with more than `MAX_FLOW` stations compute each
+/// flow when it is needed (same results).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn surface_strips<S: StationSink>(
+    s: &FixedSurface,
+    surface: usize,
+    bc: f64,
+    bn: f64,
+    sc: f64,
+    sn: f64,
+    coeffs: impl Fn(f64) -> SectionCoeffs,
+    sink: &mut S,
+) -> StripSums {
+    const MAX_FLOW: usize = 16;
+    let t = &s.station_t[..];
+    let nst = t.len();
+    let mut acc = StripSums::default();
+    let flow_at = |j: usize| strip_flow(bc + t[j] * sc, bn + t[j] * sn);
+    if nst <= MAX_FLOW {
+        let mut flows = [(0.0, 0.0, 0.0, 0.0, 0.0); MAX_FLOW];
+        for (fl, &tj) in flows.iter_mut().zip(t) {
+            *fl = strip_flow(bc + tj * sc, bn + tj * sn);
+        }
+        let mut ld = [StripLoad::default(); MAX_FLOW];
+        for idx in 0..nst {
+            let j = if idx % 2 == 0 { idx / 2 } else { nst - 1 - idx / 2 };
+            ld[j] = strip_load_from_flow(flows[j], s.k_force, s.semichord, &coeffs, |a, sp| {
+                sink.station(surface, j, a, sp)
+            });
+        }
+        for j in 0..nst / 2 {
+            acc.add_pair(t[j], &ld[j], t[nst - 1 - j], &ld[nst - 1 - j]);
+        }
+        if nst % 2 == 1 {
+            acc.add(t[nst / 2], &ld[nst / 2]);
+        }
+    } else {
+        let mut one = |j: usize| {
+            strip_load_from_flow(flow_at(j), s.k_force, s.semichord, &coeffs, |a, sp| {
+                sink.station(surface, j, a, sp)
+            })
+        };
+        for j in 0..nst / 2 {
+            let a = one(j);
+            let b = one(nst - 1 - j);
+            acc.add_pair(t[j], &a, t[nst - 1 - j], &b);
+        }
+        if nst % 2 == 1 {
+            acc.add(t[nst / 2], &one(nst / 2));
+        }
+    }
+    acc
 }
 
 /// Flow at one strip: `(vc, vn, V², V, α)`; `V² < 1e-18` counts as no flow
