@@ -53,7 +53,7 @@ fn atan_reduced(z: f64) -> f64 {
 
 /// `atan2(y, x)` in `[-π, π]`, exactly odd in `y` (see the module docs for
 /// the error bound and the special cases).
-#[inline]
+#[inline(always)]
 pub fn atan2_odd(y: f64, x: f64) -> f64 {
     let ay = y.abs();
     let ax = x.abs();

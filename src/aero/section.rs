@@ -668,7 +668,7 @@ impl SectionTable {
     /// `[-π, π)` first (so `coeffs(a) == coeffs(a + 2π)` up to rounding of
     /// the wrap); a non-finite alpha gives NaN coefficients. Exact at the
     /// breakpoints, linear in between, continuous everywhere including ±π.
-    #[inline]
+    #[inline(always)]
     pub fn coeffs(&self, alpha: f64) -> SectionCoeffs {
         let a = wrap_pi(alpha);
         let segs = &self.segments;

@@ -691,8 +691,8 @@ impl StripSums {
 /// Strip sums of one fixed surface whose station velocities have chordwise
 /// and normal components `bc + t·sc`, `bn + t·sn` at station coordinate `t`.
 /// The flow angles of all strips first (independent of each other: their
-/// divisions and square roots overlap), then the lookups in the order
-/// 0, n − 1, 1, n − 2, … (the order the sink sees), then the sums in pairs
+/// divisions and square roots overlap), then the lookups and loads in the
+/// order 0, n − 1, 1, n − 2, … (the order the sink sees), summed in pairs
 /// from both ends, so a surface symmetric about the x–z plane contributes no
 /// lateral rounding. Surfaces with more than `MAX_FLOW` stations compute each
 /// flow when it is needed (same results).
@@ -708,7 +708,7 @@ fn surface_strips<S: StationSink>(
     coeffs: impl Fn(f64) -> SectionCoeffs,
     sink: &mut S,
 ) -> StripSums {
-    const MAX_FLOW: usize = 16;
+    const MAX_FLOW: usize = 8;
     let t = &s.station_t[..];
     let nst = t.len();
     let mut acc = StripSums::default();
@@ -718,18 +718,23 @@ fn surface_strips<S: StationSink>(
         for (fl, &tj) in flows.iter_mut().zip(t) {
             *fl = strip_flow(bc + tj * sc, bn + tj * sn);
         }
-        let mut ld = [StripLoad::default(); MAX_FLOW];
-        for idx in 0..nst {
-            let j = if idx % 2 == 0 { idx / 2 } else { nst - 1 - idx / 2 };
-            ld[j] = strip_load_from_flow(flows[j], s.k_force, s.semichord, &coeffs, |a, sp| {
+        let flows = &flows[..nst];
+        for j in 0..nst / 2 {
+            let jb = nst - 1 - j;
+            let a = strip_load_from_flow(flows[j], s.k_force, s.semichord, &coeffs, |a, sp| {
                 sink.station(surface, j, a, sp)
             });
-        }
-        for j in 0..nst / 2 {
-            acc.add_pair(t[j], &ld[j], t[nst - 1 - j], &ld[nst - 1 - j]);
+            let b = strip_load_from_flow(flows[jb], s.k_force, s.semichord, &coeffs, |a, sp| {
+                sink.station(surface, jb, a, sp)
+            });
+            acc.add_pair(t[j], &a, t[jb], &b);
         }
         if nst % 2 == 1 {
-            acc.add(t[nst / 2], &ld[nst / 2]);
+            let j = nst / 2;
+            let a = strip_load_from_flow(flows[j], s.k_force, s.semichord, &coeffs, |a, sp| {
+                sink.station(surface, j, a, sp)
+            });
+            acc.add(t[j], &a);
         }
     } else {
         let mut one = |j: usize| {
