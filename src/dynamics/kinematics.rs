@@ -141,12 +141,30 @@ pub fn wing_kinematics(
         sg[1] * morph.accels[1],
         sg[2] * morph.accels[2],
     );
-    let rz = rot_z(a);
-    let rzx = rz * rot_x(b);
-    let r = rzx * rot_y(c);
+    // R = Rz(a) Rx(b) Ry(c) in closed form (the zero entries of the
+    // elementary rotations dropped: the same products and sums as the
+    // matrix products, without the exact zeros).
+    let (sa, ca) = a.sin_cos();
+    let (sb, cb) = b.sin_cos();
+    let (sc, cc) = c.sin_cos();
+    // Rz(a) Rx(b), row by row.
+    let (m01, m02) = (-sa * cb, sa * sb);
+    let (m11, m12) = (ca * cb, -ca * sb);
+    let r = Matrix3::new(
+        ca * cc - m02 * sc,
+        m01,
+        ca * sc + m02 * cc,
+        sa * cc - m12 * sc,
+        m11,
+        sa * sc + m12 * cc,
+        -(cb * sc),
+        sb,
+        cb * cc,
+    );
     let e1 = Vector3::z();
-    let e2 = rz * Vector3::x();
-    let e3 = rzx * Vector3::y();
+    // Rz(a) x̂ and Rz(a) Rx(b) ŷ.
+    let e2 = Vector3::new(ca, sa, 0.0);
+    let e3 = Vector3::new(m01, m11, sb);
     let u = da * e1 + db * e2 + dc * e3;
     let e2d = (da * e1).cross(&e2);
     let e3d = (da * e1 + db * e2).cross(&e3);
