@@ -185,13 +185,20 @@ def test_message_interval_rates(sitl, mav, rates):
             pass
         t_wall, t_sim = [], []
         t0 = time.monotonic()
-        while time.monotonic() - t0 < 3.0:
+        while time.monotonic() - t0 < 4.0:
             m = c.recv_match(type="ATTITUDE", blocking=True, timeout=0.5)
             if m is not None:
                 t_wall.append(time.monotonic())
                 t_sim.append(m.time_boot_ms * 1e-3)
         n = len(t_wall)
-        wall_rate = (n - 1) / (t_wall[-1] - t_wall[0])
+        # The wall-clock rate is the least-squares slope of message count
+        # against arrival time: one scheduling hiccup of this VM (tens of
+        # ms) at either end of the window then cannot bias it by percents,
+        # as a first-to-last ratio would.
+        tm = sum(t_wall) / n
+        km = (n - 1) / 2
+        wall_rate = (sum((t - tm) * (k - km) for k, t in enumerate(t_wall))
+                     / sum((t - tm) ** 2 for t in t_wall))
         sim_rate = (n - 1) / (t_sim[-1] - t_sim[0])
         measured[hz] = (wall_rate, sim_rate)
         print(f"ATTITUDE requested {hz} Hz: {wall_rate:.2f} Hz wall, "
