@@ -32,7 +32,7 @@ use crate::guidance::ActuatorModel;
 use crate::sim::tip_flow;
 use crate::sitl::dialect::morphwing::*;
 use crate::sitl::params::{self, ParamKind};
-use crate::sitl::vehicle::START_HEIGHT;
+use crate::sitl::vehicle::{limit_name, START_HEIGHT};
 use crate::sitl::wire::{self, RxStats};
 use crate::trim::{ConstraintSide, MorphDof};
 
@@ -323,22 +323,6 @@ struct Row {
     clamped: bool,
     limiting: Option<&'static str>,
     failures: u64,
-}
-
-fn limit_name(l: MorphwingLimit) -> Option<&'static str> {
-    use MorphwingLimit::*;
-    match l {
-        MORPHWING_LIMIT_NONE => None,
-        MORPHWING_LIMIT_THRUST => Some("thrust"),
-        MORPHWING_LIMIT_ELEVATOR => Some("elevator"),
-        MORPHWING_LIMIT_RUDDER => Some("rudder"),
-        MORPHWING_LIMIT_INCIDENCE_SYM => Some("incidence_sym"),
-        MORPHWING_LIMIT_INCIDENCE_ASYM => Some("incidence_asym"),
-        MORPHWING_LIMIT_DIHEDRAL => Some("dihedral"),
-        MORPHWING_LIMIT_SWEEP => Some("sweep"),
-        MORPHWING_LIMIT_BRANCH_FOLD => Some(crate::guidance::FOLD),
-        MORPHWING_LIMIT_OTHER => Some("other"),
-    }
 }
 
 fn collect(rows: &mut BTreeMap<u32, Row>, m: &MavMessage) {

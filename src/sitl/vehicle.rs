@@ -186,6 +186,49 @@ pub const NAMED_VALUES: [&str; 9] = [
     "clamped",
 ];
 
+/// The guidance's limiting-control names and their MORPHWING_LIMIT codes
+/// (one table for the vehicle's encoding and the clients' decoding).
+pub const LIMITS: [(&str, MorphwingLimit); 8] = [
+    ("thrust", MorphwingLimit::MORPHWING_LIMIT_THRUST),
+    ("elevator", MorphwingLimit::MORPHWING_LIMIT_ELEVATOR),
+    ("rudder", MorphwingLimit::MORPHWING_LIMIT_RUDDER),
+    (
+        "incidence_sym",
+        MorphwingLimit::MORPHWING_LIMIT_INCIDENCE_SYM,
+    ),
+    (
+        "incidence_asym",
+        MorphwingLimit::MORPHWING_LIMIT_INCIDENCE_ASYM,
+    ),
+    ("dihedral", MorphwingLimit::MORPHWING_LIMIT_DIHEDRAL),
+    ("sweep", MorphwingLimit::MORPHWING_LIMIT_SWEEP),
+    (
+        crate::guidance::FOLD,
+        MorphwingLimit::MORPHWING_LIMIT_BRANCH_FOLD,
+    ),
+];
+
+/// The MORPHWING_LIMIT code of a limiting control (None: not clamped).
+pub fn limit_code(name: Option<&str>) -> MorphwingLimit {
+    match name {
+        None => MorphwingLimit::MORPHWING_LIMIT_NONE,
+        Some(n) => LIMITS
+            .iter()
+            .find(|(k, _)| *k == n)
+            .map(|(_, c)| *c)
+            .unwrap_or(MorphwingLimit::MORPHWING_LIMIT_OTHER),
+    }
+}
+
+/// The limiting control of a MORPHWING_LIMIT code.
+pub fn limit_name(code: MorphwingLimit) -> Option<&'static str> {
+    match code {
+        MorphwingLimit::MORPHWING_LIMIT_NONE => None,
+        MorphwingLimit::MORPHWING_LIMIT_OTHER => Some("other"),
+        c => LIMITS.iter().find(|(_, k)| *k == c).map(|(n, _)| *n),
+    }
+}
+
 /// A message with the simulation time it describes.
 pub type Timed = (f64, MavMessage);
 
@@ -446,14 +489,6 @@ impl Vehicle {
         tracing::info!(sysid = self.cfg.system_id, "{text}");
         if self.statustext.len() < 64 {
             self.statustext.push_back((severity, text));
-        }
-    }
-
-    fn header(&self) -> MavHeader {
-        MavHeader {
-            system_id: self.cfg.system_id as u32,
-            component_id: 1,
-            sequence: 0,
         }
     }
 
@@ -1191,22 +1226,6 @@ impl Vehicle {
         })
     }
 
-    fn limit_code(name: Option<&str>) -> MorphwingLimit {
-        use MorphwingLimit::*;
-        match name {
-            None => MORPHWING_LIMIT_NONE,
-            Some("thrust") => MORPHWING_LIMIT_THRUST,
-            Some("elevator") => MORPHWING_LIMIT_ELEVATOR,
-            Some("rudder") => MORPHWING_LIMIT_RUDDER,
-            Some("incidence_sym") => MORPHWING_LIMIT_INCIDENCE_SYM,
-            Some("incidence_asym") => MORPHWING_LIMIT_INCIDENCE_ASYM,
-            Some("dihedral") => MORPHWING_LIMIT_DIHEDRAL,
-            Some("sweep") => MORPHWING_LIMIT_SWEEP,
-            Some(crate::guidance::FOLD) => MORPHWING_LIMIT_BRANCH_FOLD,
-            Some(_) => MORPHWING_LIMIT_OTHER,
-        }
-    }
-
     /// The morph-state message at time `ts`.
     pub fn morph_state(&self, ts: f64, x: &StateVec, u: &Inputs) -> MORPHWING_MORPH_STATE_DATA {
         let s = FlightSnapshot::of(x);
@@ -1247,7 +1266,7 @@ impl Vehicle {
             gamma: morph.gamma as f32,
             guidance_failures: c.failures.min(u32::MAX as u64) as u32,
             clamped: c.clamped as u8,
-            limiting_control: Self::limit_code(c.limiting_control),
+            limiting_control: limit_code(c.limiting_control),
             constraint_side: match morph.side {
                 ConstraintSide::Inboard => {
                     MorphwingConstraintSide::MORPHWING_CONSTRAINT_SIDE_INBOARD
@@ -1493,7 +1512,11 @@ impl Vehicle {
 
     /// MAVLink header of the vehicle's frames (sequence set by the sender).
     pub fn mav_header(&self) -> MavHeader {
-        self.header()
+        MavHeader {
+            system_id: self.cfg.system_id as u32,
+            component_id: 1,
+            sequence: 0,
+        }
     }
 }
 
