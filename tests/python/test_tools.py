@@ -32,13 +32,18 @@ def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
                          stdin=subprocess.DEVNULL, cwd=tmp_path)
     seen = {"ATTITUDE": 0, "UNKNOWN_25000": 0, "NAMED_VALUE_FLOAT": 0,
             "online": 0}
+    # MAVProxy 1.8.75 passes on only some frames of an id outside its dialect
+    # to `watch` (2 of ~800 in one 40 s CI run, ≥ 3 in others): the morph
+    # message must be shown, once is enough.
+    need = {"ATTITUDE": 3, "UNKNOWN_25000": 1, "NAMED_VALUE_FLOAT": 3, "online": 3}
+    done = lambda: all(seen[k] >= n for k, n in need.items())  # noqa: E731
     text = []
     try:
         sel = selectors.DefaultSelector()
         sel.register(p.stdout, selectors.EVENT_READ)
         buf = b""
         deadline = time.monotonic() + 40
-        while time.monotonic() < deadline and not all(n >= 3 for n in seen.values()):
+        while time.monotonic() < deadline and not done():
             if not sel.select(timeout=0.5):
                 if p.poll() is not None:
                     break
@@ -63,7 +68,7 @@ def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
-    assert all(n >= 3 for n in seen.values()), (seen, "\n".join(text[:40]))
+    assert done(), (seen, "\n".join(text[:40]))
     att = next(s for s in text if s.startswith("< ATTITUDE "))
     assert "pitch" in att and "nan" not in att.lower()
     assert any("alpha" in s for s in text if s.startswith("< NAMED_VALUE_FLOAT"))
