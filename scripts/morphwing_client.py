@@ -50,6 +50,24 @@ MORPH_STATE_ID = 25000
 MAV_CMD_MORPHWING_STEP = 44000
 MAV_CMD_MORPHWING_RESET = 44001
 
+# The vehicle's telemetry streams: (message id, default rate in Hz of
+# simulation time), as `morphwing serve` documents them.
+DEFAULT_STREAMS = (
+    (30, 50.0),     # ATTITUDE
+    (31, 50.0),     # ATTITUDE_QUATERNION
+    (33, 10.0),     # GLOBAL_POSITION_INT
+    (32, 10.0),     # LOCAL_POSITION_NED
+    (74, 10.0),     # VFR_HUD
+    (1, 2.0),       # SYS_STATUS
+    (245, 2.0),     # EXTENDED_SYS_STATE
+    (24, 5.0),      # GPS_RAW_INT
+    (242, 0.5),     # HOME_POSITION
+    (25000, 20.0),  # MORPHWING_MORPH_STATE
+    (375, 10.0),    # ACTUATOR_OUTPUT_STATUS
+    (251, 2.0),     # NAMED_VALUE_FLOAT
+    (83, 10.0),     # ATTITUDE_TARGET
+)
+
 # ACTUATOR_OUTPUT_STATUS channel order of the standard mirror.
 ACTUATOR_CHANNELS = (
     "thrust/max", "elevator", "rudder",
@@ -131,6 +149,19 @@ class Sitl:
     def gcs_local(self) -> int:
         """The vehicle's own GCS-link port."""
         return 18570 + self.instance
+
+    @property
+    def speedup(self) -> float:
+        """The ``--speedup`` factor among the arguments (1 without one, and
+        in lockstep): simulation seconds per wall second, by which a client
+        scales the waits it means in simulation time."""
+        args = [str(a) for a in self.args]
+        for i, a in enumerate(args):
+            if a == "--speedup" and i + 1 < len(args):
+                return float(args[i + 1])
+            if a.startswith("--speedup="):
+                return float(a.split("=", 1)[1])
+        return 1.0
 
     def command_line(self) -> list:
         cmd = [str(self.binary), "serve", "--instance", str(self.instance)]
@@ -244,8 +275,34 @@ def load_dialect(module_path: Optional[Path] = None, install: bool = True):
 def connect(url: str, source_system: int = 255, source_component: int = 190):
     """A pymavlink connection (e.g. ``udpin:0.0.0.0:14540``), MAVLink 2."""
     from pymavlink import mavutil
-    return mavutil.mavlink_connection(url, source_system=source_system,
+    conn = mavutil.mavlink_connection(url, source_system=source_system,
                                       source_component=source_component)
+    grow_receive_buffer(conn)
+    return conn
+
+
+def grow_receive_buffer(conn, size: int = 8 << 20) -> int:
+    """Enlarge a UDP connection's kernel receive buffer (SO_RCVBUFFORCE when
+    permitted, else SO_RCVBUF up to net.core.rmem_max); returns the size
+    granted. At --speedup 50 the default telemetry is ~10 000 messages a
+    second: with the default ~200 kB buffer a client that stops reading for
+    a fraction of a second (a sleep, a busy moment) loses datagrams, the
+    COMMAND_ACK it waits for among them."""
+    sock = getattr(conn, "port", None)
+    if not isinstance(sock, socket.socket):
+        return 0
+    force = getattr(socket, "SO_RCVBUFFORCE", None)
+    try:
+        if force is not None:
+            sock.setsockopt(socket.SOL_SOCKET, force, size)
+        else:
+            raise PermissionError
+    except (PermissionError, OSError):
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, size)
+        except OSError:
+            pass
+    return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
 
 
 def recv(conn, types=None, timeout: float = 5.0, cond: Optional[Callable] = None):
@@ -345,6 +402,15 @@ def set_param(conn, name: str, value: float, is_int: bool = False,
     return recv(conn, "PARAM_VALUE", timeout, cond=lambda m: param_name(m) == name)
 
 
+def vehicle_speedup(conn, timeout: float = 2.0) -> float:
+    """The vehicle's speed-up (read-only parameter SIM_SPEEDUP; 1 if it
+    does not answer)."""
+    m = read_param(conn, "SIM_SPEEDUP", timeout)
+    if m is None or not math.isfinite(m.param_value) or m.param_value <= 0:
+        return 1.0
+    return float(m.param_value)
+
+
 # --------------------------------------------------------------------------
 # Attitude targets
 # --------------------------------------------------------------------------
@@ -412,79 +478,157 @@ def scroll_target(t: float, alpha_amp: float = 0.1, beta_amp: float = 0.2,
 class Sample:
     """One MORPHWING_MORPH_STATE sample of a flown profile."""
     wall: float            # wall seconds since the profile started
-    sim: float             # simulation time, s
-    sent_alpha: float      # what the client sent at receipt time, rad
+    sim: float             # simulation time (time_boot_ms), s
+    t: float               # profile time: simulation seconds since the start
+    sent_alpha: float      # what the client sent last before it, rad
     sent_beta: float
     target_alpha: float    # what the vehicle reports as requested, rad
     target_beta: float
     alpha: float           # achieved
     beta: float
     clamped: int
+    recent: tuple = ()     # the last 3 (alpha, beta) sent, newest first
 
 
 def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
                 rate_hz: float = 20.0, on_sample: Optional[Callable] = None,
-                start_offboard: bool = True, stop_hold: bool = True):
+                start_offboard: bool = True, stop_hold: bool = True,
+                speedup: float = 1.0):
     """Stream SET_ATTITUDE_TARGET for ``profile(t) -> (alpha, beta)`` at
-    ``rate_hz`` for ``duration`` wall seconds, entering OFFBOARD after the
+    ``rate_hz`` for ``duration`` seconds, entering OFFBOARD after the
     first setpoints (and back to HOLD at the end), and collect the
     MORPHWING_MORPH_STATE telemetry (the dialect must be loaded).
 
+    ``t``, ``duration`` and ``rate_hz`` are in simulation time, read from
+    the vehicle's telemetry (``time_boot_ms`` of the latest ATTITUDE or
+    morph state, as ArduPilot's autotest keeps time): the same call flies
+    the same profile in real time and at any ``--speedup``. ``speedup``
+    only bounds the wall time the call may take (``duration / speedup``
+    plus 10 s) should the telemetry stop.
+
     Returns (samples, offboard_ack)."""
     samples = []
-    t0 = time.monotonic()
-    next_send = t0
+    w0 = time.monotonic()
+    wall_limit = duration / max(speedup, 1e-9) + 10.0
     ack = None
     sent = (0.0, 0.0)
     n_sent = 0
-    while True:
-        now = time.monotonic()
-        t = now - t0
+    t_start = None   # simulation time of the first telemetry, s
+    next_send = 0.0  # profile time of the next setpoint
+    types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK"]
+    t = 0.0
+    recent = []  # the last 3 setpoints sent, newest first
+    while time.monotonic() - w0 < wall_limit:
+        m = conn.recv_match(type=types, blocking=True, timeout=0.05)
+        if m is None:
+            continue
+        # Everything already received first: the setpoint is then computed
+        # for the newest simulation time, not for a backlog's.
+        batch = [m]
+        while len(batch) < 1000:
+            m = conn.recv_match(type=types, blocking=False)
+            if m is None:
+                break
+            batch.append(m)
+        for m in batch:
+            if m.get_type() == "COMMAND_ACK":
+                if m.command == 176 and ack is None:
+                    ack = m
+                continue
+            sim = m.time_boot_ms * 1e-3
+            if t_start is None:
+                t_start = sim
+            t = max(t, sim - t_start)
+            if m.get_type() != "MORPHWING_MORPH_STATE":
+                continue
+            s = Sample(time.monotonic() - w0, sim, sim - t_start, sent[0], sent[1],
+                       m.target_alpha, m.target_beta, m.alpha, m.beta, m.clamped,
+                       tuple(recent))
+            samples.append(s)
+            if on_sample:
+                on_sample(s)
+        if t_start is None:
+            continue
         if t >= duration:
             break
-        if now >= next_send:
+        if t >= next_send:
             sent = profile(t)
             send_attitude_target(conn, target_quaternion(*sent))
+            recent = [sent] + recent[:2]
             n_sent += 1
             next_send += 1.0 / rate_hz
+            if next_send <= t:  # fell behind (a telemetry gap): no burst
+                next_send = t + 1.0 / rate_hz
             if start_offboard and n_sent == 5:
                 conn.mav.command_long_send(conn.target_system, 1, 176, 0, 129,
                                            PX4_MAIN_OFFBOARD, 0, 0, 0, 0, 0)
-        m = conn.recv_match(type=["MORPHWING_MORPH_STATE", "COMMAND_ACK"],
-                            blocking=True,
-                            timeout=max(0.0, min(next_send - time.monotonic(), 0.05)))
-        if m is None:
-            continue
-        if m.get_type() == "COMMAND_ACK":
-            if m.command == 176 and ack is None:
-                ack = m
-            continue
-        s = Sample(t, m.time_boot_ms * 1e-3, sent[0], sent[1], m.target_alpha,
-                   m.target_beta, m.alpha, m.beta, m.clamped)
-        samples.append(s)
-        if on_sample:
-            on_sample(s)
     if stop_hold:
         set_mode(conn, PX4_MAIN_AUTO, PX4_SUB_LOITER)
     return samples, ack
 
 
-def tracking_errors(samples, skip: float = 0.0):
-    """Max and RMS |achieved - reported target| in alpha and beta over the
-    samples after ``skip`` wall seconds: dict of floats (rad)."""
-    sel = [s for s in samples if s.wall >= skip]
+def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
+                    window: float = 2.0):
+    """Tracking of a flown profile, over the samples after ``skip`` seconds
+    of profile (simulation) time: a dict of floats (rad).
+
+    - ``alpha_max``/``beta_max``/``*_rms``: |achieved - reported target|.
+    - ``req_*_max``: |reported target - setpoint sent|, against the nearest
+      of the last three setpoints sent (the newest may still be in flight).
+    - ``*_excess_max``: with ``rate`` (bounds on the profile's alpha and
+      beta rates, rad/s), how far each error exceeds the target *jumps* in
+      the preceding ``window`` seconds. The reported target moving by more
+      than twice ``rate`` x the sample spacing is a jump: the setpoint
+      stream stopped for a while (a client descheduled for g seconds of
+      wall clock is K g seconds of flight at --speedup K) and a jump J
+      leaves a transient of up to J, in both axes (the guidance couples
+      them). Without jumps the excess is the plain error.
+      ``jumps``/``jump_max``: how many samples followed a jump, the largest
+      allowance; ``*_rms_steady``: the RMS over the samples no jump
+      precedes.
+    """
+    sel = [s for s in samples if s.t >= skip]
     if not sel:
         return {}
     ea = [s.alpha - s.target_alpha for s in sel]
     eb = [s.beta - s.target_beta for s in sel]
-    ra = [s.target_alpha - s.sent_alpha for s in sel]
-    rb = [s.target_beta - s.sent_beta for s in sel]
+
+    def req(s, k):
+        sent = s.recent or ((s.sent_alpha, s.sent_beta),)
+        target = s.target_alpha if k == 0 else s.target_beta
+        return min(abs(target - x[k]) for x in sent)
+
+    ra = [req(s, 0) for s in sel]
+    rb = [req(s, 1) for s in sel]
+    allow, n_jump, jump_max = [], 0, 0.0
+    jumps = []  # (t, size)
+    prev = None
+    for s in sel:
+        if prev is not None:
+            dt = max(s.t - prev.t, 0.0)
+            ja = abs(s.target_alpha - prev.target_alpha) - 2 * rate[0] * dt - 1e-4
+            jb = abs(s.target_beta - prev.target_beta) - 2 * rate[1] * dt - 1e-4
+            j = max(ja, 0.0) + max(jb, 0.0)
+            if any(r > 0 for r in rate) and j > 0:
+                jumps.append((s.t, j))
+        prev = s
+        a = sum(j for t, j in jumps if s.t - window < t <= s.t)
+        allow.append(a)
+        if a > 0:
+            n_jump += 1
+            jump_max = max(jump_max, a)
+    steady = [i for i, a in enumerate(allow) if a == 0] or [0]
     rms = lambda xs: math.sqrt(sum(x * x for x in xs) / len(xs))
     return {
         "n": len(sel),
         "alpha_max": max(map(abs, ea)), "alpha_rms": rms(ea),
         "beta_max": max(map(abs, eb)), "beta_rms": rms(eb),
-        "req_alpha_max": max(map(abs, ra)), "req_beta_max": max(map(abs, rb)),
+        "alpha_excess_max": max(abs(e) - a for e, a in zip(ea, allow)),
+        "beta_excess_max": max(abs(e) - a for e, a in zip(eb, allow)),
+        "req_alpha_max": max(ra), "req_beta_max": max(rb),
+        "jumps": n_jump, "jump_max": jump_max,
+        "alpha_rms_steady": rms([ea[i] for i in steady]),
+        "beta_rms_steady": rms([eb[i] for i in steady]),
     }
 
 
@@ -492,8 +636,8 @@ def write_csv(path: Path, samples) -> None:
     import csv
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["wall_s", "sim_s", "sent_alpha", "sent_beta", "target_alpha",
+        w.writerow(["wall_s", "sim_s", "t_s", "sent_alpha", "sent_beta", "target_alpha",
                     "target_beta", "alpha", "beta", "clamped"])
         for s in samples:
-            w.writerow([f"{s.wall:.4f}", f"{s.sim:.4f}", s.sent_alpha, s.sent_beta,
+            w.writerow([f"{s.wall:.4f}", f"{s.sim:.4f}", f"{s.t:.4f}", s.sent_alpha, s.sent_beta,
                         s.target_alpha, s.target_beta, s.alpha, s.beta, s.clamped])

@@ -6,7 +6,9 @@ then:                      .venv/bin/python scripts/npas_scroll_pymavlink.py
 
 The scroll is alpha = A sin(wt), beta = B cos(wt) with a smooth ramp-in,
 streamed as SET_ATTITUDE_TARGET (type_mask 7) at 20 Hz; the vehicle enters
-OFFBOARD after the first setpoints, and goes back to HOLD at the end. The
+OFFBOARD after the first setpoints, and goes back to HOLD at the end. All
+times are simulation time from the vehicle's telemetry, so the same call
+flies the same scroll against `serve --speedup K`, K times faster. The
 achieved (alpha, beta) come from MORPHWING_MORPH_STATE (the dialect is
 generated on the fly with mavgen from `morphwing dialect --write`).
 """
@@ -27,7 +29,7 @@ def main():
     ap.add_argument("--beta", type=float, default=0.2, help="beta amplitude, rad")
     ap.add_argument("--period", type=float, default=15.0, help="scroll period, s")
     ap.add_argument("--ramp", type=float, default=3.0, help="ramp-in time, s")
-    ap.add_argument("--duration", type=float, default=20.0, help="flight time, s")
+    ap.add_argument("--duration", type=float, default=20.0, help="flight time (simulation), s")
     ap.add_argument("--csv", type=Path, help="write the samples to this CSV file")
     a = ap.parse_args()
 
@@ -35,16 +37,19 @@ def main():
     c = mc.connect(a.url)
     hb = mc.wait_heartbeat(c, 15)
     print(f"vehicle {c.target_system}: custom_mode {hb.custom_mode}")
+    speedup = mc.vehicle_speedup(c)
+    if speedup != 1.0:
+        print(f"vehicle runs at {speedup:g}x real time")
     last = [-1.0]
 
     def show(s):
-        if s.wall - last[0] >= 1.0:
-            last[0] = s.wall
-            print(f"t={s.wall:5.1f}s  target a={s.target_alpha:+.3f} b={s.target_beta:+.3f}"
+        if s.t - last[0] >= 1.0:
+            last[0] = s.t
+            print(f"t={s.t:5.1f}s  target a={s.target_alpha:+.3f} b={s.target_beta:+.3f}"
                   f"  achieved a={s.alpha:+.3f} b={s.beta:+.3f}  clamped={s.clamped}")
 
     prof = lambda t: mc.scroll_target(t, a.alpha, a.beta, a.period, a.ramp)
-    samples, ack = mc.fly_profile(c, prof, a.duration, on_sample=show)
+    samples, ack = mc.fly_profile(c, prof, a.duration, on_sample=show, speedup=speedup)
     print("OFFBOARD:", "accepted" if ack is not None and ack.result == 0 else f"refused ({ack})")
     e = mc.tracking_errors(samples, skip=1.0)
     if e:

@@ -26,7 +26,7 @@ use tokio::sync::{mpsc, watch};
 use tokio::time::Instant;
 
 use super::dialect::morphwing::*;
-use super::vehicle::{Timed, Vehicle, VehicleConfig};
+use super::vehicle::{Mode, Timed, Vehicle, VehicleConfig};
 use super::wire::{self, Drop, RxStats, Signing};
 use crate::aircraft::Aircraft;
 use crate::dynamics::Model;
@@ -39,9 +39,37 @@ pub const MAX_PEERS: usize = 16;
 /// Ticks run per scheduling round before yielding (a lagging vehicle does
 /// not starve the others).
 const MAX_TICKS_PER_ROUND: usize = 25;
+/// The most simulation time a paced vehicle catches up after a stall
+/// (its process descheduled, a VM pause), s. Lateness beyond it slips the
+/// schedule instead: the simulation pauses with the stall, as Gazebo and
+/// ArduPilot SITL do, rather than racing through seconds of flight without
+/// the client's setpoints (at 50× a 40 ms stall would be 2 s of flight).
+/// The bound is the larger of this and [`MAX_CATCHUP_WALL`] × speed-up: at
+/// real time 0.2 s of wall clock, far above this machine's scheduling
+/// hiccups, so real-time runs keep their wall-clock alignment; at 50× 25 ms
+/// of wall clock, above the timer's 1-4 ms oversleeps.
+pub const MAX_CATCHUP: f64 = 0.2;
+/// See [`MAX_CATCHUP`], s of wall clock.
+pub const MAX_CATCHUP_WALL: f64 = 0.025;
+/// Stall guard (speed-up only, OFFBOARD): when the setpoint stream, whose
+/// wall-clock cadence the vehicle tracks, is late by more than
+/// [`GUARD_FACTOR`] of its mean interval (and [`GUARD_MIN`]), the
+/// simulation holds until it resumes; after `COM_OF_LOSS_T` of wall clock
+/// without a setpoint the vehicle fails safe (HOLD) and flies on. A client
+/// descheduled for g ms would otherwise leave the vehicle flying K g ms on
+/// a stale target at --speedup K (2.5 s of flight for a 50 ms stall at
+/// 50×), as if its pilot had let go. Real time never holds.
+pub const GUARD_FACTOR: f64 = 3.0;
+/// Smallest stream delay the stall guard acts on, s of wall clock.
+pub const GUARD_MIN: f64 = 0.002;
 /// Received datagrams queued per vehicle before further ones are dropped
 /// (flood protection).
 const RX_QUEUE: usize = 4096;
+/// Telemetry frames due at the same moment are packed into datagrams of at
+/// most this many bytes (as PX4's UDP links do): one send per datagram
+/// rather than per frame, and a receive buffer holds ~30× more messages.
+/// Below the Ethernet MTU, so nothing is fragmented off loopback.
+pub const MAX_DATAGRAM: usize = 1400;
 
 /// One UDP link.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -144,6 +172,14 @@ pub struct VehicleReport {
     pub speedup: f64,
     /// Largest lateness of a guidance tick behind its wall-clock schedule, s.
     pub max_lag: f64,
+    /// Stalls after which the schedule slipped ([`MAX_CATCHUP`]).
+    pub slips: u64,
+    /// Simulation time the slips gave up, s.
+    pub slipped: f64,
+    /// Holds of the stall guard ([`GUARD_FACTOR`]).
+    pub guard_holds: u64,
+    /// Wall-clock time the stall guard held the simulation, s.
+    pub guard_held: f64,
     /// Lateness of the guidance ticks behind their wall-clock schedule, s:
     /// (p50, p99, max, count) (real-time pacing).
     pub tick_lateness: (f64, f64, f64, usize),
@@ -153,6 +189,9 @@ pub struct VehicleReport {
     pub ticks: u64,
     /// Frames sent (each counted once, however many peers got it).
     pub frames_sent: u64,
+    /// Datagrams sent (telemetry frames due together share one; each
+    /// counted once, however many peers got it).
+    pub datagrams_sent: u64,
     /// Datagrams received.
     pub datagrams: u64,
     /// Frames decoded.
@@ -238,8 +277,17 @@ struct Runner {
     rx: RxStats,
     flood: Arc<std::sync::atomic::AtomicU64>,
     sent: u64,
+    datagrams_sent: u64,
     queue: VecDeque<(f64, Vec<u8>)>,
     max_lag: f64,
+    slips: u64,
+    slipped: f64,
+    guard_holds: u64,
+    guard_held: f64,
+    /// Arrival of the last SET_ATTITUDE_TARGET and the running mean of the
+    /// stream's wall-clock interval (stall guard).
+    last_setpoint: Option<Instant>,
+    setpoint_interval: f64,
     seen: Vec<String>,
     /// Wall-clock start and speed-up (real-time pacing only): maps the
     /// arrival of a datagram to the simulation time it stands for.
@@ -267,16 +315,22 @@ impl Runner {
         if let Some(t) = &self.tlog {
             t.write(frame);
         }
+        self.send_datagram(frame).await;
+    }
+
+    /// One datagram to every link's remote and live peers.
+    async fn send_datagram(&mut self, data: &[u8]) {
+        self.datagrams_sent += 1;
         let now = Instant::now();
         for l in &mut self.links {
             l.peers
                 .retain(|(_, seen)| now.duration_since(*seen) < PEER_TIMEOUT);
             if let Some(r) = l.remote {
-                let _ = l.sock.send_to(frame, r).await;
+                let _ = l.sock.send_to(data, r).await;
             }
             for (p, _) in &l.peers {
                 if Some(*p) != l.remote {
-                    let _ = l.sock.send_to(frame, *p).await;
+                    let _ = l.sock.send_to(data, *p).await;
                 }
             }
         }
@@ -306,12 +360,26 @@ impl Runner {
         }
     }
 
-    /// Send every queued frame due by simulation time `t`.
+    /// Send every queued frame due by simulation time `t`, packed into
+    /// datagrams of at most [`MAX_DATAGRAM`] bytes (whole frames only).
     async fn release(&mut self, t: f64) {
+        let mut buf: Vec<u8> = Vec::new();
         while self.queue.front().is_some_and(|(ts, _)| *ts <= t) {
-            if let Some((_, f)) = self.queue.pop_front() {
-                self.send_raw(&f).await;
+            let Some((_, f)) = self.queue.pop_front() else {
+                break;
+            };
+            self.sent += 1;
+            if let Some(tl) = &self.tlog {
+                tl.write(&f);
             }
+            if !buf.is_empty() && buf.len() + f.len() > MAX_DATAGRAM {
+                self.send_datagram(&buf).await;
+                buf.clear();
+            }
+            buf.extend_from_slice(&f);
+        }
+        if !buf.is_empty() {
+            self.send_datagram(&buf).await;
         }
     }
 
@@ -321,7 +389,10 @@ impl Runner {
 
     async fn on_datagram(&mut self, link: usize, from: SocketAddr, data: &[u8]) {
         if let Some((wall0, speedup)) = self.clock {
-            let sched = Instant::now().duration_since(wall0).as_secs_f64() * speedup;
+            let sched = Instant::now()
+                .saturating_duration_since(wall0)
+                .as_secs_f64()
+                * speedup;
             self.v.set_receive_time(sched);
         }
         let parsed = wire::parse_datagram(data, self.signing.as_ref(), &mut self.rx);
@@ -385,10 +456,16 @@ impl Runner {
                     continue;
                 }
             }
-            if matches!(f.msg, MavMessage::SET_ATTITUDE_TARGET(_))
-                && self.pending_setpoint.is_none()
-            {
-                self.pending_setpoint = Some(Instant::now());
+            if matches!(f.msg, MavMessage::SET_ATTITUDE_TARGET(_)) {
+                let now = Instant::now();
+                if self.pending_setpoint.is_none() {
+                    self.pending_setpoint = Some(now);
+                }
+                if let Some(last) = self.last_setpoint {
+                    let gap = now.duration_since(last).as_secs_f64().min(1.0);
+                    self.setpoint_interval = 0.9 * self.setpoint_interval + 0.1 * gap;
+                }
+                self.last_setpoint = Some(now);
             }
             let mut out = Vec::new();
             self.v.set_link_errors(self.link_errors());
@@ -427,8 +504,13 @@ impl Runner {
                 0.0
             },
             max_lag: self.max_lag,
+            slips: self.slips,
+            slipped: self.slipped,
+            guard_holds: self.guard_holds,
+            guard_held: self.guard_held,
             ticks: s.ticks,
             frames_sent: self.sent,
+            datagrams_sent: self.datagrams_sent,
             datagrams: self.rx.datagrams,
             frames_received: self.rx.frames,
             v1_frames: self.rx.v1_frames,
@@ -487,13 +569,18 @@ async fn run_vehicle(
 ) -> VehicleReport {
     let speedup = r.v.config().speedup;
     let lockstep = r.v.config().lockstep;
-    let wall0 = Instant::now();
+    let start = Instant::now();
+    // The wall-clock instant of simulation time 0 (moves later on a slip).
+    let mut wall0 = start;
     if !lockstep {
         r.clock = Some((wall0, speedup));
     }
-    let wall_of = |t: f64| wall0 + Duration::from_secs_f64((t / speedup).max(0.0));
-    let sim_at = |w: Instant| w.duration_since(wall0).as_secs_f64() * speedup;
-    let mut next_hb = wall0;
+    let wall_of = |w0: Instant, t: f64| w0 + Duration::from_secs_f64((t / speedup).max(0.0));
+    let sim_at = |w0: Instant, w: Instant| w.saturating_duration_since(w0).as_secs_f64() * speedup;
+    let mut next_hb = start;
+    // While the stall guard holds: when it gives up.
+    let mut guard: Option<Instant> = None;
+    let mut held_at: Option<f64> = None;
     loop {
         let now = Instant::now();
         if now >= next_hb {
@@ -511,7 +598,49 @@ async fn run_vehicle(
             while let Ok((l, from, d)) = rx.try_recv() {
                 r.on_datagram(l, from, &d).await;
             }
-            let target = sim_at(Instant::now());
+            let now = Instant::now();
+            let mut target = sim_at(wall0, now);
+            // Stall guard: hold while the setpoint stream is late.
+            guard = None;
+            let held_before = held_at.take();
+            if speedup > 1.0 && r.v.mode() == Mode::Offboard {
+                if let Some(last) = r.last_setpoint {
+                    let wait = (GUARD_FACTOR * r.setpoint_interval).max(GUARD_MIN);
+                    let from = last + Duration::from_secs_f64(wait);
+                    let until = last + Duration::from_secs_f64(r.v.offboard_loss_time().max(wait));
+                    if now >= until {
+                        // COM_OF_LOSS_T of wall clock without a setpoint.
+                        r.v.offboard_failsafe();
+                        r.flush_statustext().await;
+                    } else if now > from {
+                        // Pin the simulation at the time the stream was
+                        // due (chosen once per hold): `now` maps to it.
+                        let pin = held_before.unwrap_or_else(|| {
+                            r.guard_holds += 1;
+                            sim_at(wall0, from)
+                        });
+                        held_at = Some(pin);
+                        if target > pin {
+                            let hold = (target - pin) / speedup;
+                            wall0 += Duration::from_secs_f64(hold);
+                            r.clock = Some((wall0, speedup));
+                            r.guard_held += hold;
+                            target = pin;
+                        }
+                        guard = Some(until);
+                    }
+                }
+            }
+            let behind = target - r.v.time();
+            let catchup = MAX_CATCHUP.max(MAX_CATCHUP_WALL * speedup);
+            if behind > catchup {
+                let slip = behind - catchup;
+                wall0 += Duration::from_secs_f64(slip / speedup);
+                r.clock = Some((wall0, speedup));
+                r.slips += 1;
+                r.slipped += slip;
+                target -= slip;
+            }
             let mut n = 0;
             while r.v.time() <= target && n < MAX_TICKS_PER_ROUND {
                 let late = (target - r.v.time()) / speedup;
@@ -523,7 +652,7 @@ async fn run_vehicle(
                     if r.latencies.len() < 1_000_000 {
                         r.latencies.push(a.elapsed().as_secs_f64());
                         r.effect_latencies
-                            .push(((r.v.time() - sim_at(a)) / speedup).max(0.0));
+                            .push(((r.v.time() - sim_at(wall0, a)) / speedup).max(0.0));
                     }
                 }
                 let mut timed = Vec::new();
@@ -545,9 +674,16 @@ async fn run_vehicle(
         }
         let mut wake = next_hb;
         if !lockstep {
-            wake = wake.min(wall_of(r.v.time()));
+            wake = wake.min(wall_of(wall0, r.v.time()));
+            if let Some(until) = guard {
+                // Held: poll each ms (a setpoint wakes it at once).
+                wake = wake
+                    .max(Instant::now() + Duration::from_millis(1))
+                    .min(until)
+                    .min(next_hb);
+            }
             if let Some((t, _)) = r.queue.front() {
-                wake = wake.min(wall_of(*t));
+                wake = wake.min(wall_of(wall0, *t));
             }
         }
         tokio::select! {
@@ -562,7 +698,7 @@ async fn run_vehicle(
             break;
         }
     }
-    r.report(wall0.elapsed().as_secs_f64())
+    r.report(start.elapsed().as_secs_f64())
 }
 
 /// What a running server prints about one vehicle.
@@ -679,8 +815,15 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             rx: RxStats::default(),
             flood,
             sent: 0,
+            datagrams_sent: 0,
             queue: VecDeque::new(),
             max_lag: 0.0,
+            slips: 0,
+            slipped: 0.0,
+            guard_holds: 0,
+            guard_held: 0.0,
+            last_setpoint: None,
+            setpoint_interval: 0.05,
             seen: Vec::new(),
             clock: None,
             pending_setpoint: None,

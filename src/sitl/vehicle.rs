@@ -483,6 +483,30 @@ impl Vehicle {
         }
     }
 
+    /// The offboard-loss failsafe: OFFBOARD → HOLD, counted and announced
+    /// (no-op outside OFFBOARD). `tick` calls it after `COM_OF_LOSS_T`
+    /// without setpoints; the server calls it when the speed-up stall guard
+    /// has held the simulation for `COM_OF_LOSS_T` of wall clock.
+    pub fn offboard_failsafe(&mut self) {
+        if self.mode != Mode::Offboard {
+            return;
+        }
+        self.mode = Mode::Hold;
+        self.stats.failsafes += 1;
+        self.note(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            format!(
+                "Failsafe: no offboard setpoint for {:.2} s, HOLD",
+                self.params.get(idx::OF_LOSS_T)
+            ),
+        );
+    }
+
+    /// `COM_OF_LOSS_T`, s (of wall clock when paced with a speed-up).
+    pub fn offboard_loss_time(&self) -> f64 {
+        self.params.get(idx::OF_LOSS_T)
+    }
+
     /// Queue a STATUSTEXT.
     pub fn note(&mut self, severity: MavSeverity, text: impl Into<String>) {
         let text = text.into();
@@ -1051,15 +1075,7 @@ impl Vehicle {
         if self.mode == Mode::Offboard {
             let last = self.setpoint.map(|(_, ts)| ts).unwrap_or(f64::NEG_INFINITY);
             if t0 - last > self.offboard_timeout() {
-                self.mode = Mode::Hold;
-                self.stats.failsafes += 1;
-                self.note(
-                    MavSeverity::MAV_SEVERITY_CRITICAL,
-                    format!(
-                        "Failsafe: no offboard setpoint for {:.2} s, HOLD",
-                        self.params.get(idx::OF_LOSS_T)
-                    ),
-                );
+                self.offboard_failsafe();
             }
         }
         if self.mode != Mode::Offboard {

@@ -118,7 +118,7 @@ def test_absurd_setpoints(sitl, mav):
     assert mc.set_mode(c, mc.PX4_MAIN_OFFBOARD).result == 0
     t0 = time.monotonic()
     clamped = False
-    while time.monotonic() - t0 < 3:
+    while time.monotonic() - t0 < 3 / v.speedup:  # 3 s of flight
         mc.send_attitude_target(c, q)
         m = mc.recv(c, "MORPHWING_MORPH_STATE", 0.1)
         if m is not None:
@@ -142,7 +142,7 @@ def test_command_flood(sitl, mav):
     c = mav(v)
     n = 5000
     # A big receive buffer, or the kernel drops most ACKs at our end.
-    c.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+    mc.grow_receive_buffer(c, 16 << 20)
     for i in range(n):
         c.mav.command_long_send(1, 1, 400 if i % 2 else 31999, 0, 1, 0, 0, 0, 0, 0, 0)
     acks = 0

@@ -23,7 +23,8 @@ from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E40
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync  # noqa: E402
 
 # Tracking tolerance of the offboard attitude test, achieved (alpha, beta)
-# from MORPHWING_MORPH_STATE 4 s after OFFBOARD entry: beta within 0.01 rad,
+# from MORPHWING_MORPH_STATE 4.0-4.5 s (simulation time) after the vehicle
+# reports the target: beta within 0.01 rad,
 # alpha within 0.015 rad. The trim guidance is open loop (QNPAS): a step of
 # the alpha target excites the airframe's long-period mode, and alpha sags
 # below the target while the airspeed builds (measured: a 0.08 rad step
@@ -93,13 +94,37 @@ async def offboard_flight(port: int, alpha: float, beta: float, xml: str):
 
         # Offboard attitude: pitch = alpha, yaw = -beta relative to the
         # path frozen at entry (north, level at start), no roll.
+        # The morph state is recorded from here on, and judged in
+        # simulation time (time_boot_ms): 4.0-4.5 s after the vehicle
+        # reports the new target, whatever the speed-up (at 50x the
+        # flight-mode event alone, sent with the 1 Hz wall-clock
+        # heartbeat, can come 50 s of flight later).
+        log = []
+
+        async def record():
+            async for m in direct.subscribe_message("MORPHWING_MORPH_STATE"):
+                log.append(json.loads(m.fields_json))
+        recorder = asyncio.ensure_future(record())
         q = Attitude(0.0, math.degrees(alpha), math.degrees(-beta), 0.5)
         await offboard.set_attitude(q)
         await offboard.start()
         assert await first(tel.subscribe_flight_mode(), 5,
                            cond=lambda m: m == FlightMode.OFFBOARD)
-        await asyncio.sleep(4.0)
-        ms = await morph_messages(direct, 10)
+
+        def entry():
+            return next((m["time_boot_ms"] * 1e-3 for m in log
+                         if abs(m["target_beta"] - beta) < 1e-4
+                         and abs(m["target_alpha"] - alpha) < 1e-4), None)
+        for _ in range(600):  # up to 30 s of wall clock
+            t0 = entry()
+            if t0 is not None and log[-1]["time_boot_ms"] * 1e-3 > t0 + 4.5:
+                break
+            await asyncio.sleep(0.05)
+        recorder.cancel()
+        t0 = entry()
+        assert t0 is not None, "the vehicle never reported the offboard target"
+        ms = [m for m in log if t0 + 4.0 <= m["time_boot_ms"] * 1e-3 <= t0 + 4.5]
+        assert len(ms) >= 8, (t0, len(log))
         report["alpha"] = [m["alpha"] for m in ms]
         report["beta"] = [m["beta"] for m in ms]
         report["target"] = (ms[-1]["target_alpha"], ms[-1]["target_beta"])
@@ -129,4 +154,6 @@ def test_mavsdk_offboard_attitude(sitl, binary):
     assert math.isfinite(r["pitch_deg"]) and abs(r["pitch_deg"]) < 20
     assert v.stop() == 0
     s = v.stats[0]
-    assert s["failsafes"] == 0 and s["resets"] == 0 and s["setpoints"] > 50
+    # MAVSDK streams at 20 Hz wall clock: ~90 setpoints in real time, a
+    # few at 50x (the hold is 80 ms of wall time there).
+    assert s["failsafes"] == 0 and s["resets"] == 0 and s["setpoints"] > 50 / v.speedup

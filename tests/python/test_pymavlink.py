@@ -175,6 +175,10 @@ def test_request_message(sitl, mav):
 def test_message_interval_rates(sitl, mav, rates):
     v = sitl()
     c = mav(v)
+    # Rates are in simulation time (as PX4's under a speed factor): at
+    # --speedup K the wall-clock rate is K times the requested one
+    # (12 500 ATTITUDE a second at 250 Hz and 50x).
+    k = v.speedup
     measured = {}
     for hz in rates:
         ack = mc.set_message_interval(c, 30, hz)
@@ -204,7 +208,11 @@ def test_message_interval_rates(sitl, mav, rates):
         print(f"ATTITUDE requested {hz} Hz: {wall_rate:.2f} Hz wall, "
               f"{sim_rate:.2f} Hz sim ({n} msgs)")
         assert abs(sim_rate / hz - 1) < 0.02, measured
-        assert abs(wall_rate / hz - 1) < 0.02, measured
+        # In real time the wall-clock rate is the requested one within 2 %.
+        # At speed-up K it is hz x the speed-up achieved: the schedule slips
+        # rather than race when this VM stalls the vehicle for over 25 ms
+        # (server::MAX_CATCHUP_WALL), so K within 10 %.
+        assert abs(wall_rate / (hz * k) - 1) < (0.02 if k == 1 else 0.10), measured
     # 0 restores the default (50 Hz); -1 stops the stream.
     assert mc.set_message_interval(c, 30, 0).result == MAV_RESULT_ACCEPTED
     assert mc.set_message_interval(c, 30, -1).result == MAV_RESULT_ACCEPTED
@@ -251,8 +259,10 @@ def test_do_change_speed(sitl, mav):
     assert ack.result == MAV_RESULT_ACCEPTED
     m = mc.read_param(c, "MW_AIRSPEED")
     assert m.param_value == pytest.approx(30.0)
-    ms = mc.recv(c, "MORPHWING_MORPH_STATE", 2.0)
-    assert ms.target_airspeed == pytest.approx(30.0)
+    # The next morph states report it (frames already in flight may not).
+    ms = mc.recv(c, "MORPHWING_MORPH_STATE", 2.0,
+                 cond=lambda m: m.target_airspeed == pytest.approx(30.0))
+    assert ms is not None
     # The guidance retrims: the airspeed heads for 30 m/s.
     t0 = time.monotonic()
     hud = None
@@ -267,30 +277,52 @@ def test_do_change_speed(sitl, mav):
 
 
 # NPAS multiaxis scroll: alpha = 0.1 sin(wt), beta = 0.2 cos(wt) with a 3 s
-# ramp, T = 12 s, flown for 15 s at 20 Hz.
+# ramp, T = 12 s, flown for 15 s at 20 Hz (simulation time, so the same
+# flight at any speed-up).
 SCROLL = dict(alpha_amp=0.1, beta_amp=0.2, period=12.0, ramp=3.0)
+# Bounds on the target rates, ramp included: amp (pi/(2 ramp) + 2pi/T),
+# 0.105 and 0.21 rad/s.
+SCROLL_RATE = tuple(SCROLL[k] * (math.pi / (2 * SCROLL["ramp"]) + 2 * math.pi / SCROLL["period"])
+                    for k in ("alpha_amp", "beta_amp"))
 # Tolerances (rad), after the first 1 s: achieved vs the vehicle-reported
-# requested target; reported target vs what was sent at receipt time
-# (a client-latency check, not tracking: the max target rate is
-# 0.2 * 2pi/12 = 0.105 rad/s, so 0.03 rad allows ~0.3 s of loop/UDP delay
-# when the machine is loaded; measured 0.006-0.021).
+# requested target (max beyond the transient of any target jump; RMS over
+# the samples no jump precedes); reported target vs the nearest of the last
+# three setpoints sent (a client-latency and interpretation check: the path
+# frame frozen at OFFBOARD entry accounts for up to ~0.01).
+# Jumps: the client sends its setpoints from the simulation time its
+# telemetry shows; when this VM deschedules it for g ms, the vehicle flies
+# on and the next setpoint jumps. In real time g ms is g ms of flight (no
+# jumps measured); at --speedup 50 a 50 ms stall is 2.5 s of flight and a
+# 0.1-0.2 rad jump (about one run in three of 15 s of flight).
 TOL_TRACK_MAX = 0.02     # ~1.1 deg
 TOL_TRACK_RMS = 0.008
-TOL_REQUEST = 0.03
+TOL_REQUEST = 0.015
+# At least this fraction of the samples must follow no jump.
+MIN_STEADY = 0.6
 
 
 def test_npas_scroll_tracking(sitl, mav):
     v = sitl()
     c = mav(v)
-    samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0)
+    # The scroll reads the morph state (20 Hz) and ATTITUDE (its clock, set
+    # to 10 Hz); the other streams are turned off, as ArduPilot's autotest
+    # sets its stream rates: at --speedup 50 the client then parses ~1 500
+    # messages a wall second instead of ~10 000, and does not fall behind.
+    for msg_id, _ in mc.DEFAULT_STREAMS:
+        if msg_id not in (mc.MORPH_STATE_ID, 30):
+            assert mc.set_message_interval(c, msg_id, -1).result == MAV_RESULT_ACCEPTED
+    assert mc.set_message_interval(c, 30, 10).result == MAV_RESULT_ACCEPTED
+    samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0,
+                                  speedup=v.speedup)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
-    e = mc.tracking_errors(samples, skip=1.0)
+    e = mc.tracking_errors(samples, skip=1.0, rate=SCROLL_RATE)
     print("scroll tracking (rad):", {k: round(x, 5) for k, x in e.items()})
     assert e["n"] > 200
     assert not any(s.clamped for s in samples)
     assert e["req_alpha_max"] < TOL_REQUEST and e["req_beta_max"] < TOL_REQUEST, e
-    assert e["alpha_max"] < TOL_TRACK_MAX and e["beta_max"] < TOL_TRACK_MAX, e
-    assert e["alpha_rms"] < TOL_TRACK_RMS and e["beta_rms"] < TOL_TRACK_RMS, e
+    assert e["alpha_excess_max"] < TOL_TRACK_MAX and e["beta_excess_max"] < TOL_TRACK_MAX, e
+    assert e["jumps"] <= (1 - MIN_STEADY) * e["n"], e
+    assert e["alpha_rms_steady"] < TOL_TRACK_RMS and e["beta_rms_steady"] < TOL_TRACK_RMS, e
     # The scroll really was flown (amplitudes reached).
     assert max(s.alpha for s in samples) > 0.08
     assert max(s.beta for s in samples) > 0.15 and min(s.beta for s in samples) < -0.15

@@ -1,0 +1,290 @@
+//! The SITL server's pacing and packing, end to end over loopback UDP:
+//! telemetry packed into datagrams of whole frames, and at speed-up the
+//! stall guard (the simulation holds while the OFFBOARD setpoint stream is
+//! late, and fails safe after `COM_OF_LOSS_T` of wall clock) — which real
+//! time never does.
+
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+use mavlink_core::MavHeader;
+use morphwing::aircraft::Aircraft;
+use morphwing::dynamics::frames::quat_from_euler;
+use morphwing::sitl::dialect::morphwing::*;
+use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport, MAX_DATAGRAM};
+use morphwing::sitl::vehicle::VehicleConfig;
+use morphwing::sitl::wire::{self, RxStats};
+
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .expect("a free UDP port")
+}
+
+/// One vehicle paced at `speedup` for `secs` of wall clock, its one link
+/// sending to the returned client socket.
+fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<VehicleReport>>) {
+    let sock = UdpSocket::bind("127.0.0.1:0").expect("bind client");
+    let port = sock.local_addr().expect("addr").port();
+    let local = free_port();
+    let cfg = ServeConfig {
+        aircraft: Aircraft::default(),
+        vehicle: VehicleConfig {
+            speedup,
+            ..VehicleConfig::default()
+        },
+        vehicles: 1,
+        instance: 0,
+        bind: "127.0.0.1".into(),
+        links: vec![LinkSpec {
+            name: "test".into(),
+            local_port: local,
+            remote: Some(("127.0.0.1".into(), port)),
+            offset_remote: false,
+        }],
+        tlog: None,
+        signing_key: None,
+        duration: Some(Duration::from_secs_f64(secs)),
+        stats_json: None,
+        verbose: false,
+    };
+    let server = std::thread::spawn(move || {
+        tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .build()
+            .expect("tokio runtime")
+            .block_on(serve(cfg))
+            .expect("server")
+    });
+    let mut c = Client::new(sock, local);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(10) {
+        if c.recv()
+            .iter()
+            .any(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_)))
+        {
+            break;
+        }
+    }
+    (c, server)
+}
+
+struct Client {
+    sock: UdpSocket,
+    vehicle: std::net::SocketAddr,
+    seq: u8,
+    rx: RxStats,
+    /// Sizes and frame counts of the datagrams received.
+    datagrams: Vec<(usize, usize)>,
+}
+
+impl Client {
+    fn new(sock: UdpSocket, vehicle_port: u16) -> Self {
+        sock.set_read_timeout(Some(Duration::from_millis(5))).ok();
+        Self {
+            sock,
+            vehicle: ([127, 0, 0, 1], vehicle_port).into(),
+            seq: 0,
+            rx: RxStats::default(),
+            datagrams: Vec::new(),
+        }
+    }
+
+    fn send(&mut self, m: &MavMessage) {
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        let _ = self.sock.send_to(&wire::encode(h, m, None), self.vehicle);
+    }
+
+    /// One datagram's frames (none on timeout), with the arrival instant.
+    fn recv(&mut self) -> Vec<(Instant, MavMessage)> {
+        let mut buf = [0u8; 65536];
+        match self.sock.recv_from(&mut buf) {
+            Ok((n, _)) => {
+                let now = Instant::now();
+                let frames = wire::parse_datagram(&buf[..n], None, &mut self.rx).frames;
+                self.datagrams.push((n, frames.len()));
+                frames.into_iter().map(|f| (now, f.msg)).collect()
+            }
+            Err(_) => vec![],
+        }
+    }
+
+    fn setpoint(&mut self, alpha: f64) {
+        let q = quat_from_euler(0.0, alpha, 0.0);
+        self.send(&MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+            q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        }));
+    }
+
+    fn offboard(&mut self) {
+        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            command: MavCmd::MAV_CMD_DO_SET_MODE,
+            param1: 129.0,
+            param2: 6.0,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        }));
+    }
+}
+
+#[test]
+fn telemetry_is_packed_in_datagrams_of_whole_frames() {
+    let (mut c, server) = start(20.0, 1.5);
+    let t0 = Instant::now();
+    let mut frames = 0usize;
+    while t0.elapsed() < Duration::from_secs(3) {
+        frames += c.recv().len();
+    }
+    let r = server.join().expect("server thread");
+    assert_eq!(c.rx.dropped_total(), 0, "every frame decodes: {:?}", c.rx);
+    assert!(
+        c.datagrams
+            .iter()
+            .all(|&(n, k)| n <= MAX_DATAGRAM && k >= 1),
+        "datagrams over {MAX_DATAGRAM} bytes or without a frame"
+    );
+    let multi = c.datagrams.iter().filter(|d| d.1 >= 5).count();
+    assert!(multi > 10, "frames due together share datagrams: {multi}");
+    // Nothing lost on loopback, and fewer sends than frames.
+    let sent = r[0].frames_sent as usize;
+    assert!(
+        frames + frames / 50 >= sent,
+        "{frames} of {sent} frames arrived"
+    );
+    assert!(
+        r[0].datagrams_sent * 3 < r[0].frames_sent,
+        "{:?}",
+        r[0].datagrams_sent
+    );
+}
+
+/// Streams setpoints every ms for 0.3 s (OFFBOARD after 20), then stops:
+/// returns the wall instant of the last setpoint, the (arrival, sim time)
+/// of every ATTITUDE, the arrival of the failsafe STATUSTEXT and whether
+/// OFFBOARD was accepted.
+#[allow(clippy::type_complexity)]
+fn stream_then_stop(
+    c: &mut Client,
+    listen: f64,
+) -> (Instant, Vec<(Instant, f64)>, Option<Instant>, bool) {
+    let mut att = Vec::new();
+    let mut failsafe = None;
+    let mut accepted = false;
+    let mut collect = |c: &mut Client, att: &mut Vec<(Instant, f64)>| {
+        for (at, m) in c.recv() {
+            match m {
+                MavMessage::ATTITUDE(a) => att.push((at, a.time_boot_ms as f64 * 1e-3)),
+                MavMessage::STATUSTEXT(s) => {
+                    let text: Vec<u8> = s.text.iter().copied().take_while(|&b| b != 0).collect();
+                    if String::from_utf8_lossy(&text).contains("Failsafe") && failsafe.is_none() {
+                        failsafe = Some(at);
+                    }
+                }
+                MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_MODE => {
+                    accepted |= a.result == MavResult::MAV_RESULT_ACCEPTED;
+                }
+                _ => {}
+            }
+        }
+    };
+    let t0 = Instant::now();
+    let mut n = 0;
+    let mut last = t0;
+    while t0.elapsed() < Duration::from_millis(300) {
+        if last.elapsed() >= Duration::from_millis(1) || n == 0 {
+            c.setpoint(0.05);
+            last = Instant::now();
+            n += 1;
+            if n == 20 {
+                c.offboard();
+            }
+        }
+        collect(c, &mut att);
+    }
+    while last.elapsed() < Duration::from_secs_f64(listen) {
+        collect(c, &mut att);
+    }
+    (last, att, failsafe, accepted)
+}
+
+/// Simulation time advanced between `a` and `b` seconds of wall clock
+/// after `t`.
+fn advanced(att: &[(Instant, f64)], t: Instant, a: f64, b: f64) -> f64 {
+    let w = |s: f64| t + Duration::from_secs_f64(s);
+    let inside: Vec<f64> = att
+        .iter()
+        .filter(|(at, _)| *at >= w(a) && *at <= w(b))
+        .map(|(_, s)| *s)
+        .collect();
+    match (inside.first(), inside.last()) {
+        (Some(x), Some(y)) => y - x,
+        _ => 0.0,
+    }
+}
+
+#[test]
+fn at_speedup_the_stall_guard_holds_then_fails_safe() {
+    let k = 50.0;
+    let (mut c, server) = start(k, 2.5);
+    let (last, att, failsafe, accepted) = stream_then_stop(&mut c, 1.6);
+    let r = server.join().expect("server thread");
+    assert!(accepted, "OFFBOARD accepted");
+    // Held: without the guard this window is 0.35 s x 50 = 17.5 s of flight.
+    let held = advanced(&att, last, 0.05, 0.4);
+    assert!(
+        held < 0.5,
+        "simulation advanced {held} s while the stream was late"
+    );
+    // Failsafe after COM_OF_LOSS_T = 0.5 s of wall clock.
+    let fs = failsafe.expect("a failsafe STATUSTEXT");
+    let dt = fs.duration_since(last).as_secs_f64();
+    assert!(
+        (0.45..0.8).contains(&dt),
+        "failsafe {dt} s after the last setpoint"
+    );
+    // Then it flies on at speed (HOLD): ≥ 20x over the next 0.5 s.
+    let on = advanced(&att, fs, 0.1, 0.6);
+    assert!(
+        on > 0.5 * 20.0,
+        "after the failsafe: {on} s of flight in 0.5 s"
+    );
+    assert_eq!(r[0].failsafes, 1);
+    assert!(
+        r[0].guard_holds >= 1 && r[0].guard_held > 0.2,
+        "{:?}",
+        (r[0].guard_holds, r[0].guard_held)
+    );
+}
+
+#[test]
+fn in_real_time_the_simulation_never_holds() {
+    let (mut c, server) = start(1.0, 1.6);
+    let (last, att, failsafe, accepted) = stream_then_stop(&mut c, 1.0);
+    let r = server.join().expect("server thread");
+    assert!(accepted, "OFFBOARD accepted");
+    let flown = advanced(&att, last, 0.05, 0.4);
+    assert!(
+        flown > 0.3,
+        "real time flew {flown} s in 0.35 s of wall clock"
+    );
+    let dt = failsafe
+        .expect("a failsafe")
+        .duration_since(last)
+        .as_secs_f64();
+    assert!(
+        (0.45..0.8).contains(&dt),
+        "failsafe {dt} s after the last setpoint"
+    );
+    assert_eq!(r[0].guard_holds, 0);
+}
