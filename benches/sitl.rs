@@ -307,20 +307,47 @@ fn attitude_rates(rates: &[f64], secs: f64) -> Vec<(f64, f64)> {
                 while settle.elapsed() < Duration::from_millis(500) {
                     c.recv();
                 }
+                // The rate is the least-squares slope of the message count
+                // against arrival time: neither the ±1 message of a window
+                // (2 % at 10 Hz over 5 s) nor one scheduling hiccup at an end
+                // of it biases the figure.
                 let t0 = Instant::now();
-                let mut n = 0u64;
+                let mut arrivals = Vec::new();
                 while t0.elapsed() < Duration::from_secs_f64(secs) {
-                    n += c
+                    let k = c
                         .recv()
                         .iter()
                         .filter(|m| matches!(m, MavMessage::ATTITUDE(_)))
-                        .count() as u64;
+                        .count();
+                    let at = t0.elapsed().as_secs_f64();
+                    arrivals.extend(std::iter::repeat_n(at, k));
                 }
-                (hz, n as f64 / t0.elapsed().as_secs_f64())
+                (hz, count_slope(&arrivals))
             })
             .collect()
     })
     .0
+}
+
+/// Least-squares slope of the message index against its arrival time, 1/s
+/// (0 with fewer than two messages).
+fn count_slope(t: &[f64]) -> f64 {
+    let n = t.len() as f64;
+    if t.len() < 2 {
+        return 0.0;
+    }
+    let tm = t.iter().sum::<f64>() / n;
+    let km = (n - 1.0) / 2.0;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (k, &x) in t.iter().enumerate() {
+        sxy += (x - tm) * (k as f64 - km);
+        sxx += (x - tm) * (x - tm);
+    }
+    if sxx > 0.0 {
+        sxy / sxx
+    } else {
+        0.0
+    }
 }
 
 /// End-to-end latencies (client send → first telemetry with the target),

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's one full test command. Run from anywhere:
 #
-#   scripts/test.sh [--quick] [--no-python] [--no-rust] [--recreate-venv]
+#   scripts/test.sh [--quick] [--no-python] [--no-rust] [--no-speedup] [--recreate-venv]
 #
 # Steps, in order, each announced and timed; the first failure stops the run
 # with that step's exit code:
@@ -12,16 +12,21 @@
 #      (reinstalled only when that file or the interpreter changes)
 #   5. cargo build --bin morphwing, then pytest tests/python with real
 #      MAVSDK / pymavlink / MAVProxy clients against it   (skipped if no tests)
+#   6. the same client suite again with every vehicle that does not choose
+#      its own pacing at --speedup 50 (MORPHWING_TEST_SPEEDUP=50)
+#                                                (skipped by --no-speedup)
 #
 # Options:
 #   --quick          skip clippy (fmt + tests only)
-#   --no-python      skip steps 4 and 5
+#   --no-speedup     skip step 6
+#   --no-python      skip steps 4-6
 #   --no-rust        skip steps 1-3 (only the Python steps)
 #   --recreate-venv  delete .venv and build it again
 #   -h, --help       this text
 # Environment:
 #   PYTHON           interpreter for the venv (default: python3.11, else python3)
 #   CI=true          non-interactive, no colours (set by CI)
+#   SPEEDUP_PASS     speed-up of step 6 (default 50)
 #   MORPHWING_BIN    vehicle binary for the client tests (default: the
 #                    target/debug/morphwing that step 3 built, else built
 #                    by cargo build; optimised by the dev/test profiles)
@@ -29,12 +34,13 @@ set -euo pipefail
 
 usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "${BASH_SOURCE[0]}"; }
 
-QUICK=0 NO_PYTHON=0 NO_RUST=0 RECREATE_VENV=0
+QUICK=0 NO_PYTHON=0 NO_RUST=0 RECREATE_VENV=0 NO_SPEEDUP=0
 while (($#)); do
     case $1 in
         --quick) QUICK=1 ;;
         --no-python) NO_PYTHON=1 ;;
         --no-rust) NO_RUST=1 ;;
+        --no-speedup) NO_SPEEDUP=1 ;;
         --recreate-venv) RECREATE_VENV=1 ;;
         -h | --help) usage; exit 0 ;;
         *) echo "scripts/test.sh: unknown option: $1 (see --help)" >&2; exit 2 ;;
@@ -191,6 +197,7 @@ has_python_tests() {
 if ((NO_PYTHON)); then
     skip "python venv ($VENV)" "--no-python"
     skip "pytest $PY_TEST_DIR" "--no-python"
+    skip "pytest $PY_TEST_DIR at speed-up" "--no-python"
 else
     step "python venv ($VENV) from $REQ"
     setup_venv
@@ -207,7 +214,7 @@ else
         fi
         step "pytest $PY_TEST_DIR (MORPHWING_BIN=$MORPHWING_BIN)"
         rc=0
-        "$VENV/bin/python" -m pytest "$PY_TEST_DIR" -ra || rc=$?
+        env -u MORPHWING_TEST_SPEEDUP "$VENV/bin/python" -m pytest "$PY_TEST_DIR" -ra || rc=$?
         if ((rc == 5)); then
             echo "pytest collected no tests in $PY_TEST_DIR: treated as skipped"
             step_done "skipped"
@@ -215,6 +222,14 @@ else
             exit "$rc"
         else
             step_done
+            K=${SPEEDUP_PASS:-50}
+            if ((NO_SPEEDUP)); then
+                skip "pytest $PY_TEST_DIR at --speedup $K" "--no-speedup"
+            else
+                step "pytest $PY_TEST_DIR at --speedup $K (MORPHWING_TEST_SPEEDUP=$K)"
+                MORPHWING_TEST_SPEEDUP=$K "$VENV/bin/python" -m pytest "$PY_TEST_DIR" -ra
+                step_done
+            fi
         fi
     fi
 fi
