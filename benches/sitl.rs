@@ -24,13 +24,11 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use mavlink_core::{MavHeader, MessageData};
+use mavlink_core::MessageData;
 use morphwing::aircraft::Aircraft;
-use morphwing::dynamics::frames::quat_from_euler;
 use morphwing::sitl::dialect::morphwing::*;
 use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport};
 use morphwing::sitl::vehicle::VehicleConfig;
-use morphwing::sitl::wire::{self, RxStats};
 
 /// The server of the benches: one link per vehicle to `sink_port` (plus a
 /// second one when `two_links`, as `serve`'s default GCS + API pair).
@@ -208,65 +206,9 @@ fn capacity(n: usize, secs: f64) -> Capacity {
     }
 }
 
-struct Client {
-    sock: UdpSocket,
-    vehicle: std::net::SocketAddr,
-    seq: u8,
-    rx: RxStats,
-}
-
-impl Client {
-    fn new(sock: UdpSocket, vehicle_port: u16) -> Self {
-        sock.set_read_timeout(Some(Duration::from_millis(20))).ok();
-        Self {
-            sock,
-            vehicle: ([127, 0, 0, 1], vehicle_port).into(),
-            seq: 0,
-            rx: RxStats::default(),
-        }
-    }
-    fn send(&mut self, m: &MavMessage) {
-        let h = MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: self.seq,
-        };
-        self.seq = self.seq.wrapping_add(1);
-        let _ = self.sock.send_to(&wire::encode(h, m, None), self.vehicle);
-    }
-    fn recv(&mut self) -> Vec<MavMessage> {
-        let mut buf = [0u8; 2048];
-        match self.sock.recv_from(&mut buf) {
-            Ok((n, _)) => wire::parse_datagram(&buf[..n], None, &mut self.rx)
-                .frames
-                .into_iter()
-                .map(|f| f.msg)
-                .collect(),
-            Err(_) => vec![],
-        }
-    }
-    fn command(&mut self, command: MavCmd, p1: f32, p2: f32, p3: f32) {
-        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p1,
-            param2: p2,
-            param3: p3,
-            command,
-            target_system: 1,
-            target_component: 1,
-            ..Default::default()
-        }));
-    }
-    fn setpoint(&mut self, alpha: f64) {
-        let q = quat_from_euler(0.0, alpha, 0.0);
-        self.send(&MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
-            q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
-            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
-            target_system: 1,
-            target_component: 1,
-            ..Default::default()
-        }));
-    }
-}
+#[path = "../tests/support/udp_client.rs"]
+mod udp_client;
+use udp_client::Client;
 
 /// One vehicle in a server thread, a client socket as its link's remote.
 fn with_vehicle<T>(secs: f64, f: impl FnOnce(&mut Client) -> T) -> (T, Vec<VehicleReport>) {
@@ -275,11 +217,11 @@ fn with_vehicle<T>(secs: f64, f: impl FnOnce(&mut Client) -> T) -> (T, Vec<Vehic
     let base = free_port_block(1);
     let cfg = config(1, base, port, secs);
     let server = std::thread::spawn(move || run_server(cfg));
-    let mut c = Client::new(sock, base);
+    let mut c = Client::new(sock, base, Duration::from_millis(20));
     // Wait for the first heartbeat.
     let t0 = Instant::now();
     'wait: while t0.elapsed() < Duration::from_secs(5) {
-        for m in c.recv() {
+        for (_, m) in c.recv() {
             if matches!(m, MavMessage::HEARTBEAT(_)) {
                 break 'wait;
             }
@@ -317,7 +259,7 @@ fn attitude_rates(rates: &[f64], secs: f64) -> Vec<(f64, f64)> {
                     let k = c
                         .recv()
                         .iter()
-                        .filter(|m| matches!(m, MavMessage::ATTITUDE(_)))
+                        .filter(|(_, m)| matches!(m, MavMessage::ATTITUDE(_)))
                         .count();
                     let at = t0.elapsed().as_secs_f64();
                     arrivals.extend(std::iter::repeat_n(at, k));
@@ -377,7 +319,7 @@ fn latencies(trials: usize) -> (Vec<f64>, Pct, Pct) {
             c.setpoint(alpha);
             let mut got = None;
             while sent.elapsed() < Duration::from_millis(500) && got.is_none() {
-                for m in c.recv() {
+                for (_, m) in c.recv() {
                     if let MavMessage::MORPHWING_MORPH_STATE(s) = m {
                         if (s.target_alpha as f64 - alpha).abs() < 1e-4 {
                             got = Some(sent.elapsed().as_secs_f64());

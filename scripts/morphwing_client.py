@@ -480,14 +480,21 @@ class Sample:
     wall: float            # wall seconds since the profile started
     sim: float             # simulation time (time_boot_ms), s
     t: float               # profile time: simulation seconds since the start
-    sent_alpha: float      # what the client sent last before it, rad
-    sent_beta: float
     target_alpha: float    # what the vehicle reports as requested, rad
     target_beta: float
     alpha: float           # achieved
     beta: float
     clamped: int
-    recent: tuple = ()     # the last 3 (alpha, beta) sent, newest first
+    recent: tuple = ()     # the last 3 (alpha, beta) sent before it, newest first
+
+    @property
+    def sent_alpha(self) -> float:
+        """What the client sent last before this sample, rad (0 if nothing)."""
+        return self.recent[0][0] if self.recent else 0.0
+
+    @property
+    def sent_beta(self) -> float:
+        return self.recent[0][1] if self.recent else 0.0
 
 
 def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
@@ -511,7 +518,6 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     w0 = time.monotonic()
     wall_limit = duration / max(speedup, 1e-9) + 10.0
     ack = None
-    sent = (0.0, 0.0)
     n_sent = 0
     t_start = None   # simulation time of the first telemetry, s
     next_send = 0.0  # profile time of the next setpoint
@@ -541,9 +547,8 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
             t = max(t, sim - t_start)
             if m.get_type() != "MORPHWING_MORPH_STATE":
                 continue
-            s = Sample(time.monotonic() - w0, sim, sim - t_start, sent[0], sent[1],
-                       m.target_alpha, m.target_beta, m.alpha, m.beta, m.clamped,
-                       tuple(recent))
+            s = Sample(time.monotonic() - w0, sim, sim - t_start, m.target_alpha,
+                       m.target_beta, m.alpha, m.beta, m.clamped, tuple(recent))
             samples.append(s)
             if on_sample:
                 on_sample(s)
@@ -594,9 +599,8 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
     eb = [s.beta - s.target_beta for s in sel]
 
     def req(s, k):
-        sent = s.recent or ((s.sent_alpha, s.sent_beta),)
         target = s.target_alpha if k == 0 else s.target_beta
-        return min(abs(target - x[k]) for x in sent)
+        return min((abs(target - x[k]) for x in s.recent), default=abs(target))
 
     ra = [req(s, 0) for s in sel]
     rb = [req(s, 1) for s in sel]

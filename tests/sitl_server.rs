@@ -7,13 +7,10 @@
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-use mavlink_core::MavHeader;
 use morphwing::aircraft::Aircraft;
-use morphwing::dynamics::frames::quat_from_euler;
 use morphwing::sitl::dialect::morphwing::*;
 use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport, MAX_DATAGRAM};
 use morphwing::sitl::vehicle::VehicleConfig;
-use morphwing::sitl::wire::{self, RxStats};
 
 fn free_port() -> u16 {
     UdpSocket::bind("127.0.0.1:0")
@@ -57,7 +54,7 @@ fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<Vehicl
             .block_on(serve(cfg))
             .expect("server")
     });
-    let mut c = Client::new(sock, local);
+    let mut c = Client::new(sock, local, Duration::from_millis(5));
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(10) {
         if c.recv()
@@ -70,72 +67,14 @@ fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<Vehicl
     (c, server)
 }
 
-struct Client {
-    sock: UdpSocket,
-    vehicle: std::net::SocketAddr,
-    seq: u8,
-    rx: RxStats,
-    /// Sizes and frame counts of the datagrams received.
-    datagrams: Vec<(usize, usize)>,
+mod support {
+    pub mod udp_client;
 }
+use support::udp_client::Client;
 
-impl Client {
-    fn new(sock: UdpSocket, vehicle_port: u16) -> Self {
-        sock.set_read_timeout(Some(Duration::from_millis(5))).ok();
-        Self {
-            sock,
-            vehicle: ([127, 0, 0, 1], vehicle_port).into(),
-            seq: 0,
-            rx: RxStats::default(),
-            datagrams: Vec::new(),
-        }
-    }
-
-    fn send(&mut self, m: &MavMessage) {
-        let h = MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: self.seq,
-        };
-        self.seq = self.seq.wrapping_add(1);
-        let _ = self.sock.send_to(&wire::encode(h, m, None), self.vehicle);
-    }
-
-    /// One datagram's frames (none on timeout), with the arrival instant.
-    fn recv(&mut self) -> Vec<(Instant, MavMessage)> {
-        let mut buf = [0u8; 65536];
-        match self.sock.recv_from(&mut buf) {
-            Ok((n, _)) => {
-                let now = Instant::now();
-                let frames = wire::parse_datagram(&buf[..n], None, &mut self.rx).frames;
-                self.datagrams.push((n, frames.len()));
-                frames.into_iter().map(|f| (now, f.msg)).collect()
-            }
-            Err(_) => vec![],
-        }
-    }
-
-    fn setpoint(&mut self, alpha: f64) {
-        let q = quat_from_euler(0.0, alpha, 0.0);
-        self.send(&MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
-            q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
-            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
-            target_system: 1,
-            target_component: 1,
-            ..Default::default()
-        }));
-    }
-
-    fn offboard(&mut self) {
-        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            command: MavCmd::MAV_CMD_DO_SET_MODE,
-            param1: 129.0,
-            param2: 6.0,
-            target_system: 1,
-            target_component: 1,
-            ..Default::default()
-        }));
-    }
+/// DO_SET_MODE OFFBOARD (PX4 custom main mode 6).
+fn offboard(c: &mut Client) {
+    c.command(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
 }
 
 #[test]
@@ -207,7 +146,7 @@ fn stream_then_stop(
             last = Instant::now();
             n += 1;
             if n == 20 {
-                c.offboard();
+                offboard(c);
             }
         }
         collect(c, &mut att);

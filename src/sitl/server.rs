@@ -289,7 +289,8 @@ struct Runner {
     last_setpoint: Option<Instant>,
     setpoint_interval: f64,
     seen: Vec<String>,
-    /// Wall-clock start and speed-up (real-time pacing only): maps the
+    /// The wall-clock instant of simulation time 0 and the speed-up (paced
+    /// runs only; the pacing schedule, moved by `delay_schedule`): maps the
     /// arrival of a datagram to the simulation time it stands for.
     clock: Option<(Instant, f64)>,
     /// Arrival of the oldest setpoint not yet acted on.
@@ -310,11 +311,25 @@ impl Runner {
         wire::encode(h, msg, self.signing.as_ref())
     }
 
-    async fn send_raw(&mut self, frame: &[u8]) {
+    /// Count a frame going out and record it in the tlog.
+    fn record(&mut self, frame: &[u8]) {
         self.sent += 1;
         if let Some(t) = &self.tlog {
             t.write(frame);
         }
+    }
+
+    /// Delay the pacing schedule by `secs` of wall clock (a slip or a
+    /// stall-guard hold): the simulation time of every later instant drops
+    /// by `secs` × speed-up.
+    fn delay_schedule(&mut self, secs: f64) {
+        if let Some((w0, _)) = &mut self.clock {
+            *w0 += Duration::from_secs_f64(secs.max(0.0));
+        }
+    }
+
+    async fn send_raw(&mut self, frame: &[u8]) {
+        self.record(frame);
         self.send_datagram(frame).await;
     }
 
@@ -368,10 +383,7 @@ impl Runner {
             let Some((_, f)) = self.queue.pop_front() else {
                 break;
             };
-            self.sent += 1;
-            if let Some(tl) = &self.tlog {
-                tl.write(&f);
-            }
+            self.record(&f);
             if !buf.is_empty() && buf.len() + f.len() > MAX_DATAGRAM {
                 self.send_datagram(&buf).await;
                 buf.clear();
@@ -570,11 +582,12 @@ async fn run_vehicle(
     let speedup = r.v.config().speedup;
     let lockstep = r.v.config().lockstep;
     let start = Instant::now();
-    // The wall-clock instant of simulation time 0 (moves later on a slip).
-    let mut wall0 = start;
     if !lockstep {
-        r.clock = Some((wall0, speedup));
+        r.clock = Some((start, speedup));
     }
+    // The wall-clock instant of simulation time 0 (later after each slip or
+    // hold: `Runner::delay_schedule`).
+    let epoch = |r: &Runner| r.clock.map_or(start, |(w0, _)| w0);
     let wall_of = |w0: Instant, t: f64| w0 + Duration::from_secs_f64((t / speedup).max(0.0));
     let sim_at = |w0: Instant, w: Instant| w.saturating_duration_since(w0).as_secs_f64() * speedup;
     let mut next_hb = start;
@@ -599,7 +612,7 @@ async fn run_vehicle(
                 r.on_datagram(l, from, &d).await;
             }
             let now = Instant::now();
-            let mut target = sim_at(wall0, now);
+            let mut target = sim_at(epoch(&r), now);
             // Stall guard: hold while the setpoint stream is late.
             guard = None;
             let held_before = held_at.take();
@@ -617,13 +630,12 @@ async fn run_vehicle(
                         // due (chosen once per hold): `now` maps to it.
                         let pin = held_before.unwrap_or_else(|| {
                             r.guard_holds += 1;
-                            sim_at(wall0, from)
+                            sim_at(epoch(&r), from)
                         });
                         held_at = Some(pin);
                         if target > pin {
                             let hold = (target - pin) / speedup;
-                            wall0 += Duration::from_secs_f64(hold);
-                            r.clock = Some((wall0, speedup));
+                            r.delay_schedule(hold);
                             r.guard_held += hold;
                             target = pin;
                         }
@@ -635,8 +647,7 @@ async fn run_vehicle(
             let catchup = MAX_CATCHUP.max(MAX_CATCHUP_WALL * speedup);
             if behind > catchup {
                 let slip = behind - catchup;
-                wall0 += Duration::from_secs_f64(slip / speedup);
-                r.clock = Some((wall0, speedup));
+                r.delay_schedule(slip / speedup);
                 r.slips += 1;
                 r.slipped += slip;
                 target -= slip;
@@ -652,7 +663,7 @@ async fn run_vehicle(
                     if r.latencies.len() < 1_000_000 {
                         r.latencies.push(a.elapsed().as_secs_f64());
                         r.effect_latencies
-                            .push(((r.v.time() - sim_at(wall0, a)) / speedup).max(0.0));
+                            .push(((r.v.time() - sim_at(epoch(&r), a)) / speedup).max(0.0));
                     }
                 }
                 let mut timed = Vec::new();
@@ -674,7 +685,7 @@ async fn run_vehicle(
         }
         let mut wake = next_hb;
         if !lockstep {
-            wake = wake.min(wall_of(wall0, r.v.time()));
+            wake = wake.min(wall_of(epoch(&r), r.v.time()));
             if let Some(until) = guard {
                 // Held: poll each ms (a setpoint wakes it at once).
                 wake = wake
@@ -683,7 +694,7 @@ async fn run_vehicle(
                     .min(next_hb);
             }
             if let Some((t, _)) = r.queue.front() {
-                wake = wake.min(wall_of(wall0, *t));
+                wake = wake.min(wall_of(epoch(&r), *t));
             }
         }
         tokio::select! {
