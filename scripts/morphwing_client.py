@@ -573,7 +573,7 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
 
 
 def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
-                    window: float = 2.0):
+                    window: float = 2.0, steady_jump: float = 0.0):
     """Tracking of a flown profile, over the samples after ``skip`` seconds
     of profile (simulation) time: a dict of floats (rad).
 
@@ -588,9 +588,10 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
       wall clock is K g seconds of flight at --speedup K) and a jump J
       leaves a transient of up to J, in both axes (the guidance couples
       them). Without jumps the excess is the plain error.
-      ``jumps``/``jump_max``: how many samples followed a jump, the largest
-      allowance; ``*_rms_steady``: the RMS over the samples no jump
-      precedes.
+      ``jumps``/``jump_max``: how many samples followed jumps of more than
+      ``steady_jump`` in all, the largest allowance; ``*_rms_steady``: the
+      RMS over the other samples (steady: no jump, or jumps too small to
+      matter, precedes them).
     """
     sel = [s for s in samples if s.t >= skip]
     if not sel:
@@ -618,10 +619,10 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
         prev = s
         a = sum(j for t, j in jumps if s.t - window < t <= s.t)
         allow.append(a)
-        if a > 0:
+        if a > steady_jump:
             n_jump += 1
-            jump_max = max(jump_max, a)
-    steady = [i for i, a in enumerate(allow) if a == 0] or [0]
+        jump_max = max(jump_max, a)
+    steady = [i for i, a in enumerate(allow) if a <= steady_jump] or [0]
     rms = lambda xs: math.sqrt(sum(x * x for x in xs) / len(xs))
     return {
         "n": len(sel),

@@ -179,10 +179,11 @@ fn at_speedup_the_stall_guard_holds_then_fails_safe() {
     let (last, att, failsafe, accepted) = stream_then_stop(&mut c, 1.6);
     let r = server.join().expect("server thread");
     assert!(accepted, "OFFBOARD accepted");
-    // Held: without the guard this window is 0.35 s x 50 = 17.5 s of flight.
+    // Held: without the guard this window is 0.35 s x 50 = 17.5 s of flight;
+    // held, the simulation creeps on in real time (0.35 s).
     let held = advanced(&att, last, 0.05, 0.4);
     assert!(
-        held < 0.5,
+        (0.2..0.5).contains(&held),
         "simulation advanced {held} s while the stream was late"
     );
     // Failsafe after COM_OF_LOSS_T = 0.5 s of wall clock.

@@ -8,11 +8,13 @@
 //! - [`wire`]: framing, CRC and signing on datagrams, never panicking on
 //!   what a peer sends.
 //! - [`params`]: the parameter table.
+//! - [`timer`]: sub-millisecond wakeups for vehicles at speed-up.
 //! - [`dialect`]: the generated morphwing dialect (common.xml + ours).
 
 pub use morphwing_dialect as dialect;
 
 pub mod params;
 pub mod server;
+pub mod timer;
 pub mod vehicle;
 pub mod wire;

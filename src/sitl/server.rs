@@ -26,6 +26,7 @@ use tokio::sync::{mpsc, watch};
 use tokio::time::Instant;
 
 use super::dialect::morphwing::*;
+use super::timer::Sleeper;
 use super::vehicle::{Mode, Timed, Vehicle, VehicleConfig};
 use super::wire::{self, Drop, RxStats, Signing};
 use crate::aircraft::Aircraft;
@@ -51,17 +52,30 @@ const MAX_TICKS_PER_ROUND: usize = 25;
 pub const MAX_CATCHUP: f64 = 0.2;
 /// See [`MAX_CATCHUP`], s of wall clock.
 pub const MAX_CATCHUP_WALL: f64 = 0.025;
-/// Stall guard (speed-up only, OFFBOARD): when the setpoint stream, whose
-/// wall-clock cadence the vehicle tracks, is late by more than
-/// [`GUARD_FACTOR`] of its mean interval (and [`GUARD_MIN`]), the
-/// simulation holds until it resumes; after `COM_OF_LOSS_T` of wall clock
-/// without a setpoint the vehicle fails safe (HOLD) and flies on. A client
-/// descheduled for g ms would otherwise leave the vehicle flying K g ms on
-/// a stale target at --speedup K (2.5 s of flight for a 50 ms stall at
-/// 50×), as if its pilot had let go. Real time never holds.
+/// Stall guard (speed-up only, OFFBOARD): the simulation flies at most an
+/// allowance past the simulation time of the last setpoint, then holds
+/// (creeping on in real time) until the stream resumes; after
+/// `COM_OF_LOSS_T` of wall clock without a setpoint the vehicle fails safe
+/// (HOLD) and flies on at speed. The allowance is [`GUARD_FACTOR`] of the
+/// stream's mean interval in either clock (K x the wall-clock one, or the
+/// one in simulation time; [`cadence`]), and at least [`GUARD_MIN`] of wall
+/// clock and [`GUARD_MIN_FLIGHT`] of flight. A client descheduled for g ms
+/// would otherwise leave the vehicle flying K g ms on a stale target at
+/// --speedup K (2.5 s of flight for a 50 ms stall at 50×), as if its pilot
+/// had let go. It is counted in simulation time, not as wall-clock
+/// lateness: a vehicle catching up after its own stall flies faster than
+/// K, and must not outrun the stream either. Real time never holds.
+/// 3: a client clocking its setpoints by telemetry may need telemetry up
+/// to two of its intervals past where the vehicle met its last setpoint.
 pub const GUARD_FACTOR: f64 = 3.0;
 /// Smallest stream delay the stall guard acts on, s of wall clock.
 pub const GUARD_MIN: f64 = 0.002;
+/// Smallest flight the stall guard allows past the last setpoint, s of
+/// simulation time: two intervals of a 10 Hz telemetry stream, so a client
+/// that clocks its setpoints by the telemetry it receives (as
+/// `morphwing_client.fly_profile` does) always gets the telemetry of its
+/// next send time before the guard holds.
+pub const GUARD_MIN_FLIGHT: f64 = 0.15;
 /// Received datagrams queued per vehicle before further ones are dropped
 /// (flood protection).
 const RX_QUEUE: usize = 4096;
@@ -284,10 +298,15 @@ struct Runner {
     slipped: f64,
     guard_holds: u64,
     guard_held: f64,
-    /// Arrival of the last SET_ATTITUDE_TARGET and the running mean of the
-    /// stream's wall-clock interval (stall guard).
+    /// Arrival of the last SET_ATTITUDE_TARGET, the simulation time it met,
+    /// and the running mean of the stream's wall-clock interval (stall
+    /// guard).
     last_setpoint: Option<Instant>,
+    last_setpoint_sim: f64,
     setpoint_interval: f64,
+    /// The stream's interval in simulation time (a client that clocks its
+    /// setpoints by the telemetry's time).
+    setpoint_interval_sim: f64,
     seen: Vec<String>,
     /// The wall-clock instant of simulation time 0 and the speed-up (paced
     /// runs only; the pacing schedule, moved by `delay_schedule`): maps the
@@ -474,10 +493,13 @@ impl Runner {
                     self.pending_setpoint = Some(now);
                 }
                 if let Some(last) = self.last_setpoint {
-                    let gap = now.duration_since(last).as_secs_f64().min(1.0);
-                    self.setpoint_interval = 0.9 * self.setpoint_interval + 0.1 * gap;
+                    let gap = now.duration_since(last).as_secs_f64();
+                    self.setpoint_interval = cadence(self.setpoint_interval, gap);
+                    let gap_sim = self.v.time() - self.last_setpoint_sim;
+                    self.setpoint_interval_sim = cadence(self.setpoint_interval_sim, gap_sim);
                 }
                 self.last_setpoint = Some(now);
+                self.last_setpoint_sim = self.v.time();
             }
             let mut out = Vec::new();
             self.v.set_link_errors(self.link_errors());
@@ -574,6 +596,21 @@ async fn resolve(host: &str, port: u16) -> Result<SocketAddr, String> {
         .ok_or_else(|| format!("cannot resolve {host}:{port}"))
 }
 
+/// The running mean of a setpoint stream's interval after a new `gap`
+/// (either clock): a stall, a gap far beyond the mean, moves it by at most
+/// 10 %, so the stall guard's allowance does not balloon just after a
+/// stall, when the next one is most likely (this VM's pauses come in
+/// clusters); a real change of cadence is learnt within a few dozen
+/// setpoints. The first gap (`mean` 0) seeds it.
+fn cadence(mean: f64, gap: f64) -> f64 {
+    let gap = gap.clamp(0.0, 1.0);
+    if mean > 0.0 {
+        0.9 * mean + 0.1 * gap.min(2.0 * mean)
+    } else {
+        gap.max(1e-4)
+    }
+}
+
 async fn run_vehicle(
     mut r: Runner,
     mut rx: mpsc::Receiver<(usize, SocketAddr, Vec<u8>)>,
@@ -591,9 +628,13 @@ async fn run_vehicle(
     let wall_of = |w0: Instant, t: f64| w0 + Duration::from_secs_f64((t / speedup).max(0.0));
     let sim_at = |w0: Instant, w: Instant| w.saturating_duration_since(w0).as_secs_f64() * speedup;
     let mut next_hb = start;
+    // At speed-up a tick is 4 ms / K of wall clock: wake with sub-ms
+    // precision (`timer`), not on tokio's 1 ms wheel.
+    let sleeper = Sleeper::new(!lockstep && speedup > 1.0);
     // While the stall guard holds: when it gives up.
     let mut guard: Option<Instant> = None;
-    let mut held_at: Option<f64> = None;
+    // While the stall guard holds: since when (wall clock).
+    let mut held_since: Option<Instant> = None;
     loop {
         let now = Instant::now();
         if now >= next_hb {
@@ -613,26 +654,48 @@ async fn run_vehicle(
             }
             let now = Instant::now();
             let mut target = sim_at(epoch(&r), now);
-            // Stall guard: hold while the setpoint stream is late.
+            // Stall guard: hold while the setpoint stream is late. Lateness
+            // is counted in simulation time flown since the last setpoint
+            // (K x the wall-clock allowance): a vehicle catching up after
+            // its own stall flies faster than K, and must not outrun the
+            // stream either.
             guard = None;
-            let held_before = held_at.take();
+            let was_held = held_since.take();
             if speedup > 1.0 && r.v.mode() == Mode::Offboard {
                 if let Some(last) = r.last_setpoint {
                     let wait = (GUARD_FACTOR * r.setpoint_interval).max(GUARD_MIN);
-                    let from = last + Duration::from_secs_f64(wait);
                     let until = last + Duration::from_secs_f64(r.v.offboard_loss_time().max(wait));
+                    // The allowance is the stream's cadence in either clock
+                    // (a wall-clocked client, as MAVSDK's 20 Hz, or one
+                    // counting simulation time from the telemetry), and at
+                    // least GUARD_MIN_FLIGHT.
+                    let allow = (wait * speedup)
+                        .max(GUARD_FACTOR * r.setpoint_interval_sim)
+                        .max(GUARD_MIN_FLIGHT);
+                    let pin = r.last_setpoint_sim + allow;
                     if now >= until {
                         // COM_OF_LOSS_T of wall clock without a setpoint.
                         r.v.offboard_failsafe();
                         r.flush_statustext().await;
-                    } else if now > from {
-                        // Pin the simulation at the time the stream was
-                        // due (chosen once per hold): `now` maps to it.
-                        let pin = held_before.unwrap_or_else(|| {
+                    } else if target > pin {
+                        let since = was_held.unwrap_or_else(|| {
                             r.guard_holds += 1;
-                            sim_at(epoch(&r), from)
+                            tracing::debug!(
+                                sim = r.v.time(),
+                                last_setpoint_sim = r.last_setpoint_sim,
+                                allow,
+                                "stall guard holds"
+                            );
+                            now
                         });
-                        held_at = Some(pin);
+                        held_since = Some(since);
+                        // Held, the simulation creeps on in real time (as
+                        // the same stall would fly at --speedup 1): a client
+                        // that waits for telemetry beyond the pin before it
+                        // sends gets it, rather than a deadlock until the
+                        // failsafe. The schedule moves so that `now` maps to
+                        // the crept pin.
+                        let pin = pin + now.saturating_duration_since(since).as_secs_f64();
                         if target > pin {
                             let hold = (target - pin) / speedup;
                             r.delay_schedule(hold);
@@ -649,6 +712,7 @@ async fn run_vehicle(
                 let slip = behind - catchup;
                 r.delay_schedule(slip / speedup);
                 r.slips += 1;
+                tracing::debug!(sim = r.v.time(), slip, "schedule slips");
                 r.slipped += slip;
                 target -= slip;
             }
@@ -698,7 +762,7 @@ async fn run_vehicle(
             }
         }
         tokio::select! {
-            _ = tokio::time::sleep_until(wake) => {}
+            _ = sleeper.sleep_until(wake) => {}
             m = rx.recv() => match m {
                 Some((l, from, d)) => r.on_datagram(l, from, &d).await,
                 None => break,
@@ -834,7 +898,9 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             guard_holds: 0,
             guard_held: 0.0,
             last_setpoint: None,
-            setpoint_interval: 0.05,
+            last_setpoint_sim: 0.0,
+            setpoint_interval: 0.0,
+            setpoint_interval_sim: 0.0,
             seen: Vec::new(),
             clock: None,
             pending_setpoint: None,

@@ -292,13 +292,18 @@ SCROLL_RATE = tuple(SCROLL[k] * (math.pi / (2 * SCROLL["ramp"]) + 2 * math.pi / 
 # Jumps: the client sends its setpoints from the simulation time its
 # telemetry shows; when this VM deschedules it for g ms, the vehicle flies
 # on and the next setpoint jumps. In real time g ms is g ms of flight (no
-# jumps measured); at --speedup 50 a 50 ms stall is 2.5 s of flight and a
-# 0.1-0.2 rad jump (about one run in three of 15 s of flight).
+# jumps measured); at --speedup 50 g ms would be 50 g ms of flight, but
+# the vehicle's stall guard holds it after 0.15 s and creeps on in real
+# time, so the jumps stay a few hundredths of a radian.
 TOL_TRACK_MAX = 0.02     # ~1.1 deg
 TOL_TRACK_RMS = 0.008
 TOL_REQUEST = 0.015
-# At least this fraction of the samples must follow no jump.
+# At least this fraction of the samples must be steady: no jumps of more
+# than STEADY_JUMP in all precede them (a smaller one moves the error by
+# less than the RMS tolerance's scale: the stall guard lets the vehicle fly
+# up to 0.15 s past a late setpoint, 0.03 rad of the beta profile).
 MIN_STEADY = 0.6
+STEADY_JUMP = 0.005
 
 
 def test_npas_scroll_tracking(sitl, mav):
@@ -315,7 +320,7 @@ def test_npas_scroll_tracking(sitl, mav):
     samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0,
                                   speedup=v.speedup)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
-    e = mc.tracking_errors(samples, skip=1.0, rate=SCROLL_RATE)
+    e = mc.tracking_errors(samples, skip=1.0, rate=SCROLL_RATE, steady_jump=STEADY_JUMP)
     print("scroll tracking (rad):", {k: round(x, 5) for k, x in e.items()})
     assert e["n"] > 200
     assert not any(s.clamped for s in samples)
