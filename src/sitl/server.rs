@@ -71,10 +71,13 @@ pub const GUARD_FACTOR: f64 = 3.0;
 /// Smallest stream delay the stall guard acts on, s of wall clock.
 pub const GUARD_MIN: f64 = 0.002;
 /// Smallest flight the stall guard allows past the last setpoint, s of
-/// simulation time: two intervals of a 10 Hz telemetry stream, so a client
+/// simulation time: three intervals of the 20 Hz morph state. A client
 /// that clocks its setpoints by the telemetry it receives (as
-/// `morphwing_client.fly_profile` does) always gets the telemetry of its
-/// next send time before the guard holds.
+/// `morphwing_client.fly_profile` does) needs telemetry up to two of its
+/// intervals past where the vehicle met its last setpoint before it sends
+/// the next; one on sparser telemetry has a longer cadence, which the
+/// allowance follows; should the pin still fall short, the creep (real
+/// time) brings the telemetry rather than a deadlock.
 pub const GUARD_MIN_FLIGHT: f64 = 0.15;
 /// Received datagrams queued per vehicle before further ones are dropped
 /// (flood protection).
@@ -970,4 +973,38 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
         std::fs::write(p, s).map_err(|e| format!("{}: {e}", p.display()))?;
     }
     Ok(reports)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cadence;
+
+    #[test]
+    fn a_stall_moves_the_stream_cadence_by_at_most_ten_percent() {
+        let mut m = cadence(0.0, 0.001);
+        assert_eq!(m, 0.001, "the first gap seeds the mean");
+        for _ in 0..50 {
+            m = cadence(m, 0.001);
+        }
+        let stalled = cadence(m, 0.050);
+        assert!(stalled <= 1.1 * m + 1e-12, "{m} -> {stalled}");
+        assert!(stalled > m);
+    }
+
+    #[test]
+    fn a_new_cadence_is_learnt_within_a_few_dozen_setpoints() {
+        // A 1 kHz stream (a script at 20 Hz of flight, 50x) becomes MAVSDK's
+        // 20 Hz of wall clock, and back.
+        let mut m: f64 = 0.001;
+        let mut n = 0;
+        while (m - 0.05).abs() > 0.005 {
+            m = cadence(m, 0.05);
+            n += 1;
+            assert!(n < 80, "not learnt after {n} setpoints: {m}");
+        }
+        for _ in 0..60 {
+            m = cadence(m, 0.001);
+        }
+        assert!((m - 0.001).abs() < 0.0002, "{m}");
+    }
 }
