@@ -360,6 +360,19 @@ def set_message_interval(conn, msg_id: int, rate_hz: float):
     return command_long(conn, 511, msg_id, us)
 
 
+def only_streams(conn, rates: dict) -> list:
+    """Set the streams to ``rates`` ({message id: Hz of simulation time})
+    and turn every other default stream off, as ArduPilot's autotest sets
+    its stream rates: at ``--speedup 50`` the default telemetry is ~10 000
+    messages a wall second, more than a pymavlink loop parses while it also
+    streams setpoints. Stream rates are the vehicle's (every link). Returns
+    the COMMAND_ACKs (None where none came)."""
+    acks = [set_message_interval(conn, msg_id, -1)
+            for msg_id, _ in DEFAULT_STREAMS if msg_id not in rates]
+    acks += [set_message_interval(conn, msg_id, hz) for msg_id, hz in rates.items()]
+    return acks
+
+
 def request_message(conn, msg_id: int):
     """MAV_CMD_REQUEST_MESSAGE (512)."""
     return command_long(conn, 512, msg_id)

@@ -39,7 +39,11 @@ def main():
     print(f"vehicle {c.target_system}: custom_mode {hb.custom_mode}")
     speedup = mc.vehicle_speedup(c)
     if speedup != 1.0:
-        print(f"vehicle runs at {speedup:g}x real time")
+        # K times the telemetry too: keep only what the scroll reads (the
+        # morph state, and ATTITUDE at 10 Hz), or this loop falls behind.
+        mc.only_streams(c, {mc.MORPH_STATE_ID: 20, 30: 10})
+        print(f"vehicle runs at {speedup:g}x real time: streams other than"
+              " the morph state and ATTITUDE (10 Hz) turned off")
     last = [-1.0]
 
     def show(s):
@@ -51,6 +55,13 @@ def main():
     prof = lambda t: mc.scroll_target(t, a.alpha, a.beta, a.period, a.ramp)
     samples, ack = mc.fly_profile(c, prof, a.duration, on_sample=show, speedup=speedup)
     print("OFFBOARD:", "accepted" if ack is not None and ack.result == 0 else f"refused ({ack})")
+    if len(samples) > 1 and samples[-1].wall > samples[0].wall:
+        flown = samples[-1].sim - samples[0].sim
+        wall = samples[-1].wall - samples[0].wall
+        # Below the vehicle's --speedup when the stall guard held it for
+        # this client (descheduled, or slower than the stream it asked for).
+        print(f"flew {flown:.1f} s of simulation in {wall:.2f} s of wall clock"
+              f" ({flown / wall:.1f}x)")
     e = mc.tracking_errors(samples, skip=1.0)
     if e:
         print(f"tracking error (rad): alpha max {e['alpha_max']:.4f} rms {e['alpha_rms']:.4f},"

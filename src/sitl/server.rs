@@ -631,7 +631,7 @@ async fn run_vehicle(
     let wall_of = |w0: Instant, t: f64| w0 + Duration::from_secs_f64((t / speedup).max(0.0));
     let sim_at = |w0: Instant, w: Instant| w.saturating_duration_since(w0).as_secs_f64() * speedup;
     let mut next_hb = start;
-    // At speed-up a tick is 4 ms / K of wall clock: wake with sub-ms
+    // At speed-up a tick is 20 ms / K of wall clock: wake with sub-ms
     // precision (`timer`), not on tokio's 1 ms wheel.
     let sleeper = Sleeper::new(!lockstep && speedup > 1.0);
     // While the stall guard holds: when it gives up.

@@ -1,13 +1,13 @@
 //! Sub-millisecond wakeups for vehicles at speed-up.
 //!
 //! tokio's timer wheel has a resolution of 1 ms and rounds every deadline
-//! up to the next tick: a vehicle at `--speedup 50` whose next physics tick
-//! is 80 µs of wall clock away sleeps 1–4 ms on this machine, so it runs in
-//! rounds of 0.05–0.2 s of flight and its client sees (and answers)
+//! up to the next tick: a vehicle at `--speedup 50` whose next 20 ms
+//! guidance tick is 0.4 ms of wall clock away sleeps 1–4 ms on this
+//! machine, so it runs in rounds of 0.05–0.2 s of flight and its client sees (and answers)
 //! telemetry in bursts that coarse. On Linux a `timerfd` registered with
 //! tokio's reactor wakes within ~0.1–0.2 ms of its deadline (measured here:
 //! a 100 µs sleep takes 0.19 ms at the median), so the simulation advances
-//! in steps of a few ticks and a client streaming 20 Hz of simulation time
+//! a tick or two at a time and a client streaming 20 Hz of simulation time
 //! gets a chance to answer every 0.05 s of flight even at 50×.
 //!
 //! Elsewhere, or if the timerfd cannot be made, [`Sleeper`] falls back to
@@ -15,13 +15,14 @@
 
 use tokio::time::Instant;
 
-/// The smallest wall-clock interval a precise sleeper waits for (batches a
-/// few ticks per wakeup at high speed-ups instead of waking for each).
+/// The smallest wall-clock interval a precise sleeper waits for: above
+/// --speedup 80 (a 20 ms tick in less than this) it batches ticks per
+/// wakeup instead of waking for each.
 pub const MIN_PRECISE_SLEEP: std::time::Duration = std::time::Duration::from_micros(250);
 
 /// How a vehicle's task waits for its next deadline.
 pub enum Sleeper {
-    /// tokio's timer (1 ms resolution): real time, where a tick is 4 ms.
+    /// tokio's timer (1 ms resolution): real time, where a tick is 20 ms.
     Tokio,
     /// A timerfd (Linux), for speed-ups.
     #[cfg(target_os = "linux")]

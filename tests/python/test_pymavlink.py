@@ -313,10 +313,8 @@ def test_npas_scroll_tracking(sitl, mav):
     # to 10 Hz); the other streams are turned off, as ArduPilot's autotest
     # sets its stream rates: at --speedup 50 the client then parses ~1 500
     # messages a wall second instead of ~10 000, and does not fall behind.
-    for msg_id, _ in mc.DEFAULT_STREAMS:
-        if msg_id not in (mc.MORPH_STATE_ID, 30):
-            assert mc.set_message_interval(c, msg_id, -1).result == MAV_RESULT_ACCEPTED
-    assert mc.set_message_interval(c, 30, 10).result == MAV_RESULT_ACCEPTED
+    acks = mc.only_streams(c, {mc.MORPH_STATE_ID: 20, 30: 10})
+    assert all(a is not None and a.result == MAV_RESULT_ACCEPTED for a in acks)
     samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0,
                                   speedup=v.speedup)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
