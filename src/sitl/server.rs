@@ -634,10 +634,9 @@ async fn run_vehicle(
     // At speed-up a tick is 20 ms / K of wall clock: wake with sub-ms
     // precision (`timer`), not on tokio's 1 ms wheel.
     let sleeper = Sleeper::new(!lockstep && speedup > 1.0);
-    // While the stall guard holds: when it gives up.
-    let mut guard: Option<Instant> = None;
-    // While the stall guard holds: since when (wall clock).
-    let mut held_since: Option<Instant> = None;
+    // While the stall guard holds: since when, and when it gives up (wall
+    // clock).
+    let mut held: Option<(Instant, Instant)> = None;
     loop {
         let now = Instant::now();
         if now >= next_hb {
@@ -662,8 +661,7 @@ async fn run_vehicle(
             // (K x the wall-clock allowance): a vehicle catching up after
             // its own stall flies faster than K, and must not outrun the
             // stream either.
-            guard = None;
-            let was_held = held_since.take();
+            let was_held = held.take().map(|(since, _)| since);
             if speedup > 1.0 && r.v.mode() == Mode::Offboard {
                 if let Some(last) = r.last_setpoint {
                     let wait = (GUARD_FACTOR * r.setpoint_interval).max(GUARD_MIN);
@@ -691,7 +689,7 @@ async fn run_vehicle(
                             );
                             now
                         });
-                        held_since = Some(since);
+                        held = Some((since, until));
                         // Held, the simulation creeps on in real time (as
                         // the same stall would fly at --speedup 1): a client
                         // that waits for telemetry beyond the pin before it
@@ -705,7 +703,6 @@ async fn run_vehicle(
                             r.guard_held += hold;
                             target = pin;
                         }
-                        guard = Some(until);
                     }
                 }
             }
@@ -753,7 +750,7 @@ async fn run_vehicle(
         let mut wake = next_hb;
         if !lockstep {
             wake = wake.min(wall_of(epoch(&r), r.v.time()));
-            if let Some(until) = guard {
+            if let Some((_, until)) = held {
                 // Held: poll each ms (a setpoint wakes it at once).
                 wake = wake
                     .max(Instant::now() + Duration::from_millis(1))

@@ -103,8 +103,11 @@ mod linux {
             Ok(TimerFd(fd))
         }
 
-        /// Arm the timer for `d` (> 0) from now and wait for it to expire.
+        /// Arm the timer for `d` from now and wait for it to expire. `d`
+        /// must not be zero (a zero it_value disarms the timer): the
+        /// caller's floor is [`super::MIN_PRECISE_SLEEP`].
         pub async fn wait(&self, d: Duration) -> io::Result<()> {
+            debug_assert!(!d.is_zero());
             let spec = libc::itimerspec {
                 it_interval: libc::timespec {
                     tv_sec: 0,
@@ -112,9 +115,7 @@ mod linux {
                 },
                 it_value: libc::timespec {
                     tv_sec: d.as_secs() as libc::time_t,
-                    // A zero it_value would disarm the timer.
-                    tv_nsec: (d.subsec_nanos().max(if d.as_secs() == 0 { 1 } else { 0 }))
-                        as libc::c_long,
+                    tv_nsec: d.subsec_nanos() as libc::c_long,
                 },
             };
             let raw = self.0.get_ref().as_raw_fd();

@@ -72,9 +72,8 @@ def test_speedup_50(sitl, mav):
     c = mav(v)
     # Streams run at simulation rates (50x): keep the Python client's load
     # down. The commands are acknowledged at any speed-up.
-    for msg_id in (30, 31, 32, 33, 74, 375, 83, 251, 24):
-        assert mc.set_message_interval(c, msg_id, -1).result == 0
-    assert mc.set_message_interval(c, 25000, 1).result == 0  # 50/s wall
+    acks = mc.only_streams(c, {25000: 1})  # the morph state at 50/s wall
+    assert all(a is not None and a.result == 0 for a in acks)
     # Heartbeats at 1 Hz wall clock.
     beats = []
     t0 = time.monotonic()
