@@ -37,10 +37,28 @@ def raw_frame(mav, msg) -> bytes:
     return msg.pack(mav)
 
 
+class PacedSocket:
+    """A UDP socket that pauses 2 ms after every 50 datagrams (still
+    ~25 000 a second): the tests count every malformed datagram the vehicle
+    parses, so none may be lost to the kernel's receive buffer in a
+    back-to-back burst (seen in CI at --speedup 50: the last ~30 of ~800
+    datagrams dropped before the vehicle read them)."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.n = 0
+
+    def sendto(self, data: bytes, dest) -> None:
+        self.sock.sendto(data, dest)
+        self.n += 1
+        if self.n % 50 == 0:
+            time.sleep(0.002)
+
+
 def test_garbage_and_malformed(sitl, mav):
     v = sitl()
     c = mav(v)
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s = PacedSocket()
     dest = ("127.0.0.1", v.api_local)
     rng = random.Random(1)
     good = raw_frame(c.mav, c.mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
