@@ -698,7 +698,7 @@ fn run_serve(a: ServeArgs) -> Result<i32> {
             println!(
                 "vehicle {}: {:.1} s simulated in {:.1} s ({:.1}x), {} frames sent, {} received, {} dropped, {} setpoints ({} refused), {} failsafes, {} resets",
                 r.system_id, r.sim_time, r.wall_time, r.speedup, r.frames_sent, r.frames_received,
-                drops + r.flood_dropped, r.setpoints, r.rejected_setpoints, r.failsafes, r.resets
+                drops + r.flood_dropped + r.kernel_dropped, r.setpoints, r.rejected_setpoints, r.failsafes, r.resets
             );
         }
     }

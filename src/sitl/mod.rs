@@ -9,6 +9,7 @@
 //!   what a peer sends.
 //! - [`params`]: the parameter table.
 //! - [`timer`]: sub-millisecond wakeups for vehicles at speed-up.
+//! - [`udp`]: socket receive buffers and the kernel's drop counts.
 //! - [`dialect`]: the generated morphwing dialect (common.xml + ours).
 
 pub use morphwing_dialect as dialect;
@@ -16,5 +17,6 @@ pub use morphwing_dialect as dialect;
 pub mod params;
 pub mod server;
 pub mod timer;
+pub mod udp;
 pub mod vehicle;
 pub mod wire;

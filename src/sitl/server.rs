@@ -27,6 +27,7 @@ use tokio::time::Instant;
 
 use super::dialect::morphwing::*;
 use super::timer::Sleeper;
+use super::udp;
 use super::vehicle::{Mode, Timed, Vehicle, VehicleConfig};
 use super::wire::{self, Drop, RxStats, Signing};
 use crate::aircraft::Aircraft;
@@ -219,6 +220,12 @@ pub struct VehicleReport {
     pub dropped: std::collections::BTreeMap<String, u64>,
     /// Datagrams dropped because the receive queue was full.
     pub flood_dropped: u64,
+    /// Datagrams the kernel dropped because a socket's receive buffer was
+    /// full (Linux: the sockets' `drops` in /proc/net/udp; 0 elsewhere).
+    pub kernel_dropped: u64,
+    /// Receive buffer of the vehicle's sockets, bytes (as SO_RCVBUF
+    /// reports it; the smallest over its links).
+    pub receive_buffer: usize,
     /// Messages addressed to another system or component.
     pub wrong_target: u64,
     /// Commands handled.
@@ -323,9 +330,36 @@ struct Runner {
     effect_latencies: Vec<f64>,
     /// Tick lateness, s (bounded).
     lateness: Vec<f64>,
+    /// Kernel drops on the links' sockets, and when they were last read.
+    kernel_dropped: u64,
+    kernel_checked: Option<Instant>,
 }
 
+/// How often the kernel's drop counts are read (they are in SYS_STATUS,
+/// sent at 1 Hz by default).
+const KERNEL_DROPS_EVERY: Duration = Duration::from_millis(500);
+
 impl Runner {
+    /// Re-read the kernel's drop counts of the links' sockets, at most every
+    /// [`KERNEL_DROPS_EVERY`] unless `now`.
+    fn refresh_kernel_drops(&mut self, now: bool) {
+        if !now
+            && self
+                .kernel_checked
+                .is_some_and(|t| t.elapsed() < KERNEL_DROPS_EVERY)
+        {
+            return;
+        }
+        self.kernel_checked = Some(Instant::now());
+        let n: u64 = self
+            .links
+            .iter()
+            .filter_map(|l| udp::kernel_drops(&*l.sock))
+            .sum();
+        // Monotonic even if a table could not be read this time.
+        self.kernel_dropped = self.kernel_dropped.max(n);
+    }
+
     fn frame(&mut self, msg: &MavMessage) -> Vec<u8> {
         let mut h: MavHeader = self.v.mav_header();
         h.sequence = self.seq;
@@ -418,7 +452,9 @@ impl Runner {
     }
 
     fn link_errors(&self) -> u64 {
-        self.rx.dropped_total() + self.flood.load(std::sync::atomic::Ordering::Relaxed)
+        self.rx.dropped_total()
+            + self.flood.load(std::sync::atomic::Ordering::Relaxed)
+            + self.kernel_dropped
     }
 
     async fn on_datagram(&mut self, link: usize, from: SocketAddr, data: &[u8]) {
@@ -556,6 +592,13 @@ impl Runner {
                 .map(|d| (d.name().to_string(), self.rx.dropped(*d)))
                 .collect(),
             flood_dropped: self.flood.load(std::sync::atomic::Ordering::Relaxed),
+            kernel_dropped: self.kernel_dropped,
+            receive_buffer: self
+                .links
+                .iter()
+                .filter_map(|l| udp::receive_buffer(&*l.sock))
+                .min()
+                .unwrap_or(0),
             wrong_target: s.wrong_target,
             commands: s.commands,
             setpoints: s.setpoints,
@@ -731,6 +774,7 @@ async fn run_vehicle(
                     }
                 }
                 let mut timed = Vec::new();
+                r.refresh_kernel_drops(false);
                 r.v.set_link_errors(r.link_errors());
                 r.v.tick(&mut timed);
                 r.queue_timed(timed);
@@ -773,6 +817,7 @@ async fn run_vehicle(
             break;
         }
     }
+    r.refresh_kernel_drops(true);
     r.report(start.elapsed().as_secs_f64())
 }
 
@@ -836,6 +881,8 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             let sock = UdpSocket::bind(local)
                 .await
                 .map_err(|e| format!("{} link: cannot bind UDP {local}: {e}", l.name))?;
+            let granted = udp::enlarge_receive_buffer(&sock, udp::RECEIVE_BUFFER);
+            tracing::debug!(link = %l.name, %local, ?granted, "receive buffer");
             let sock = Arc::new(sock);
             let remote = match &l.remote {
                 Some((h, p)) => {
@@ -907,6 +954,8 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             latencies: Vec::new(),
             effect_latencies: Vec::new(),
             lateness: Vec::new(),
+            kernel_dropped: 0,
+            kernel_checked: None,
         };
         runners.push((runner, rx));
     }

@@ -41,8 +41,10 @@ class PacedSocket:
     """A UDP socket that pauses 2 ms after every 50 datagrams (still
     ~25 000 a second): the tests count every malformed datagram the vehicle
     parses, so none may be lost to the kernel's receive buffer in a
-    back-to-back burst (seen in CI at --speedup 50: the last ~30 of ~800
-    datagrams dropped before the vehicle read them)."""
+    back-to-back burst (seen in CI at --speedup 50 with the kernel's default
+    208 kB buffer: the last ~30 of ~800 datagrams dropped before the vehicle
+    read them; the vehicle now asks for 4 MiB and counts kernel drops, and
+    the pacing stays as a margin for machines that grant less)."""
 
     def __init__(self):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -98,6 +100,33 @@ def test_garbage_and_malformed(sitl, mav):
     assert d["unknown_id"] >= 10
     assert v.stats[0]["wrong_target"] >= 10
     assert v.stats[0]["resets"] == 0
+
+
+def test_unpaced_burst_is_accounted_for(sitl, mav):
+    """5000 datagrams back to back (~1 MB): the vehicle's 4 MiB receive
+    buffer holds them, and whatever is lost anyway is counted: every
+    datagram is either parsed, dropped by the vehicle's queue or dropped by
+    the kernel (kernel_dropped, from /proc/net/udp), and all of it shows in
+    SYS_STATUS.errors_comm."""
+    v = sitl()
+    c = mav(v)
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    dest = ("127.0.0.1", v.api_local)
+    rng = random.Random(2)
+    n = 5000
+    junk = [bytes(rng.randrange(256) for _ in range(200)) for _ in range(50)]
+    for i in range(n):
+        s.sendto(b"\x00" + junk[i % 50], dest)  # never a magic byte first
+    still_flying(c)
+    assert mc.command_long(c, 400, 1).result == 0
+    assert v.stop() == 0
+    st = v.stats[0]
+    print("burst: datagrams", st["datagrams"], "flood_dropped", st["flood_dropped"],
+          "kernel_dropped", st["kernel_dropped"], "receive_buffer", st["receive_buffer"],
+          "garbage", st["dropped"]["garbage"])
+    assert st["receive_buffer"] > 212992  # beyond Linux's default rmem
+    assert st["datagrams"] + st["flood_dropped"] + st["kernel_dropped"] >= n
+    assert st["resets"] == 0
 
 
 def test_mavlink1_frames_accepted(sitl, mav, dialect):
