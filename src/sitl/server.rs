@@ -288,6 +288,8 @@ impl Tlog {
 struct Link {
     name: String,
     sock: Arc<UdpSocket>,
+    /// The socket's inode, its key in the kernel's drop counts.
+    inode: Option<u64>,
     remote: Option<SocketAddr>,
     peers: Vec<(SocketAddr, Instant)>,
 }
@@ -354,7 +356,7 @@ impl Runner {
         let n: u64 = self
             .links
             .iter()
-            .filter_map(|l| udp::kernel_drops(&*l.sock))
+            .filter_map(|l| udp::kernel_drops_of(l.inode?, KERNEL_DROPS_EVERY / 2))
             .sum();
         // Monotonic even if a table could not be read this time.
         self.kernel_dropped = self.kernel_dropped.max(n);
@@ -919,6 +921,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             });
             links.push(Link {
                 name: l.name.clone(),
+                inode: udp::socket_inode(&*sock),
                 sock,
                 remote,
                 peers: Vec::new(),

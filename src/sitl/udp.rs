@@ -7,7 +7,10 @@
 //! the vehicle's SYS_STATUS `errors_comm` and its run report include them.
 //! Elsewhere both functions are no-ops (`None`).
 
+use std::collections::BTreeMap;
 use std::os::fd::AsRawFd;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 /// Receive buffer asked for on every vehicle socket, bytes. Linux caps
 /// `SO_RCVBUF` at `net.core.rmem_max` (and doubles it for bookkeeping);
@@ -74,25 +77,22 @@ pub fn receive_buffer(sock: &impl AsRawFd) -> Option<usize> {
 }
 
 /// Datagrams the kernel dropped on `sock` (receive buffer full) since it
-/// was opened: the socket's `drops` in `/proc/net/udp` or `/proc/net/udp6`.
-/// `None` where that is not available. Costs a read of the kernel's UDP
-/// table (~150 bytes per socket in the system).
+/// was opened: the socket's `drops` in `/proc/net/udp` or `/proc/net/udp6`,
+/// read now. `None` where that is not available.
 pub fn kernel_drops(sock: &impl AsRawFd) -> Option<u64> {
+    kernel_drops_of(socket_inode(sock)?, Duration::ZERO)
+}
+
+/// The socket's inode (its key in `/proc/net/udp`); `None` off Linux.
+pub fn socket_inode(sock: &impl AsRawFd) -> Option<u64> {
     #[cfg(target_os = "linux")]
     {
         use std::os::unix::fs::MetadataExt;
-        let ino = std::fs::metadata(format!("/proc/self/fd/{}", sock.as_raw_fd()))
-            .ok()?
-            .ino();
-        // The kernel writes the table a page per read(), and a socket can be
-        // skipped while other sockets open and close between two pages: look
-        // again if it was not there.
-        (0..4).find_map(|_| {
-            ["/proc/net/udp", "/proc/net/udp6"].iter().find_map(|p| {
-                let table = std::fs::read_to_string(p).ok()?;
-                drops_for_inode(&table, ino)
-            })
-        })
+        Some(
+            std::fs::metadata(format!("/proc/self/fd/{}", sock.as_raw_fd()))
+                .ok()?
+                .ino(),
+        )
     }
     #[cfg(not(target_os = "linux"))]
     {
@@ -101,16 +101,86 @@ pub fn kernel_drops(sock: &impl AsRawFd) -> Option<u64> {
     }
 }
 
-/// The `drops` of the socket with inode `ino` in a `/proc/net/udp` table.
-fn drops_for_inode(table: &str, ino: u64) -> Option<u64> {
-    // sl local rem st tx:rx tr:when retrnsmt uid timeout inode ref pointer drops
-    table.lines().skip(1).find_map(|line| {
-        let f: Vec<&str> = line.split_whitespace().collect();
-        if f.len() < 13 || f[9].parse::<u64>().ok()? != ino {
+/// The kernel's UDP tables as last read: when, and drops by inode.
+#[derive(Debug, Default)]
+pub struct DropTable {
+    at: Option<Instant>,
+    drops: BTreeMap<u64, u64>,
+}
+
+impl DropTable {
+    /// An empty table (read on first use).
+    pub const fn new() -> Self {
+        Self {
+            at: None,
+            drops: BTreeMap::new(),
+        }
+    }
+
+    /// The drops of the socket with inode `ino` from a reading at most
+    /// `max_age` old (read again if older, or if the socket is not in it).
+    pub fn get(&mut self, ino: u64, max_age: Duration) -> Option<u64> {
+        if !cfg!(target_os = "linux") {
             return None;
         }
-        f[12].parse().ok()
-    })
+        if self.at.is_some_and(|at| at.elapsed() <= max_age) {
+            if let Some(d) = self.drops.get(&ino) {
+                return Some(*d);
+            }
+        }
+        // The kernel writes a table a page per read(), and a socket can be
+        // skipped while other sockets open and close between two pages:
+        // look again if it was not there.
+        for _ in 0..4 {
+            self.drops.clear();
+            for p in ["/proc/net/udp", "/proc/net/udp6"] {
+                if let Ok(text) = std::fs::read_to_string(p) {
+                    parse_drops(&text, &mut self.drops);
+                }
+            }
+            self.at = Some(Instant::now());
+            if let Some(d) = self.drops.get(&ino) {
+                return Some(*d);
+            }
+        }
+        None
+    }
+}
+
+/// The process's table: one reading serves every vehicle socket (a reading
+/// costs ~150 bytes of text per UDP socket in the system, and 150 vehicles
+/// have 300).
+static TABLE: Mutex<DropTable> = Mutex::new(DropTable::new());
+
+/// [`kernel_drops`] of the socket with inode `ino`, from the process's
+/// table read at most `max_age` ago.
+pub fn kernel_drops_of(ino: u64, max_age: Duration) -> Option<u64> {
+    TABLE
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(ino, max_age)
+}
+
+/// Every socket's `drops` in a `/proc/net/udp` table, by inode.
+fn parse_drops(table: &str, into: &mut BTreeMap<u64, u64>) {
+    // sl local rem st tx:rx tr:when retrnsmt uid timeout inode ref pointer drops
+    for line in table.lines().skip(1) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if f.len() < 13 {
+            continue;
+        }
+        if let (Ok(ino), Ok(d)) = (f[9].parse(), f[12].parse()) {
+            into.insert(ino, d);
+        }
+    }
+}
+
+/// The `drops` of the socket with inode `ino` in a `/proc/net/udp` table.
+#[cfg(test)]
+fn drops_for_inode(table: &str, ino: u64) -> Option<u64> {
+    let mut t = BTreeMap::new();
+    parse_drops(table, &mut t);
+    t.get(&ino).copied()
 }
 
 #[cfg(test)]
@@ -152,6 +222,36 @@ mod tests {
         }
         assert!(dropped > 0, "nothing dropped ({got} received)");
         assert_eq!(got + dropped, sent, "received {got} + dropped {dropped}");
+    }
+
+    /// A reading younger than `max_age` serves the next question; an
+    /// older one is read again.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn one_reading_serves_until_it_is_too_old() {
+        let rx = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind rx");
+        let tx = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind tx");
+        let ino = socket_inode(&rx).expect("inode");
+        let to = rx.local_addr().expect("addr");
+        let burst = || {
+            for _ in 0..1000 {
+                tx.send_to(&[0u8; 1000], to).expect("send");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        burst();
+        let mut table = DropTable::new();
+        let first = table.get(ino, Duration::ZERO).expect("drops");
+        assert!(first > 0);
+        burst();
+        assert_eq!(table.get(ino, Duration::from_secs(3600)), Some(first));
+        let fresh = table.get(ino, Duration::ZERO).expect("drops");
+        assert!(
+            fresh > first,
+            "second burst dropped nothing: {first} -> {fresh}"
+        );
+        // The process-wide table agrees with a fresh reading.
+        assert_eq!(kernel_drops(&rx), Some(fresh));
     }
 
     /// The same burst into a default and an enlarged socket: the enlarged
