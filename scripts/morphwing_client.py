@@ -51,7 +51,8 @@ MAV_CMD_MORPHWING_STEP = 44000
 MAV_CMD_MORPHWING_RESET = 44001
 
 # The vehicle's telemetry streams: (message id, default rate in Hz of
-# simulation time), as `morphwing serve` documents them.
+# simulation time), as `morphwing serve` documents them (the client suite
+# checks this table against the vehicle's MESSAGE_INTERVAL answers).
 DEFAULT_STREAMS = (
     (30, 50.0),     # ATTITUDE
     (31, 50.0),     # ATTITUDE_QUATERNION
@@ -358,6 +359,26 @@ def set_message_interval(conn, msg_id: int, rate_hz: float):
     """MAV_CMD_SET_MESSAGE_INTERVAL (511); rate 0 → default, <0 → off."""
     us = 0 if rate_hz == 0 else (-1 if rate_hz < 0 else 1e6 / rate_hz)
     return command_long(conn, 511, msg_id, us)
+
+
+def get_message_interval(conn, msg_id: int, timeout: float = 2.0, retries: int = 3):
+    """A stream's interval: MAV_CMD_REQUEST_MESSAGE (512) for
+    MESSAGE_INTERVAL (244), the current form of the deprecated
+    MAV_CMD_GET_MESSAGE_INTERVAL (510; the vehicle answers both).
+    ``interval_us`` of the answer (µs of simulation time; -1: stream off,
+    0: not streamed), or None if no answer came or the command was refused."""
+    for _ in range(retries):
+        conn.mav.command_long_send(conn.target_system, 1, 512, 0, 244, msg_id, 0, 0, 0, 0, 0)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            m = recv(conn, ["MESSAGE_INTERVAL", "COMMAND_ACK"], deadline - time.monotonic())
+            if m is None:
+                break
+            if m.get_type() == "MESSAGE_INTERVAL" and m.message_id == msg_id:
+                return m.interval_us
+            if m.get_type() == "COMMAND_ACK" and m.command == 512 and m.result != 0:
+                return None
+    return None
 
 
 def only_streams(conn, rates: dict) -> list:

@@ -873,10 +873,30 @@ impl Vehicle {
                 s.next = t;
                 (MAV_RESULT_ACCEPTED, 0)
             }
+            // Deprecated in common.xml for REQUEST_MESSAGE(MESSAGE_INTERVAL,
+            // id) (below), still answered by PX4 and sent by older clients.
+            #[allow(deprecated)]
+            MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL => match self.message_interval(c.param1) {
+                Some(m) => {
+                    out.push(m);
+                    (MAV_RESULT_ACCEPTED, 0)
+                }
+                None => (MAV_RESULT_DENIED, 0),
+            },
             MavCmd::MAV_CMD_REQUEST_MESSAGE => {
                 let id = c.param1;
                 if !id.is_finite() || id < 0.0 {
                     return (MAV_RESULT_DENIED, 0);
+                }
+                if id as u32 == MESSAGE_INTERVAL_DATA::ID {
+                    // param2: the message whose interval is asked for.
+                    return match self.message_interval(c.param2) {
+                        Some(m) => {
+                            out.push(m);
+                            (MAV_RESULT_ACCEPTED, 0)
+                        }
+                        None => (MAV_RESULT_DENIED, 0),
+                    };
                 }
                 match self.message(
                     id as u32,
@@ -1508,6 +1528,29 @@ impl Vehicle {
     /// stamped with the later of it and the simulation time.
     pub fn set_receive_time(&mut self, t: f64) {
         self.rx_time = if t.is_finite() { t } else { self.t };
+    }
+
+    /// MESSAGE_INTERVAL for message `id` (a command parameter), as PX4
+    /// answers it: the interval in µs of simulation time, -1 for a stream
+    /// turned off, 0 for a message not streamed; `None` for a bad id.
+    fn message_interval(&self, id: f32) -> Option<MavMessage> {
+        if !id.is_finite() || id < 0.0 || id > u16::MAX as f32 {
+            return None;
+        }
+        let id = id as u32;
+        let interval_us = if id == HEARTBEAT_DATA::ID {
+            1_000_000
+        } else {
+            match self.streams.iter().find(|s| s.id == id) {
+                Some(s) if s.interval > 0.0 => (s.interval * 1e6).round() as i32,
+                Some(_) => -1,
+                None => 0,
+            }
+        };
+        Some(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+            interval_us,
+            message_id: id as u16,
+        }))
     }
 
     /// Frames dropped on the links so far (reported in SYS_STATUS

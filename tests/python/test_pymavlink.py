@@ -114,6 +114,9 @@ def test_commands_all_acked(sitl, mav):
         (511, (30, 1e6 / 25), MAV_RESULT_ACCEPTED),  # ATTITUDE at 25 Hz
         (511, (65000, 1e5), MAV_RESULT_UNSUPPORTED),  # nothing to stream
         (511, (float("nan"), 1e5), MAV_RESULT_DENIED),
+        (510, (30,), MAV_RESULT_ACCEPTED),           # GET_MESSAGE_INTERVAL (deprecated)
+        (510, (float("nan"),), MAV_RESULT_DENIED),
+        (512, (244, 30), MAV_RESULT_ACCEPTED),       # MESSAGE_INTERVAL of ATTITUDE
         (512, (148,), MAV_RESULT_ACCEPTED),          # AUTOPILOT_VERSION
         (512, (242,), MAV_RESULT_ACCEPTED),          # HOME_POSITION
         (512, (25000,), MAV_RESULT_ACCEPTED),        # MORPHWING_MORPH_STATE
@@ -169,6 +172,31 @@ def test_request_message(sitl, mav):
         assert seen["COMMAND_ACK"].result == MAV_RESULT_ACCEPTED
     av = seen.get("MORPHWING_MORPH_STATE")
     assert av.target_airspeed == pytest.approx(25.0)
+
+
+def test_default_streams_match_the_vehicle(sitl, mav):
+    """morphwing_client.DEFAULT_STREAMS is the vehicle's table: every entry
+    at its rate by MAV_CMD_GET_MESSAGE_INTERVAL, and nothing else streams."""
+    v = sitl()
+    c = mav(v)
+    for msg_id, hz in mc.DEFAULT_STREAMS:
+        assert mc.get_message_interval(c, msg_id) == round(1e6 / hz), msg_id
+    assert mc.get_message_interval(c, 147) == 0  # BATTERY_STATUS: not streamed
+    mc.set_message_interval(c, 30, -1)
+    assert mc.get_message_interval(c, 30) == -1
+    mc.set_message_interval(c, 30, 0)
+    assert mc.get_message_interval(c, 30) == 20000
+    seen = set()
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 3.0:
+        m = c.recv_match(blocking=True, timeout=0.5)
+        if m is not None and m.get_type() != "BAD_DATA":
+            seen.add(m.get_msgId())
+    # Besides the streams: heartbeats, and answers/notes (late ACKs or
+    # MESSAGE_INTERVALs of retried commands, STATUSTEXT).
+    allowed = {i for i, _ in mc.DEFAULT_STREAMS} | {0, 77, 244, 253}
+    assert seen <= allowed, sorted(seen - allowed)
+    assert {30, 31, 25000} <= seen
 
 
 @pytest.mark.parametrize("rates", [(50, 100, 250)])

@@ -249,6 +249,78 @@ fn message_intervals_set_the_sample_rate_in_simulation_time() {
     }
 }
 
+/// MAV_CMD_GET_MESSAGE_INTERVAL answers with MESSAGE_INTERVAL: every
+/// default stream at its table rate, -1 once turned off, the default again
+/// after 0, 0 for a message not streamed, and a refusal for a bad id.
+#[test]
+fn get_message_interval_reports_every_stream() {
+    let mut v = vehicle(VehicleConfig::default());
+    let get = |v: &mut Vehicle, id: f32| -> (MavResult, Option<i32>) {
+        let mut out = Vec::new();
+        #[allow(deprecated)]
+        let command = MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL;
+        v.handle(
+            gcs(),
+            &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: id,
+                command,
+                target_system: 1,
+                ..COMMAND_LONG_DATA::DEFAULT
+            }),
+            &mut out,
+        );
+        let ack = out.iter().find_map(|m| match m {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        });
+        let iv = out.iter().find_map(|m| match m {
+            MavMessage::MESSAGE_INTERVAL(i) if i.message_id as f32 == id => Some(i.interval_us),
+            _ => None,
+        });
+        (ack.expect("acknowledged"), iv)
+    };
+    for (id, hz) in DEFAULT_STREAMS {
+        let (r, iv) = get(&mut v, id as f32);
+        assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED);
+        assert_eq!(iv, Some((1e6 / hz).round() as i32), "message {id}");
+    }
+    assert_eq!(get(&mut v, 0.0).1, Some(1_000_000));
+    assert_eq!(get(&mut v, 147.0).1, Some(0));
+    let set = |v: &mut Vehicle, us: f32| {
+        cmd(
+            v,
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [30.0, us, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+    };
+    assert_eq!(set(&mut v, -1.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(get(&mut v, 30.0).1, Some(-1));
+    assert_eq!(set(&mut v, 4000.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(get(&mut v, 30.0).1, Some(4000));
+    assert_eq!(set(&mut v, 0.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(get(&mut v, 30.0).1, Some(20_000));
+    for bad in [f32::NAN, -1.0, 1e9] {
+        assert_eq!(get(&mut v, bad), (MavResult::MAV_RESULT_DENIED, None));
+    }
+    // The current form: REQUEST_MESSAGE(MESSAGE_INTERVAL, id).
+    let mut out = Vec::new();
+    v.handle(
+        gcs(),
+        &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: MESSAGE_INTERVAL_DATA::ID as f32,
+            param2: 25000.0,
+            command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            target_system: 1,
+            ..COMMAND_LONG_DATA::DEFAULT
+        }),
+        &mut out,
+    );
+    assert!(out.iter().any(|m| matches!(m,
+        MavMessage::MESSAGE_INTERVAL(i) if i.message_id == 25000 && i.interval_us == 50_000)));
+    assert!(out.iter().any(|m| matches!(m,
+        MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED)));
+}
+
 #[test]
 fn parameters_round_trip_and_refuse_bad_values() {
     let mut v = vehicle(VehicleConfig::default());
