@@ -5,7 +5,8 @@
 //! ([`crate::sitl::wire::RxStats`]). Linux counts them per socket in the
 //! `drops` column of `/proc/net/udp{,6}`; [`kernel_drops`] reads that, so
 //! the vehicle's SYS_STATUS `errors_comm` and its run report include them.
-//! Elsewhere both functions are no-ops (`None`).
+//! On other Unixes every function here answers `None` (and asks for no
+//! buffer).
 
 use std::collections::BTreeMap;
 use std::os::fd::AsRawFd;
