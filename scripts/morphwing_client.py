@@ -480,6 +480,40 @@ def target_quaternion(alpha: float, beta: float, roll: float = 0.0,
     return quat_mul(q_path, quat_from_euler(roll, alpha, -beta))
 
 
+def euler_from_quat(q):
+    """(roll, pitch, yaw) of the 3-2-1 rotation with quaternion w, x, y, z
+    (the inverse of :func:`quat_from_euler`)."""
+    w, x, y, z = q
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def path_of_velocity(vn: float, ve: float, vd: float):
+    """(heading, climb angle) in rad of a flight path along the NED
+    velocity (vn, ve, vd); (0, 0) for a vehicle at rest."""
+    h = math.hypot(vn, ve)
+    if h + abs(vd) < 1e-6:
+        return 0.0, 0.0
+    return math.atan2(ve, vn), math.atan2(-vd, h)
+
+
+def flight_path(conn, timeout: float = 2.0, retries: int = 3):
+    """The vehicle's flight path now, (heading, climb angle) in rad, from a
+    LOCAL_POSITION_NED asked for by MAV_CMD_REQUEST_MESSAGE (so it works
+    with that stream off); None if none came. Outside OFFBOARD the vehicle
+    takes its attitude targets relative to this path and freezes it at
+    OFFBOARD entry: it is north and level only after start or a reset, and
+    wherever the last maneuver left the vehicle otherwise."""
+    for _ in range(retries):
+        conn.mav.command_long_send(conn.target_system, 1, 512, 0, 32, 0, 0, 0, 0, 0, 0)
+        m = recv(conn, "LOCAL_POSITION_NED", timeout)
+        if m is not None:
+            return path_of_velocity(m.vx, m.vy, m.vz)
+    return None
+
+
 def send_attitude_target(conn, q, thrust: float = 0.5, type_mask: int = 7,
                          time_boot_ms: int = 0, body_rates=(0.0, 0.0, 0.0)):
     """SET_ATTITUDE_TARGET as MAVSDK's set_attitude sends it (type_mask 7:
@@ -534,7 +568,7 @@ class Sample:
 def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
                 rate_hz: float = 20.0, on_sample: Optional[Callable] = None,
                 start_offboard: bool = True, stop_hold: bool = True,
-                speedup: float = 1.0):
+                speedup: float = 1.0, path: Optional[tuple] = None):
     """Stream SET_ATTITUDE_TARGET for ``profile(t) -> (alpha, beta)`` at
     ``rate_hz`` for ``duration`` seconds, entering OFFBOARD after the
     first setpoints (and back to HOLD at the end), and collect the
@@ -547,7 +581,24 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     only bounds the wall time the call may take (``duration / speedup``
     plus 10 s) should the telemetry stop.
 
+    ``path`` is the (heading, climb) the (alpha, beta) targets are relative
+    to. By default, with ``start_offboard``, it is read from the vehicle
+    (:func:`flight_path`, then every LOCAL_POSITION_NED until the OFFBOARD
+    request, one asked for two setpoints before it), so a second maneuver
+    after the first, which turned the
+    vehicle, flies relative to the path the vehicle freezes at entry; a
+    caller already in OFFBOARD passes the path it entered on (default north
+    and level).
+
     Returns (samples, offboard_ack)."""
+    follow_path = path is None and start_offboard
+    if path is None:
+        path = (0.0, 0.0)
+        if start_offboard:
+            path = flight_path(conn)
+            if path is None:
+                raise RuntimeError("fly_profile: no LOCAL_POSITION_NED from the vehicle:"
+                                   " cannot tell the flight path to fly relative to")
     samples = []
     w0 = time.monotonic()
     wall_limit = duration / max(speedup, 1e-9) + 10.0
@@ -555,7 +606,7 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     n_sent = 0
     t_start = None   # simulation time of the first telemetry, s
     next_send = 0.0  # profile time of the next setpoint
-    types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK"]
+    types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK", "LOCAL_POSITION_NED"]
     t = 0.0
     recent = []  # the last 3 setpoints sent, newest first
     while time.monotonic() - w0 < wall_limit:
@@ -575,6 +626,10 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
                 if m.command == 176 and ack is None:
                     ack = m
                 continue
+            if m.get_type() == "LOCAL_POSITION_NED":
+                if follow_path and n_sent < 5:  # the path until OFFBOARD
+                    path = path_of_velocity(m.vx, m.vy, m.vz)
+                continue
             sim = m.time_boot_ms * 1e-3
             if t_start is None:
                 t_start = sim
@@ -592,12 +647,18 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
             break
         if t >= next_send:
             sent = profile(t)
-            send_attitude_target(conn, target_quaternion(*sent))
+            a_, b_, r_ = (tuple(sent) + (0.0,))[:3]  # (alpha, beta[, roll])
+            send_attitude_target(conn, target_quaternion(a_, b_, r_, *path))
             recent = [sent] + recent[:2]
             n_sent += 1
             next_send += 1.0 / rate_hz
             if next_send <= t:  # fell behind (a telemetry gap): no burst
                 next_send = t + 1.0 / rate_hz
+            if follow_path and n_sent == 3:
+                # The path again just before the OFFBOARD request (the
+                # answer updates it in the loop above): it moves in HOLD.
+                conn.mav.command_long_send(conn.target_system, 1, 512, 0, 32,
+                                           0, 0, 0, 0, 0, 0)
             if start_offboard and n_sent == 5:
                 conn.mav.command_long_send(conn.target_system, 1, 176, 0, 129,
                                            PX4_MAIN_OFFBOARD, 0, 0, 0, 0, 0)

@@ -4,8 +4,11 @@
     cargo run --release -- serve        # in another terminal
     .venv/bin/python scripts/npas_scroll_mavsdk.py
 
-With zero roll and the flight path frozen at OFFBOARD entry (north, level
-at start): pitch = alpha, yaw = -beta. MAVSDK streams the last set_attitude
+The targets are relative to the flight path the vehicle freezes at
+OFFBOARD entry (north and level only at start: HOLD is an open-loop level
+trim that drifts into a slow spiral after a maneuver), read from MAVSDK's
+velocity_ned just before; on a north, level path with zero roll they are
+pitch = alpha, yaw = -beta. MAVSDK streams the last set_attitude
 at 20 Hz; we update it at 20 Hz. The achieved (alpha, beta) are decoded from
 MORPHWING_MORPH_STATE via MavlinkDirect.load_custom_xml (standalone XML).
 Thrust is ignored by the vehicle's trim guidance.
@@ -24,6 +27,14 @@ import morphwing_client as mc  # noqa: E402
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E402
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
+
+
+def attitude(alpha, beta, path):
+    """MAVSDK's Attitude (deg) for the trim target (alpha, beta), zero roll,
+    relative to the flight path (heading, climb)."""
+    r, p, y = mc.euler_from_quat(mc.target_quaternion(alpha, beta, 0.0, *path))
+    return Attitude(math.degrees(r), math.degrees(p), math.degrees(y), 0.5)
 
 
 async def fly(a):
@@ -41,12 +52,16 @@ async def fly(a):
             async for m in direct.subscribe_message("MORPHWING_MORPH_STATE"):
                 latest.update(json.loads(m.fields_json))
         task = asyncio.create_task(morph())
-        await off.set_attitude(Attitude(0.0, 0.0, 0.0, 0.5))
+        async for vel in TelemetryAsync(system).subscribe_velocity_ned():
+            break
+        path = mc.path_of_velocity(vel.north_m_s, vel.east_m_s, vel.down_m_s)
+        print(f"flight path: heading {path[0]:+.3f} rad, climb {path[1]:+.3f} rad")
+        await off.set_attitude(attitude(0.0, 0.0, path))
         await off.start()
         t0, last, errs = time.monotonic(), -1.0, []
         while (t := time.monotonic() - t0) < a.duration:
             al, be = mc.scroll_target(t, a.alpha, a.beta, a.period, a.ramp)
-            await off.set_attitude(Attitude(0.0, math.degrees(al), math.degrees(-be), 0.5))
+            await off.set_attitude(attitude(al, be, path))
             if latest and t > 1.0:
                 errs.append((latest["alpha"] - latest["target_alpha"],
                              latest["beta"] - latest["target_beta"]))

@@ -4,6 +4,11 @@
 Start the vehicle first:   cargo run --release -- serve
 then:                      .venv/bin/python scripts/npas_scroll_pymavlink.py
 
+The vehicle is first restarted in level trim (MAV_CMD_MORPHWING_RESET;
+--no-reset flies from wherever it is), so every run flies the same scroll:
+HOLD is an open-loop level trim, and after a maneuver the vehicle drifts
+into a slow spiral. The targets are relative to the flight path the
+vehicle freezes at OFFBOARD entry, which fly_profile reads from it.
 The scroll is alpha = A sin(wt), beta = B cos(wt) with a smooth ramp-in,
 streamed as SET_ATTITUDE_TARGET (type_mask 7) at 20 Hz; the vehicle enters
 OFFBOARD after the first setpoints, and goes back to HOLD at the end. All
@@ -31,6 +36,8 @@ def main():
     ap.add_argument("--ramp", type=float, default=3.0, help="ramp-in time, s")
     ap.add_argument("--duration", type=float, default=20.0, help="flight time (simulation), s")
     ap.add_argument("--csv", type=Path, help="write the samples to this CSV file")
+    ap.add_argument("--no-reset", action="store_true",
+                    help="fly from the current state instead of a fresh level trim")
     a = ap.parse_args()
 
     mc.load_dialect()
@@ -44,6 +51,15 @@ def main():
         mc.only_streams(c, {mc.MORPH_STATE_ID: 20, 30: 10})
         print(f"vehicle runs at {speedup:g}x real time: streams other than"
               " the morph state and ATTITUDE (10 Hz) turned off")
+    if not a.no_reset:
+        nan = float("nan")  # the serve defaults (trim airspeed, alpha, beta, roll)
+        ack = mc.command_long(c, mc.MAV_CMD_MORPHWING_RESET, nan, nan, nan, nan)
+        if ack is None or ack.result != 0:
+            sys.exit(f"MORPHWING_RESET refused ({ack}); try --no-reset")
+        print("vehicle restarted in level trim (HOLD)")
+    path = mc.flight_path(c)
+    if path is not None:
+        print(f"flight path: heading {path[0]:+.3f} rad, climb {path[1]:+.3f} rad")
     last = [-1.0]
 
     def show(s):
