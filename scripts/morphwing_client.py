@@ -337,13 +337,17 @@ def wait_heartbeat(conn, timeout: float = 10.0):
     return m
 
 
+def send_command(conn, command: int, *params: float, target_component: int = 1):
+    """Send COMMAND_LONG (params after the given ones 0) without waiting."""
+    p = list(params) + [0.0] * (7 - len(params))
+    conn.mav.command_long_send(conn.target_system, target_component, command, 0, *p[:7])
+
+
 def command_long(conn, command: int, *params: float, target_component: int = 1,
                  timeout: float = 2.0, retries: int = 3):
     """Send COMMAND_LONG and return its COMMAND_ACK (None if none came)."""
-    p = list(params) + [0.0] * (7 - len(params))
     for _ in range(retries):
-        conn.mav.command_long_send(conn.target_system, target_component,
-                                   command, 0, *p[:7])
+        send_command(conn, command, *params, target_component=target_component)
         ack = recv(conn, "COMMAND_ACK", timeout, cond=lambda m: m.command == command)
         if ack is not None:
             return ack
@@ -368,7 +372,7 @@ def get_message_interval(conn, msg_id: int, timeout: float = 2.0, retries: int =
     ``interval_us`` of the answer (µs of simulation time; -1: stream off,
     0: not streamed), or None if no answer came or the command was refused."""
     for _ in range(retries):
-        conn.mav.command_long_send(conn.target_system, 1, 512, 0, 244, msg_id, 0, 0, 0, 0, 0)
+        send_command(conn, 512, 244, msg_id)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             m = recv(conn, ["MESSAGE_INTERVAL", "COMMAND_ACK"], deadline - time.monotonic())
@@ -507,7 +511,7 @@ def flight_path(conn, timeout: float = 2.0, retries: int = 3):
     OFFBOARD entry: it is north and level only after start or a reset, and
     wherever the last maneuver left the vehicle otherwise."""
     for _ in range(retries):
-        conn.mav.command_long_send(conn.target_system, 1, 512, 0, 32, 0, 0, 0, 0, 0, 0)
+        send_command(conn, 512, 32)
         m = recv(conn, "LOCAL_POSITION_NED", timeout)
         if m is not None:
             return path_of_velocity(m.vx, m.vy, m.vz)
@@ -585,8 +589,8 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     to. By default, with ``start_offboard``, it is read from the vehicle
     (:func:`flight_path`, then every LOCAL_POSITION_NED until the OFFBOARD
     request, one asked for two setpoints before it), so a second maneuver
-    after the first, which turned the
-    vehicle, flies relative to the path the vehicle freezes at entry; a
+    after the first, which turned the vehicle, flies relative to the path
+    the vehicle freezes at entry; a
     caller already in OFFBOARD passes the path it entered on (default north
     and level).
 
@@ -657,11 +661,9 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
             if follow_path and n_sent == 3:
                 # The path again just before the OFFBOARD request (the
                 # answer updates it in the loop above): it moves in HOLD.
-                conn.mav.command_long_send(conn.target_system, 1, 512, 0, 32,
-                                           0, 0, 0, 0, 0, 0)
+                send_command(conn, 512, 32)
             if start_offboard and n_sent == 5:
-                conn.mav.command_long_send(conn.target_system, 1, 176, 0, 129,
-                                           PX4_MAIN_OFFBOARD, 0, 0, 0, 0, 0)
+                send_command(conn, 176, 129, PX4_MAIN_OFFBOARD)
     if stop_hold:
         set_mode(conn, PX4_MAIN_AUTO, PX4_SUB_LOITER)
     return samples, ack

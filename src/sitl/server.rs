@@ -332,31 +332,22 @@ struct Runner {
     effect_latencies: Vec<f64>,
     /// Tick lateness, s (bounded).
     lateness: Vec<f64>,
-    /// Kernel drops on the links' sockets, and when they were last read.
+    /// Kernel drops on the links' sockets (as last read).
     kernel_dropped: u64,
-    kernel_checked: Option<Instant>,
 }
 
-/// How often the kernel's drop counts are read (they are in SYS_STATUS,
-/// sent at 1 Hz by default).
-const KERNEL_DROPS_EVERY: Duration = Duration::from_millis(500);
+/// Age of the kernel's drop counts the vehicles use (they are in
+/// SYS_STATUS, sent at 2 Hz by default; one reading serves the process).
+const KERNEL_DROPS_AGE: Duration = Duration::from_millis(250);
 
 impl Runner {
-    /// Re-read the kernel's drop counts of the links' sockets, at most every
-    /// [`KERNEL_DROPS_EVERY`] unless `now`.
-    fn refresh_kernel_drops(&mut self, now: bool) {
-        if !now
-            && self
-                .kernel_checked
-                .is_some_and(|t| t.elapsed() < KERNEL_DROPS_EVERY)
-        {
-            return;
-        }
-        self.kernel_checked = Some(Instant::now());
+    /// The kernel's drop counts of the links' sockets, from a reading at
+    /// most `max_age` old.
+    fn refresh_kernel_drops(&mut self, max_age: Duration) {
         let n: u64 = self
             .links
             .iter()
-            .filter_map(|l| udp::kernel_drops_of(l.inode?, KERNEL_DROPS_EVERY / 2))
+            .filter_map(|l| udp::kernel_drops_of(l.inode?, max_age))
             .sum();
         // Monotonic even if a table could not be read this time.
         self.kernel_dropped = self.kernel_dropped.max(n);
@@ -762,6 +753,7 @@ async fn run_vehicle(
                 target -= slip;
             }
             let mut n = 0;
+            r.refresh_kernel_drops(KERNEL_DROPS_AGE);
             while r.v.time() <= target && n < MAX_TICKS_PER_ROUND {
                 let late = (target - r.v.time()) / speedup;
                 r.max_lag = r.max_lag.max(late);
@@ -776,7 +768,6 @@ async fn run_vehicle(
                     }
                 }
                 let mut timed = Vec::new();
-                r.refresh_kernel_drops(false);
                 r.v.set_link_errors(r.link_errors());
                 r.v.tick(&mut timed);
                 r.queue_timed(timed);
@@ -819,7 +810,7 @@ async fn run_vehicle(
             break;
         }
     }
-    r.refresh_kernel_drops(true);
+    r.refresh_kernel_drops(Duration::ZERO);
     r.report(start.elapsed().as_secs_f64())
 }
 
@@ -958,7 +949,6 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             effect_latencies: Vec::new(),
             lateness: Vec::new(),
             kernel_dropped: 0,
-            kernel_checked: None,
         };
         runners.push((runner, rx));
     }

@@ -119,15 +119,14 @@ impl DropTable {
     }
 
     /// The drops of the socket with inode `ino` from a reading at most
-    /// `max_age` old (read again if older, or if the socket is not in it).
+    /// `max_age` old (read again only when older: a socket not in a fresh
+    /// reading, or tables that cannot be read, cost no further reads).
     pub fn get(&mut self, ino: u64, max_age: Duration) -> Option<u64> {
         if !cfg!(target_os = "linux") {
             return None;
         }
         if self.at.is_some_and(|at| at.elapsed() <= max_age) {
-            if let Some(d) = self.drops.get(&ino) {
-                return Some(*d);
-            }
+            return self.drops.get(&ino).copied();
         }
         // The kernel writes a table a page per read(), and a socket can be
         // skipped while other sockets open and close between two pages:
