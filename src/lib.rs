@@ -12,6 +12,8 @@
 //! - [`trim`]: Newton trim, control sets, inboard/outboard switching;
 //! - [`stability`]: linearization, modes, perturbation metrics;
 //! - [`guidance`]: QNPAS guidance, target paths, actuators;
+//! - [`flight`]: the one flight loop (guidance, feedback, actuators,
+//!   integrator, departure rule);
 //! - [`mission`]: mission specs, runner, metrics, spectra, reports;
 //! - [`sim`]: open-loop simulation runs, schedules, CSV output;
 //! - [`plot`]: SVG charts for reports.
@@ -20,6 +22,7 @@
 pub mod aero;
 pub mod aircraft;
 pub mod dynamics;
+pub mod flight;
 pub mod guidance;
 pub mod integrate;
 pub mod mission;

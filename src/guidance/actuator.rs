@@ -108,6 +108,14 @@ impl Segment {
     }
 }
 
+/// (value, rate, acceleration) at `s` ∈ [0, h] of the segment every tick
+/// flies with the perfect actuator model: from (y0, v0, 0) to
+/// (y1, (y1 − y0)/h, 0). Linear in (y0, v0, y1); the feedback's
+/// discretization integrates the linear model along it.
+pub fn perfect_segment(h: f64, y0: f64, v0: f64, y1: f64, s: f64) -> (f64, f64, f64) {
+    Segment::hermite(0.0, h, y0, v0, 0.0, y1, (y1 - y0) / h).eval(s)
+}
+
 /// Magnitudes below this (in rad, rad/s, rad/s², N, ...) are set to zero at
 /// the start of each segment. A channel that lags towards zero otherwise
 /// decays geometrically, tick after tick, into the subnormal range

@@ -20,6 +20,7 @@
 //! configuration of the target and never reads the flown state.
 
 pub mod actuator;
+pub mod feedback;
 pub mod path;
 
 use serde::Serialize;

@@ -362,6 +362,7 @@ pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionRe
         checks: vec![],
         error: Some(e),
         weight_n: 0.0,
+        feedback: Default::default(),
     };
     match fly(spec, opts) {
         Ok(r) => r,

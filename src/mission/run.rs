@@ -5,19 +5,18 @@
 
 use serde::Serialize;
 
-use super::spec::{GuidanceMode, MissionSpec};
+use super::spec::{FeedbackMode, GuidanceMode, MissionSpec};
 use super::spectra::{analyse, SurfaceSpectrum};
-use crate::aircraft::{Aircraft, ControlRole};
-use crate::dynamics::{normalize_quat, FlightSnapshot, Inputs, Model, StateVec};
-use crate::guidance::{actuator::CHANNELS, ActuatorBank, Guidance, GuidanceSettings};
-use crate::integrate::{Dopri5, DopriSettings};
+use crate::aircraft::Aircraft;
+use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec};
+use crate::flight::{Command, Departure, Flight, FlightConfig, Frame, Tick};
+use crate::guidance::feedback::{FeedbackCounters, FeedbackSettings, Reference, N_INPUTS};
+use crate::guidance::{Guidance, GuidanceSettings};
+use crate::integrate::DopriSettings;
 use crate::sim::tip_flow;
 use crate::trim::{MorphConfig, NewtonSettings, TrimTarget};
 
-/// |α| beyond which a mission counts as departed (70°).
-pub const DEPARTURE_ALPHA: f64 = 70.0 * std::f64::consts::PI / 180.0;
-/// Body rate beyond which a mission counts as departed, rad/s.
-pub const DEPARTURE_RATE: f64 = 10.0;
+pub use crate::flight::{departure, DEPARTURE_ALPHA, DEPARTURE_RATE};
 
 /// One sample of a mission (at every guidance tick).
 #[derive(Debug, Clone, PartialEq)]
@@ -112,6 +111,8 @@ pub struct MissionResult {
     pub error: Option<String>,
     /// Vehicle mass × g, N.
     pub weight_n: f64,
+    /// What the feedback did.
+    pub feedback: FeedbackReport,
 }
 
 impl MissionResult {
@@ -139,42 +140,6 @@ impl MissionResult {
     }
 }
 
-pub(crate) fn limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
-    let lim = |role| {
-        ac.stabilizers
-            .iter()
-            .filter_map(|s| s.control.as_ref())
-            .find(|c| c.role == role)
-            .map(|c| c.flap.limit_rad)
-            .unwrap_or(0.0)
-    };
-    let (el, ru) = (lim(ControlRole::Elevator), lim(ControlRole::Rudder));
-    let l = &ac.wing.limits;
-    let lo = [
-        ac.thrust.limits[0],
-        -el,
-        -ru,
-        l.sweep[0],
-        l.dihedral[0],
-        l.incidence[0],
-        l.sweep[0],
-        l.dihedral[0],
-        l.incidence[0],
-    ];
-    let hi = [
-        ac.thrust.limits[1],
-        el,
-        ru,
-        l.sweep[1],
-        l.dihedral[1],
-        l.incidence[1],
-        l.sweep[1],
-        l.dihedral[1],
-        l.incidence[1],
-    ];
-    (lo, hi)
-}
-
 /// Run one mission headless.
 pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     let fail = |e: String, weight_n: f64| MissionResult {
@@ -186,6 +151,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
         checks: vec![],
         error: Some(e),
         weight_n,
+        feedback: FeedbackReport::default(),
     };
     let ac = match spec.aircraft_path() {
         Some(p) => match Aircraft::from_file(&p) {
@@ -218,26 +184,19 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             roll: v.roll,
         }
     };
-    let mut guidance = match Guidance::new(&model, settings, &target_at(0.0)) {
+    let guidance = match Guidance::new(&model, settings, &target_at(0.0)) {
         Ok(g) => g,
         Err(e) => return fail(format!("initial trim: {e}"), weight),
     };
     let dt = 1.0 / spec.run.guidance_rate_hz;
     let n = (spec.run.duration / dt).round() as usize;
-    let (lo, hi) = limits(&ac);
-    let start = *guidance.command();
-    let mut x = start.commanded.state();
-    let mut bank = ActuatorBank::new(spec.run.actuator, &start.controls.inputs(), 0.0, lo, hi);
     // Commands: precomputed along the path (knows the next tick's target)
     // or computed in the loop for the current target.
-    let lookahead = match spec.run.mode {
-        GuidanceMode::Precomputed => 1.0,
-        GuidanceMode::Guidance => 0.0,
-    };
     let mut commands = Vec::with_capacity(n);
     if spec.run.mode == GuidanceMode::Precomputed {
+        let mut pre = guidance.clone();
         for k in 0..n {
-            match guidance.tick(&target_at((k as f64 + lookahead) * dt), dt) {
+            match pre.tick(&target_at((k + 1) as f64 * dt), dt) {
                 Ok(c) => commands.push(*c),
                 Err(e) => {
                     return fail(
@@ -248,13 +207,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             }
         }
     }
-    let mut dp = Dopri5::new(DopriSettings {
-        rtol: spec.run.rtol,
-        atol: spec.run.atol,
-        h_max: dt,
-        max_steps: 5000,
-        ..DopriSettings::default()
-    });
+    let mut flight = Flight::new(&model, guidance, flight_config(spec), 0.0);
     let surfaces = model.surface_names();
     let mut samples = Vec::with_capacity(n + 1);
     let record =
@@ -273,72 +226,112 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
                 limiting,
             }
         };
-    samples.push(record(0.0, &x, &bank.inputs_at(0.0), false, None));
-    let mut t = 0.0;
+    samples.push(record(
+        0.0,
+        flight.state(),
+        &flight.inputs_at(0.0),
+        false,
+        None,
+    ));
     let mut error = None;
     let mut failures = 0;
+    let mut feedback = FeedbackReport::default();
+    let frame = Frame::default();
     for k in 0..n {
         let tk = k as f64 * dt;
+        let target = target_at(tk);
         let cmd = match spec.run.mode {
             GuidanceMode::Precomputed => match commands.get(k) {
-                Some(c) => *c,
+                Some(c) => Command::Feedforward(c),
                 None => break,
             },
-            GuidanceMode::Guidance => match guidance.tick(&target_at(tk), dt) {
-                Ok(c) => *c,
-                Err(e) => {
-                    error = Some(format!("guidance at t = {tk:.3} s: {e}"));
-                    break;
-                }
-            },
+            GuidanceMode::Guidance => Command::Track(&target),
         };
-        failures = cmd.failures;
-        bank.command(&cmd.controls.inputs(), tk, dt);
-        dp.invalidate_derivative();
-        let t1 = (k + 1) as f64 * dt;
-        let mut f = |t: f64, x: &StateVec| model.rhs(x, &bank.inputs_at(t));
-        if let Err(e) = dp.advance(&mut f, &mut t, &mut x, t1, &mut normalize_quat) {
-            error = Some(format!("simulation diverged: {e}"));
+        let tick = flight.tick(cmd, &frame, &Reference::default(), true, &[], |_, _, _| {});
+        if let Some(e) = tick.rejected {
+            error = Some(format!("guidance at t = {tk:.3} s: {e}"));
             break;
         }
+        failures = tick.command.failures;
+        feedback.add(&tick);
+        let t1 = flight.time();
         let rec = record(
             t1,
-            &x,
-            &bank.inputs_at(t1),
-            cmd.clamped,
-            cmd.limiting_control,
+            flight.state(),
+            &flight.inputs_at(t1),
+            tick.command.clamped,
+            tick.command.limiting_control,
         );
-        let departed = departure(&x, v.speed);
         samples.push(rec);
-        if let Some(why) = departed {
-            error = Some(format!(
-                "departed from controlled flight at t = {t1:.2} s ({why})"
-            ));
+        if let Some(why) = tick.departure {
+            error = Some(match why {
+                Departure::Integration(e) => format!("simulation diverged: {e}"),
+                d => format!("departed from controlled flight at t = {t1:.2} s ({d})"),
+            });
             break;
         }
     }
-    judge(spec, samples, surfaces, error, weight, &model, dt, failures)
+    if let Some(fb) = flight.feedback() {
+        feedback.counters = Some(*fb.counters());
+    }
+    let mut res = judge(spec, samples, surfaces, error, weight, &model, dt, failures);
+    res.feedback = feedback;
+    res
 }
 
-/// Why the flown state `x` counts as departed from controlled flight at
-/// guidance airspeed `speed` (|α| > 70°, |ω| > 10 rad/s, airspeed below
-/// 30 % of U), if it does: the one definition the headless runner, the
-/// runner over MAVLink and the SITL vehicle share.
-pub fn departure(x: &StateVec, speed: f64) -> Option<String> {
-    let s = FlightSnapshot::of(x);
-    let w_norm = nalgebra::Vector3::new(x[10], x[11], x[12]).norm();
-    if !x.iter().all(|v| v.is_finite()) {
-        Some("non-finite state".into())
-    } else if s.airspeed < 0.3 * speed {
-        Some(format!("airspeed {:.1} m/s", s.airspeed))
-    } else if s.alpha.abs() > DEPARTURE_ALPHA {
-        Some(format!("angle of attack {:.0}°", s.alpha.to_degrees()))
-    } else if w_norm > DEPARTURE_RATE {
-        Some(format!("body rate {w_norm:.1} rad/s"))
-    } else {
-        None
+/// The flight-loop configuration of a mission spec.
+pub fn flight_config(spec: &MissionSpec) -> FlightConfig {
+    let dt = 1.0 / spec.run.guidance_rate_hz;
+    FlightConfig {
+        dt,
+        dopri: DopriSettings {
+            rtol: spec.run.rtol,
+            atol: spec.run.atol,
+            h_max: dt,
+            max_steps: 5000,
+            ..DopriSettings::default()
+        },
+        actuator: spec.run.actuator,
+        feedback: match spec.run.feedback() {
+            FeedbackMode::Lqr => Some(FeedbackSettings {
+                weights: spec.run.weights,
+                ..FeedbackSettings::default()
+            }),
+            FeedbackMode::None => None,
+        },
     }
 }
+
+/// What the feedback did over a mission (in report.json).
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct FeedbackReport {
+    /// The feedback in effect.
+    pub mode: Option<FeedbackMode>,
+    /// Max |feedback share| per input (closed-loop − trim), in the order of
+    /// [`crate::guidance::feedback::INPUT_NAMES`].
+    pub max_delta: [f64; N_INPUTS],
+    /// RMS feedback share per input.
+    pub rms_delta: [f64; N_INPUTS],
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Counters of the loop.
+    pub counters: Option<FeedbackCounters>,
+    #[serde(skip)]
+    sum_sq: [f64; N_INPUTS],
+}
+
+impl FeedbackReport {
+    fn add(&mut self, tick: &Tick) {
+        let Some(f) = &tick.feedback else { return };
+        self.ticks += 1;
+        for i in 0..N_INPUTS {
+            self.max_delta[i] = self.max_delta[i].max(f.delta[i].abs());
+            self.sum_sq[i] += f.delta[i] * f.delta[i];
+            self.rms_delta[i] = (self.sum_sq[i] / self.ticks as f64).sqrt();
+        }
+    }
+}
+
 
 /// Assemble a mission's result from its flown samples and judge it.
 #[allow(clippy::too_many_arguments)]
@@ -361,6 +354,10 @@ pub(crate) fn judge(
         checks: vec![],
         error,
         weight_n,
+        feedback: FeedbackReport {
+            mode: Some(spec.run.feedback()),
+            ..FeedbackReport::default()
+        },
     };
     evaluate(&mut res, model, dt, failures);
     res

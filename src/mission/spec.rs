@@ -78,6 +78,17 @@ pub enum GuidanceMode {
     Guidance,
 }
 
+/// Feedback around the trim feed-forward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeedbackMode {
+    /// The gain-scheduled LQR with integral action
+    /// ([`crate::guidance::feedback`]).
+    Lqr,
+    /// None: the paper's open loop.
+    None,
+}
+
 fn default_rate() -> f64 {
     50.0
 }
@@ -109,6 +120,23 @@ pub struct RunSpec {
     /// Dormand–Prince absolute tolerance.
     #[serde(default = "default_atol")]
     pub atol: f64,
+    /// Feedback: `"lqr"` or `"none"`. Default: `lqr` in `guidance` mode,
+    /// `none` in `precomputed` mode (the paper's §6.1 open loop).
+    #[serde(default)]
+    pub feedback: Option<FeedbackMode>,
+    /// Bryson scales of the LQR (`[run.weights]`; every field optional).
+    #[serde(default)]
+    pub weights: crate::guidance::feedback::FeedbackWeights,
+}
+
+impl RunSpec {
+    /// The feedback in effect (the explicit one, else the mode's default).
+    pub fn feedback(&self) -> FeedbackMode {
+        self.feedback.unwrap_or(match self.mode {
+            GuidanceMode::Guidance => FeedbackMode::Lqr,
+            GuidanceMode::Precomputed => FeedbackMode::None,
+        })
+    }
 }
 
 /// Pass criteria (all optional; angles in rad). Tracking errors are
@@ -241,6 +269,7 @@ impl MissionSpec {
             ));
         }
         r.actuator.validate().map_err(|p| bad("run.actuator", p))?;
+        r.weights.validate().map_err(|p| bad("run.weights", p))?;
         let c = &self.criteria;
         if let Some([a, b]) = c.window {
             if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b && b <= r.duration) {

@@ -311,7 +311,7 @@ impl Vehicle {
         aircraft: &Aircraft,
         cfg: VehicleConfig,
     ) -> Result<Self, String> {
-        let (lo, hi) = crate::mission::run::limits(aircraft);
+        let (lo, hi) = crate::flight::channel_limits(aircraft);
         let mut params = Params::default();
         params.force(idx::GAMMA, cfg.morph.gamma);
         params.force(
@@ -1164,7 +1164,7 @@ impl Vehicle {
         let speed = self.params.get(idx::AIRSPEED);
         let why = match res {
             Err(e) => Some(format!("integration failed ({e})")),
-            Ok(_) => crate::mission::run::departure(&self.x, speed),
+            Ok(_) => crate::flight::departure(&self.x, speed).map(|d| d.to_string()),
         };
         if let Some(why) = why {
             self.stats.resets += 1;

@@ -122,7 +122,7 @@
 //! over (β, α) in degrees via [`crate::plot::write_heatmap`].
 
 pub mod eigen;
-mod linearize;
+pub(crate) mod linearize;
 mod map;
 mod modes;
 mod perturb;

@@ -1,0 +1,434 @@
+//! One flight loop: guidance → feedback → actuators → integrator →
+//! departure rule, stepped one guidance tick at a time.
+//!
+//! The headless mission runner, the SITL vehicle and the runner over MAVLink
+//! all fly through [`Flight::tick`], so a lockstep flight over the wire is
+//! the headless one.
+//!
+//! - The command of a tick is either a target for the onboard guidance
+//!   ([`Command::Track`], one trim solve per tick) or a trim command
+//!   computed before the flight ([`Command::Feedforward`], the paper's
+//!   §6.1 precomputed path).
+//! - With feedback on ([`FlightConfig::feedback`]) the gain-scheduled LQR of
+//!   [`crate::guidance::feedback`] corrects around the trim; the flown state
+//!   is expressed in the path frame ([`Frame`]) the target is relative to.
+//! - The actuators ([`ActuatorBank`]) turn the tick's command into C²
+//!   segments; Dormand–Prince integrates the full model over the tick, with
+//!   dense-output samples at the times the caller asks for.
+//! - A departure from controlled flight (|α| > 70°, |ω| > 10 rad/s, airspeed
+//!   below 30 % of the guidance airspeed, a non-finite state, a failed
+//!   integration) is reported as a typed [`Departure`].
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::aircraft::{Aircraft, ControlRole};
+use crate::dynamics::{normalize_quat, FlightSnapshot, Inputs, Model, StateVec, OMEGA};
+use crate::guidance::feedback::{
+    to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits, Reference,
+};
+use crate::guidance::{
+    actuator::CHANNELS, ActuatorBank, ActuatorModel, Guidance, GuidanceCommand, GuidanceError,
+};
+use crate::integrate::{Dopri5, DopriSettings, IntegrateError};
+use crate::trim::{MorphDof, TrimPoint, TrimTarget};
+
+/// |α| beyond which a flight counts as departed (70°).
+pub const DEPARTURE_ALPHA: f64 = 70.0 * std::f64::consts::PI / 180.0;
+/// Body rate beyond which a flight counts as departed, rad/s.
+pub const DEPARTURE_RATE: f64 = 10.0;
+/// Airspeed below which a flight counts as departed, as a fraction of the
+/// guidance airspeed.
+pub const DEPARTURE_SPEED_FRACTION: f64 = 0.3;
+
+/// Why a flight left controlled flight.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Departure {
+    /// The state is not finite.
+    #[error("non-finite state")]
+    NonFinite,
+    /// Airspeed below [`DEPARTURE_SPEED_FRACTION`] of the guidance airspeed.
+    #[error("airspeed {0:.1} m/s")]
+    Airspeed(f64),
+    /// |α| beyond [`DEPARTURE_ALPHA`] (value in rad).
+    #[error("angle of attack {:.0}°", .0.to_degrees())]
+    AngleOfAttack(f64),
+    /// |ω| beyond [`DEPARTURE_RATE`], rad/s.
+    #[error("body rate {0:.1} rad/s")]
+    BodyRate(f64),
+    /// The integrator failed.
+    #[error("integration failed ({0})")]
+    Integration(IntegrateError),
+}
+
+/// Why the flown state `x` counts as departed at guidance airspeed
+/// `speed`, if it does: the one rule every runner shares.
+pub fn departure(x: &StateVec, speed: f64) -> Option<Departure> {
+    if !x.iter().all(|v| v.is_finite()) {
+        return Some(Departure::NonFinite);
+    }
+    let s = FlightSnapshot::of(x);
+    let w = x.fixed_rows::<3>(OMEGA).norm();
+    if s.airspeed < DEPARTURE_SPEED_FRACTION * speed {
+        Some(Departure::Airspeed(s.airspeed))
+    } else if s.alpha.abs() > DEPARTURE_ALPHA {
+        Some(Departure::AngleOfAttack(s.alpha))
+    } else if w > DEPARTURE_RATE {
+        Some(Departure::BodyRate(w))
+    } else {
+        None
+    }
+}
+
+/// Per-channel position limits of the actuators, in the order of
+/// [`crate::guidance::actuator::CHANNELS`]: thrust, elevator, rudder, left
+/// sweep/dihedral/incidence, right sweep/dihedral/incidence.
+pub fn channel_limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+    let (el, ru) = (
+        surface_limit(ac, ControlRole::Elevator),
+        surface_limit(ac, ControlRole::Rudder),
+    );
+    let l = &ac.wing.limits;
+    let lo = [
+        ac.thrust.limits[0],
+        -el,
+        -ru,
+        l.sweep[0],
+        l.dihedral[0],
+        l.incidence[0],
+        l.sweep[0],
+        l.dihedral[0],
+        l.incidence[0],
+    ];
+    let hi = [
+        ac.thrust.limits[1],
+        el,
+        ru,
+        l.sweep[1],
+        l.dihedral[1],
+        l.incidence[1],
+        l.sweep[1],
+        l.dihedral[1],
+        l.incidence[1],
+    ];
+    (lo, hi)
+}
+
+fn surface_limit(ac: &Aircraft, role: ControlRole) -> f64 {
+    ac.stabilizers
+        .iter()
+        .filter_map(|s| s.control.as_ref())
+        .find(|c| c.role == role)
+        .map(|c| c.flap.limit_rad)
+        .unwrap_or(0.0)
+}
+
+/// The feedback's input limits for a morph DOF.
+pub fn input_limits(ac: &Aircraft, dof: MorphDof) -> InputLimits {
+    let l = &ac.wing.limits;
+    InputLimits {
+        thrust: ac.thrust.limits,
+        elevator: surface_limit(ac, ControlRole::Elevator),
+        rudder: surface_limit(ac, ControlRole::Rudder),
+        incidence: l.incidence,
+        morph: match dof {
+            MorphDof::Dihedral => l.dihedral,
+            MorphDof::Sweep => l.sweep,
+        },
+    }
+}
+
+/// The path frame a target is relative to: `c_np` rotates path axes to
+/// NED, `origin` is its origin in NED (only the height matters, for HOLD).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// Path → NED rotation.
+    pub c_np: Matrix3<f64>,
+    /// Origin, NED, m.
+    pub origin: Vector3<f64>,
+}
+
+impl Default for Frame {
+    fn default() -> Self {
+        Self {
+            c_np: Matrix3::identity(),
+            origin: Vector3::zeros(),
+        }
+    }
+}
+
+impl Frame {
+    /// The frame of a flight path of unit direction `path_n` (NED): yaw χ,
+    /// then climb γ.
+    pub fn of_path(path_n: &Vector3<f64>, origin: Vector3<f64>) -> Self {
+        let chi = path_n.y.atan2(path_n.x);
+        let gam = (-path_n.z).clamp(-1.0, 1.0).asin();
+        Self {
+            c_np: crate::dynamics::frames::rot_z(chi) * crate::dynamics::frames::rot_y(gam),
+            origin,
+        }
+    }
+
+    /// A level frame at heading `chi` (rad from north).
+    pub fn level(chi: f64, origin: Vector3<f64>) -> Self {
+        Self {
+            c_np: crate::dynamics::frames::rot_z(chi),
+            origin,
+        }
+    }
+}
+
+/// The loop's configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightConfig {
+    /// Guidance tick, s.
+    pub dt: f64,
+    /// Integrator settings (`h_max` is set to `dt`).
+    pub dopri: DopriSettings,
+    /// Actuator model.
+    pub actuator: ActuatorModel,
+    /// Feedback, or `None` for the paper's open loop.
+    pub feedback: Option<FeedbackSettings>,
+}
+
+/// What a tick flies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command<'a> {
+    /// The onboard guidance solves the trim of this target in the loop.
+    Track(&'a TrimTarget),
+    /// A trim command computed before the flight.
+    Feedforward(&'a GuidanceCommand),
+}
+
+/// What one tick did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tick {
+    /// The trim command in effect (the feed-forward).
+    pub command: GuidanceCommand,
+    /// The guidance refused the tick's target (the last command stays).
+    pub rejected: Option<GuidanceError>,
+    /// The feedback's output, when it ran.
+    pub feedback: Option<FeedbackOutput>,
+    /// The inputs commanded to the actuators.
+    pub inputs: Inputs,
+    /// The flight departed in this tick.
+    pub departure: Option<Departure>,
+}
+
+/// The flight loop of one vehicle.
+#[derive(Debug, Clone)]
+pub struct Flight<'m> {
+    model: &'m Model,
+    guidance: Guidance<'m>,
+    feedback: Option<Feedback>,
+    limits: InputLimits,
+    lo: [f64; CHANNELS],
+    hi: [f64; CHANNELS],
+    cfg: FlightConfig,
+    bank: ActuatorBank,
+    dp: Dopri5<13>,
+    x: StateVec,
+    t: f64,
+}
+
+impl<'m> Flight<'m> {
+    /// Start at the guidance's current trim at time `t0` (straight flight
+    /// along north at the origin).
+    pub fn new(model: &'m Model, guidance: Guidance<'m>, cfg: FlightConfig, t0: f64) -> Self {
+        let ac = model.aircraft();
+        let (lo, hi) = channel_limits(ac);
+        let limits = input_limits(ac, guidance.settings().morph.dof);
+        let start = *guidance.command();
+        let x = start.commanded.state();
+        let bank = ActuatorBank::new(cfg.actuator, &start.controls.inputs(), t0, lo, hi);
+        let dp = Dopri5::new(DopriSettings {
+            h_max: cfg.dt,
+            ..cfg.dopri
+        });
+        Self {
+            model,
+            guidance,
+            feedback: cfg.feedback.map(Feedback::new),
+            limits,
+            lo,
+            hi,
+            cfg,
+            bank,
+            dp,
+            x,
+            t: t0,
+        }
+    }
+
+    /// Restart trimmed with a new guidance at time `t0` (state, actuators,
+    /// integrator and feedback start over).
+    pub fn restart(&mut self, guidance: Guidance<'m>, t0: f64) {
+        let fresh = Self::new(self.model, guidance, self.cfg, t0);
+        let counters = self.feedback.as_ref().map(|f| *f.counters());
+        *self = fresh;
+        if let (Some(f), Some(c)) = (self.feedback.as_mut(), counters) {
+            f.restore_counters(c);
+        }
+    }
+
+    /// Replace the guidance in flight (a morph-configuration change): the
+    /// state and actuators carry on, the feedback's gains are redesigned.
+    pub fn set_guidance(&mut self, guidance: Guidance<'m>) {
+        self.limits = input_limits(self.model.aircraft(), guidance.settings().morph.dof);
+        self.guidance = guidance;
+        if let Some(f) = self.feedback.as_mut() {
+            f.reset();
+        }
+        self.dp = Dopri5::new(DopriSettings {
+            h_max: self.cfg.dt,
+            ..self.cfg.dopri
+        });
+    }
+
+    /// Change the integrator settings (tolerances).
+    pub fn set_dopri(&mut self, dopri: DopriSettings) {
+        self.cfg.dopri = dopri;
+        self.dp = Dopri5::new(DopriSettings {
+            h_max: self.cfg.dt,
+            ..dopri
+        });
+    }
+
+    /// Change the tick length.
+    pub fn set_dt(&mut self, dt: f64) {
+        self.cfg.dt = dt;
+        self.set_dopri(self.cfg.dopri);
+    }
+
+    /// Turn the feedback on (with these settings) or off. Turning it on
+    /// starts with a zero integrator.
+    pub fn set_feedback(&mut self, settings: Option<FeedbackSettings>) {
+        if settings == self.cfg.feedback {
+            return;
+        }
+        let counters = self.feedback.as_ref().map(|f| *f.counters());
+        self.cfg.feedback = settings;
+        self.feedback = settings.map(Feedback::new);
+        if let (Some(f), Some(c)) = (self.feedback.as_mut(), counters) {
+            f.restore_counters(c);
+        }
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FlightConfig {
+        &self.cfg
+    }
+
+    /// The flown state.
+    pub fn state(&self) -> &StateVec {
+        &self.x
+    }
+
+    /// Simulation time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The guidance.
+    pub fn guidance(&self) -> &Guidance<'m> {
+        &self.guidance
+    }
+
+    /// The feedback, when on.
+    pub fn feedback(&self) -> Option<&Feedback> {
+        self.feedback.as_ref()
+    }
+
+    /// Zero the feedback's integrator (a new target leg, a mode change).
+    pub fn reset_integrator(&mut self) {
+        if let Some(f) = self.feedback.as_mut() {
+            f.reset_integrator();
+        }
+    }
+
+    /// The actuators' inputs at time `t` (within the last tick).
+    pub fn inputs_at(&self, t: f64) -> Inputs {
+        self.bank.inputs_at(t)
+    }
+
+    /// Fly one tick of `dt`: the command, referenced to `frame` (and, with
+    /// feedback, `reference`), thrust cut when not `armed`; `observer` gets
+    /// the state and inputs at each of `sample_times` inside the tick.
+    pub fn tick<O>(
+        &mut self,
+        cmd: Command<'_>,
+        frame: &Frame,
+        reference: &Reference,
+        armed: bool,
+        sample_times: &[f64],
+        mut observer: O,
+    ) -> Tick
+    where
+        O: FnMut(f64, &StateVec, &Inputs),
+    {
+        let dt = self.cfg.dt;
+        let (t0, t1) = (self.t, self.t + dt);
+        let (command, rejected) = match cmd {
+            Command::Track(target) => match self.guidance.tick(target, dt) {
+                Ok(c) => (*c, None),
+                Err(e) => (*self.guidance.command(), Some(e)),
+            },
+            Command::Feedforward(c) => (*c, None),
+        };
+        let feedback = match self.feedback.as_mut() {
+            Some(fb) => {
+                let point = TrimPoint {
+                    target: command.commanded,
+                    controls: command.controls,
+                    residual_norm: 0.0,
+                    iterations: 0,
+                    evaluations: 0,
+                };
+                let x_path = to_path_frame(&self.x, &frame.c_np, &frame.origin);
+                Some(fb.update(self.model, &point, &x_path, reference, &self.limits, dt))
+            }
+            None => None,
+        };
+        let controls = feedback.map(|f| f.controls).unwrap_or(command.controls);
+        let mut inputs = controls.inputs();
+        if !armed {
+            inputs.thrust = 0.0;
+        }
+        self.bank.command(&inputs, t0, dt);
+        self.dp.invalidate_derivative();
+        let model = self.model;
+        let bank = &self.bank;
+        let mut f = |t: f64, x: &StateVec| model.rhs(x, &bank.inputs_at(t));
+        let mut t = t0;
+        let res = self.dp.integrate_dense(
+            &mut f,
+            &mut t,
+            &mut self.x,
+            t1,
+            sample_times.iter(),
+            &mut normalize_quat,
+            &mut |ts, xs| observer(ts, xs, &bank.inputs_at(ts)),
+        );
+        self.t = t1;
+        let departure = match res {
+            Err(e) => Some(Departure::Integration(e)),
+            Ok(_) => departure(&self.x, command.commanded.speed),
+        };
+        Tick {
+            command,
+            rejected,
+            feedback,
+            inputs,
+            departure,
+        }
+    }
+
+    /// The channel limits of the actuators.
+    pub fn channel_limits(&self) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+        (self.lo, self.hi)
+    }
+}

@@ -1,0 +1,930 @@
+//! Closed-loop QNPAS: a gain-scheduled LQR around the trim feed-forward.
+//!
+//! The guidance commands the trim of the target (the paper's open loop).
+//! That holds a target only where its trim is stable and the model exact.
+//! This module closes the loop around it:
+//!
+//! ```text
+//! u = u_trim(target) − K(trim) · [δx; z]
+//! ```
+//!
+//! - `δx = [δv_b, δω_b, δθ]` is the flown state's error from the commanded
+//!   trim state in the linearization's error coordinates
+//!   ([`crate::stability::linearize`]: body velocity and rate differences,
+//!   body-frame attitude rotation vector), in the *path frame* the target is
+//!   relative to; with [`Reference::altitude`] set (HOLD) the height error
+//!   `δh` (down positive) joins it. Position is never fed back in OFFBOARD.
+//! - `z` integrates the α, β and roll errors (response − commanded trim), so
+//!   that a model error (or wind) leaves no steady offset.
+//! - The inputs are the two-angle trim controls: thrust, elevator, rudder,
+//!   symmetric and asymmetric incidence and the active wing's morph DOF.
+//! - `K` is a **discrete** LQR at the guidance rate: `(A, B)` is the model's
+//!   own central-difference linearization at the commanded trim (A as
+//!   [`crate::stability::jacobian`], B by the same differences over the six
+//!   inputs), discretized with a zero-order hold by the matrix exponential of
+//!   `[[A, B], [0, 0]]·dt`, and the Riccati equation solved by the
+//!   structure-preserving doubling algorithm (Chu, Fan & Lin 2005). Discrete
+//!   because the command is held for a whole tick (20 ms at 50 Hz, against a
+//!   pitch divergence of up to ~6 /s near the fold): the continuous design
+//!   would ignore that delay where it matters most.
+//! - Weights by Bryson's rule ([`FeedbackWeights`]): each state and input is
+//!   scaled by the largest excursion one would accept.
+//! - Saturation: the command is clamped to the actuator limits; while any
+//!   channel is clamped the integrator holds (conditional integration, the
+//!   anti-windup) and its magnitude is bounded. Near the trim-space edge the
+//!   feedback has only the authority the trim leaves, by construction.
+//! - Scheduling: gains are recomputed when the commanded trim moved more than
+//!   [`FeedbackSettings::regain_step`] (in α, β, roll, rad) since the last
+//!   design, or the active wing or the reference changed kind; in between the
+//!   last gains are used (measured in `benches/missions.rs`).
+//! - A design that fails (no stabilizing Riccati solution, a non-finite
+//!   matrix) is reported and the loop falls back to the open-loop trim for
+//!   that tick: never a NaN command.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
+use crate::stability::linearize::{error_rate, local, retract};
+use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_POS};
+use crate::trim::{Controls, TrimPoint, TrimTarget};
+
+/// Number of feedback inputs.
+pub const N_INPUTS: usize = 6;
+/// The feedback inputs, in the order of `K`'s rows.
+pub const INPUT_NAMES: [&str; N_INPUTS] = [
+    "thrust",
+    "elevator",
+    "rudder",
+    "incidence_sym",
+    "incidence_asym",
+    "morph",
+];
+/// Core error states `[δv_b, δω_b, δθ]`.
+const N_CORE: usize = 9;
+/// Integrated errors (α, β, roll).
+const N_INT: usize = 3;
+
+/// Bryson's-rule scales: the largest acceptable excursion of each state and
+/// input. `Q = diag(1/scale²)`, `R = diag(1/scale²)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FeedbackWeights {
+    /// Body velocity error, m/s.
+    pub velocity: f64,
+    /// Body rate error, rad/s.
+    pub rate: f64,
+    /// Attitude error, rad.
+    pub attitude: f64,
+    /// Height error (HOLD only), m.
+    pub altitude: f64,
+    /// Integrated α, β, roll error, rad·s.
+    pub integral: f64,
+    /// Thrust, N.
+    pub thrust: f64,
+    /// Elevator and rudder, rad.
+    pub surface: f64,
+    /// Symmetric and asymmetric incidence, rad.
+    pub incidence: f64,
+    /// The active morph DOF, rad.
+    pub morph: f64,
+}
+
+impl Default for FeedbackWeights {
+    fn default() -> Self {
+        Self {
+            velocity: 1.0,
+            rate: 0.5,
+            attitude: 0.02,
+            altitude: 2.0,
+            integral: 0.02,
+            thrust: 10.0,
+            surface: 0.15,
+            incidence: 0.1,
+            morph: 0.2,
+        }
+    }
+}
+
+impl FeedbackWeights {
+    /// Check every scale is finite and positive; names the bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        for (n, v) in [
+            ("velocity", self.velocity),
+            ("rate", self.rate),
+            ("attitude", self.attitude),
+            ("altitude", self.altitude),
+            ("integral", self.integral),
+            ("thrust", self.thrust),
+            ("surface", self.surface),
+            ("incidence", self.incidence),
+            ("morph", self.morph),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("feedback weight {n} = {v}: must be a finite number > 0"));
+            }
+        }
+        Ok(())
+    }
+
+    fn input_scales(&self) -> [f64; N_INPUTS] {
+        [
+            self.thrust,
+            self.surface,
+            self.surface,
+            self.incidence,
+            self.incidence,
+            self.morph,
+        ]
+    }
+}
+
+/// Feedback settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeedbackSettings {
+    /// Bryson weights.
+    pub weights: FeedbackWeights,
+    /// Redesign the gains when the commanded trim moved more than this in
+    /// (α, β, roll), rad. 0 = every tick. Default 0.005.
+    pub regain_step: f64,
+    /// Bound of each integrated error, rad·s. Default 0.3.
+    pub integral_limit: f64,
+    /// Attitude errors are clipped to ±this before the gain, rad (a linear
+    /// law far outside its validity would only saturate). Default 0.4.
+    pub attitude_clip: f64,
+    /// Velocity errors are clipped to ±this, m/s. Default 6.
+    pub velocity_clip: f64,
+    /// Rate errors are clipped to ±this, rad/s. Default 2.
+    pub rate_clip: f64,
+    /// Height errors are clipped to ±this, m. Default 15.
+    pub altitude_clip: f64,
+}
+
+impl Default for FeedbackSettings {
+    fn default() -> Self {
+        Self {
+            weights: FeedbackWeights::default(),
+            regain_step: 0.005,
+            integral_limit: 0.3,
+            attitude_clip: 0.4,
+            velocity_clip: 6.0,
+            rate_clip: 2.0,
+            altitude_clip: 15.0,
+        }
+    }
+}
+
+/// What the loop is referenced to, beyond the commanded trim.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    /// Height error to hold, m (flown down-position minus the held one, in
+    /// the path frame); `None` = no height feedback (OFFBOARD, missions).
+    pub altitude_error: Option<f64>,
+}
+
+/// Why a gain design failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// A linearization or discretization produced a non-finite number.
+    #[error("non-finite linearization")]
+    NonFinite,
+    /// The doubling iteration did not converge (the pair is not
+    /// stabilizable, or the weights make it ill-conditioned).
+    #[error("Riccati iteration did not converge (not stabilizable?)")]
+    NoConvergence,
+    /// A matrix to invert was singular.
+    #[error("singular matrix in the Riccati iteration")]
+    Singular,
+    /// The closed loop is not stable (spectral radius ≥ 1).
+    #[error("closed loop not stable: spectral radius {0:.4}")]
+    Unstable(f64),
+}
+
+/// A gain design at one trim point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// The continuous model (n states: core [+ altitude] + integrators).
+    pub lin: LinearModel,
+    /// Discrete state matrix of `[x; u_{k−1}; r_{k−1}]`
+    /// ([`discretize_actuated`]).
+    pub ad: DMatrix<f64>,
+    /// Discrete input matrix.
+    pub bd: DMatrix<f64>,
+    /// State weight.
+    pub q: DMatrix<f64>,
+    /// Input weight.
+    pub r: DMatrix<f64>,
+    /// Riccati solution.
+    pub x: DMatrix<f64>,
+    /// Gain (6 × (n + 12)), on `[δx; z; δu_{k−1}; δr_{k−1}]`.
+    pub k: DMatrix<f64>,
+    /// Relative Riccati residual ‖…‖/‖X‖.
+    pub residual: f64,
+    /// Spectral radius of `Ad − Bd K`.
+    pub spectral_radius: f64,
+    /// Sample time, s.
+    pub dt: f64,
+    /// With the height state.
+    pub altitude: bool,
+}
+
+/// The six inputs of a control set.
+pub fn input_vector(c: &Controls) -> [f64; N_INPUTS] {
+    [
+        c.thrust,
+        c.elevator,
+        c.rudder,
+        c.incidence_sym,
+        c.incidence_asym,
+        c.morph,
+    ]
+}
+
+/// A control set with the six inputs replaced.
+pub fn with_inputs(c: &Controls, u: &[f64; N_INPUTS]) -> Controls {
+    Controls {
+        thrust: u[0],
+        elevator: u[1],
+        rudder: u[2],
+        incidence_sym: u[3],
+        incidence_asym: u[4],
+        morph: u[5],
+        ..*c
+    }
+}
+
+/// (α, β, roll) of a state (the flown response the missions judge).
+fn measured(x: &StateVec) -> [f64; 3] {
+    let s = FlightSnapshot::of(x);
+    [s.alpha, s.beta, s.euler.0]
+}
+
+/// The continuous linear model at a trim point, states
+/// `[δv_b, δω_b, δθ, (δh), z_α, z_β, z_roll]`:
+/// `ẋ = A x + B u + B1 u̇ + B2 ü`. `B1` and `B2` are the morph-rate and
+/// morph-acceleration effects (station velocities and the inertial loads
+/// of moving wings, the paper's f₀): a wing that moves exchanges angular
+/// momentum with the fuselage, which a static `B` cannot show.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearModel {
+    /// State matrix.
+    pub a: DMatrix<f64>,
+    /// Input matrix.
+    pub b: DMatrix<f64>,
+    /// Input-rate matrix.
+    pub b1: DMatrix<f64>,
+    /// Input-acceleration matrix.
+    pub b2: DMatrix<f64>,
+}
+
+/// The model's inputs for the control set `c` with the six feedback
+/// inputs moving at `rate` and `accel` (per input).
+fn moving_inputs(c: &Controls, rate: &[f64; N_INPUTS], accel: &[f64; N_INPUTS]) -> Inputs {
+    let mut inp = c.inputs();
+    let base = c.inputs();
+    let u0 = input_vector(c);
+    for j in 0..N_INPUTS {
+        if rate[j] == 0.0 && accel[j] == 0.0 {
+            continue;
+        }
+        // The wing angles are linear in the inputs: one unit step gives
+        // the input's direction in the nine channels.
+        let mut u = u0;
+        u[j] += 1.0;
+        let e = with_inputs(c, &u).inputs();
+        for k in 0..3 {
+            let dl = e.left.angles[k] - base.left.angles[k];
+            let dr = e.right.angles[k] - base.right.angles[k];
+            inp.left.rates[k] += dl * rate[j];
+            inp.right.rates[k] += dr * rate[j];
+            inp.left.accels[k] += dl * accel[j];
+            inp.right.accels[k] += dr * accel[j];
+        }
+    }
+    inp
+}
+
+/// The continuous augmented model at a trim point (see [`LinearModel`]).
+pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> LinearModel {
+    let x_tr = point.state();
+    let inputs = point.controls.inputs();
+    let steps = JacobianSteps::for_speed(point.target.speed);
+    let f = |x: &StateVec| model.rhs(x, &inputs);
+    let (a12, _) = jacobian(&f, &x_tr, &steps);
+    let n_x = N_CORE + usize::from(altitude);
+    let n = n_x + N_INT;
+    let mut a = DMatrix::zeros(n, n);
+    for i in 0..N_CORE {
+        for j in 0..N_CORE {
+            a[(i, j)] = a12[(i, j)];
+        }
+    }
+    if altitude {
+        for j in 0..N_CORE {
+            a[(N_CORE, j)] = a12[(E_POS + 2, j)];
+        }
+    }
+    // Integrator rows: ż = C δx, C = ∂(α, β, roll)/∂δx by central
+    // differences through the same retraction.
+    for j in 0..N_CORE {
+        let h = steps_of(&steps, j);
+        let mut d = ErrVec::zeros();
+        d[j] = h;
+        let p = measured(&retract(&x_tr, &d));
+        let m = measured(&retract(&x_tr, &(-d)));
+        for r in 0..N_INT {
+            a[(n_x + r, j)] = (p[r] - m[r]) / (2.0 * h);
+        }
+    }
+    // B, B1, B2: central differences of the error rate over the inputs,
+    // their rates and their accelerations.
+    let u0 = input_vector(&point.controls);
+    let column = |inp_of: &dyn Fn(f64) -> Inputs, h: f64, out: &mut DMatrix<f64>, j: usize| {
+        let rate = |s: f64| {
+            let inp = inp_of(s);
+            let g = |x: &StateVec| model.rhs(x, &inp);
+            error_rate(&g, &x_tr, &ErrVec::zeros())
+        };
+        let (p, m) = (rate(h), rate(-h));
+        for i in 0..N_CORE {
+            out[(i, j)] = (p[i] - m[i]) / (2.0 * h);
+        }
+        if altitude {
+            out[(N_CORE, j)] = (p[E_POS + 2] - m[E_POS + 2]) / (2.0 * h);
+        }
+    };
+    let mut b = DMatrix::zeros(n, N_INPUTS);
+    let mut b1 = DMatrix::zeros(n, N_INPUTS);
+    let mut b2 = DMatrix::zeros(n, N_INPUTS);
+    let zero = [0.0; N_INPUTS];
+    for j in 0..N_INPUTS {
+        let h = if j == 0 {
+            1e-3 * u0[0].abs().max(1.0)
+        } else {
+            1e-5
+        };
+        column(
+            &|s| {
+                let mut u = u0;
+                u[j] += s;
+                with_inputs(&point.controls, &u).inputs()
+            },
+            h,
+            &mut b,
+            j,
+        );
+        // Thrust, elevator and rudder are massless and rate-free.
+        if j >= 3 {
+            let unit = |s: f64| {
+                let mut v = zero;
+                v[j] = s;
+                v
+            };
+            column(
+                &|s| moving_inputs(&point.controls, &unit(s), &zero),
+                1e-4,
+                &mut b1,
+                j,
+            );
+            column(
+                &|s| moving_inputs(&point.controls, &zero, &unit(s)),
+                1e-2,
+                &mut b2,
+                j,
+            );
+        }
+    }
+    LinearModel { a, b, b1, b2 }
+}
+
+fn steps_of(s: &JacobianSteps, j: usize) -> f64 {
+    match j / 3 {
+        0 => s.vel,
+        1 => s.omega,
+        _ => s.att,
+    }
+}
+
+/// Five-point Gauss–Legendre nodes and weights on [−1, 1].
+const GAUSS5: [(f64, f64); 5] = [
+    (0.0, 0.568_888_888_888_888_9),
+    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+];
+
+/// Discretization over one tick of `dt` for the vehicle's actuators: the
+/// command `u_k` is reached at the *end* of the tick along the perfect
+/// actuator's quintic segment ([`crate::guidance::actuator::perfect_segment`])
+/// from the previous command `u_{k−1}` and rate `r_{k−1}`. With
+/// `E(s) = exp(A s)`,
+///
+/// ```text
+/// x_{k+1} = E(h) x_k + ∫₀ʰ E(h − s) [B u(s) + B1 u̇(s) + B2 ü(s)] ds
+///         = Φ x_k + P₀ u_{k−1} + P₁ r_{k−1} + P₂ u_k,
+/// ```
+///
+/// the integral by five-point Gauss–Legendre (the segment is a quintic and
+/// `E` smooth: the rule is exact to ~(‖A‖h)¹⁰). The discrete state is
+/// `ξ = [x; u_{k−1}; r_{k−1}]`, `r_k = (u_k − u_{k−1})/h`:
+/// `Ad = [[Φ, P₀, P₁], [0, 0, 0], [0, −I/h, 0]]`, `Bd = [[P₂], [I], [I/h]]`.
+///
+/// A zero-order-hold design that ignores the ramp and the wing's momentum
+/// puts a pole near −1.9: the loop flutters tick to tick.
+pub fn discretize_actuated(lin: &LinearModel, dt: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    use crate::guidance::actuator::perfect_segment;
+    let (n, m) = (lin.a.nrows(), lin.b.ncols());
+    let phi = (&lin.a * dt).exp();
+    let mut p = [
+        DMatrix::zeros(n, m),
+        DMatrix::zeros(n, m),
+        DMatrix::zeros(n, m),
+    ];
+    for (xi, wi) in GAUSS5 {
+        let s = 0.5 * dt * (1.0 + xi);
+        let e = (&lin.a * (dt - s)).exp();
+        let w = 0.5 * dt * wi;
+        // Unit responses of the segment to u_{k−1}, r_{k−1}, u_k.
+        let basis = [
+            perfect_segment(dt, 1.0, 0.0, 0.0, s),
+            perfect_segment(dt, 0.0, 1.0, 0.0, s),
+            perfect_segment(dt, 0.0, 0.0, 1.0, s),
+        ];
+        for (pk, (y, v, a)) in p.iter_mut().zip(basis) {
+            let f = &lin.b * y + &lin.b1 * v + &lin.b2 * a;
+            *pk += &e * f * w;
+        }
+    }
+    let mut ad = DMatrix::zeros(n + 2 * m, n + 2 * m);
+    ad.view_mut((0, 0), (n, n)).copy_from(&phi);
+    ad.view_mut((0, n), (n, m)).copy_from(&p[0]);
+    ad.view_mut((0, n + m), (n, m)).copy_from(&p[1]);
+    for i in 0..m {
+        ad[(n + 2 * m - m + i, n + i)] = -1.0 / dt;
+    }
+    let mut bd = DMatrix::zeros(n + 2 * m, m);
+    bd.view_mut((0, 0), (n, m)).copy_from(&p[2]);
+    for i in 0..m {
+        bd[(n + i, i)] = 1.0;
+        bd[(n + m + i, i)] = 1.0 / dt;
+    }
+    (ad, bd)
+}
+
+/// The stabilizing solution of the discrete algebraic Riccati equation
+/// `X = AᵀXA − AᵀXB(R + BᵀXB)⁻¹BᵀXA + Q` by the structure-preserving
+/// doubling algorithm (quadratic convergence; `A_k → 0` exactly when the
+/// closed loop is stable).
+pub fn solve_dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, DesignError> {
+    let n = a.nrows();
+    let rinv = r.clone().try_inverse().ok_or(DesignError::Singular)?;
+    let mut ak = a.clone();
+    let mut gk = b * &rinv * b.transpose();
+    let mut hk = q.clone();
+    let eye = DMatrix::<f64>::identity(n, n);
+    for _ in 0..64 {
+        let w = (&eye + &gk * &hk)
+            .lu()
+            .try_inverse()
+            .ok_or(DesignError::Singular)?;
+        let aw = &ak * &w;
+        let g_next = &gk + &aw * &gk * ak.transpose();
+        let h_next = &hk + ak.transpose() * &hk * &w * &ak;
+        let a_next = &aw * &ak;
+        let dh = (&h_next - &hk).norm();
+        let scale = h_next.norm();
+        ak = a_next;
+        gk = (&g_next + g_next.transpose()) * 0.5;
+        hk = (&h_next + h_next.transpose()) * 0.5;
+        if !scale.is_finite() {
+            return Err(DesignError::NonFinite);
+        }
+        if dh <= 1e-13 * scale {
+            return Ok(hk);
+        }
+    }
+    Err(DesignError::NoConvergence)
+}
+
+/// The DARE residual relative to ‖X‖.
+pub fn dare_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> f64 {
+    let s = r + b.transpose() * x * b;
+    let Some(si) = s.try_inverse() else {
+        return f64::INFINITY;
+    };
+    let ric = a.transpose() * x * a - x - a.transpose() * x * b * si * b.transpose() * x * a + q;
+    ric.norm() / x.norm().max(f64::MIN_POSITIVE)
+}
+
+/// Spectral radius of a square matrix (`∞` if the eigenvalues fail).
+pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
+    match eigen::eigenvalues(m) {
+        Ok(ev) => ev.iter().fold(0.0f64, |r, l| r.max(l.norm())),
+        Err(_) => f64::INFINITY,
+    }
+}
+
+impl Design {
+    /// Design the gains at a trim point for sample time `dt`.
+    pub fn new(
+        model: &Model,
+        point: &TrimPoint,
+        weights: &FeedbackWeights,
+        dt: f64,
+        altitude: bool,
+    ) -> Result<Self, DesignError> {
+        let lin = continuous_model(model, point, altitude);
+        if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
+            .iter()
+            .all(|m| m.iter().all(|v| v.is_finite()))
+        {
+            return Err(DesignError::NonFinite);
+        }
+        let (ad, bd) = discretize_actuated(&lin, dt);
+        let n0 = lin.a.nrows();
+        // The actuator states carry no weight of their own.
+        let mut qd = DVector::zeros(n0 + 2 * N_INPUTS);
+        for i in 0..N_CORE {
+            let s = match i / 3 {
+                0 => weights.velocity,
+                1 => weights.rate,
+                _ => weights.attitude,
+            };
+            qd[i] = 1.0 / (s * s);
+        }
+        let n_x = N_CORE + usize::from(altitude);
+        if altitude {
+            qd[N_CORE] = 1.0 / weights.altitude.powi(2);
+        }
+        for i in n_x..n0 {
+            qd[i] = 1.0 / weights.integral.powi(2);
+        }
+        // Per-tick cost: the continuous weights times dt.
+        let q = DMatrix::from_diagonal(&(qd * dt));
+        let rd = DVector::from_iterator(
+            N_INPUTS,
+            weights.input_scales().iter().map(|s| dt / (s * s)),
+        );
+        let r = DMatrix::from_diagonal(&rd);
+        let x = solve_dare(&ad, &bd, &q, &r)?;
+        let s = &r + bd.transpose() * &x * &bd;
+        let k = s
+            .lu()
+            .solve(&(bd.transpose() * &x * &ad))
+            .ok_or(DesignError::Singular)?;
+        if !k.iter().all(|v| v.is_finite()) {
+            return Err(DesignError::NonFinite);
+        }
+        let rho = spectral_radius(&(&ad - &bd * &k));
+        if !(rho < 1.0) {
+            return Err(DesignError::Unstable(rho));
+        }
+        let residual = dare_residual(&ad, &bd, &q, &r, &x);
+        Ok(Self {
+            lin,
+            ad,
+            bd,
+            q,
+            r,
+            x,
+            k,
+            residual,
+            spectral_radius: rho,
+            dt,
+            altitude,
+        })
+    }
+}
+
+/// Counters of the feedback loop (in `--stats-json` and report.json).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct FeedbackCounters {
+    /// Gain designs computed.
+    pub designs: u64,
+    /// Designs that failed (the tick fell back to the open loop).
+    pub design_failures: u64,
+    /// Ticks flown open loop because no gains were available.
+    pub open_loop_ticks: u64,
+    /// Ticks with at least one channel at its limit.
+    pub saturated_ticks: u64,
+    /// Ticks with an integrated error at its bound.
+    pub integrator_limited_ticks: u64,
+}
+
+/// The feedback's output of one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeedbackOutput {
+    /// The closed-loop controls (clamped to the limits).
+    pub controls: Controls,
+    /// Feedback share per input (closed-loop − trim), after clamping.
+    pub delta: [f64; N_INPUTS],
+    /// A channel is at its limit.
+    pub saturated: bool,
+    /// Gains were available (false = open loop this tick).
+    pub active: bool,
+    /// The design failed this tick (reason in [`Feedback::last_error`]).
+    pub design_failed: bool,
+}
+
+/// The gain-scheduled LQR with integral action.
+#[derive(Debug, Clone)]
+pub struct Feedback {
+    settings: FeedbackSettings,
+    design: Option<(Design, TrimTarget, crate::dynamics::Side)>,
+    z: [f64; N_INT],
+    /// The previous tick's command deviation from its trim (the segment's
+    /// start) and its rate.
+    u_prev: Option<([f64; N_INPUTS], [f64; N_INPUTS])>,
+    counters: FeedbackCounters,
+    last_error: Option<DesignError>,
+}
+
+/// Control limits in the feedback's input space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputLimits {
+    /// Thrust [lo, hi], N.
+    pub thrust: [f64; 2],
+    /// |elevator| ≤, rad.
+    pub elevator: f64,
+    /// |rudder| ≤, rad.
+    pub rudder: f64,
+    /// Per-wing incidence [lo, hi], rad.
+    pub incidence: [f64; 2],
+    /// Active morph [lo, hi], rad.
+    pub morph: [f64; 2],
+}
+
+impl Feedback {
+    /// A loop with no gains yet and a zero integrator.
+    pub fn new(settings: FeedbackSettings) -> Self {
+        Self {
+            settings,
+            design: None,
+            z: [0.0; N_INT],
+            u_prev: None,
+            counters: FeedbackCounters::default(),
+            last_error: None,
+        }
+    }
+
+    /// Settings.
+    pub fn settings(&self) -> &FeedbackSettings {
+        &self.settings
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> &FeedbackCounters {
+        &self.counters
+    }
+
+    /// The integrated (α, β, roll) errors, rad·s.
+    pub fn integrator(&self) -> [f64; N_INT] {
+        self.z
+    }
+
+    /// The current design, if any.
+    pub fn design(&self) -> Option<&Design> {
+        self.design.as_ref().map(|d| &d.0)
+    }
+
+    /// Why the last design failed, if it did.
+    pub fn last_error(&self) -> Option<&DesignError> {
+        self.last_error.as_ref()
+    }
+
+    /// Forget the integrator and gains (after a reset or a mode change).
+    pub fn reset(&mut self) {
+        self.z = [0.0; N_INT];
+        self.design = None;
+        self.u_prev = None;
+    }
+
+    /// Carry counters over from an earlier loop (a restart).
+    pub fn restore_counters(&mut self, c: FeedbackCounters) {
+        self.counters = c;
+    }
+
+    /// Zero the integrator only.
+    pub fn reset_integrator(&mut self) {
+        self.z = [0.0; N_INT];
+    }
+
+    fn needs_design(&self, point: &TrimPoint, altitude: bool, dt: f64) -> bool {
+        match &self.design {
+            None => true,
+            Some((d, t, side)) => {
+                let moved = (t.alpha - point.target.alpha).abs()
+                    + (t.beta - point.target.beta).abs()
+                    + (t.roll - point.target.roll).abs()
+                    + (t.speed - point.target.speed).abs() / 25.0;
+                d.altitude != altitude
+                    || *side != point.controls.active
+                    || (d.dt - dt).abs() > 1e-12
+                    || moved > self.settings.regain_step
+            }
+        }
+    }
+
+    /// One tick: the closed-loop controls for the flown state `x_path`
+    /// (expressed in the path frame of the commanded trim `point`).
+    pub fn update(
+        &mut self,
+        model: &Model,
+        point: &TrimPoint,
+        x_path: &StateVec,
+        reference: &Reference,
+        limits: &InputLimits,
+        dt: f64,
+    ) -> FeedbackOutput {
+        let altitude = reference.altitude_error.is_some();
+        let mut design_failed = false;
+        if self.needs_design(point, altitude, dt) {
+            self.counters.designs += 1;
+            match Design::new(model, point, &self.settings.weights, dt, altitude) {
+                Ok(d) => {
+                    self.design = Some((d, point.target, point.controls.active));
+                    self.last_error = None;
+                }
+                Err(e) => {
+                    self.counters.design_failures += 1;
+                    self.last_error = Some(e);
+                    self.design = None;
+                    design_failed = true;
+                }
+            }
+        }
+        let trim = point.controls;
+        let u0 = input_vector(&trim);
+        let Some((d, _, _)) = &self.design else {
+            self.counters.open_loop_ticks += 1;
+            self.u_prev = None;
+            return FeedbackOutput {
+                controls: trim,
+                delta: [0.0; N_INPUTS],
+                saturated: false,
+                active: false,
+                design_failed,
+            };
+        };
+        let s = &self.settings;
+        let x_tr = point.state();
+        let dx = local(&x_tr, x_path);
+        let n_x = N_CORE + usize::from(altitude);
+        let mut e = DVector::zeros(n_x + N_INT + 2 * N_INPUTS);
+        for i in 0..N_CORE {
+            let clip = match i / 3 {
+                0 => s.velocity_clip,
+                1 => s.rate_clip,
+                _ => s.attitude_clip,
+            };
+            e[i] = dx[i].clamp(-clip, clip);
+        }
+        if let Some(h) = reference.altitude_error {
+            e[N_CORE] = h.clamp(-s.altitude_clip, s.altitude_clip);
+        }
+        let y = measured(x_path);
+        let yc = [point.target.alpha, point.target.beta, point.target.roll];
+        let err: [f64; N_INT] = std::array::from_fn(|i| {
+            let v = y[i] - yc[i];
+            if v.is_finite() {
+                v.clamp(-s.attitude_clip, s.attitude_clip)
+            } else {
+                0.0
+            }
+        });
+        for i in 0..N_INT {
+            e[n_x + i] = self.z[i];
+        }
+        let (prev, prev_rate) = self.u_prev.unwrap_or(([0.0; N_INPUTS], [0.0; N_INPUTS]));
+        for i in 0..N_INPUTS {
+            e[n_x + N_INT + i] = prev[i];
+            e[n_x + N_INT + N_INPUTS + i] = prev_rate[i];
+        }
+        if !e.iter().all(|v| v.is_finite()) {
+            self.counters.open_loop_ticks += 1;
+            self.u_prev = None;
+            return FeedbackOutput {
+                controls: trim,
+                delta: [0.0; N_INPUTS],
+                saturated: false,
+                active: false,
+                design_failed,
+            };
+        }
+        let du = -(&d.k * &e);
+        let mut u: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
+        let raw = u;
+        u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
+        u[1] = u[1].clamp(-limits.elevator, limits.elevator);
+        u[2] = u[2].clamp(-limits.rudder, limits.rudder);
+        u[5] = u[5].clamp(limits.morph[0], limits.morph[1]);
+        // Incidence: each wing (sym ± asym) within its limits, the
+        // asymmetric part giving way first (roll authority is the smaller
+        // need when a wing is at its stop).
+        let [ilo, ihi] = limits.incidence;
+        u[3] = u[3].clamp(ilo, ihi);
+        let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
+        u[4] = u[4].clamp(-room, room);
+        let saturated = u.iter().zip(&raw).any(|(a, b)| (a - b).abs() > 1e-12);
+        if saturated {
+            self.counters.saturated_ticks += 1;
+        } else {
+            // Conditional integration: the integrator only runs while the
+            // command is inside the limits (anti-windup).
+            let mut limited = false;
+            for i in 0..N_INT {
+                let z = self.z[i] + dt * err[i];
+                let zl = z.clamp(-s.integral_limit, s.integral_limit);
+                limited |= zl != z;
+                self.z[i] = zl;
+            }
+            if limited {
+                self.counters.integrator_limited_ticks += 1;
+            }
+        }
+        let delta: [f64; N_INPUTS] = std::array::from_fn(|i| u[i] - u0[i]);
+        let rate = std::array::from_fn(|i| (delta[i] - prev[i]) / dt);
+        self.u_prev = Some((delta, rate));
+        FeedbackOutput {
+            controls: with_inputs(&trim, &u),
+            delta,
+            saturated,
+            active: true,
+            design_failed,
+        }
+    }
+}
+
+/// The state `x` (NED) expressed in a path frame: rotated by `c_np`ᵀ
+/// (path → NED rotation) about `origin` (the path frame's origin in NED).
+pub fn to_path_frame(
+    x: &StateVec,
+    c_np: &nalgebra::Matrix3<f64>,
+    origin: &Vector3<f64>,
+) -> StateVec {
+    use crate::dynamics::frames::{dcm_from_quat, quat_mul};
+    use crate::dynamics::QUAT;
+    let mut out = *x;
+    let p = x.fixed_rows::<3>(POS).into_owned() - origin;
+    out.fixed_rows_mut::<3>(POS).copy_from(&(c_np.transpose() * p));
+    let q_pn = quat_of_dcm(&c_np.transpose());
+    let q = x.fixed_rows::<4>(QUAT).into_owned();
+    let qp = quat_mul(&q_pn, &q);
+    out.fixed_rows_mut::<4>(QUAT).copy_from(&qp);
+    debug_assert!((dcm_from_quat(&qp) - c_np.transpose() * dcm_from_quat(&q)).norm() < 1e-9);
+    out
+}
+
+/// Unit quaternion `(w, x, y, z)` of a rotation matrix (Shepperd).
+pub fn quat_of_dcm(c: &nalgebra::Matrix3<f64>) -> nalgebra::Vector4<f64> {
+    let tr = c[(0, 0)] + c[(1, 1)] + c[(2, 2)];
+    let q = if tr > 0.0 {
+        let s = (tr + 1.0).sqrt() * 2.0;
+        nalgebra::Vector4::new(
+            0.25 * s,
+            (c[(2, 1)] - c[(1, 2)]) / s,
+            (c[(0, 2)] - c[(2, 0)]) / s,
+            (c[(1, 0)] - c[(0, 1)]) / s,
+        )
+    } else if c[(0, 0)] > c[(1, 1)] && c[(0, 0)] > c[(2, 2)] {
+        let s = (1.0 + c[(0, 0)] - c[(1, 1)] - c[(2, 2)]).sqrt() * 2.0;
+        nalgebra::Vector4::new(
+            (c[(2, 1)] - c[(1, 2)]) / s,
+            0.25 * s,
+            (c[(0, 1)] + c[(1, 0)]) / s,
+            (c[(0, 2)] + c[(2, 0)]) / s,
+        )
+    } else if c[(1, 1)] > c[(2, 2)] {
+        let s = (1.0 + c[(1, 1)] - c[(0, 0)] - c[(2, 2)]).sqrt() * 2.0;
+        nalgebra::Vector4::new(
+            (c[(0, 2)] - c[(2, 0)]) / s,
+            (c[(0, 1)] + c[(1, 0)]) / s,
+            0.25 * s,
+            (c[(1, 2)] + c[(2, 1)]) / s,
+        )
+    } else {
+        let s = (1.0 + c[(2, 2)] - c[(0, 0)] - c[(1, 1)]).sqrt() * 2.0;
+        nalgebra::Vector4::new(
+            (c[(1, 0)] - c[(0, 1)]) / s,
+            (c[(0, 2)] + c[(2, 0)]) / s,
+            (c[(1, 2)] + c[(2, 1)]) / s,
+            0.25 * s,
+        )
+    };
+    q.normalize()
+}
+
+#[cfg(test)]
+mod tests;
