@@ -231,6 +231,10 @@ enum MissionCmd {
         /// Seconds to wait for any one answer over MAVLink.
         #[arg(long, default_value_t = 5.0)]
         via_timeout: f64,
+        /// Override every spec's `[run] feedback`: `lqr` (closed loop) or
+        /// `none` (the paper's open loop), e.g. to compare the two.
+        #[arg(long, value_parser = ["lqr", "none"])]
+        feedback: Option<String>,
     },
     /// List mission specs with their path and criteria.
     List {
@@ -512,6 +516,7 @@ fn run(cli: Cli) -> Result<i32> {
             jobs,
             via,
             via_timeout,
+            feedback,
         }) => {
             let remote = match via {
                 Some(v) => {
@@ -527,7 +532,19 @@ fn run(cli: Cli) -> Result<i32> {
                 }
                 None => None,
             };
-            mission_run(&specs, &out, junit.as_deref(), tag.as_deref(), jobs, remote)
+            let feedback = feedback.map(|f| match f.as_str() {
+                "lqr" => morphwing::mission::spec::FeedbackMode::Lqr,
+                _ => morphwing::mission::spec::FeedbackMode::None,
+            });
+            mission_run(
+                &specs,
+                &out,
+                junit.as_deref(),
+                tag.as_deref(),
+                jobs,
+                remote,
+                feedback,
+            )
         }
         Cmd::Mission(MissionCmd::List { specs }) => mission_list(&specs),
         Cmd::Serve(a) => run_serve(*a),
@@ -1257,8 +1274,14 @@ fn mission_run(
     tag: Option<&str>,
     jobs: Option<usize>,
     remote: Option<morphwing::mission::remote::RemoteOptions>,
+    feedback: Option<morphwing::mission::spec::FeedbackMode>,
 ) -> Result<i32> {
-    let specs = load_specs(paths, tag)?;
+    let mut specs = load_specs(paths, tag)?;
+    if let Some(f) = feedback {
+        for s in &mut specs {
+            s.run.feedback = Some(f);
+        }
+    }
     if specs.is_empty() {
         bail!("no mission specs selected");
     }

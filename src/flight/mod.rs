@@ -228,6 +228,10 @@ pub struct Flight<'m> {
     dp: Dopri5<13>,
     x: StateVec,
     t: f64,
+    /// The inputs commanded in the last tick (the trim's before the first).
+    commanded: Inputs,
+    /// The feedback's output in the last tick.
+    last_feedback: Option<FeedbackOutput>,
 }
 
 impl<'m> Flight<'m> {
@@ -256,6 +260,8 @@ impl<'m> Flight<'m> {
             dp,
             x,
             t: t0,
+            commanded: start.controls.inputs(),
+            last_feedback: None,
         }
     }
 
@@ -282,6 +288,27 @@ impl<'m> Flight<'m> {
             h_max: self.cfg.dt,
             ..self.cfg.dopri
         });
+    }
+
+    /// Change the morph configuration (Γ, side, DOF) in flight: re-solves
+    /// the trim; the feedback's gains are redesigned.
+    pub fn set_morph(&mut self, morph: crate::trim::MorphConfig) -> Result<(), crate::trim::TrimError> {
+        self.guidance.set_morph(morph)?;
+        self.limits = input_limits(self.model.aircraft(), morph.dof);
+        if let Some(f) = self.feedback.as_mut() {
+            f.reset();
+        }
+        Ok(())
+    }
+
+    /// The inputs commanded in the last tick (trim plus feedback).
+    pub fn commanded(&self) -> &Inputs {
+        &self.commanded
+    }
+
+    /// The feedback's output in the last tick.
+    pub fn last_feedback(&self) -> Option<&FeedbackOutput> {
+        self.last_feedback.as_ref()
     }
 
     /// Change the integrator settings (tolerances).
@@ -414,6 +441,8 @@ impl<'m> Flight<'m> {
             &mut |ts, xs| observer(ts, xs, &bank.inputs_at(ts)),
         );
         self.t = t1;
+        self.commanded = inputs;
+        self.last_feedback = feedback;
         let departure = match res {
             Err(e) => Some(Departure::Integration(e)),
             Ok(_) => departure(&self.x, command.commanded.speed),

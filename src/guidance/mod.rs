@@ -58,6 +58,13 @@ pub struct GuidanceSettings {
     /// motion (plus 0.02 rad) before a converged solution is taken to be on
     /// another trim branch. Default 6.
     pub max_jump_ratio: f64,
+    /// Distance, in (α, β, roll) rad, the guidance holds inside the edge
+    /// of the trim space when a target is beyond it. 0 (the paper's open
+    /// loop) holds at the edge itself; with feedback a margin leaves the
+    /// loop authority (at a control limit there is none in one direction)
+    /// and keeps it off a fold of the trim branch, where the linearization
+    /// loses a direction. Default 0.
+    pub edge_margin: f64,
 }
 
 impl Default for GuidanceSettings {
@@ -70,6 +77,7 @@ impl Default for GuidanceSettings {
             bisections: 4,
             max_rate: 1.0,
             max_jump_ratio: 6.0,
+            edge_margin: 0.0,
         }
     }
 }
@@ -118,6 +126,8 @@ pub struct Guidance<'m> {
     model: &'m Model,
     settings: GuidanceSettings,
     last: TrimPoint,
+    /// The point held inside the edge while clamped (with `edge_margin`).
+    held: Option<TrimPoint>,
     out: GuidanceCommand,
     cache: std::cell::RefCell<TrimCache>,
 }
@@ -168,6 +178,7 @@ impl<'m> Guidance<'m> {
             model,
             settings,
             last: point,
+            held: None,
             out,
             cache: Default::default(),
         }
@@ -337,6 +348,47 @@ impl<'m> Guidance<'m> {
         }
         self.out.clamped = !reached && limiting.is_some();
         self.out.limiting_control = if self.out.clamped { limiting } else { None };
+        // Hold a margin inside the edge. The continuation stays at the edge
+        // (stationary while the target stays beyond it); the command is the
+        // point `edge_margin` from the edge towards level flight at the
+        // target's speed, solved warm from the last such point: a
+        // deterministic function of the edge, so it does not jitter.
+        if self.out.clamped && self.settings.edge_margin > 0.0 {
+            let edge = self.last;
+            let level = TrimTarget {
+                alpha: 0.0,
+                beta: 0.0,
+                roll: 0.0,
+                ..edge.target
+            };
+            let d = distance(&level, &edge.target);
+            let held = lerp(&edge.target, &level, (self.settings.edge_margin / d.max(1e-9)).min(1.0));
+            // Warm from the last held point when it is near; otherwise by
+            // continuation from the edge in steps of at most 0.01 rad (a
+            // single Newton solve from the edge can land on another
+            // branch with the same target).
+            self.held = match self.held.filter(|h| distance(&h.target, &held) < 0.01) {
+                Some(h) => {
+                    self.out.solves += 1;
+                    self.solve(&held, &h).ok()
+                }
+                None => {
+                    let n = ((distance(&edge.target, &held) / 0.01).ceil() as usize).clamp(1, 50);
+                    let mut p = Some(edge);
+                    for k in 1..=n {
+                        let goal = lerp(&edge.target, &held, k as f64 / n as f64);
+                        self.out.solves += 1;
+                        p = p.and_then(|from| self.solve(&goal, &from).ok());
+                    }
+                    p
+                }
+            };
+        } else {
+            self.held = None;
+        }
+        let out = self.held.unwrap_or(self.last);
+        self.out.controls = out.controls;
+        self.out.commanded = out.target;
         if !reached && failed_any && limiting.is_none() && progressed {
             // Progress, but a non-limit failure stopped us: count it.
             self.out.failures += 1;

@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 use mavlink_core::{MavHeader, MessageData};
 
 use super::run::{departure, judge, MissionResult, MissionSample};
-use super::spec::{GuidanceMode, MissionSpec};
+use super::spec::{FeedbackMode, GuidanceMode, MissionSpec};
 use crate::aircraft::Aircraft;
 use crate::dynamics::frames::{dcm_from_quat, quat_from_euler};
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, WingMorph};
@@ -393,6 +393,13 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
     c.param_set("MW_GUID_RATE", spec.run.guidance_rate_hz)?;
     c.param_set("MW_RTOL", spec.run.rtol)?;
     c.param_set("MW_ATOL", spec.run.atol)?;
+    c.param_set(
+        "MW_FB_ENABLE",
+        match spec.run.feedback() {
+            FeedbackMode::Lqr => 1.0,
+            FeedbackMode::None => 0.0,
+        },
+    )?;
     c.param_set("MW_GAMMA", v.gamma)?;
     c.param_set(
         "MW_CONSTR_SIDE",

@@ -173,6 +173,11 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             dof: v.morph,
         },
         newton: NewtonSettings::default(),
+        edge_margin: spec.run.edge_margin.unwrap_or(match spec.run.feedback() {
+            FeedbackMode::Lqr => EDGE_MARGIN,
+            FeedbackMode::None => 0.0,
+        }),
+        max_rate: spec.run.max_rate.unwrap_or(GuidanceSettings::default().max_rate),
         ..GuidanceSettings::default()
     };
     let target_at = |t: f64| {
@@ -278,6 +283,9 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     res.feedback = feedback;
     res
 }
+
+/// The margin (rad) the closed loop holds inside the trim-space edge.
+pub const EDGE_MARGIN: f64 = 0.06;
 
 /// The flight-loop configuration of a mission spec.
 pub fn flight_config(spec: &MissionSpec) -> FlightConfig {

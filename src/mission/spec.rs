@@ -124,6 +124,15 @@ pub struct RunSpec {
     /// `none` in `precomputed` mode (the paper's §6.1 open loop).
     #[serde(default)]
     pub feedback: Option<FeedbackMode>,
+    /// How far inside the trim-space edge the guidance holds a target
+    /// beyond it, rad in (α, β, roll). Default: 0.06 with feedback (room
+    /// for the loop), 0 without (the paper's open loop holds at the edge).
+    #[serde(default)]
+    pub edge_margin: Option<f64>,
+    /// Largest slew rate of the commanded trim target, rad/s (the
+    /// guidance's `max_rate`). Default 1.
+    #[serde(default)]
+    pub max_rate: Option<f64>,
     /// Bryson scales of the LQR (`[run.weights]`; every field optional).
     #[serde(default)]
     pub weights: crate::guidance::feedback::FeedbackWeights,
@@ -270,6 +279,16 @@ impl MissionSpec {
         }
         r.actuator.validate().map_err(|p| bad("run.actuator", p))?;
         r.weights.validate().map_err(|p| bad("run.weights", p))?;
+        if let Some(m) = r.edge_margin {
+            if !(m.is_finite() && (0.0..=0.5).contains(&m)) {
+                return Err(bad("run.edge_margin", format!("{m} must be in [0, 0.5] rad")));
+            }
+        }
+        if let Some(m) = r.max_rate {
+            if !(m.is_finite() && (0.01..=10.0).contains(&m)) {
+                return Err(bad("run.max_rate", format!("{m} must be in [0.01, 10] rad/s")));
+            }
+        }
         let c = &self.criteria;
         if let Some([a, b]) = c.window {
             if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b && b <= r.duration) {

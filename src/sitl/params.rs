@@ -47,10 +47,11 @@ pub mod idx {
     pub const SPEEDUP: usize = 11;
     pub const LOCKSTEP: usize = 12;
     pub const SYS_ID: usize = 13;
+    pub const FB_ENABLE: usize = 14;
 }
 
 /// All parameters.
-pub const DEFS: [ParamDef; 14] = [
+pub const DEFS: [ParamDef; 15] = [
     ParamDef {
         name: "MW_GAMMA",
         kind: ParamKind::Float,
@@ -176,6 +177,15 @@ pub const DEFS: [ParamDef; 14] = [
         max: 255.0,
         writable: false,
         doc: "MAVLink system id (set by `serve --sysid`)",
+    },
+    ParamDef {
+        name: "MW_FB_ENABLE",
+        kind: ParamKind::Int,
+        default: 1.0,
+        min: 0.0,
+        max: 1.0,
+        writable: true,
+        doc: "1: LQR feedback around the trim (targets held; HOLD keeps wings level, heading and height); 0: the paper's open loop",
     },
 ];
 

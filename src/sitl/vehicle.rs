@@ -23,12 +23,12 @@ use super::params::{self, idx, ParamKind, Params};
 use crate::aircraft::Aircraft;
 use crate::dynamics::{
     frames::{dcm_from_quat, euler_321},
-    normalize_quat, FlightSnapshot, Inputs, Model, StateVec,
+    FlightSnapshot, Inputs, Model, StateVec,
 };
-use crate::guidance::{
-    actuator::CHANNELS, ActuatorBank, ActuatorModel, Guidance, GuidanceSettings,
-};
-use crate::integrate::{Dopri5, DopriSettings};
+use crate::flight::{Command, Flight, FlightConfig, Frame};
+use crate::guidance::feedback::{FeedbackSettings, Reference};
+use crate::guidance::{actuator::CHANNELS, ActuatorModel, Guidance, GuidanceSettings};
+use crate::integrate::DopriSettings;
 use crate::trim::{ConstraintSide, MorphConfig, MorphDof, NewtonSettings, TrimTarget};
 use nalgebra::{Matrix3, Vector3};
 
@@ -235,15 +235,14 @@ pub type Timed = (f64, MavMessage);
 /// One vehicle.
 pub struct Vehicle {
     model: &'static Model,
-    lo: [f64; CHANNELS],
     hi: [f64; CHANNELS],
     cfg: VehicleConfig,
     params: Params,
-    guidance: Guidance<'static>,
-    bank: ActuatorBank,
-    dp: Dopri5<13>,
-    x: StateVec,
-    t: f64,
+    /// Guidance, feedback, actuators and integrator: the one flight loop.
+    flight: Flight<'static>,
+    /// What HOLD holds (with feedback): the heading (rad from north) and
+    /// the down position (m) taken when HOLD was entered.
+    hold_ref: (f64, f64),
     /// Time of the start of the current flight (after a reset), s.
     t_reset: f64,
     armed: bool,
@@ -258,6 +257,8 @@ pub struct Vehicle {
     stats: VehicleStats,
     statustext: VecDeque<(MavSeverity, String)>,
     last_rejection_note: f64,
+    /// Last STATUSTEXT about a failed gain design (one a second at most).
+    last_feedback_note: f64,
     /// Simulation time the wall clock stands for when a message arrives
     /// (ahead of `t` while the simulation lags its schedule); setpoints are
     /// stamped with it so that a lag cannot trip the failsafe early.
@@ -270,7 +271,7 @@ impl std::fmt::Debug for Vehicle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Vehicle")
             .field("system_id", &self.cfg.system_id)
-            .field("t", &self.t)
+            .field("t", &self.flight.time())
             .field("mode", &self.mode)
             .field("armed", &self.armed)
             .finish_non_exhaustive()
@@ -311,7 +312,7 @@ impl Vehicle {
         aircraft: &Aircraft,
         cfg: VehicleConfig,
     ) -> Result<Self, String> {
-        let (lo, hi) = crate::flight::channel_limits(aircraft);
+        let (_, hi) = crate::flight::channel_limits(aircraft);
         let mut params = Params::default();
         params.force(idx::GAMMA, cfg.morph.gamma);
         params.force(
@@ -336,15 +337,7 @@ impl Vehicle {
         let settings = Self::settings(&params);
         let guidance = Guidance::new(model, settings, &cfg.initial)
             .map_err(|e| format!("initial trim at {:?}: {e}", cfg.initial))?;
-        let start = *guidance.command();
-        let x = start.commanded.state();
-        let bank = ActuatorBank::new(
-            ActuatorModel::Perfect,
-            &start.controls.inputs(),
-            0.0,
-            lo,
-            hi,
-        );
+        let flight = Flight::new(model, guidance, Self::flight_config(&params), 0.0);
         let streams = DEFAULT_STREAMS
             .iter()
             .map(|&(id, hz)| Stream {
@@ -356,16 +349,12 @@ impl Vehicle {
             .collect();
         let mut v = Self {
             model,
-            lo,
             hi,
             weight: model.mass() * aircraft.gravity,
-            dp: Dopri5::new(DopriSettings::default()),
             cfg,
             params,
-            guidance,
-            bank,
-            x,
-            t: 0.0,
+            flight,
+            hold_ref: (0.0, 0.0),
             t_reset: 0.0,
             armed: true,
             mode: Mode::Hold,
@@ -376,10 +365,11 @@ impl Vehicle {
             stats: VehicleStats::default(),
             statustext: VecDeque::new(),
             last_rejection_note: f64::NEG_INFINITY,
+            last_feedback_note: f64::NEG_INFINITY,
             rx_time: 0.0,
             link_errors: 0,
         };
-        v.dp = Dopri5::new(v.dopri_settings());
+        v.enter_hold();
         Ok(v)
     }
 
@@ -388,8 +378,41 @@ impl Vehicle {
             morph: Self::morph_of(p),
             newton: NewtonSettings::default(),
             max_rate: p.get(idx::MAX_RATE),
+            edge_margin: if Self::feedback_on(p) {
+                crate::mission::run::EDGE_MARGIN
+            } else {
+                0.0
+            },
             ..GuidanceSettings::default()
         }
+    }
+
+    fn feedback_on(p: &Params) -> bool {
+        p.get(idx::FB_ENABLE) >= 0.5
+    }
+
+    fn flight_config(p: &Params) -> FlightConfig {
+        let dt = 1.0 / p.get(idx::GUID_RATE);
+        FlightConfig {
+            dt,
+            dopri: Self::dopri_settings(p),
+            actuator: ActuatorModel::Perfect,
+            feedback: Self::feedback_on(p).then(FeedbackSettings::default),
+        }
+    }
+
+    /// Enter HOLD's reference: the heading of the flown path and the
+    /// present height are what HOLD keeps (with feedback).
+    fn enter_hold(&mut self) {
+        let p = self.flight_path();
+        let chi = if p.x.hypot(p.y) > 1e-6 { p.y.atan2(p.x) } else { 0.0 };
+        self.hold_ref = (chi, self.flight.state()[crate::dynamics::POS + 2]);
+        self.flight.reset_integrator();
+    }
+
+    /// What HOLD holds: (heading rad from north, height above home m).
+    pub fn hold_reference(&self) -> (f64, f64) {
+        (self.hold_ref.0, -self.hold_ref.1 + START_HEIGHT)
     }
 
     fn morph_of(p: &Params) -> MorphConfig {
@@ -408,11 +431,11 @@ impl Vehicle {
         }
     }
 
-    fn dopri_settings(&self) -> DopriSettings {
+    fn dopri_settings(p: &Params) -> DopriSettings {
         DopriSettings {
-            rtol: self.params.get(idx::RTOL),
-            atol: self.params.get(idx::ATOL),
-            h_max: self.dt(),
+            rtol: p.get(idx::RTOL),
+            atol: p.get(idx::ATOL),
+            h_max: 1.0 / p.get(idx::GUID_RATE),
             max_steps: 5000,
             ..DopriSettings::default()
         }
@@ -425,7 +448,7 @@ impl Vehicle {
 
     /// Simulation time, s.
     pub fn time(&self) -> f64 {
-        self.t
+        self.flight.time()
     }
 
     /// System id.
@@ -450,7 +473,12 @@ impl Vehicle {
 
     /// State vector.
     pub fn state(&self) -> &StateVec {
-        &self.x
+        self.flight.state()
+    }
+
+    /// The flight loop (guidance, feedback, actuators, integrator).
+    pub fn flight(&self) -> &Flight<'static> {
+        &self.flight
     }
 
     /// Counters.
@@ -465,7 +493,7 @@ impl Vehicle {
 
     /// The guidance's current command.
     pub fn command(&self) -> &crate::guidance::GuidanceCommand {
-        self.guidance.command()
+        self.flight.guidance().command()
     }
 
     /// Guidance health.
@@ -492,6 +520,7 @@ impl Vehicle {
             return;
         }
         self.mode = Mode::Hold;
+        self.enter_hold();
         self.stats.failsafes += 1;
         self.note(
             MavSeverity::MAV_SEVERITY_CRITICAL,
@@ -687,7 +716,7 @@ impl Vehicle {
             }
             MavMessage::TIMESYNC(ts) if ts.tc1 == 0 => {
                 out.push(MavMessage::TIMESYNC(TIMESYNC_DATA {
-                    tc1: (self.t * 1e9) as i64,
+                    tc1: (self.flight.time() * 1e9) as i64,
                     ts1: ts.ts1,
                     target_system: from.system_id as u8,
                     target_component: from.component_id,
@@ -718,7 +747,7 @@ impl Vehicle {
         match i {
             idx::GAMMA | idx::CONSTR_SIDE | idx::MORPH_DOF => {
                 let morph = Self::morph_of(&self.params);
-                if let Err(e) = self.guidance.set_morph(morph) {
+                if let Err(e) = self.flight.set_morph(morph) {
                     self.params.force(i, old);
                     return Err(format!(
                         "{}: no trim with the new morph setting ({e}); kept {old}",
@@ -726,16 +755,25 @@ impl Vehicle {
                     ));
                 }
             }
-            idx::MAX_RATE => {
-                let mut g = Guidance::from_point(
+            idx::MAX_RATE | idx::FB_ENABLE => {
+                let g = Guidance::from_point(
                     self.model,
                     Self::settings(&self.params),
                     self.guidance_point(),
                 );
-                std::mem::swap(&mut g, &mut self.guidance);
+                self.flight.set_guidance(g);
+                self.flight
+                    .set_feedback(Self::flight_config(&self.params).feedback);
+                if i == idx::FB_ENABLE && self.mode == Mode::Hold {
+                    self.enter_hold();
+                }
             }
-            idx::GUID_RATE | idx::RTOL | idx::ATOL => {
-                self.dp = Dopri5::new(self.dopri_settings());
+            idx::GUID_RATE => {
+                self.flight.set_dt(self.dt());
+                self.flight.set_dopri(Self::dopri_settings(&self.params));
+            }
+            idx::RTOL | idx::ATOL => {
+                self.flight.set_dopri(Self::dopri_settings(&self.params));
             }
             _ => {}
         }
@@ -743,7 +781,7 @@ impl Vehicle {
     }
 
     fn guidance_point(&self) -> crate::trim::TrimPoint {
-        let c = self.guidance.command();
+        let c = self.flight.guidance().command();
         crate::trim::TrimPoint {
             target: c.commanded,
             controls: c.controls,
@@ -799,7 +837,9 @@ impl Vehicle {
                     (PX4_MAIN_OFFBOARD, _) => {
                         let fresh = self
                             .setpoint
-                            .is_some_and(|(_, ts)| self.t - ts <= self.offboard_timeout());
+                            .is_some_and(|(_, ts)| {
+                                self.flight.time() - ts <= self.offboard_timeout()
+                            });
                         if !fresh {
                             self.note(
                                 MavSeverity::MAV_SEVERITY_CRITICAL,
@@ -809,6 +849,7 @@ impl Vehicle {
                         }
                         if self.mode != Mode::Offboard {
                             self.path_ref = self.flight_path();
+                            self.flight.reset_integrator();
                             self.note(MavSeverity::MAV_SEVERITY_INFO, "Mode: OFFBOARD");
                         }
                         self.mode = Mode::Offboard;
@@ -816,9 +857,17 @@ impl Vehicle {
                     }
                     (PX4_MAIN_AUTO, PX4_SUB_LOITER) => {
                         if self.mode != Mode::Hold {
-                            self.note(MavSeverity::MAV_SEVERITY_INFO, "Mode: HOLD (level trim)");
+                            self.mode = Mode::Hold;
+                            self.enter_hold();
+                            self.note(
+                                MavSeverity::MAV_SEVERITY_INFO,
+                                if self.flight.feedback().is_some() {
+                                    "Mode: HOLD (wings level, heading and height held)"
+                                } else {
+                                    "Mode: HOLD (open-loop level trim)"
+                                },
+                            );
                         }
-                        self.mode = Mode::Hold;
                         (MAV_RESULT_ACCEPTED, 0)
                     }
                     _ => {
@@ -859,7 +908,7 @@ impl Vehicle {
                     // Heartbeats keep wall-clock pace at 1 Hz.
                     return (MAV_RESULT_ACCEPTED, 0);
                 }
-                let t = self.t;
+                let t = self.flight.time();
                 let Some(s) = self.streams.iter_mut().find(|s| s.id == id) else {
                     return (MAV_RESULT_UNSUPPORTED, 0);
                 };
@@ -898,11 +947,12 @@ impl Vehicle {
                         None => (MAV_RESULT_DENIED, 0),
                     };
                 }
+                let t = self.flight.time();
                 match self.message(
                     id as u32,
-                    self.t,
-                    &self.x.clone(),
-                    &self.bank.inputs_at(self.t),
+                    t,
+                    self.flight.state(),
+                    &self.flight.inputs_at(t),
                 ) {
                     Some(m) => {
                         out.push(m);
@@ -964,20 +1014,12 @@ impl Vehicle {
     pub fn reset_to(&mut self, target: &TrimTarget) -> Result<(), String> {
         let g = Guidance::new(self.model, Self::settings(&self.params), target)
             .map_err(|e| e.to_string())?;
-        let start = *g.command();
-        self.guidance = g;
-        self.x = start.commanded.state();
-        self.bank = ActuatorBank::new(
-            ActuatorModel::Perfect,
-            &start.controls.inputs(),
-            self.t,
-            self.lo,
-            self.hi,
-        );
-        self.dp = Dopri5::new(self.dopri_settings());
-        self.t_reset = self.t;
+        let t = self.flight.time();
+        self.flight.restart(g, t);
+        self.t_reset = t;
         self.mode = Mode::Hold;
         self.setpoint = None;
+        self.enter_hold();
         self.params.force(idx::AIRSPEED, target.speed);
         Ok(())
     }
@@ -990,8 +1032,8 @@ impl Vehicle {
             v.stats.rejected_setpoints += 1;
             v.health = Health::TargetRejected;
             // One STATUSTEXT per second of simulation at most.
-            if v.t - v.last_rejection_note >= 1.0 {
-                v.last_rejection_note = v.t;
+            if v.flight.time() - v.last_rejection_note >= 1.0 {
+                v.last_rejection_note = v.flight.time();
                 v.note(MavSeverity::MAV_SEVERITY_WARNING, why);
             }
         };
@@ -1012,7 +1054,7 @@ impl Vehicle {
             return;
         }
         let q = q.map(|x| x / n);
-        self.setpoint = Some((q, self.t.max(self.rx_time)));
+        self.setpoint = Some((q, self.flight.time().max(self.rx_time)));
         self.stats.setpoints += 1;
         if self.health == Health::TargetRejected {
             self.health = Health::Ok;
@@ -1021,8 +1063,8 @@ impl Vehicle {
 
     /// Unit direction of the flown path (NED).
     pub fn flight_path(&self) -> Vector3<f64> {
-        let v_n = dcm_from_quat(&self.x.fixed_rows::<4>(3).into_owned())
-            * self.x.fixed_rows::<3>(7).into_owned();
+        let x = self.flight.state();
+        let v_n = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned()) * x.fixed_rows::<3>(7).into_owned();
         let n = v_n.norm();
         if n > 1e-6 && n.is_finite() {
             v_n / n
@@ -1089,7 +1131,7 @@ impl Vehicle {
     /// tick's start time.
     pub fn tick(&mut self, out: &mut Vec<Timed>) {
         let dt = self.dt();
-        let t0 = self.t;
+        let t0 = self.flight.time();
         let t1 = t0 + dt;
         // Failsafe: OFFBOARD without setpoints.
         if self.mode == Mode::Offboard {
@@ -1102,53 +1144,73 @@ impl Vehicle {
             self.path_ref = self.flight_path();
         }
         let target = self.trim_target();
-        match self.guidance.tick(&target, dt) {
-            Ok(c) => {
-                let healthy = c.healthy;
+        let closed = self.flight.feedback().is_some();
+        // The frame the target is relative to. HOLD with feedback keeps the
+        // heading and height it was entered with (wings level); without,
+        // it trims level flight along whatever path is flown.
+        let origin = Vector3::zeros();
+        let (frame, reference) = match self.mode {
+            Mode::Hold if closed => (
+                Frame::level(self.hold_ref.0, origin),
+                Reference {
+                    altitude_error: Some(
+                        self.flight.state()[crate::dynamics::POS + 2] - self.hold_ref.1,
+                    ),
+                },
+            ),
+            _ => (Frame::of_path(&self.path_ref, origin), Reference::default()),
+        };
+        let due = self.due_times(t0, t1);
+        let mut times: Vec<f64> = due.iter().map(|d| d.0).collect();
+        times.dedup();
+        let mut samples: Vec<(f64, StateVec, Inputs)> = Vec::with_capacity(times.len());
+        let tick = self.flight.tick(
+            Command::Track(&target),
+            &frame,
+            &reference,
+            self.armed,
+            &times,
+            |ts, xs, u| samples.push((ts, *xs, *u)),
+        );
+        match &tick.rejected {
+            None => {
                 if self.health != Health::TargetRejected || self.mode != Mode::Offboard {
-                    self.health = if healthy {
+                    self.health = if tick.command.healthy {
                         Health::Ok
                     } else {
                         Health::SolveFailed
                     };
                 }
             }
-            Err(e) => {
+            Some(e) => {
                 self.health = Health::TargetRejected;
                 tracing::debug!("guidance refused {target:?}: {e}");
             }
         }
-        let mut u = self.guidance.command().controls.inputs();
-        if !self.armed {
-            u.thrust = 0.0;
+        if let Some(fb) = &tick.feedback {
+            if fb.design_failed && t0 - self.last_feedback_note >= 1.0 {
+                self.last_feedback_note = t0;
+                let why = self
+                    .flight
+                    .feedback()
+                    .and_then(|f| f.last_error())
+                    .map(|e| e.to_string())
+                    .unwrap_or_default();
+                self.note(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    format!(
+                        "Feedback gains failed at a {:.3} b {:.3}: {why}; open loop",
+                        tick.command.commanded.alpha, tick.command.commanded.beta
+                    ),
+                );
+            }
         }
-        self.bank.command(&u, t0, dt);
-        self.dp.invalidate_derivative();
-        let due = self.due_times(t0, t1);
-        let mut times: Vec<f64> = due.iter().map(|d| d.0).collect();
-        times.dedup();
-        let mut samples: Vec<(f64, StateVec)> = Vec::with_capacity(times.len());
-        let model = self.model;
-        let bank = &self.bank;
-        let mut f = |t: f64, x: &StateVec| model.rhs(x, &bank.inputs_at(t));
-        let mut t = t0;
-        let res = self.dp.integrate_dense(
-            &mut f,
-            &mut t,
-            &mut self.x,
-            t1,
-            times.iter(),
-            &mut normalize_quat,
-            &mut |ts, xs| samples.push((ts, *xs)),
-        );
-        self.t = t1;
         self.stats.ticks += 1;
         for (ts, i) in due {
-            let Some((_, xs)) = samples.iter().find(|s| s.0 == ts) else {
+            let Some((_, xs, u)) = samples.iter().find(|s| s.0 == ts) else {
                 continue;
             };
-            let xs = *xs;
-            let u = self.bank.inputs_at(ts);
+            let (xs, u) = (*xs, *u);
             let id = self.streams[i].id;
             if id == NAMED_VALUE_FLOAT_DATA::ID {
                 for k in 0..NAMED_VALUES.len() {
@@ -1161,12 +1223,8 @@ impl Vehicle {
             }
         }
         // Departure or divergence: report and restart.
-        let speed = self.params.get(idx::AIRSPEED);
-        let why = match res {
-            Err(e) => Some(format!("integration failed ({e})")),
-            Ok(_) => crate::flight::departure(&self.x, speed).map(|d| d.to_string()),
-        };
-        if let Some(why) = why {
+        if let Some(why) = tick.departure {
+            let speed = self.params.get(idx::AIRSPEED);
             self.stats.resets += 1;
             self.note(
                 MavSeverity::MAV_SEVERITY_CRITICAL,
@@ -1237,7 +1295,7 @@ impl Vehicle {
 
     fn named_value(&self, k: usize, ts: f64, x: &StateVec, u: &Inputs) -> MavMessage {
         let s = FlightSnapshot::of(x);
-        let c = self.guidance.command();
+        let c = self.flight.guidance().command();
         let v = match k {
             0 => s.alpha,
             1 => s.beta,
@@ -1265,11 +1323,22 @@ impl Vehicle {
     /// The morph-state message at time `ts`.
     pub fn morph_state(&self, ts: f64, x: &StateVec, u: &Inputs) -> MORPHWING_MORPH_STATE_DATA {
         let s = FlightSnapshot::of(x);
-        let c = self.guidance.command();
-        let cu = c.controls.inputs();
+        let c = self.flight.guidance().command();
+        let cu = *self.flight.commanded();
         let (l, r) = (u.left.angles, u.right.angles);
         let (cl, cr) = (cu.left.angles, cu.right.angles);
         let morph = c.controls.config;
+        let fb = self
+            .flight
+            .last_feedback()
+            .copied()
+            .unwrap_or(crate::guidance::feedback::FeedbackOutput {
+                controls: c.controls,
+                delta: [0.0; crate::guidance::feedback::N_INPUTS],
+                saturated: false,
+                active: self.flight.feedback().is_some(),
+                design_failed: false,
+            });
         MORPHWING_MORPH_STATE_DATA {
             time_boot_ms: (ts * 1e3).round() as u32,
             sweep_left: l[0] as f32,
@@ -1328,6 +1397,21 @@ impl Vehicle {
                     MorphwingGuidanceHealth::MORPHWING_GUIDANCE_HEALTH_TARGET_REJECTED
                 }
                 Health::Diverged => MorphwingGuidanceHealth::MORPHWING_GUIDANCE_HEALTH_DIVERGED,
+            },
+            fb_thrust: fb.delta[0] as f32,
+            fb_elevator: fb.delta[1] as f32,
+            fb_rudder: fb.delta[2] as f32,
+            fb_incidence_sym: fb.delta[3] as f32,
+            fb_incidence_asym: fb.delta[4] as f32,
+            fb_morph: fb.delta[5] as f32,
+            feedback: if self.flight.feedback().is_none() {
+                MorphwingFeedback::MORPHWING_FEEDBACK_OFF
+            } else if !fb.active {
+                MorphwingFeedback::MORPHWING_FEEDBACK_OPEN_LOOP
+            } else if fb.saturated {
+                MorphwingFeedback::MORPHWING_FEEDBACK_SATURATED
+            } else {
+                MorphwingFeedback::MORPHWING_FEEDBACK_ACTIVE
             },
         }
     }
@@ -1498,7 +1582,7 @@ impl Vehicle {
                 })
             }
             ATTITUDE_TARGET_DATA::ID => {
-                let c = self.guidance.command();
+                let c = self.flight.guidance().command();
                 let q = crate::dynamics::frames::quat_from_euler(
                     c.commanded.roll,
                     c.commanded.alpha,
@@ -1527,7 +1611,7 @@ impl Vehicle {
     /// speed-up pacing; never set in lockstep): incoming setpoints are
     /// stamped with the later of it and the simulation time.
     pub fn set_receive_time(&mut self, t: f64) {
-        self.rx_time = if t.is_finite() { t } else { self.t };
+        self.rx_time = if t.is_finite() { t } else { self.flight.time() };
     }
 
     /// MESSAGE_INTERVAL for message `id` (a command parameter), as PX4
@@ -1566,7 +1650,7 @@ impl Vehicle {
 
     /// Simulation time since the last reset, s.
     pub fn flight_time(&self) -> f64 {
-        self.t - self.t_reset
+        self.flight.time() - self.t_reset
     }
 
     /// MAVLink header of the vehicle's frames (sequence set by the sender).

@@ -60,3 +60,40 @@ fn diag_linear_vs_nonlinear() {
     println!("rho {} resid {:e}", d.spectral_radius, d.residual);
     println!("K = {:.3}", d.k);
 }
+
+#[test]
+#[ignore]
+fn diag_edge() {
+    use crate::mission::spec::MissionSpec;
+    let path = std::env::var("DIAG_SPEC").unwrap();
+    let spec = MissionSpec::from_file(std::path::Path::new(&path)).unwrap();
+    let m = model();
+    let v = &spec.vehicle;
+    let settings = GuidanceSettings {
+        morph: crate::trim::MorphConfig { gamma: v.gamma, side: v.constraint, dof: v.morph },
+        edge_margin: spec.run.edge_margin.unwrap_or(0.03),
+        ..GuidanceSettings::default()
+    };
+    let tgt = |t: f64| { let (a, b) = spec.path.at(t); TrimTarget { speed: v.speed, alpha: a, beta: b, roll: 0.0 } };
+    let g = Guidance::new(&m, settings, &tgt(0.0)).unwrap();
+    let cfg = crate::mission::run::flight_config(&spec);
+    let mut f = Flight::new(&m, g, cfg, 0.0);
+    let dt = cfg.dt;
+    let t_end: f64 = std::env::var("DIAG_T").map(|s| s.parse().unwrap()).unwrap_or(10.0);
+    let every: usize = std::env::var("DIAG_EVERY").map(|s| s.parse().unwrap()).unwrap_or(5);
+    for k in 0..((t_end / dt) as usize) {
+        let tg = tgt(k as f64 * dt);
+        let tick = f.tick(Command::Track(&tg), &Frame::default(), &Reference::default(), true, &[], |_, _, _| {});
+        let s = FlightSnapshot::of(f.state());
+        if k % every == 0 || tick.departure.is_some() {
+            let fb = tick.feedback.unwrap();
+            let c = tick.command;
+            println!("{:6.2} cmd a {:+.4} b {:+.4} {} {:?} | resp a {:+.4} b {:+.4} r {:+.4} | du {:+.3} {:+.3} {:+.3} {:+.3} {:+.3} {:+.3} sat {} | trim T {:.1} el {:+.3} ru {:+.3} is {:+.3} ia {:+.3} m {:+.3} z {:?}",
+                f.time(), c.commanded.alpha, c.commanded.beta, c.clamped as u8, c.limiting_control,
+                s.alpha, s.beta, s.euler.0, fb.delta[0], fb.delta[1], fb.delta[2], fb.delta[3], fb.delta[4], fb.delta[5], fb.saturated as u8,
+                c.controls.thrust, c.controls.elevator, c.controls.rudder, c.controls.incidence_sym, c.controls.incidence_asym, c.controls.morph,
+                f.feedback().unwrap().integrator().map(|z| (z * 1000.0).round() / 1000.0));
+        }
+        if tick.departure.is_some() { println!("departed: {:?}", tick.departure); break; }
+    }
+}

@@ -107,6 +107,21 @@
         <param index="7">Empty.</param>
       </entry>
     </enum>
+    <enum name="MORPHWING_FEEDBACK">
+      <description>State of the LQR feedback around the guidance's trim feed-forward (MW_FB_ENABLE).</description>
+      <entry value="0" name="MORPHWING_FEEDBACK_OFF">
+        <description>Feedback off: the paper's open loop (the trim is commanded as is).</description>
+      </entry>
+      <entry value="1" name="MORPHWING_FEEDBACK_ACTIVE">
+        <description>Closed loop, every command inside its limits.</description>
+      </entry>
+      <entry value="2" name="MORPHWING_FEEDBACK_SATURATED">
+        <description>Closed loop with at least one command at its limit (the integrator holds).</description>
+      </entry>
+      <entry value="3" name="MORPHWING_FEEDBACK_OPEN_LOOP">
+        <description>The gains could not be computed at this trim: open loop until they can.</description>
+      </entry>
+    </enum>
   </enums>
   <messages>
     <message id="25000" name="MORPHWING_MORPH_STATE">
@@ -147,6 +162,14 @@
       <field type="uint8_t" name="morph_dof" enum="MORPHWING_MORPH_DOF">The active wing's morph degree of freedom.</field>
       <field type="uint8_t" name="active_wing">The actively morphing wing: 0 left, 1 right.</field>
       <field type="uint8_t" name="guidance_health" enum="MORPHWING_GUIDANCE_HEALTH">Guidance health.</field>
+      <extensions/>
+      <field type="float" name="fb_thrust" units="N">Feedback share of the thrust command (closed-loop command minus the trim's).</field>
+      <field type="float" name="fb_elevator" units="rad">Feedback share of the elevator command.</field>
+      <field type="float" name="fb_rudder" units="rad">Feedback share of the rudder command.</field>
+      <field type="float" name="fb_incidence_sym" units="rad">Feedback share of the symmetric incidence command.</field>
+      <field type="float" name="fb_incidence_asym" units="rad">Feedback share of the asymmetric incidence command (left = sym + asym, right = sym - asym).</field>
+      <field type="float" name="fb_morph" units="rad">Feedback share of the active wing's morph DOF command.</field>
+      <field type="uint8_t" name="feedback" enum="MORPHWING_FEEDBACK">State of the closed loop around the trim.</field>
     </message>
   </messages>
 </mavlink>
