@@ -14,8 +14,13 @@
 //!   body-frame attitude rotation vector), in the *path frame* the target is
 //!   relative to; with [`Reference::altitude`] set (HOLD) the height error
 //!   `δh` (down positive) joins it. Position is never fed back in OFFBOARD.
-//! - `z` integrates the α, β and roll errors (response − commanded trim), so
-//!   that a model error (or wind) leaves no steady offset.
+//! - `z` integrates the α and β errors (response − commanded trim) and the
+//!   three attitude-error components (roll among them), so that a model
+//!   error (or wind) leaves no steady offset in what the target names: the
+//!   attitude *and* its angles to the flight path. Integrating α, β and roll
+//!   alone leaves a family of equilibria with the right α, β but a climbing
+//!   or descending path (the pitch off by the path angle): near the tail's
+//!   stall the loop settled on one 2° off in pitch with 11 N more thrust.
 //! - The inputs are the two-angle trim controls: thrust, elevator, rudder,
 //!   symmetric and asymmetric incidence and the active wing's morph DOF.
 //! - `K` is a **discrete** LQR at the guidance rate: `(A, B)` is the model's
@@ -46,7 +51,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
 use crate::stability::linearize::{error_rate, local, retract};
-use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_POS};
+use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT, E_POS};
 use crate::trim::{Controls, TrimPoint, TrimTarget};
 
 /// Number of feedback inputs.
@@ -62,8 +67,42 @@ pub const INPUT_NAMES: [&str; N_INPUTS] = [
 ];
 /// Core error states `[δv_b, δω_b, δθ]`.
 const N_CORE: usize = 9;
-/// Integrated errors (α, β, roll).
-const N_INT: usize = 3;
+/// Largest number of integrated errors.
+const N_INT: usize = 5;
+
+/// An integrated error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Integrated {
+    Alpha,
+    Beta,
+    /// Attitude-error component (0 roll, 1 pitch, 2 yaw axis).
+    Attitude(usize),
+    /// Height error (HOLD).
+    Height,
+}
+
+/// The Bryson scale of an integrated error: rad·s for angles; the height's
+/// in m·s is the height scale times the angle integral's time
+/// (`integral / attitude`, 1 s by default).
+fn integral_scale(w: &FeedbackWeights, kind: Integrated) -> f64 {
+    match kind {
+        Integrated::Height => w.altitude * w.integral / w.attitude,
+        _ => w.integral,
+    }
+}
+
+/// What is integrated: with a target attitude (OFFBOARD, missions) α, β
+/// and all three attitude-error components; when holding a height (HOLD),
+/// the height, β, and the roll and yaw attitude errors (pitch and α are
+/// then free: they trade against height and airspeed).
+fn integrated(altitude: bool) -> &'static [Integrated] {
+    use Integrated::*;
+    if altitude {
+        &[Height, Beta, Attitude(0), Attitude(2)]
+    } else {
+        &[Alpha, Beta, Attitude(0), Attitude(1), Attitude(2)]
+    }
+}
 
 /// Bryson's-rule scales: the largest acceptable excursion of each state and
 /// input. `Q = diag(1/scale²)`, `R = diag(1/scale²)`.
@@ -78,7 +117,7 @@ pub struct FeedbackWeights {
     pub attitude: f64,
     /// Height error (HOLD only), m.
     pub altitude: f64,
-    /// Integrated α, β, roll error, rad·s.
+    /// Integrated α, β and attitude errors, rad·s.
     pub integral: f64,
     /// Thrust, N.
     pub thrust: f64,
@@ -147,7 +186,8 @@ pub struct FeedbackSettings {
     /// Redesign the gains when the commanded trim moved more than this in
     /// (α, β, roll), rad. 0 = every tick. Default 0.005.
     pub regain_step: f64,
-    /// Bound of each integrated error, rad·s. Default 0.3.
+    /// Bound of each integrated angle error, rad·s (the height's scales
+    /// with its weight). Default 0.3.
     pub integral_limit: f64,
     /// Attitude errors are clipped to ±this before the gain, rad (a linear
     /// law far outside its validity would only saturate). Default 0.4.
@@ -253,7 +293,8 @@ pub fn with_inputs(c: &Controls, u: &[f64; N_INPUTS]) -> Controls {
     }
 }
 
-/// (α, β, roll) of a state (the flown response the missions judge).
+/// (α, β, roll) of a state (the flown response the missions judge; the
+/// integrators use α and β).
 fn measured(x: &StateVec) -> [f64; 3] {
     let s = FlightSnapshot::of(x);
     [s.alpha, s.beta, s.euler.0]
@@ -312,7 +353,8 @@ pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> Lin
     let f = |x: &StateVec| model.rhs(x, &inputs);
     let (a12, _) = jacobian(&f, &x_tr, &steps);
     let n_x = N_CORE + usize::from(altitude);
-    let n = n_x + N_INT;
+    let kinds = integrated(altitude);
+    let n = n_x + kinds.len();
     let mut a = DMatrix::zeros(n, n);
     for i in 0..N_CORE {
         for j in 0..N_CORE {
@@ -324,16 +366,24 @@ pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> Lin
             a[(N_CORE, j)] = a12[(E_POS + 2, j)];
         }
     }
-    // Integrator rows: ż = C δx, C = ∂(α, β, roll)/∂δx by central
-    // differences through the same retraction.
-    for j in 0..N_CORE {
-        let h = steps_of(&steps, j);
-        let mut d = ErrVec::zeros();
-        d[j] = h;
-        let p = measured(&retract(&x_tr, &d));
-        let m = measured(&retract(&x_tr, &(-d)));
-        for r in 0..N_INT {
-            a[(n_x + r, j)] = (p[r] - m[r]) / (2.0 * h);
+    // Integrator rows: ż = C δx. The α and β rows are ∂(α, β)/∂δx by
+    // central differences through the same retraction; the attitude and
+    // height rows pick their states.
+    for (r, kind) in kinds.iter().enumerate() {
+        match kind {
+            Integrated::Alpha | Integrated::Beta => {
+                let k = usize::from(*kind == Integrated::Beta);
+                for j in 0..N_CORE {
+                    let h = steps_of(&steps, j);
+                    let mut d = ErrVec::zeros();
+                    d[j] = h;
+                    let p = measured(&retract(&x_tr, &d));
+                    let m = measured(&retract(&x_tr, &(-d)));
+                    a[(n_x + r, j)] = (p[k] - m[k]) / (2.0 * h);
+                }
+            }
+            Integrated::Attitude(k) => a[(n_x + r, E_ATT + k)] = 1.0,
+            Integrated::Height => a[(n_x + r, N_CORE)] = 1.0,
         }
     }
     // B, B1, B2: central differences of the error rate over the inputs,
@@ -568,8 +618,8 @@ impl Design {
         if altitude {
             qd[N_CORE] = 1.0 / weights.altitude.powi(2);
         }
-        for i in n_x..n0 {
-            qd[i] = 1.0 / weights.integral.powi(2);
+        for (i, kind) in integrated(altitude).iter().enumerate() {
+            qd[n_x + i] = 1.0 / integral_scale(weights, *kind).powi(2);
         }
         // Per-tick cost: the continuous weights times dt.
         let q = DMatrix::from_diagonal(&(qd * dt));
@@ -689,7 +739,7 @@ impl Feedback {
         &self.counters
     }
 
-    /// The integrated (α, β, roll) errors, rad·s.
+    /// The integrated (α, β, δθx, δθy, δθz) errors, rad·s.
     pub fn integrator(&self) -> [f64; N_INT] {
         self.z
     }
@@ -782,7 +832,9 @@ impl Feedback {
         let x_tr = point.state();
         let dx = local(&x_tr, x_path);
         let n_x = N_CORE + usize::from(altitude);
-        let mut e = DVector::zeros(n_x + N_INT + 2 * N_INPUTS);
+        let kinds = integrated(altitude);
+        let n_int = kinds.len();
+        let mut e = DVector::zeros(n_x + n_int + 2 * N_INPUTS);
         for i in 0..N_CORE {
             let clip = match i / 3 {
                 0 => s.velocity_clip,
@@ -795,22 +847,30 @@ impl Feedback {
             e[N_CORE] = h.clamp(-s.altitude_clip, s.altitude_clip);
         }
         let y = measured(x_path);
-        let yc = [point.target.alpha, point.target.beta, point.target.roll];
         let err: [f64; N_INT] = std::array::from_fn(|i| {
-            let v = y[i] - yc[i];
+            let (v, clip) = match kinds.get(i) {
+                Some(Integrated::Alpha) => (y[0] - point.target.alpha, s.attitude_clip),
+                Some(Integrated::Beta) => (y[1] - point.target.beta, s.attitude_clip),
+                Some(Integrated::Attitude(k)) => (dx[E_ATT + k], s.attitude_clip),
+                Some(Integrated::Height) => (
+                    reference.altitude_error.unwrap_or(0.0),
+                    s.altitude_clip,
+                ),
+                None => (0.0, 0.0),
+            };
             if v.is_finite() {
-                v.clamp(-s.attitude_clip, s.attitude_clip)
+                v.clamp(-clip, clip)
             } else {
                 0.0
             }
         });
-        for i in 0..N_INT {
+        for i in 0..n_int {
             e[n_x + i] = self.z[i];
         }
         let (prev, prev_rate) = self.u_prev.unwrap_or(([0.0; N_INPUTS], [0.0; N_INPUTS]));
         for i in 0..N_INPUTS {
-            e[n_x + N_INT + i] = prev[i];
-            e[n_x + N_INT + N_INPUTS + i] = prev_rate[i];
+            e[n_x + n_int + i] = prev[i];
+            e[n_x + n_int + N_INPUTS + i] = prev_rate[i];
         }
         if !e.iter().all(|v| v.is_finite()) {
             self.counters.open_loop_ticks += 1;
@@ -844,9 +904,10 @@ impl Feedback {
             // Conditional integration: the integrator only runs while the
             // command is inside the limits (anti-windup).
             let mut limited = false;
-            for i in 0..N_INT {
+            for (i, kind) in kinds.iter().enumerate() {
+                let lim = s.integral_limit * integral_scale(&s.weights, *kind) / s.weights.integral;
                 let z = self.z[i] + dt * err[i];
-                let zl = z.clamp(-s.integral_limit, s.integral_limit);
+                let zl = z.clamp(-lim, lim);
                 limited |= zl != z;
                 self.z[i] = zl;
             }

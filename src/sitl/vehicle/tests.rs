@@ -378,3 +378,124 @@ fn lockstep_runs_are_bit_for_bit_reproducible() {
     };
     assert_eq!(fly(), fly());
 }
+
+fn euler_of(v: &Vehicle) -> (f64, f64, f64) {
+    euler_321(&dcm_from_quat(&v.state().fixed_rows::<4>(3).into_owned()))
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    angle_wrap(a - b).abs()
+}
+
+/// The attitudes the issue found unheld in OFFBOARD at the default Γ = 0
+/// (open-loop spiral and real divergences there): with the feedback on
+/// (the default) each is held within 1° in pitch and heading and 2° in
+/// roll, 20 s after 10 s to settle; with MW_FB_ENABLE = 0 (the paper's
+/// open loop) at least one is not, so the test can tell the two apart.
+#[test]
+fn offboard_holds_attitudes_the_open_loop_cannot() {
+    let targets = [(12.0f64, -8.0f64), (8.0, 6.0), (-5.0, 10.0)];
+    let mut open_loop_worst = 0.0f64;
+    for fb in [1.0, 0.0] {
+        for &(pitch_deg, heading_deg) in &targets {
+            let mut v = vehicle(VehicleConfig::default());
+            let mut out = Vec::new();
+            assert!(v.apply_param(params::idx::FB_ENABLE, fb).is_ok());
+            let (pitch, yaw) = (pitch_deg.to_radians(), heading_deg.to_radians());
+            let q = quat_from_euler(0.0, pitch, yaw);
+            let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+            setpoint(&mut v, q);
+            assert_eq!(
+                cmd(
+                    &mut v,
+                    MavCmd::MAV_CMD_DO_SET_MODE,
+                    [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+                ),
+                MavResult::MAV_RESULT_ACCEPTED
+            );
+            run(&mut v, 10.0, Some(q));
+            let mut worst = (0.0f64, 0.0f64, 0.0f64);
+            for _ in 0..(20.0 / v.dt()) as usize {
+                setpoint(&mut v, q);
+                v.tick(&mut out);
+                out.clear();
+                let (r, p, y) = euler_of(&v);
+                if std::env::var("DIAG_V").is_ok() && (v.time() * 50.0).round() as i64 % 50 == 0 {
+                    let s = FlightSnapshot::of(v.state());
+                    eprintln!("t {:.1} pitch {:.3} yaw {:.3} roll {:.3} alpha {:.4} beta {:.4} fb {:?} z {:?} {:?}", v.time(), (p - pitch).to_degrees(), (y - yaw).to_degrees(), r.to_degrees(), s.alpha, s.beta, v.flight().last_feedback().map(|f| (f.delta, f.saturated, f.active)), v.flight().feedback().map(|f| f.integrator()), v.flight().feedback().map(|f| *f.counters()));
+                }
+                worst.0 = worst.0.max(angle_diff(p, pitch));
+                worst.1 = worst.1.max(angle_diff(y, yaw));
+                worst.2 = worst.2.max(r.abs());
+            }
+            let (dp, dy, dr) = (
+                worst.0.to_degrees(),
+                worst.1.to_degrees(),
+                worst.2.to_degrees(),
+            );
+            let c = v.command();
+            eprintln!("fb {fb} {pitch_deg}/{heading_deg}: req {:.4} {:.4} cmd {:.4} {:.4} clamped {} {:?} errs {dp:.3} {dy:.3} {dr:.3}", c.requested.alpha, c.requested.beta, c.commanded.alpha, c.commanded.beta, c.clamped, c.limiting_control);
+            if fb > 0.5 {
+                assert_eq!(v.stats().resets, 0, "departed at {pitch_deg}/{heading_deg}");
+                assert!(
+                    dp < 1.0 && dy < 1.0 && dr < 2.0,
+                    "pitch {pitch_deg}° heading {heading_deg}°: errors pitch {dp:.3}° heading {dy:.3}° roll {dr:.3}°"
+                );
+            } else {
+                open_loop_worst = open_loop_worst.max(dp.max(dy).max(dr / 2.0));
+            }
+        }
+    }
+    assert!(
+        open_loop_worst > 1.0 || open_loop_worst.is_nan(),
+        "the open loop held every target too (worst {open_loop_worst:.3}°): the test cannot tell"
+    );
+}
+
+/// HOLD is a hold: after a maneuver (10 s of OFFBOARD at pitch 0.1 rad,
+/// heading −0.15 rad, the issue's case) HOLD keeps the heading of the path
+/// it was entered on within 2° and the height within 5 m for 5 minutes,
+/// wings level.
+#[test]
+fn hold_keeps_heading_and_height_after_a_maneuver() {
+    let mut v = vehicle(VehicleConfig::default());
+    let q = quat_from_euler(0.0, 0.1, -0.15);
+    let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+    setpoint(&mut v, q);
+    cmd(
+        &mut v,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    );
+    run(&mut v, 10.0, Some(q));
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let (chi0, h0) = v.hold_reference();
+    let mut out = Vec::new();
+    let (mut dchi, mut dh, mut roll) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..(300.0 / v.dt()) as usize {
+        v.tick(&mut out);
+        out.clear();
+        if k as f64 * v.dt() < 30.0 {
+            continue; // the recovery from the maneuver
+        }
+        let p = v.flight_path();
+        dchi = dchi.max(angle_diff(p.y.atan2(p.x), chi0));
+        let h = -v.state()[crate::dynamics::POS + 2] + START_HEIGHT;
+        dh = dh.max((h - h0).abs());
+        roll = roll.max(euler_of(&v).0.abs());
+    }
+    assert_eq!(v.stats().resets, 0);
+    assert!(
+        dchi.to_degrees() < 2.0 && dh < 5.0 && roll.to_degrees() < 2.0,
+        "heading {:.3}°, height {dh:.2} m, roll {:.3}°",
+        dchi.to_degrees(),
+        roll.to_degrees()
+    );
+}
