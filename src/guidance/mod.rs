@@ -97,6 +97,10 @@ pub enum GuidanceError {
 /// trim branch rather than a control limit.
 pub const FOLD: &str = "branch_fold";
 
+/// Continuity bound of the steps from the edge to the held point (0.01
+/// rad each).
+const HELD_JUMP_RATIO: f64 = 25.0;
+
 /// The guidance output of one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GuidanceCommand {
@@ -209,6 +213,18 @@ impl<'m> Guidance<'m> {
     }
 
     fn solve(&self, target: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, TrimError> {
+        self.solve_within(target, from, self.settings.max_jump_ratio)
+    }
+
+    /// [`Self::solve`] with a given continuity bound: a converged solution
+    /// whose controls moved more than `ratio` per radian of target motion
+    /// (plus 0.02 rad) counts as another branch.
+    fn solve_within(
+        &self,
+        target: &TrimTarget,
+        from: &TrimPoint,
+        ratio: f64,
+    ) -> Result<TrimPoint, TrimError> {
         let p = trim_two_angle_cached(
             self.model,
             target,
@@ -229,7 +245,7 @@ impl<'m> Guidance<'m> {
             jump = jump.max((al[i] - bl[i]).abs()).max((ar[i] - br[i]).abs());
         }
         let step = distance(&from.target, &p.target).max(1e-3);
-        if a.active == b.active && jump > self.settings.max_jump_ratio * step + 0.02 {
+        if a.active == b.active && jump > ratio * step + 0.02 {
             return Err(TrimError::NoConvergence {
                 iterations: p.iterations,
                 residual_norm: p.residual_norm,
@@ -378,7 +394,12 @@ impl<'m> Guidance<'m> {
                     for k in 1..=n {
                         let goal = lerp(&edge.target, &held, k as f64 / n as f64);
                         self.out.solves += 1;
-                        p = p.and_then(|from| self.solve(&goal, &from).ok());
+                        // Near an edge the trim is steep (the rudder moves
+                        // ~10 rad per rad at a rudder-limited edge): small
+                        // steps with a looser continuity bound.
+                        p = p.and_then(|from| {
+                            self.solve_within(&goal, &from, HELD_JUMP_RATIO).ok()
+                        });
                     }
                     p
                 }
