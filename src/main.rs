@@ -424,6 +424,18 @@ struct StabilityArgs {
     /// Skip the yaw-perturbation simulation (δψ, δφ of Eq. 7).
     #[arg(long)]
     no_perturbation: bool,
+    /// Also design the closed loop's LQR at this trim (the gains the
+    /// vehicle and `guidance` missions fly with): spectral radius and
+    /// slowest closed-loop mode; with --json the discrete model, weights,
+    /// Riccati solution and gain matrices.
+    #[arg(long)]
+    lqr: bool,
+    /// Guidance rate of the LQR design, Hz.
+    #[arg(long, default_value_t = 50.0)]
+    lqr_rate: f64,
+    /// Design with the height state and integrator (HOLD's loop).
+    #[arg(long)]
+    lqr_hold: bool,
 }
 
 #[derive(Args)]
@@ -1075,14 +1087,44 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
     let report = morphwing::stability::stability_report(&model, &point);
     let dev = (!a.no_perturbation)
         .then(|| morphwing::stability::yaw_deviation(&model, &point, &Default::default()));
+    if !(a.lqr_rate.is_finite() && (1.0..=1000.0).contains(&a.lqr_rate)) {
+        bail!("--lqr-rate {}: must be in [1, 1000] Hz", a.lqr_rate);
+    }
+    let lqr = a.lqr.then(|| {
+        morphwing::guidance::feedback::Design::new(
+            &model,
+            &point,
+            &Default::default(),
+            1.0 / a.lqr_rate,
+            a.lqr_hold,
+        )
+    });
     if a.point.json {
         let mut j = serde_json::to_value(&report)?;
         if let Some(d) = &dev {
             j["yaw_perturbation"] = serde_json::to_value(d)?;
         }
+        if let Some(l) = &lqr {
+            j["lqr"] = match l {
+                Ok(d) => d.to_json(),
+                Err(e) => serde_json::json!({ "error": e.to_string() }),
+            };
+        }
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
         println!("{report}");
+        match &lqr {
+            Some(Ok(d)) => println!(
+                "LQR at {} Hz ({} states): spectral radius {:.5}, slowest closed-loop mode {:.3} /s, Riccati residual {:.1e}",
+                a.lqr_rate,
+                d.ad.nrows(),
+                d.spectral_radius,
+                d.spectral_radius.ln() / d.dt,
+                d.residual
+            ),
+            Some(Err(e)) => println!("LQR: {e}"),
+            None => {}
+        }
         if let Some(d) = &dev {
             println!(
                 "yaw perturbation Δψ = 0.05 rad, t_end = 15 s (Eq. 7): δψ = {:.3}, δφ = {:.3}{}",

@@ -14,13 +14,15 @@
 //!   body-frame attitude rotation vector), in the *path frame* the target is
 //!   relative to; with [`Reference::altitude`] set (HOLD) the height error
 //!   `δh` (down positive) joins it. Position is never fed back in OFFBOARD.
-//! - `z` integrates the α and β errors (response − commanded trim) and the
-//!   three attitude-error components (roll among them), so that a model
-//!   error (or wind) leaves no steady offset in what the target names: the
-//!   attitude *and* its angles to the flight path. Integrating α, β and roll
-//!   alone leaves a family of equilibria with the right α, β but a climbing
-//!   or descending path (the pitch off by the path angle): near the tail's
-//!   stall the loop settled on one 2° off in pitch with 11 N more thrust.
+//! - `z` integrates the airspeed, α and β errors (response − commanded
+//!   trim) and the three attitude-error components (roll among them), so
+//!   that a model error (or wind) leaves no steady offset in what the target
+//!   names: the attitude *and* its angles to the flight path. Six
+//!   integrators for six inputs pin the steady state to the trim itself;
+//!   integrating α, β and roll alone leaves equilibria with the right α, β
+//!   on a path 2° off level (near the tail's stall, with 11 N more thrust),
+//!   and without the airspeed one at the wrong speed (22 N more thrust next
+//!   to a fold). In HOLD the height replaces α and pitch.
 //! - The inputs are the two-angle trim controls: thrust, elevator, rudder,
 //!   symmetric and asymmetric incidence and the active wing's morph DOF.
 //! - `K` is a **discrete** LQR at the guidance rate: `(A, B)` is the model's
@@ -68,7 +70,7 @@ pub const INPUT_NAMES: [&str; N_INPUTS] = [
 /// Core error states `[δv_b, δω_b, δθ]`.
 const N_CORE: usize = 9;
 /// Largest number of integrated errors.
-const N_INT: usize = 5;
+const N_INT: usize = 6;
 
 /// An integrated error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,28 +81,37 @@ enum Integrated {
     Attitude(usize),
     /// Height error (HOLD).
     Height,
+    /// Airspeed error.
+    Airspeed,
 }
 
 /// The Bryson scale of an integrated error: rad·s for angles; the height's
-/// in m·s is the height scale times the angle integral's time
-/// (`integral / attitude`, 1 s by default).
+/// and airspeed's (m·s, m) are their scales times the angle integral's
+/// time (`integral / attitude`, 1 s by default).
 fn integral_scale(w: &FeedbackWeights, kind: Integrated) -> f64 {
     match kind {
         Integrated::Height => w.altitude * w.integral / w.attitude,
+        Integrated::Airspeed => w.velocity * w.integral / w.attitude,
         _ => w.integral,
     }
 }
 
-/// What is integrated: with a target attitude (OFFBOARD, missions) α, β
-/// and all three attitude-error components; when holding a height (HOLD),
-/// the height, β, and the roll and yaw attitude errors (pitch and α are
-/// then free: they trade against height and airspeed).
+/// What is integrated: with a target attitude (OFFBOARD, missions) the
+/// airspeed, α, β and all three attitude-error components; when holding a
+/// height (HOLD), the height, airspeed, β, and the roll and yaw attitude
+/// errors (pitch and α are then free: they trade against height).
+///
+/// Six integrators for six inputs pin the steady state to the trim itself:
+/// airspeed, α and β fix the body velocity, the attitude fixes the rest.
+/// With fewer the nonlinear closed loop has other equilibria a transient
+/// can settle on (seen: α, β and attitude exact at the wrong airspeed with
+/// 22 N more thrust next to a fold; α, β exact on a path 2° off level).
 fn integrated(altitude: bool) -> &'static [Integrated] {
     use Integrated::*;
     if altitude {
-        &[Height, Beta, Attitude(0), Attitude(2)]
+        &[Height, Airspeed, Beta, Attitude(0), Attitude(2)]
     } else {
-        &[Alpha, Beta, Attitude(0), Attitude(1), Attitude(2)]
+        &[Airspeed, Alpha, Beta, Attitude(0), Attitude(1), Attitude(2)]
     }
 }
 
@@ -198,6 +209,13 @@ pub struct FeedbackSettings {
     pub rate_clip: f64,
     /// Height errors are clipped to ±this, m. Default 15.
     pub altitude_clip: f64,
+    /// Largest feedback share per input ([`INPUT_NAMES`] order), in the
+    /// input's units. The linearization holds near its trim; past a
+    /// stall the sign of an effector's gain turns and a linear law pushes
+    /// deeper in (seen: +0.25 rad of symmetric incidence stalling the wing
+    /// with 35 N of extra thrust). Defaults 20 N, 0.25, 0.35, 0.1, 0.15,
+    /// 0.35 rad; a share at its bound counts as saturation.
+    pub authority: [f64; N_INPUTS],
 }
 
 impl Default for FeedbackSettings {
@@ -210,6 +228,7 @@ impl Default for FeedbackSettings {
             velocity_clip: 6.0,
             rate_clip: 2.0,
             altitude_clip: 15.0,
+            authority: [20.0, 0.25, 0.35, 0.1, 0.15, 0.35],
         }
     }
 }
@@ -293,11 +312,11 @@ pub fn with_inputs(c: &Controls, u: &[f64; N_INPUTS]) -> Controls {
     }
 }
 
-/// (α, β, roll) of a state (the flown response the missions judge; the
-/// integrators use α and β).
-fn measured(x: &StateVec) -> [f64; 3] {
+/// (α, β, roll, airspeed) of a state (the flown response the missions
+/// judge; the integrators use α, β and airspeed).
+fn measured(x: &StateVec) -> [f64; 4] {
     let s = FlightSnapshot::of(x);
-    [s.alpha, s.beta, s.euler.0]
+    [s.alpha, s.beta, s.euler.0, s.airspeed]
 }
 
 /// The continuous linear model at a trim point, states
@@ -371,8 +390,12 @@ pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> Lin
     // height rows pick their states.
     for (r, kind) in kinds.iter().enumerate() {
         match kind {
-            Integrated::Alpha | Integrated::Beta => {
-                let k = usize::from(*kind == Integrated::Beta);
+            Integrated::Alpha | Integrated::Beta | Integrated::Airspeed => {
+                let k = match kind {
+                    Integrated::Alpha => 0,
+                    Integrated::Beta => 1,
+                    _ => 3,
+                };
                 for j in 0..N_CORE {
                     let h = steps_of(&steps, j);
                     let mut d = ErrVec::zeros();
@@ -586,7 +609,36 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
     }
 }
 
+fn matrix_json(m: &DMatrix<f64>) -> serde_json::Value {
+    serde_json::Value::Array(
+        (0..m.nrows())
+            .map(|i| serde_json::json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<f64>>()))
+            .collect(),
+    )
+}
+
 impl Design {
+    /// The design as JSON: sample time, the discrete model, the weights,
+    /// the Riccati solution, the gain, its residual and spectral radius
+    /// (rows of numbers; for an independent check of the solver).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "dt": self.dt,
+            "altitude": self.altitude,
+            "inputs": INPUT_NAMES,
+            "spectral_radius": self.spectral_radius,
+            "riccati_residual": self.residual,
+            "a": matrix_json(&self.lin.a),
+            "b": matrix_json(&self.lin.b),
+            "ad": matrix_json(&self.ad),
+            "bd": matrix_json(&self.bd),
+            "q": matrix_json(&self.q),
+            "r": matrix_json(&self.r),
+            "x": matrix_json(&self.x),
+            "k": matrix_json(&self.k),
+        })
+    }
+
     /// Design the gains at a trim point for sample time `dt`.
     pub fn new(
         model: &Model,
@@ -739,7 +791,8 @@ impl Feedback {
         &self.counters
     }
 
-    /// The integrated (α, β, δθx, δθy, δθz) errors, rad·s.
+    /// The integrated errors ([`integrated`] order: airspeed, α, β, δθx,
+    /// δθy, δθz without a height reference).
     pub fn integrator(&self) -> [f64; N_INT] {
         self.z
     }
@@ -856,6 +909,7 @@ impl Feedback {
                     reference.altitude_error.unwrap_or(0.0),
                     s.altitude_clip,
                 ),
+                Some(Integrated::Airspeed) => (y[3] - point.target.speed, s.velocity_clip),
                 None => (0.0, 0.0),
             };
             if v.is_finite() {
@@ -884,8 +938,9 @@ impl Feedback {
             };
         }
         let du = -(&d.k * &e);
-        let mut u: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
-        let raw = u;
+        let mut u: [f64; N_INPUTS] =
+            std::array::from_fn(|i| u0[i] + du[i].clamp(-s.authority[i], s.authority[i]));
+        let raw: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
         u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
         u[1] = u[1].clamp(-limits.elevator, limits.elevator);
         u[2] = u[2].clamp(-limits.rudder, limits.rudder);

@@ -364,13 +364,63 @@ impl<'m> Guidance<'m> {
         }
         self.out.clamped = !reached && limiting.is_some();
         self.out.limiting_control = if self.out.clamped { limiting } else { None };
-        // Hold a margin inside the edge. The continuation stays at the edge
-        // (stationary while the target stays beyond it); the command is the
-        // point `edge_margin` from the edge towards level flight at the
-        // target's speed, solved warm from the last such point: a
-        // deterministic function of the edge, so it does not jitter.
-        if self.out.clamped && self.settings.edge_margin > 0.0 {
-            let edge = self.last;
+        // Hold a margin inside the edge. The continuation stays where it is
+        // (at the edge while the target stays beyond it: stationary); the
+        // command is the point `edge_margin` inside the edge on the ray from
+        // level flight at the target's speed, solved warm from the last
+        // such point: a deterministic function of the edge, no jitter.
+        // A reached target is probed `edge_margin` further out on that ray,
+        // so that a target approaching the edge is held back before the
+        // aircraft gets there (folds are where the linearization loses a
+        // direction; flying into one at speed overshoots it).
+        let m = self.settings.edge_margin;
+        let mut edge: Option<(TrimPoint, TrimPoint)> = None; // (edge, start)
+        if m > 0.0 {
+            let p = self.last;
+            let level = TrimTarget {
+                alpha: 0.0,
+                beta: 0.0,
+                roll: 0.0,
+                ..p.target
+            };
+            let d = distance(&level, &p.target);
+            if self.out.clamped {
+                edge = Some((p, p));
+            } else if d > 1e-6 {
+                let probe = lerp(&level, &p.target, (d + m) / d);
+                self.out.solves += 1;
+                if let Err(e) = self.solve_within(&probe, &p, HELD_JUMP_RATIO) {
+                    // Bisect for the edge between the target and the probe.
+                    let mut lim = match e {
+                        TrimError::OutsideTrimSpace {
+                            limiting_control, ..
+                        } => limiting_control,
+                        _ => FOLD,
+                    };
+                    let (mut lo, mut hi) = (p, probe);
+                    for _ in 0..3 {
+                        let mid = lerp(&lo.target, &hi, 0.5);
+                        self.out.solves += 1;
+                        match self.solve_within(&mid, &lo, HELD_JUMP_RATIO) {
+                            Ok(q) => lo = q,
+                            Err(e) => {
+                                if let TrimError::OutsideTrimSpace {
+                                    limiting_control, ..
+                                } = e
+                                {
+                                    lim = limiting_control;
+                                }
+                                hi = mid;
+                            }
+                        }
+                    }
+                    self.out.clamped = true;
+                    self.out.limiting_control = Some(lim);
+                    edge = Some((lo, p));
+                }
+            }
+        }
+        if let Some((edge, start)) = edge {
             let level = TrimTarget {
                 alpha: 0.0,
                 beta: 0.0,
@@ -378,30 +428,31 @@ impl<'m> Guidance<'m> {
                 ..edge.target
             };
             let d = distance(&level, &edge.target);
-            let held = lerp(&edge.target, &level, (self.settings.edge_margin / d.max(1e-9)).min(1.0));
+            let held = lerp(&edge.target, &level, (m / d.max(1e-9)).min(1.0));
             // Warm from the last held point when it is near; otherwise by
-            // continuation from the edge in steps of at most 0.01 rad (a
-            // single Newton solve from the edge can land on another
+            // continuation from the start in steps of at most 0.01 rad (a
+            // single Newton solve far from its start can land on another
             // branch with the same target).
             self.held = match self.held.filter(|h| distance(&h.target, &held) < 0.01) {
                 Some(h) => {
                     self.out.solves += 1;
-                    self.solve(&held, &h).ok()
+                    self.solve_within(&held, &h, HELD_JUMP_RATIO).ok()
                 }
                 None => {
-                    let n = ((distance(&edge.target, &held) / 0.01).ceil() as usize).clamp(1, 50);
-                    let mut p = Some(edge);
+                    let n =
+                        ((distance(&start.target, &held) / 0.01).ceil() as usize).clamp(1, 50);
+                    let mut q = Some(start);
                     for k in 1..=n {
-                        let goal = lerp(&edge.target, &held, k as f64 / n as f64);
+                        let goal = lerp(&start.target, &held, k as f64 / n as f64);
                         self.out.solves += 1;
                         // Near an edge the trim is steep (the rudder moves
                         // ~10 rad per rad at a rudder-limited edge): small
                         // steps with a looser continuity bound.
-                        p = p.and_then(|from| {
+                        q = q.and_then(|from| {
                             self.solve_within(&goal, &from, HELD_JUMP_RATIO).ok()
                         });
                     }
-                    p
+                    q
                 }
             };
         } else {

@@ -12,7 +12,11 @@
 //!
 //! Verdict (ours; the paper gives numbers, not a rule): quasisteady when, on
 //! every surface, the peak amplitude above the threshold is ≤ 0.5° and the
-//! share of spectral power above it is ≤ 1 %.
+//! share of spectral power above it is ≤ 1 %. The share is a ratio: on a
+//! surface whose angle barely moves (the tail in a pure yaw scroll) a
+//! few thousandths of a degree of feedback activity make it ~100 %. Content
+//! whose peak above the threshold is below [`SHARE_FLOOR`] (0.05°, a tenth
+//! of the peak limit) is therefore quasisteady whatever its share.
 
 use rustfft::{num_complex::Complex, FftPlanner};
 use serde::Serialize;
@@ -23,6 +27,9 @@ pub const KAPPA_THRESHOLD: f64 = 0.01;
 pub const PEAK_LIMIT: f64 = 0.5 * std::f64::consts::PI / 180.0;
 /// Verdict limit on the power share above the threshold.
 pub const SHARE_LIMIT: f64 = 0.01;
+/// Peak amplitude above the threshold below which the share is not judged,
+/// rad (0.05°).
+pub const SHARE_FLOOR: f64 = 0.05 * std::f64::consts::PI / 180.0;
 
 /// Spectrum of one surface's tip angle of attack.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -58,7 +65,8 @@ pub struct SurfaceSpectrum {
 impl SurfaceSpectrum {
     /// Quasisteady by our verdict rule.
     pub fn quasisteady(&self) -> bool {
-        self.peak_above <= PEAK_LIMIT && self.share_above <= SHARE_LIMIT
+        self.peak_above <= PEAK_LIMIT
+            && (self.share_above <= SHARE_LIMIT || self.peak_above <= SHARE_FLOOR)
     }
 }
 
@@ -192,6 +200,18 @@ mod tests {
             "{:?}",
             (s.share_above, s.peak_above)
         );
+        // A near-still surface with 0.02° of fast jitter: all of its power
+        // is above the threshold, but far below the floor: quasisteady.
+        // The same jitter at 0.2° is not.
+        for (jitter_deg, expect) in [(0.02, true), (0.2, false)] {
+            let j = f64::to_radians(jitter_deg);
+            let still: Vec<f64> = (0..n)
+                .map(|i| 0.1 + j * (std::f64::consts::TAU * f * i as f64 * dt).sin())
+                .collect();
+            let s = analyse("t", &still, &speed, dt, b, None);
+            assert!(s.share_above > 0.99);
+            assert_eq!(s.quasisteady(), expect, "{jitter_deg}°: {:?}", s.peak_above);
+        }
     }
 
     #[test]

@@ -66,7 +66,8 @@ fn diag_linear_vs_nonlinear() {
 fn diag_edge() {
     use crate::mission::spec::MissionSpec;
     let path = std::env::var("DIAG_SPEC").unwrap();
-    let spec = MissionSpec::from_file(std::path::Path::new(&path)).unwrap();
+    let mut spec = MissionSpec::from_file(std::path::Path::new(&path)).unwrap();
+    spec.run.feedback = Some(crate::mission::spec::FeedbackMode::Lqr);
     let m = model();
     let v = &spec.vehicle;
     let settings = GuidanceSettings {
