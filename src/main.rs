@@ -409,6 +409,17 @@ struct TrimSpaceArgs {
     /// Add the yaw-perturbation deviation maps (slow: one 15 s run per point).
     #[arg(long)]
     deviation: bool,
+    /// Fly a hold of this many seconds at every point of the level-flight
+    /// branch (a step from level trim at 2 s, judged over the second half:
+    /// 0.5° in α and β, 1° in roll, no departure) and write the holding
+    /// map: hold_map.csv, hold_map.svg, hold_map.json with the fraction of
+    /// interior points held.
+    #[arg(long, value_name = "SECONDS")]
+    hold: Option<f64>,
+    /// Feedback of the --hold flights: `lqr` (closed loop) or `none` (the
+    /// paper's open loop).
+    #[arg(long, value_parser = ["lqr", "none"], default_value = "lqr")]
+    hold_feedback: String,
     /// Output directory.
     #[arg(long, default_value = "out/trim_space")]
     out: PathBuf,
@@ -1517,10 +1528,75 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             )?;
         }
     }
+    let mut hold_json = serde_json::Value::Null;
+    if let Some(duration) = a.hold {
+        use morphwing::mission::hold_map::{hold_map, HoldSettings};
+        let mut hs = HoldSettings::new(duration);
+        hs.aircraft = a.aircraft.aircraft.clone();
+        hs.feedback = match a.hold_feedback.as_str() {
+            "none" => morphwing::mission::spec::FeedbackMode::None,
+            _ => morphwing::mission::spec::FeedbackMode::Lqr,
+        };
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} holds  {elapsed_precise}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        let t0 = Instant::now();
+        let hm = hold_map(&map, &hs, &|d, n| {
+            bar.set_length(n as u64);
+            bar.set_position(d as u64)
+        })
+        .map_err(anyhow::Error::msg)?;
+        bar.finish_and_clear();
+        std::fs::write(a.out.join("hold_map.csv"), hm.to_csv())?;
+        std::fs::write(
+            a.out.join("hold_map.json"),
+            serde_json::to_string_pretty(&hm)?,
+        )?;
+        hm.write_plot(
+            &a.out.join("hold_map.svg"),
+            &format!(
+                "Held {} s: {} of {} interior points ({:.1} %), U {} m/s, Γ {} rad, feedback {}",
+                duration,
+                hm.interior_held,
+                hm.interior,
+                100.0 * hm.interior_fraction,
+                a.speed,
+                a.gamma,
+                a.hold_feedback
+            ),
+        )?;
+        if !a.json {
+            println!(
+                "holding map ({} s, feedback {}): {} of {} interior points held ({:.1} %), {} of {} branch points, {} departures; {:.1} s; wrote hold_map.csv, hold_map.svg, hold_map.json",
+                duration,
+                a.hold_feedback,
+                hm.interior_held,
+                hm.interior,
+                100.0 * hm.interior_fraction,
+                hm.held,
+                hm.flown,
+                hm.departures,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        hold_json = serde_json::json!({
+            "interior": hm.interior,
+            "interior_held": hm.interior_held,
+            "interior_fraction": hm.interior_fraction,
+            "flown": hm.flown,
+            "held": hm.held,
+            "departures": hm.departures,
+        });
+    }
     if a.json {
         let mut j = serde_json::to_value(&ext)?;
         j["map_wall_s"] = serde_json::json!(map_s);
         j["speed_sweep"] = sweep_json;
+        j["hold"] = hold_json;
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
         let o = &ext.origin_branch;

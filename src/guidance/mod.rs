@@ -65,6 +65,12 @@ pub struct GuidanceSettings {
     /// and keeps it off a fold of the trim branch, where the linearization
     /// loses a direction. Default 0.
     pub edge_margin: f64,
+    /// How far beyond a reached target the guidance looks for the edge,
+    /// rad (0: it does not). A target closer to the edge than this is held
+    /// back at `edge_margin` inside, so that the aircraft does not fly into
+    /// the edge at speed. Default 0; the closed loop uses 0.02 (less than
+    /// the 0.025-rad step of the default trim-space grid).
+    pub edge_probe: f64,
 }
 
 impl Default for GuidanceSettings {
@@ -78,6 +84,7 @@ impl Default for GuidanceSettings {
             max_rate: 1.0,
             max_jump_ratio: 6.0,
             edge_margin: 0.0,
+            edge_probe: 0.0,
         }
     }
 }
@@ -375,7 +382,7 @@ impl<'m> Guidance<'m> {
         // direction; flying into one at speed overshoots it).
         let m = self.settings.edge_margin;
         let mut edge: Option<(TrimPoint, TrimPoint)> = None; // (edge, start)
-        if m > 0.0 {
+        if m > 0.0 && self.settings.edge_probe > 0.0 {
             let p = self.last;
             let level = TrimTarget {
                 alpha: 0.0,
@@ -387,7 +394,7 @@ impl<'m> Guidance<'m> {
             if self.out.clamped {
                 edge = Some((p, p));
             } else if d > 1e-6 {
-                let probe = lerp(&level, &p.target, (d + m) / d);
+                let probe = lerp(&level, &p.target, (d + self.settings.edge_probe) / d);
                 self.out.solves += 1;
                 if let Err(e) = self.solve_within(&probe, &p, HELD_JUMP_RATIO) {
                     // Bisect for the edge between the target and the probe.

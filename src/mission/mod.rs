@@ -4,8 +4,10 @@
 //! - [`spec`]: the TOML format, validated into core types;
 //! - [`run`]: the headless runner (guidance → actuators → nonlinear model);
 //! - [`spectra`]: the unsteadiness analysis of §6.2;
-//! - [`report`]: summary lines, JSON, CSV, SVG plots, JUnit XML.
+//! - [`report`]: summary lines, JSON, CSV, SVG plots, JUnit XML;
+//! - [`hold_map`]: a hold flown at every point of a trim-space map.
 
+pub mod hold_map;
 pub mod remote;
 pub mod report;
 pub mod run;

@@ -177,6 +177,10 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             FeedbackMode::Lqr => EDGE_MARGIN,
             FeedbackMode::None => 0.0,
         }),
+        edge_probe: match spec.run.feedback() {
+            FeedbackMode::Lqr => EDGE_PROBE,
+            FeedbackMode::None => 0.0,
+        },
         max_rate: spec.run.max_rate.unwrap_or(GuidanceSettings::default().max_rate),
         ..GuidanceSettings::default()
     };
@@ -283,6 +287,10 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     res.feedback = feedback;
     res
 }
+
+/// How far (rad) beyond a reached target the closed loop's guidance looks
+/// for the trim-space edge.
+pub const EDGE_PROBE: f64 = 0.02;
 
 /// The margin (rad) the closed loop holds inside the trim-space edge.
 pub const EDGE_MARGIN: f64 = 0.06;

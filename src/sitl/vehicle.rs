@@ -383,6 +383,11 @@ impl Vehicle {
             } else {
                 0.0
             },
+            edge_probe: if Self::feedback_on(p) {
+                crate::mission::run::EDGE_PROBE
+            } else {
+                0.0
+            },
             ..GuidanceSettings::default()
         }
     }

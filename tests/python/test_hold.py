@@ -60,6 +60,12 @@ def wrap_deg(x: float) -> float:
     return (x + 180.0) % 360.0 - 180.0
 
 
+def is_departure(text: str) -> bool:
+    """A STATUSTEXT announcing a departure, a diverged integration or the
+    restart in level trim that follows (README "Flying it")."""
+    return any(w in text for w in ("Depart", "iverge", "Restart"))
+
+
 def expected_trim_target(h: "Hold"):
     """(alpha, beta) in rad that the vehicle must decode from the absolute
     target: its 3-2-1 angles (roll, alpha, -beta) relative to the flight
@@ -98,6 +104,8 @@ class Hold:
     morph: list = field(default_factory=list)
     wall: float = 0.0
     notes: list = field(default_factory=list)
+    # (t since entry, text) of the STATUSTEXTs announcing a departure
+    departures: list = field(default_factory=list)
 
     def window(self):
         return [s for s in self.att if SETTLE <= s[0] <= SETTLE + WINDOW]
@@ -128,6 +136,7 @@ class Hold:
                  f"(heading, climb) {_fmt(self.path)} deg before entry, entry at "
                  f"{_fmt(self.entry)} s of simulation time"]
         lines += [f"  note: {n}" for n in self.notes]
+        lines += [f"  departure {t:+.2f} s after entry: {x}" for t, x in self.departures]
         lines.append("   t[s]     n  pitch_err mean/max   yaw_err mean/max   roll mean/max"
                      "   | alpha  beta (target) deg  clamped fb")
         t_end = max((s[0] for s in self.att), default=0.0)
@@ -184,7 +193,13 @@ def fly_all(sitl, fly):
 def check_decoded(h: "Hold"):
     """The vehicle flew the target the client meant all along the hold:
     every morph state after the entry reports the trim target decoded from
-    the absolute attitude (so no failsafe into HOLD either)."""
+    the absolute attitude, so it neither failed safe into HOLD nor departed
+    and restarted in level trim (HOLD) before the end of the window; no
+    departure was announced then either, and the vehicle never failed safe.
+    (Its reset count is not judged: the vehicle flies on in HOLD after the
+    window until it is stopped, which at 50x is up to ~50 s of flight while
+    MAVSDK waits for the HOLD heartbeat, and what HOLD does after a
+    maneuver is not this test's subject; it is printed with the stats.)"""
     alpha, beta = expected_trim_target(h)
     # (From 0.1 s on: the entry's own tick may report the old target.)
     sel = [x for x in h.morph if x[0] >= 0.1]
@@ -192,7 +207,9 @@ def check_decoded(h: "Hold"):
     for x in sel:
         assert abs(x[3] - alpha) < 2e-3 and abs(x[4] - beta) < 2e-3, \
             (x, (alpha, beta), h.summary())
-    assert h.stats["failsafes"] == 0 and h.stats["resets"] == 0, (h.worst(), h.stats)
+    early = [d for d in h.departures if d[0] <= SETTLE + WINDOW]
+    assert not early, (early, h.summary())
+    assert h.stats["failsafes"] == 0, (h.worst(), h.stats)
 
 
 def check(holds):
@@ -224,7 +241,7 @@ def hold_pymavlink(v, c, h: Hold) -> Hold:
     assert path is not None, "no LOCAL_POSITION_NED"
     h.path = tuple(math.degrees(x) for x in path)
     q = mc.quat_from_euler(*(math.radians(x) for x in (h.roll, h.pitch, h.yaw)))
-    types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK"]
+    types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK", "STATUSTEXT"]
     total = SETTLE + WINDOW
     wall_limit = (total + 2.0) / v.speedup + 20.0
     sim = None           # newest simulation time, s
@@ -250,6 +267,11 @@ def hold_pymavlink(v, c, h: Hold) -> Hold:
                     ack = m
                     assert m.result == 0, f"OFFBOARD refused: {m}"
                     h.entry = sim
+                continue
+            if kind == "STATUSTEXT":
+                if is_departure(m.text) and sim is not None:
+                    h.departures.append((sim - (h.entry if h.entry is not None else sim),
+                                         m.text))
                 continue
             t = m.time_boot_ms * 1e-3
             sim = t if sim is None else max(sim, t)
@@ -343,8 +365,15 @@ async def hold_mavsdk(port: int, h: Hold, speedup: float, xml: str) -> Hold:
                 morph.append((f["time_boot_ms"] * 1e-3, f["alpha"], f["beta"],
                               f["target_alpha"], f["target_beta"], f["clamped"],
                               f.get("feedback")))
+        departures = []  # (simulation time of the newest attitude, text)
+
+        async def record_text():
+            async for st in tel.subscribe_status_text():
+                if is_departure(st.text):
+                    departures.append((att[-1][0] if att else 0.0, st.text))
         recorders = [asyncio.ensure_future(record_att()),
-                     asyncio.ensure_future(record_morph())]
+                     asyncio.ensure_future(record_morph()),
+                     asyncio.ensure_future(record_text())]
 
         def entry():
             # The first morph state whose target differs from HOLD's (every
@@ -380,6 +409,7 @@ async def hold_mavsdk(port: int, h: Hold, speedup: float, xml: str) -> Hold:
         assert h.entry is not None, "the vehicle never reported the offboard target"
         h.att = [(t - h.entry, r, p, y) for t, r, p, y in att if t >= h.entry]
         h.morph = [(x[0] - h.entry,) + x[1:] for x in morph if x[0] >= h.entry]
+        h.departures = [(t - h.entry, x) for t, x in departures]
         await offboard.stop()
         assert await first(tel.subscribe_flight_mode(), 5,
                            cond=lambda m: m == FlightMode.HOLD)
