@@ -9,17 +9,134 @@ fn model() -> Model {
     Model::new(&Aircraft::default()).unwrap()
 }
 
+/// The discrete model predicts the nonlinear flight: one tick of the full
+/// model (Dormand–Prince through the actuators' quintic segments, moving
+/// wings and all) after a one-tick command step on each input agrees with
+/// `Bd·δu` to 3 % of the response's norm. A zero-order-hold model misses the
+/// dihedral's momentum exchange by a factor of ~60 (the flutter it caused).
 #[test]
-fn diag_linear_vs_nonlinear() {
+fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
     let m = model();
-    let t0 = TrimTarget {
-        speed: 25.0,
-        alpha: 0.0,
-        beta: 0.15,
-        roll: 0.0,
-    };
-    let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
-    let c = *g.command();
+    for (alpha, beta) in [(0.0, 0.15), (0.1, -0.2), (0.2, 0.0)] {
+        let t0 = TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta,
+            roll: 0.0,
+        };
+        let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+        let c = *g.command();
+        let point = TrimPoint {
+            target: c.commanded,
+            controls: c.controls,
+            residual_norm: 0.0,
+            iterations: 0,
+            evaluations: 0,
+        };
+        let dt = 0.02;
+        let lin = continuous_model(&m, &point, false);
+        let (_, bd) = discretize_actuated(&lin, dt);
+        for j in 0..N_INPUTS {
+            let cfg = FlightConfig {
+                dt,
+                dopri: DopriSettings::default(),
+                actuator: crate::guidance::ActuatorModel::Perfect,
+                feedback: None,
+            };
+            let mut f = Flight::new(&m, g.clone(), cfg, 0.0);
+            let mut cmd = c;
+            let mut u = input_vector(&c.controls);
+            let h = if j == 0 { 0.1 } else { 1e-3 };
+            u[j] += h;
+            cmd.controls = with_inputs(&c.controls, &u);
+            f.tick(
+                Command::Feedforward(&cmd),
+                &Frame::default(),
+                &Reference::default(),
+                true,
+                &[],
+                |_, _, _| {},
+            );
+            let dx = local(&point.state(), f.state());
+            let mut du = DVector::zeros(N_INPUTS);
+            du[j] = h;
+            let pred = &bd * &du;
+            let nonlinear = DVector::from_iterator(N_CORE, (0..N_CORE).map(|i| dx[i]));
+            let linear = DVector::from_iterator(N_CORE, (0..N_CORE).map(|i| pred[i]));
+            let rel = (&nonlinear - &linear).norm() / nonlinear.norm();
+            assert!(
+                rel < 0.03,
+                "({alpha}, {beta}) input {}: relative error {rel:.4}\nnonlinear {nonlinear}\nlinear {linear}",
+                INPUT_NAMES[j]
+            );
+        }
+    }
+}
+
+/// The doubling solver against the scalar DARE in closed form,
+/// `x = a²x − (abx)²/(r + b²x) + q`, i.e. `b²x² + (r − a²r − qb²)x − qr = 0`,
+/// for a stable and an unstable `a`; and it refuses an unstabilizable pair.
+#[test]
+fn riccati_solver_matches_the_scalar_closed_form_and_refuses_unstabilizable() {
+    for (a, b, q, r) in [(0.9f64, 0.5f64, 2.0f64, 0.3f64), (1.3, 0.2, 1.0, 4.0), (-2.0, 1.0, 0.5, 1.0)] {
+        let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
+        let x_exact = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+        let m = |v: f64| DMatrix::from_element(1, 1, v);
+        let x = solve_dare(&m(a), &m(b), &m(q), &m(r)).unwrap();
+        assert!(
+            (x[(0, 0)] - x_exact).abs() < 1e-10 * x_exact,
+            "a {a}: {} vs {x_exact}",
+            x[(0, 0)]
+        );
+        assert!(dare_residual(&m(a), &m(b), &m(q), &m(r), &x) < 1e-12);
+    }
+    // Mode 2 unstable and not reachable from the input.
+    let a = DMatrix::from_row_slice(2, 2, &[0.5, 0.0, 0.0, 1.5]);
+    let b = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
+    let q = DMatrix::identity(2, 2);
+    let r = DMatrix::identity(1, 1);
+    assert!(solve_dare(&a, &b, &q, &r).is_err());
+}
+
+/// The designed loop is stable where the open loop is not, and the Riccati
+/// solution solves its equation.
+#[test]
+fn designs_stabilize_unstable_trims() {
+    let m = model();
+    for (alpha, beta, gamma) in [(0.0, 0.0, 0.0), (0.1, 0.15, 0.0), (0.2, 0.0, 0.0), (0.1, -0.3, 0.3)] {
+        let settings = GuidanceSettings {
+            morph: crate::trim::MorphConfig {
+                gamma,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let t = TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta,
+            roll: 0.0,
+        };
+        let g = Guidance::new(&m, settings, &t).unwrap();
+        let c = g.command();
+        let point = TrimPoint {
+            target: c.commanded,
+            controls: c.controls,
+            residual_norm: 0.0,
+            iterations: 0,
+            evaluations: 0,
+        };
+        for altitude in [false, true] {
+            let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02, altitude).unwrap();
+            assert!(d.spectral_radius < 1.0);
+            assert!(d.residual < 1e-9, "residual {:e}", d.residual);
+            let rho_cl = spectral_radius(&(&d.ad - &d.bd * &d.k));
+            assert!((rho_cl - d.spectral_radius).abs() < 1e-12);
+        }
+    }
+    // (0.2, 0) is the pitch divergence: the open loop's Ad has |λ| > 1.
+    let g = Guidance::new(&m, GuidanceSettings::default(), &TrimTarget::level(25.0, 0.2)).unwrap();
+    let c = g.command();
     let point = TrimPoint {
         target: c.commanded,
         controls: c.controls,
@@ -27,74 +144,32 @@ fn diag_linear_vs_nonlinear() {
         iterations: 0,
         evaluations: 0,
     };
-    let dt = 0.02;
-    let lin = continuous_model(&m, &point, false);
-    let (_ad, bd) = discretize_actuated(&lin, dt);
-    for j in 0..N_INPUTS {
-        let cfg = FlightConfig {
-            dt,
-            dopri: DopriSettings::default(),
-            actuator: crate::guidance::ActuatorModel::Perfect,
-            feedback: None,
-        };
-        let mut f = Flight::new(&m, g.clone(), cfg, 0.0);
-        let mut cmd = c;
-        let mut u = input_vector(&c.controls);
-        let h = if j == 0 { 0.1 } else { 0.001 };
-        u[j] += h;
-        cmd.controls = with_inputs(&c.controls, &u);
-        // two ticks: tick 1 commands the perturbation (ramp), tick 2 back to trim
-        f.tick(Command::Feedforward(&cmd), &Frame::default(), &Reference::default(), true, &[], |_, _, _| {});
-        let x1 = *f.state();
-        let dx = local(&point.state(), &x1);
-        let mut du = DVector::zeros(N_INPUTS);
-        du[j] = h;
-        let pred = &bd * &du;
-        let mut s = String::new();
-        for i in 0..9 {
-            s += &format!("{:+.3e}/{:+.3e} ", dx[i], pred[i]);
-        }
-        println!("input {j}: {s}");
-    }
-    let d = Design::new(&m, &point, &FeedbackWeights::default(), dt, false).unwrap();
-    println!("rho {} resid {:e}", d.spectral_radius, d.residual);
-    println!("K = {:.3}", d.k);
+    let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02, false).unwrap();
+    assert!(spectral_radius(&d.ad) > 1.0, "open loop {}", spectral_radius(&d.ad));
 }
 
+/// A state that is not a number gives the trim's controls (open loop for
+/// the tick, counted), never a NaN command.
 #[test]
-#[ignore]
-fn diag_edge() {
-    use crate::mission::spec::MissionSpec;
-    let path = std::env::var("DIAG_SPEC").unwrap();
-    let mut spec = MissionSpec::from_file(std::path::Path::new(&path)).unwrap();
-    spec.run.feedback = Some(crate::mission::spec::FeedbackMode::Lqr);
+fn a_non_finite_state_falls_back_to_the_trim() {
     let m = model();
-    let v = &spec.vehicle;
-    let settings = GuidanceSettings {
-        morph: crate::trim::MorphConfig { gamma: v.gamma, side: v.constraint, dof: v.morph },
-        edge_margin: spec.run.edge_margin.unwrap_or(0.03),
-        ..GuidanceSettings::default()
+    let g = Guidance::new(&m, GuidanceSettings::default(), &TrimTarget::level(25.0, 0.05)).unwrap();
+    let c = g.command();
+    let point = TrimPoint {
+        target: c.commanded,
+        controls: c.controls,
+        residual_norm: 0.0,
+        iterations: 0,
+        evaluations: 0,
     };
-    let tgt = |t: f64| { let (a, b) = spec.path.at(t); TrimTarget { speed: v.speed, alpha: a, beta: b, roll: 0.0 } };
-    let g = Guidance::new(&m, settings, &tgt(0.0)).unwrap();
-    let cfg = crate::mission::run::flight_config(&spec);
-    let mut f = Flight::new(&m, g, cfg, 0.0);
-    let dt = cfg.dt;
-    let t_end: f64 = std::env::var("DIAG_T").map(|s| s.parse().unwrap()).unwrap_or(10.0);
-    let every: usize = std::env::var("DIAG_EVERY").map(|s| s.parse().unwrap()).unwrap_or(5);
-    for k in 0..((t_end / dt) as usize) {
-        let tg = tgt(k as f64 * dt);
-        let tick = f.tick(Command::Track(&tg), &Frame::default(), &Reference::default(), true, &[], |_, _, _| {});
-        let s = FlightSnapshot::of(f.state());
-        if k % every == 0 || tick.departure.is_some() {
-            let fb = tick.feedback.unwrap();
-            let c = tick.command;
-            println!("{:6.2} cmd a {:+.4} b {:+.4} {} {:?} | resp a {:+.4} b {:+.4} r {:+.4} | du {:+.3} {:+.3} {:+.3} {:+.3} {:+.3} {:+.3} sat {} | trim T {:.1} el {:+.3} ru {:+.3} is {:+.3} ia {:+.3} m {:+.3} z {:?}",
-                f.time(), c.commanded.alpha, c.commanded.beta, c.clamped as u8, c.limiting_control,
-                s.alpha, s.beta, s.euler.0, fb.delta[0], fb.delta[1], fb.delta[2], fb.delta[3], fb.delta[4], fb.delta[5], fb.saturated as u8,
-                c.controls.thrust, c.controls.elevator, c.controls.rudder, c.controls.incidence_sym, c.controls.incidence_asym, c.controls.morph,
-                f.feedback().unwrap().integrator().map(|z| (z * 1000.0).round() / 1000.0));
-        }
-        if tick.departure.is_some() { println!("departed: {:?}", tick.departure); break; }
-    }
+    let mut fb = Feedback::new(FeedbackSettings::default());
+    let mut x = point.state();
+    x[crate::dynamics::VEL] = f64::NAN;
+    let lim = crate::flight::input_limits(m.aircraft(), crate::trim::MorphDof::Dihedral);
+    let out = fb.update(&m, &point, &x, &Reference::default(), &lim, 0.02);
+    assert!(!out.active);
+    assert_eq!(out.controls, point.controls);
+    assert_eq!(fb.counters().open_loop_ticks, 1);
+    assert!(input_vector(&out.controls).iter().all(|v| v.is_finite()));
 }
+
