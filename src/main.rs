@@ -444,9 +444,6 @@ struct StabilityArgs {
     /// Guidance rate of the LQR design, Hz.
     #[arg(long, default_value_t = 50.0)]
     lqr_rate: f64,
-    /// Design with the height state and integrator (HOLD's loop).
-    #[arg(long)]
-    lqr_hold: bool,
 }
 
 #[derive(Args)]
@@ -1107,7 +1104,6 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
             &point,
             &Default::default(),
             1.0 / a.lqr_rate,
-            a.lqr_hold,
         )
     });
     if a.point.json {

@@ -29,8 +29,8 @@ fn the_lqr_stabilizes_every_interior_point_of_the_level_flight_branch() {
             for dof in [MorphDof::Dihedral, MorphDof::Sweep] {
                 let config = MorphConfig { gamma, side, dof };
                 let spec = GridSpec::uniform((-0.6, 0.6), 49, (-0.6, 0.6), 49, 25.0, config);
-                let map = map_trim_space(&m, &spec, &MapSettings::default(), &|_, _| {})
-                    .expect("map");
+                let map =
+                    map_trim_space(&m, &spec, &MapSettings::default(), &|_, _| {}).expect("map");
                 let (na, nb) = (map.spec.alphas.len(), map.spec.betas.len());
                 let on = |ia: usize, ib: usize| {
                     map.points[ia * nb + ib].feasible && map.points[ia * nb + ib].branch == Some(0)
@@ -59,7 +59,7 @@ fn the_lqr_stabilizes_every_interior_point_of_the_level_flight_branch() {
                             iterations: 0,
                             evaluations: 0,
                         };
-                        let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02, false)
+                        let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02)
                             .unwrap_or_else(|e| {
                                 panic!("{config:?} at ({}, {}): {e}", p.alpha, p.beta)
                             });
@@ -75,7 +75,8 @@ fn the_lqr_stabilizes_every_interior_point_of_the_level_flight_branch() {
                         // block of the continuous model; its zero is the
                         // neutral heading).
                         let a9 = d.lin.a.view((0, 0), (9, 9)).into_owned();
-                        let ev = morphwing::stability::eigen::eigenvalues(&a9).expect("eigenvalues");
+                        let ev =
+                            morphwing::stability::eigen::eigenvalues(&a9).expect("eigenvalues");
                         if ev.iter().any(|l| l.re > 1e-4) {
                             open_unstable += 1;
                         }

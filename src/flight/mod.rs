@@ -24,7 +24,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::aircraft::{Aircraft, ControlRole};
 use crate::dynamics::{normalize_quat, FlightSnapshot, Inputs, Model, StateVec, OMEGA};
 use crate::guidance::feedback::{
-    to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits, Reference,
+    to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits,
 };
 use crate::guidance::{
     actuator::CHANNELS, ActuatorBank, ActuatorModel, Guidance, GuidanceCommand, GuidanceError,
@@ -292,7 +292,10 @@ impl<'m> Flight<'m> {
 
     /// Change the morph configuration (Γ, side, DOF) in flight: re-solves
     /// the trim; the feedback's gains are redesigned.
-    pub fn set_morph(&mut self, morph: crate::trim::MorphConfig) -> Result<(), crate::trim::TrimError> {
+    pub fn set_morph(
+        &mut self,
+        morph: crate::trim::MorphConfig,
+    ) -> Result<(), crate::trim::TrimError> {
         self.guidance.set_morph(morph)?;
         self.limits = input_limits(self.model.aircraft(), morph.dof);
         if let Some(f) = self.feedback.as_mut() {
@@ -382,14 +385,13 @@ impl<'m> Flight<'m> {
         self.bank.inputs_at(t)
     }
 
-    /// Fly one tick of `dt`: the command, referenced to `frame` (and, with
-    /// feedback, `reference`), thrust cut when not `armed`; `observer` gets
-    /// the state and inputs at each of `sample_times` inside the tick.
+    /// Fly one tick of `dt`: the command, referenced to `frame`, thrust cut
+    /// when not `armed`; `observer` gets the state and inputs at each of
+    /// `sample_times` inside the tick.
     pub fn tick<O>(
         &mut self,
         cmd: Command<'_>,
         frame: &Frame,
-        reference: &Reference,
         armed: bool,
         sample_times: &[f64],
         mut observer: O,
@@ -416,7 +418,7 @@ impl<'m> Flight<'m> {
                     evaluations: 0,
                 };
                 let x_path = to_path_frame(&self.x, &frame.c_np, &frame.origin);
-                Some(fb.update(self.model, &point, &x_path, reference, &self.limits, dt))
+                Some(fb.update(self.model, &point, &x_path, &self.limits, dt))
             }
             None => None,
         };

@@ -12,8 +12,8 @@
 //!   trim state in the linearization's error coordinates
 //!   ([`crate::stability::linearize`]: body velocity and rate differences,
 //!   body-frame attitude rotation vector), in the *path frame* the target is
-//!   relative to; with [`Reference::altitude`] set (HOLD) the height error
-//!   `δh` (down positive) joins it. Position is never fed back in OFFBOARD.
+//!   relative to. Position is not fed back: HOLD keeps its height by an
+//!   outer loop that tilts the path frame (`sitl::vehicle`).
 //! - `z` integrates the airspeed, α and β errors (response − commanded
 //!   trim) and the three attitude-error components (roll among them), so
 //!   that a model error (or wind) leaves no steady offset in what the target
@@ -22,7 +22,7 @@
 //!   integrating α, β and roll alone leaves equilibria with the right α, β
 //!   on a path 2° off level (near the tail's stall, with 11 N more thrust),
 //!   and without the airspeed one at the wrong speed (22 N more thrust next
-//!   to a fold). In HOLD the height replaces α and pitch.
+//!   to a fold).
 //! - The inputs are the two-angle trim controls: thrust, elevator, rudder,
 //!   symmetric and asymmetric incidence and the active wing's morph DOF.
 //! - `K` is a **discrete** LQR at the guidance rate: `(A, B)` is the model's
@@ -36,9 +36,11 @@
 //!   would ignore that delay where it matters most.
 //! - Weights by Bryson's rule ([`FeedbackWeights`]): each state and input is
 //!   scaled by the largest excursion one would accept.
-//! - Saturation: the command is clamped to the actuator limits; while any
-//!   channel is clamped the integrator holds (conditional integration, the
-//!   anti-windup) and its magnitude is bounded. Near the trim-space edge the
+//! - Saturation: the command is clamped to the actuator limits and to the
+//!   feedback's authority ([`FeedbackSettings::authority`]); an integrator
+//!   holds while its growth would push a clamped channel further into its
+//!   limit (conditional integration, the anti-windup), and every integrator
+//!   is bounded. Near the trim-space edge the
 //!   feedback has only the authority the trim leaves, by construction.
 //! - Scheduling: gains are recomputed when the commanded trim moved more than
 //!   [`FeedbackSettings::regain_step`] (in α, β, roll, rad) since the last
@@ -53,7 +55,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
 use crate::stability::linearize::{error_rate, local, retract};
-use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT, E_POS};
+use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT};
 use crate::trim::{Controls, TrimPoint, TrimTarget};
 
 /// Number of feedback inputs.
@@ -79,41 +81,36 @@ enum Integrated {
     Beta,
     /// Attitude-error component (0 roll, 1 pitch, 2 yaw axis).
     Attitude(usize),
-    /// Height error (HOLD).
-    Height,
     /// Airspeed error.
     Airspeed,
 }
 
-/// The Bryson scale of an integrated error: rad·s for angles; the height's
-/// and airspeed's (m·s, m) are their scales times the angle integral's
-/// time (`integral / attitude`, 1 s by default).
+/// The Bryson scale of an integrated error: rad·s for angles; the
+/// airspeed's (m) is its scale times the angle integral's time
+/// (`integral / attitude`, 1 s by default).
 fn integral_scale(w: &FeedbackWeights, kind: Integrated) -> f64 {
     match kind {
-        Integrated::Height => w.altitude * w.integral / w.attitude,
         Integrated::Airspeed => w.velocity * w.integral / w.attitude,
         _ => w.integral,
     }
 }
 
-/// What is integrated: with a target attitude (OFFBOARD, missions) the
-/// airspeed, α, β and all three attitude-error components; when holding a
-/// height (HOLD), the height, airspeed, β, and the roll and yaw attitude
-/// errors (pitch and α are then free: they trade against height).
+/// What is integrated: the airspeed, α, β and the three attitude-error
+/// components.
 ///
 /// Six integrators for six inputs pin the steady state to the trim itself:
 /// airspeed, α and β fix the body velocity, the attitude fixes the rest.
 /// With fewer the nonlinear closed loop has other equilibria a transient
 /// can settle on (seen: α, β and attitude exact at the wrong airspeed with
 /// 22 N more thrust next to a fold; α, β exact on a path 2° off level).
-fn integrated(altitude: bool) -> &'static [Integrated] {
-    use Integrated::*;
-    if altitude {
-        &[Height, Airspeed, Beta, Attitude(0), Attitude(2)]
-    } else {
-        &[Airspeed, Alpha, Beta, Attitude(0), Attitude(1), Attitude(2)]
-    }
-}
+const INTEGRATED: [Integrated; N_INT] = [
+    Integrated::Airspeed,
+    Integrated::Alpha,
+    Integrated::Beta,
+    Integrated::Attitude(0),
+    Integrated::Attitude(1),
+    Integrated::Attitude(2),
+];
 
 /// Bryson's-rule scales: the largest acceptable excursion of each state and
 /// input. `Q = diag(1/scale²)`, `R = diag(1/scale²)`.
@@ -126,8 +123,6 @@ pub struct FeedbackWeights {
     pub rate: f64,
     /// Attitude error, rad.
     pub attitude: f64,
-    /// Height error (HOLD only), m.
-    pub altitude: f64,
     /// Integrated α, β and attitude errors, rad·s.
     pub integral: f64,
     /// Thrust, N.
@@ -146,7 +141,6 @@ impl Default for FeedbackWeights {
             velocity: 1.0,
             rate: 0.5,
             attitude: 0.02,
-            altitude: 2.0,
             integral: 0.02,
             thrust: 10.0,
             surface: 0.15,
@@ -163,7 +157,6 @@ impl FeedbackWeights {
             ("velocity", self.velocity),
             ("rate", self.rate),
             ("attitude", self.attitude),
-            ("altitude", self.altitude),
             ("integral", self.integral),
             ("thrust", self.thrust),
             ("surface", self.surface),
@@ -171,7 +164,9 @@ impl FeedbackWeights {
             ("morph", self.morph),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("feedback weight {n} = {v}: must be a finite number > 0"));
+                return Err(format!(
+                    "feedback weight {n} = {v}: must be a finite number > 0"
+                ));
             }
         }
         Ok(())
@@ -197,7 +192,7 @@ pub struct FeedbackSettings {
     /// Redesign the gains when the commanded trim moved more than this in
     /// (α, β, roll), rad. 0 = every tick. Default 0.005.
     pub regain_step: f64,
-    /// Bound of each integrated angle error, rad·s (the height's scales
+    /// Bound of each integrated angle error, rad·s (the airspeed's scales
     /// with its weight). Default 0.3.
     pub integral_limit: f64,
     /// Attitude errors are clipped to ±this before the gain, rad (a linear
@@ -207,15 +202,21 @@ pub struct FeedbackSettings {
     pub velocity_clip: f64,
     /// Rate errors are clipped to ±this, rad/s. Default 2.
     pub rate_clip: f64,
-    /// Height errors are clipped to ±this, m. Default 15.
-    pub altitude_clip: f64,
     /// Largest feedback share per input ([`INPUT_NAMES`] order), in the
-    /// input's units. The linearization holds near its trim; past a
-    /// stall the sign of an effector's gain turns and a linear law pushes
-    /// deeper in (seen: +0.25 rad of symmetric incidence stalling the wing
-    /// with 35 N of extra thrust). Defaults 20 N, 0.25, 0.35, 0.1, 0.15,
-    /// 0.35 rad; a share at its bound counts as saturation.
+    /// input's units. The linearization holds near its trim; past a stall
+    /// an effector's gain changes sign and a linear law pushes deeper in
+    /// (seen: +0.25 rad of symmetric incidence stalling the wing with 35 N
+    /// of extra thrust). Defaults: unbounded for thrust, elevator and
+    /// rudder (their limits bound them), 0.2 and 0.25 rad for symmetric and
+    /// asymmetric incidence, 0.5 rad for the morph DOF; a share at its
+    /// bound counts as saturation.
     pub authority: [f64; N_INPUTS],
+    /// Largest share of the integrators per input (within `authority`).
+    /// Default unbounded. (Bounded tightly it stops the loop short of
+    /// targets it otherwise holds; unbounded, a fast large target change
+    /// can settle on another trim branch with the same target: every
+    /// output exact, but e.g. 24 N of thrust for 11.)
+    pub integral_authority: [f64; N_INPUTS],
 }
 
 impl Default for FeedbackSettings {
@@ -227,18 +228,10 @@ impl Default for FeedbackSettings {
             attitude_clip: 0.4,
             velocity_clip: 6.0,
             rate_clip: 2.0,
-            altitude_clip: 15.0,
-            authority: [20.0, 0.25, 0.35, 0.1, 0.15, 0.35],
+            authority: [f64::INFINITY, f64::INFINITY, f64::INFINITY, 0.2, 0.25, 0.5],
+            integral_authority: [f64::INFINITY; N_INPUTS],
         }
     }
-}
-
-/// What the loop is referenced to, beyond the commanded trim.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Reference {
-    /// Height error to hold, m (flown down-position minus the held one, in
-    /// the path frame); `None` = no height feedback (OFFBOARD, missions).
-    pub altitude_error: Option<f64>,
 }
 
 /// Why a gain design failed.
@@ -262,7 +255,7 @@ pub enum DesignError {
 /// A gain design at one trim point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {
-    /// The continuous model (n states: core [+ altitude] + integrators).
+    /// The continuous model (n states: the 9 core ones and the integrators).
     pub lin: LinearModel,
     /// Discrete state matrix of `[x; u_{k−1}; r_{k−1}]`
     /// ([`discretize_actuated`]).
@@ -283,8 +276,6 @@ pub struct Design {
     pub spectral_radius: f64,
     /// Sample time, s.
     pub dt: f64,
-    /// With the height state.
-    pub altitude: bool,
 }
 
 /// The six inputs of a control set.
@@ -365,30 +356,24 @@ fn moving_inputs(c: &Controls, rate: &[f64; N_INPUTS], accel: &[f64; N_INPUTS]) 
 }
 
 /// The continuous augmented model at a trim point (see [`LinearModel`]).
-pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> LinearModel {
+pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
     let x_tr = point.state();
     let inputs = point.controls.inputs();
     let steps = JacobianSteps::for_speed(point.target.speed);
     let f = |x: &StateVec| model.rhs(x, &inputs);
     let (a12, _) = jacobian(&f, &x_tr, &steps);
-    let n_x = N_CORE + usize::from(altitude);
-    let kinds = integrated(altitude);
-    let n = n_x + kinds.len();
+    let n_x = N_CORE;
+    let n = n_x + N_INT;
     let mut a = DMatrix::zeros(n, n);
     for i in 0..N_CORE {
         for j in 0..N_CORE {
             a[(i, j)] = a12[(i, j)];
         }
     }
-    if altitude {
-        for j in 0..N_CORE {
-            a[(N_CORE, j)] = a12[(E_POS + 2, j)];
-        }
-    }
-    // Integrator rows: ż = C δx. The α and β rows are ∂(α, β)/∂δx by
-    // central differences through the same retraction; the attitude and
-    // height rows pick their states.
-    for (r, kind) in kinds.iter().enumerate() {
+    // Integrator rows: ż = C δx. The airspeed, α and β rows are their
+    // derivatives by central differences through the same retraction; the
+    // attitude rows pick their states.
+    for (r, kind) in INTEGRATED.iter().enumerate() {
         match kind {
             Integrated::Alpha | Integrated::Beta | Integrated::Airspeed => {
                 let k = match kind {
@@ -406,7 +391,6 @@ pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> Lin
                 }
             }
             Integrated::Attitude(k) => a[(n_x + r, E_ATT + k)] = 1.0,
-            Integrated::Height => a[(n_x + r, N_CORE)] = 1.0,
         }
     }
     // B, B1, B2: central differences of the error rate over the inputs,
@@ -421,9 +405,6 @@ pub fn continuous_model(model: &Model, point: &TrimPoint, altitude: bool) -> Lin
         let (p, m) = (rate(h), rate(-h));
         for i in 0..N_CORE {
             out[(i, j)] = (p[i] - m[i]) / (2.0 * h);
-        }
-        if altitude {
-            out[(N_CORE, j)] = (p[E_POS + 2] - m[E_POS + 2]) / (2.0 * h);
         }
     };
     let mut b = DMatrix::zeros(n, N_INPUTS);
@@ -624,7 +605,6 @@ impl Design {
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "dt": self.dt,
-            "altitude": self.altitude,
             "inputs": INPUT_NAMES,
             "spectral_radius": self.spectral_radius,
             "riccati_residual": self.residual,
@@ -645,9 +625,8 @@ impl Design {
         point: &TrimPoint,
         weights: &FeedbackWeights,
         dt: f64,
-        altitude: bool,
     ) -> Result<Self, DesignError> {
-        let lin = continuous_model(model, point, altitude);
+        let lin = continuous_model(model, point);
         if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
             .iter()
             .all(|m| m.iter().all(|v| v.is_finite()))
@@ -666,12 +645,8 @@ impl Design {
             };
             qd[i] = 1.0 / (s * s);
         }
-        let n_x = N_CORE + usize::from(altitude);
-        if altitude {
-            qd[N_CORE] = 1.0 / weights.altitude.powi(2);
-        }
-        for (i, kind) in integrated(altitude).iter().enumerate() {
-            qd[n_x + i] = 1.0 / integral_scale(weights, *kind).powi(2);
+        for (i, kind) in INTEGRATED.iter().enumerate() {
+            qd[N_CORE + i] = 1.0 / integral_scale(weights, *kind).powi(2);
         }
         // Per-tick cost: the continuous weights times dt.
         let q = DMatrix::from_diagonal(&(qd * dt));
@@ -705,7 +680,6 @@ impl Design {
             residual,
             spectral_radius: rho,
             dt,
-            altitude,
         })
     }
 }
@@ -824,7 +798,7 @@ impl Feedback {
         self.z = [0.0; N_INT];
     }
 
-    fn needs_design(&self, point: &TrimPoint, altitude: bool, dt: f64) -> bool {
+    fn needs_design(&self, point: &TrimPoint, dt: f64) -> bool {
         match &self.design {
             None => true,
             Some((d, t, side)) => {
@@ -832,8 +806,7 @@ impl Feedback {
                     + (t.beta - point.target.beta).abs()
                     + (t.roll - point.target.roll).abs()
                     + (t.speed - point.target.speed).abs() / 25.0;
-                d.altitude != altitude
-                    || *side != point.controls.active
+                *side != point.controls.active
                     || (d.dt - dt).abs() > 1e-12
                     || moved > self.settings.regain_step
             }
@@ -847,15 +820,13 @@ impl Feedback {
         model: &Model,
         point: &TrimPoint,
         x_path: &StateVec,
-        reference: &Reference,
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
-        let altitude = reference.altitude_error.is_some();
         let mut design_failed = false;
-        if self.needs_design(point, altitude, dt) {
+        if self.needs_design(point, dt) {
             self.counters.designs += 1;
-            match Design::new(model, point, &self.settings.weights, dt, altitude) {
+            match Design::new(model, point, &self.settings.weights, dt) {
                 Ok(d) => {
                     self.design = Some((d, point.target, point.controls.active));
                     self.last_error = None;
@@ -884,9 +855,7 @@ impl Feedback {
         let s = &self.settings;
         let x_tr = point.state();
         let dx = local(&x_tr, x_path);
-        let n_x = N_CORE + usize::from(altitude);
-        let kinds = integrated(altitude);
-        let n_int = kinds.len();
+        let (n_x, n_int) = (N_CORE, N_INT);
         let mut e = DVector::zeros(n_x + n_int + 2 * N_INPUTS);
         for i in 0..N_CORE {
             let clip = match i / 3 {
@@ -896,21 +865,13 @@ impl Feedback {
             };
             e[i] = dx[i].clamp(-clip, clip);
         }
-        if let Some(h) = reference.altitude_error {
-            e[N_CORE] = h.clamp(-s.altitude_clip, s.altitude_clip);
-        }
         let y = measured(x_path);
         let err: [f64; N_INT] = std::array::from_fn(|i| {
-            let (v, clip) = match kinds.get(i) {
-                Some(Integrated::Alpha) => (y[0] - point.target.alpha, s.attitude_clip),
-                Some(Integrated::Beta) => (y[1] - point.target.beta, s.attitude_clip),
-                Some(Integrated::Attitude(k)) => (dx[E_ATT + k], s.attitude_clip),
-                Some(Integrated::Height) => (
-                    reference.altitude_error.unwrap_or(0.0),
-                    s.altitude_clip,
-                ),
-                Some(Integrated::Airspeed) => (y[3] - point.target.speed, s.velocity_clip),
-                None => (0.0, 0.0),
+            let (v, clip) = match INTEGRATED[i] {
+                Integrated::Alpha => (y[0] - point.target.alpha, s.attitude_clip),
+                Integrated::Beta => (y[1] - point.target.beta, s.attitude_clip),
+                Integrated::Attitude(k) => (dx[E_ATT + k], s.attitude_clip),
+                Integrated::Airspeed => (y[3] - point.target.speed, s.velocity_clip),
             };
             if v.is_finite() {
                 v.clamp(-clip, clip)
@@ -937,7 +898,29 @@ impl Feedback {
                 design_failed,
             };
         }
-        let du = -(&d.k * &e);
+        // The integrators' share, bounded on its own: it corrects model
+        // error near the trim. Unbounded it can carry the loop onto another
+        // trim branch with the same target (seen after a fast 12° return:
+        // every output exact, thrust 24 N for 11, a wing at −0.29 rad).
+        let mut e_int = DVector::zeros(e.len());
+        for i in 0..n_int {
+            e_int[n_x + i] = e[n_x + i];
+        }
+        let du_int = -(&d.k * &e_int);
+        let du_rest = -(&d.k * &e) - &du_int;
+        let int_held: [f64; N_INPUTS] = std::array::from_fn(|j| {
+            let a = s.integral_authority[j];
+            if du_int[j] > a {
+                1.0
+            } else if du_int[j] < -a {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        let du: [f64; N_INPUTS] = std::array::from_fn(|j| {
+            du_rest[j] + du_int[j].clamp(-s.integral_authority[j], s.integral_authority[j])
+        });
         let mut u: [f64; N_INPUTS] =
             std::array::from_fn(|i| u0[i] + du[i].clamp(-s.authority[i], s.authority[i]));
         let raw: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
@@ -952,23 +935,38 @@ impl Feedback {
         u[3] = u[3].clamp(ilo, ihi);
         let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
         u[4] = u[4].clamp(-room, room);
-        let saturated = u.iter().zip(&raw).any(|(a, b)| (a - b).abs() > 1e-12);
+        // Which way each channel is held at a limit (+1 above, −1 below).
+        let held: [f64; N_INPUTS] = std::array::from_fn(|j| {
+            let d = raw[j] - u[j];
+            if d.abs() > 1e-12 {
+                d.signum()
+            } else {
+                int_held[j]
+            }
+        });
+        let saturated = held.iter().any(|h| *h != 0.0);
         if saturated {
             self.counters.saturated_ticks += 1;
-        } else {
-            // Conditional integration: the integrator only runs while the
-            // command is inside the limits (anti-windup).
-            let mut limited = false;
-            for (i, kind) in kinds.iter().enumerate() {
-                let lim = s.integral_limit * integral_scale(&s.weights, *kind) / s.weights.integral;
-                let z = self.z[i] + dt * err[i];
-                let zl = z.clamp(-lim, lim);
-                limited |= zl != z;
-                self.z[i] = zl;
+        }
+        // Conditional integration (anti-windup): an integrator holds while
+        // its growth would push a channel further into its limit, and runs
+        // otherwise (freezing every integrator at any saturation leaves a
+        // loop whose channel stays at a limit with a frozen offset).
+        let mut limited = false;
+        for (i, kind) in INTEGRATED.iter().enumerate() {
+            let step = dt * err[i];
+            let winds = (0..N_INPUTS).any(|j| held[j] * (-d.k[(j, n_x + i)] * step) > 0.0);
+            if winds {
+                continue;
             }
-            if limited {
-                self.counters.integrator_limited_ticks += 1;
-            }
+            let lim = s.integral_limit * integral_scale(&s.weights, *kind) / s.weights.integral;
+            let z = self.z[i] + step;
+            let zl = z.clamp(-lim, lim);
+            limited |= zl != z;
+            self.z[i] = zl;
+        }
+        if limited {
+            self.counters.integrator_limited_ticks += 1;
         }
         let delta: [f64; N_INPUTS] = std::array::from_fn(|i| u[i] - u0[i]);
         let rate = std::array::from_fn(|i| (delta[i] - prev[i]) / dt);
@@ -994,7 +992,8 @@ pub fn to_path_frame(
     use crate::dynamics::QUAT;
     let mut out = *x;
     let p = x.fixed_rows::<3>(POS).into_owned() - origin;
-    out.fixed_rows_mut::<3>(POS).copy_from(&(c_np.transpose() * p));
+    out.fixed_rows_mut::<3>(POS)
+        .copy_from(&(c_np.transpose() * p));
     let q_pn = quat_of_dcm(&c_np.transpose());
     let q = x.fixed_rows::<4>(QUAT).into_owned();
     let qp = quat_mul(&q_pn, &q);

@@ -31,8 +31,8 @@ pub use path::{scroll_ramp, TargetPath, Waypoint};
 use crate::dynamics::Model;
 use crate::trim::{
     cold::{solve_cold, ColdSettings},
-    trim_two_angle_cached, Controls, MorphConfig, NewtonSettings, TrimCache, TrimError, TrimPoint,
-    TrimTarget,
+    trim_two_angle_cached, Controls, MorphConfig, MorphDof, NewtonSettings, TrimCache, TrimError,
+    TrimPoint, TrimTarget,
 };
 
 /// Guidance settings, with documented defaults.
@@ -232,14 +232,31 @@ impl<'m> Guidance<'m> {
         from: &TrimPoint,
         ratio: f64,
     ) -> Result<TrimPoint, TrimError> {
-        let p = trim_two_angle_cached(
+        let warm = trim_two_angle_cached(
             self.model,
             target,
             &self.settings.morph,
             Some(&from.controls),
             &self.settings.newton,
             &mut self.cache.borrow_mut(),
-        )?;
+        );
+        // Sweep is a quadratic yaw effector about zero sweep: from a trim at
+        // (near) zero sweep the warm Newton meets a singular Jacobian. The
+        // cold solve starts off that point and keeps the least sweep
+        // (trim::cold); it is tried there only, as it costs several solves.
+        let p = match warm {
+            Err(TrimError::NoConvergence { .. })
+                if self.settings.morph.dof == MorphDof::Sweep
+                    && from.controls.morph.abs() < 0.05 =>
+            {
+                let cold = ColdSettings {
+                    newton: self.settings.newton,
+                    ..ColdSettings::default()
+                };
+                solve_cold(self.model, target, &self.settings.morph, &cold)?
+            }
+            r => r?,
+        };
         // Continuity: a converged solution whose controls jumped is on
         // another branch (the continuation stepped over a fold).
         let (a, b) = (&from.controls, &p.controls);
@@ -248,8 +265,20 @@ impl<'m> Guidance<'m> {
         let mut jump = (a.elevator - b.elevator)
             .abs()
             .max((a.rudder - b.rudder).abs());
+        // Sweep acts through its square (a quadratic effector about zero),
+        // so near zero it grows like the root of β: compared as s·|s|, the
+        // quantity that moves smoothly.
+        let sweep_like = |x: f64, i: usize| {
+            if i == 0 && self.settings.morph.dof == MorphDof::Sweep {
+                x * x.abs()
+            } else {
+                x
+            }
+        };
         for i in 0..3 {
-            jump = jump.max((al[i] - bl[i]).abs()).max((ar[i] - br[i]).abs());
+            jump = jump
+                .max((sweep_like(al[i], i) - sweep_like(bl[i], i)).abs())
+                .max((sweep_like(ar[i], i) - sweep_like(br[i], i)).abs());
         }
         let step = distance(&from.target, &p.target).max(1e-3);
         if a.active == b.active && jump > ratio * step + 0.02 {
@@ -446,8 +475,7 @@ impl<'m> Guidance<'m> {
                     self.solve_within(&held, &h, HELD_JUMP_RATIO).ok()
                 }
                 None => {
-                    let n =
-                        ((distance(&start.target, &held) / 0.01).ceil() as usize).clamp(1, 50);
+                    let n = ((distance(&start.target, &held) / 0.01).ceil() as usize).clamp(1, 50);
                     let mut q = Some(start);
                     for k in 1..=n {
                         let goal = lerp(&start.target, &held, k as f64 / n as f64);
@@ -455,9 +483,8 @@ impl<'m> Guidance<'m> {
                         // Near an edge the trim is steep (the rudder moves
                         // ~10 rad per rad at a rudder-limited edge): small
                         // steps with a looser continuity bound.
-                        q = q.and_then(|from| {
-                            self.solve_within(&goal, &from, HELD_JUMP_RATIO).ok()
-                        });
+                        q = q
+                            .and_then(|from| self.solve_within(&goal, &from, HELD_JUMP_RATIO).ok());
                     }
                     q
                 }

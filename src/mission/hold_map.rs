@@ -117,7 +117,12 @@ pub struct HoldMap {
     pub betas: Vec<f64>,
 }
 
-fn spec_for(map: &TrimSpaceMap, s: &HoldSettings, alpha: f64, beta: f64) -> Result<MissionSpec, String> {
+fn spec_for(
+    map: &TrimSpaceMap,
+    s: &HoldSettings,
+    alpha: f64,
+    beta: f64,
+) -> Result<MissionSpec, String> {
     let c = map.spec.config;
     let aircraft = match &s.aircraft {
         Some(p) => {

@@ -10,7 +10,7 @@ use super::spectra::{analyse, SurfaceSpectrum};
 use crate::aircraft::Aircraft;
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec};
 use crate::flight::{Command, Departure, Flight, FlightConfig, Frame, Tick};
-use crate::guidance::feedback::{FeedbackCounters, FeedbackSettings, Reference, N_INPUTS};
+use crate::guidance::feedback::{FeedbackCounters, FeedbackSettings, N_INPUTS};
 use crate::guidance::{Guidance, GuidanceSettings};
 use crate::integrate::DopriSettings;
 use crate::sim::tip_flow;
@@ -181,7 +181,10 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             FeedbackMode::Lqr => EDGE_PROBE,
             FeedbackMode::None => 0.0,
         },
-        max_rate: spec.run.max_rate.unwrap_or(GuidanceSettings::default().max_rate),
+        max_rate: spec
+            .run
+            .max_rate
+            .unwrap_or(GuidanceSettings::default().max_rate),
         ..GuidanceSettings::default()
     };
     let target_at = |t: f64| {
@@ -256,7 +259,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             },
             GuidanceMode::Guidance => Command::Track(&target),
         };
-        let tick = flight.tick(cmd, &frame, &Reference::default(), true, &[], |_, _, _| {});
+        let tick = flight.tick(cmd, &frame, true, &[], |_, _, _| {});
         if let Some(e) = tick.rejected {
             error = Some(format!("guidance at t = {tk:.3} s: {e}"));
             break;
@@ -347,7 +350,6 @@ impl FeedbackReport {
         }
     }
 }
-
 
 /// Assemble a mission's result from its flown samples and judge it.
 #[allow(clippy::too_many_arguments)]

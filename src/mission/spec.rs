@@ -281,12 +281,18 @@ impl MissionSpec {
         r.weights.validate().map_err(|p| bad("run.weights", p))?;
         if let Some(m) = r.edge_margin {
             if !(m.is_finite() && (0.0..=0.5).contains(&m)) {
-                return Err(bad("run.edge_margin", format!("{m} must be in [0, 0.5] rad")));
+                return Err(bad(
+                    "run.edge_margin",
+                    format!("{m} must be in [0, 0.5] rad"),
+                ));
             }
         }
         if let Some(m) = r.max_rate {
             if !(m.is_finite() && (0.01..=10.0).contains(&m)) {
-                return Err(bad("run.max_rate", format!("{m} must be in [0.01, 10] rad/s")));
+                return Err(bad(
+                    "run.max_rate",
+                    format!("{m} must be in [0.01, 10] rad/s"),
+                ));
             }
         }
         let c = &self.criteria;

@@ -26,7 +26,7 @@ use crate::dynamics::{
     FlightSnapshot, Inputs, Model, StateVec,
 };
 use crate::flight::{Command, Flight, FlightConfig, Frame};
-use crate::guidance::feedback::{FeedbackSettings, Reference};
+use crate::guidance::feedback::FeedbackSettings;
 use crate::guidance::{actuator::CHANNELS, ActuatorModel, Guidance, GuidanceSettings};
 use crate::integrate::DopriSettings;
 use crate::trim::{ConstraintSide, MorphConfig, MorphDof, NewtonSettings, TrimTarget};
@@ -40,6 +40,12 @@ pub const PX4_MAIN_OFFBOARD: u32 = 6;
 pub const PX4_SUB_LOITER: u32 = 3;
 /// The force-disarm magic of MAV_CMD_COMPONENT_ARM_DISARM param 2.
 pub const FORCE_DISARM: f32 = 21196.0;
+
+/// HOLD's height loop (with feedback): the climb rate it commands closes the
+/// height error in this time, s.
+pub const HOLD_HEIGHT_TIME: f64 = 10.0;
+/// HOLD's largest commanded climb or sink rate, m/s.
+pub const HOLD_CLIMB_RATE: f64 = 1.5;
 
 /// Home: PX4 SITL's default location (Zürich), m above MSL.
 pub const HOME: (f64, f64, f64) = (47.397742, 8.545594, 488.0);
@@ -410,7 +416,11 @@ impl Vehicle {
     /// present height are what HOLD keeps (with feedback).
     fn enter_hold(&mut self) {
         let p = self.flight_path();
-        let chi = if p.x.hypot(p.y) > 1e-6 { p.y.atan2(p.x) } else { 0.0 };
+        let chi = if p.x.hypot(p.y) > 1e-6 {
+            p.y.atan2(p.x)
+        } else {
+            0.0
+        };
         self.hold_ref = (chi, self.flight.state()[crate::dynamics::POS + 2]);
         self.flight.reset_integrator();
     }
@@ -840,11 +850,9 @@ impl Vehicle {
                 let sub = finite_or(c.param3, 0.0) as u32;
                 match (main, sub) {
                     (PX4_MAIN_OFFBOARD, _) => {
-                        let fresh = self
-                            .setpoint
-                            .is_some_and(|(_, ts)| {
-                                self.flight.time() - ts <= self.offboard_timeout()
-                            });
+                        let fresh = self.setpoint.is_some_and(|(_, ts)| {
+                            self.flight.time() - ts <= self.offboard_timeout()
+                        });
                         if !fresh {
                             self.note(
                                 MavSeverity::MAV_SEVERITY_CRITICAL,
@@ -953,12 +961,7 @@ impl Vehicle {
                     };
                 }
                 let t = self.flight.time();
-                match self.message(
-                    id as u32,
-                    t,
-                    self.flight.state(),
-                    &self.flight.inputs_at(t),
-                ) {
+                match self.message(id as u32, t, self.flight.state(), &self.flight.inputs_at(t)) {
                     Some(m) => {
                         out.push(m);
                         (MAV_RESULT_ACCEPTED, 0)
@@ -1069,7 +1072,8 @@ impl Vehicle {
     /// Unit direction of the flown path (NED).
     pub fn flight_path(&self) -> Vector3<f64> {
         let x = self.flight.state();
-        let v_n = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned()) * x.fixed_rows::<3>(7).into_owned();
+        let v_n =
+            dcm_from_quat(&x.fixed_rows::<4>(3).into_owned()) * x.fixed_rows::<3>(7).into_owned();
         let n = v_n.norm();
         if n > 1e-6 && n.is_finite() {
             v_n / n
@@ -1151,19 +1155,28 @@ impl Vehicle {
         let target = self.trim_target();
         let closed = self.flight.feedback().is_some();
         // The frame the target is relative to. HOLD with feedback keeps the
-        // heading and height it was entered with (wings level); without,
-        // it trims level flight along whatever path is flown.
+        // heading it was entered with (wings level) and its height by an
+        // outer loop on the inner attitude loop: the path frame is tilted to
+        // the climb angle that closes the height error in HOLD_HEIGHT_TIME
+        // (at most HOLD_CLIMB_RATE); without feedback HOLD trims level
+        // flight along whatever path is flown.
         let origin = Vector3::zeros();
-        let (frame, reference) = match self.mode {
-            Mode::Hold if closed => (
-                Frame::level(self.hold_ref.0, origin),
-                Reference {
-                    altitude_error: Some(
-                        self.flight.state()[crate::dynamics::POS + 2] - self.hold_ref.1,
-                    ),
-                },
-            ),
-            _ => (Frame::of_path(&self.path_ref, origin), Reference::default()),
+        let frame = match self.mode {
+            Mode::Hold if closed => {
+                let x = self.flight.state();
+                let h = -x[crate::dynamics::POS + 2];
+                let climb = ((-self.hold_ref.1 - h) / HOLD_HEIGHT_TIME)
+                    .clamp(-HOLD_CLIMB_RATE, HOLD_CLIMB_RATE);
+                let gamma = (climb / target.speed.max(1.0)).clamp(-0.5, 0.5).asin();
+                let chi = self.hold_ref.0;
+                let dir = Vector3::new(
+                    gamma.cos() * chi.cos(),
+                    gamma.cos() * chi.sin(),
+                    -gamma.sin(),
+                );
+                Frame::of_path(&dir, origin)
+            }
+            _ => Frame::of_path(&self.path_ref, origin),
         };
         let due = self.due_times(t0, t1);
         let mut times: Vec<f64> = due.iter().map(|d| d.0).collect();
@@ -1172,7 +1185,6 @@ impl Vehicle {
         let tick = self.flight.tick(
             Command::Track(&target),
             &frame,
-            &reference,
             self.armed,
             &times,
             |ts, xs, u| samples.push((ts, *xs, *u)),
@@ -1333,17 +1345,15 @@ impl Vehicle {
         let (l, r) = (u.left.angles, u.right.angles);
         let (cl, cr) = (cu.left.angles, cu.right.angles);
         let morph = c.controls.config;
-        let fb = self
-            .flight
-            .last_feedback()
-            .copied()
-            .unwrap_or(crate::guidance::feedback::FeedbackOutput {
+        let fb = self.flight.last_feedback().copied().unwrap_or(
+            crate::guidance::feedback::FeedbackOutput {
                 controls: c.controls,
                 delta: [0.0; crate::guidance::feedback::N_INPUTS],
                 saturated: false,
                 active: self.flight.feedback().is_some(),
                 design_failed: false,
-            });
+            },
+        );
         MORPHWING_MORPH_STATE_DATA {
             time_boot_ms: (ts * 1e3).round() as u32,
             sweep_left: l[0] as f32,

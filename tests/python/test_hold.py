@@ -33,8 +33,6 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-import pytest
-
 import morphwing_client as mc
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402

@@ -6,8 +6,8 @@ weights (Q, R), the solution X of the discrete algebraic Riccati equation
 
     X = Ad' X Ad - Ad' X Bd (R + Bd' X Bd)^-1 Bd' X Ad + Q
 
-and the gain K = (R + Bd' X Bd)^-1 Bd' X Ad (``--lqr-hold``: HOLD's design,
-with the height state). Here scipy.linalg.solve_discrete_are solves the
+and the gain K = (R + Bd' X Bd)^-1 Bd' X Ad. Here
+scipy.linalg.solve_discrete_are solves the
 same equation from the same (Ad, Bd, Q, R), and numpy checks the residual,
 the closed loop Ad - Bd K and the open loop Ad.
 
@@ -40,11 +40,7 @@ POINTS = [
     ((0.1, -0.2, 0.0), ("--constraint", "outboard")),
     ((0.1, -0.05, 0.0), ("--constraint", "outboard", "--morph", "sweep")),
 ]
-HOLD_POINTS = [
-    ((0.0, 0.0, 0.0), ("--lqr-hold",)),
-    ((0.1, 0.15, 0.0), ("--lqr-hold",)),
-]
-ALL = POINTS + HOLD_POINTS
+ALL = POINTS
 
 
 def point_id(p):
@@ -115,7 +111,6 @@ def test_shapes_and_metadata(case):
     nc = m["a"].shape[0]
     assert m["a"].shape == (nc, nc) and m["b"].shape == (nc, nu) and nc <= n
     assert lqr["dt"] == pytest.approx(0.02)  # the default --lqr-rate, 50 Hz
-    assert lqr["altitude"] is ("--lqr-hold" in extra)
     assert all(np.isfinite(v).all() for v in m.values())
     # Weights: Q symmetric positive semidefinite, R symmetric positive
     # definite (what the DARE needs).
@@ -166,16 +161,6 @@ def test_closed_loop_stable(case):
     print(f"closed-loop spectral radius {rho:.9f} (reported {lqr['spectral_radius']:.9f})")
     assert rho < 1.0
     assert rho == pytest.approx(lqr["spectral_radius"], abs=TOL_RHO)
-
-
-def test_hold_design_differs(binary):
-    """--lqr-hold is another design (height state and integrator), not the
-    OFFBOARD one relabelled."""
-    (a, b, g), extra = POINTS[0]
-    _, m0, _, _ = solved(str(binary), a, b, g, ())
-    _, m1, _, _ = solved(str(binary), a, b, g, ("--lqr-hold",))
-    print(f"OFFBOARD design {m0['ad'].shape[0]} states, HOLD's {m1['ad'].shape[0]}")
-    assert m0["k"].shape != m1["k"].shape or rel(m1["k"], m0["k"]) > 1e-3
 
 
 def test_open_loop_unstable_somewhere(binary):

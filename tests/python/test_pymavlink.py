@@ -359,22 +359,20 @@ def test_npas_scroll_tracking(sitl, mav):
     assert max(s.beta for s in samples) > 0.15 and min(s.beta for s in samples) < -0.15
     hb = mc.recv(c, "HEARTBEAT", 2.5)
     assert hb.custom_mode == mc.MODE_HOLD
-    # A second scroll at once: the first left the vehicle on another
-    # heading, and the vehicle takes the targets relative to the path it
-    # freezes at OFFBOARD entry; fly_profile measures that path, so the
-    # vehicle decodes the (alpha, beta) the client meant. (Its tracking is
-    # not judged: HOLD is an open-loop level trim, and the vehicle leaves
-    # the first scroll in a slow spiral that a maneuver started inside it
-    # inherits; README "Flying it". In real time only: at --speedup 50
-    # every wall-clock wait of the client above lets HOLD fly 50 times
-    # longer, and the spiral is then far along.)
+    # A second scroll at once. The vehicle takes the targets relative to
+    # the path it freezes at OFFBOARD entry, and fly_profile measures that
+    # path, so the vehicle decodes the (alpha, beta) the client meant.
+    # HOLD (with the feedback, the default) kept the heading and height it
+    # was entered with after the first scroll, so the path is still within
+    # 2° of north and level. In real time only: at --speedup 50 the client's
+    # wall-clock waits above make the vehicle fly minutes of HOLD.
     if v.speedup != 1:
         assert v.stop() == 0
         assert v.stats[0]["failsafes"] == 0 and v.stats[0]["resets"] == 0
         return
     path = mc.flight_path(c)
     print(f"second scroll from path heading {path[0]:+.4f}, climb {path[1]:+.4f} rad")
-    assert abs(path[0]) > 0.05, path
+    assert abs(path[0]) < math.radians(2.0) and abs(path[1]) < math.radians(2.0), path
     samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 10.0,
                                   speedup=v.speedup)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED

@@ -34,7 +34,7 @@ fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
             evaluations: 0,
         };
         let dt = 0.02;
-        let lin = continuous_model(&m, &point, false);
+        let lin = continuous_model(&m, &point);
         let (_, bd) = discretize_actuated(&lin, dt);
         for j in 0..N_INPUTS {
             let cfg = FlightConfig {
@@ -52,7 +52,6 @@ fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
             f.tick(
                 Command::Feedforward(&cmd),
                 &Frame::default(),
-                &Reference::default(),
                 true,
                 &[],
                 |_, _, _| {},
@@ -78,7 +77,11 @@ fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
 /// for a stable and an unstable `a`; and it refuses an unstabilizable pair.
 #[test]
 fn riccati_solver_matches_the_scalar_closed_form_and_refuses_unstabilizable() {
-    for (a, b, q, r) in [(0.9f64, 0.5f64, 2.0f64, 0.3f64), (1.3, 0.2, 1.0, 4.0), (-2.0, 1.0, 0.5, 1.0)] {
+    for (a, b, q, r) in [
+        (0.9f64, 0.5f64, 2.0f64, 0.3f64),
+        (1.3, 0.2, 1.0, 4.0),
+        (-2.0, 1.0, 0.5, 1.0),
+    ] {
         let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
         let x_exact = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
         let m = |v: f64| DMatrix::from_element(1, 1, v);
@@ -103,7 +106,12 @@ fn riccati_solver_matches_the_scalar_closed_form_and_refuses_unstabilizable() {
 #[test]
 fn designs_stabilize_unstable_trims() {
     let m = model();
-    for (alpha, beta, gamma) in [(0.0, 0.0, 0.0), (0.1, 0.15, 0.0), (0.2, 0.0, 0.0), (0.1, -0.3, 0.3)] {
+    for (alpha, beta, gamma) in [
+        (0.0, 0.0, 0.0),
+        (0.1, 0.15, 0.0),
+        (0.2, 0.0, 0.0),
+        (0.1, -0.3, 0.3),
+    ] {
         let settings = GuidanceSettings {
             morph: crate::trim::MorphConfig {
                 gamma,
@@ -126,16 +134,19 @@ fn designs_stabilize_unstable_trims() {
             iterations: 0,
             evaluations: 0,
         };
-        for altitude in [false, true] {
-            let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02, altitude).unwrap();
-            assert!(d.spectral_radius < 1.0);
-            assert!(d.residual < 1e-9, "residual {:e}", d.residual);
-            let rho_cl = spectral_radius(&(&d.ad - &d.bd * &d.k));
-            assert!((rho_cl - d.spectral_radius).abs() < 1e-12);
-        }
+        let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02).unwrap();
+        assert!(d.spectral_radius < 1.0);
+        assert!(d.residual < 1e-9, "residual {:e}", d.residual);
+        let rho_cl = spectral_radius(&(&d.ad - &d.bd * &d.k));
+        assert!((rho_cl - d.spectral_radius).abs() < 1e-12);
     }
     // (0.2, 0) is the pitch divergence: the open loop's Ad has |λ| > 1.
-    let g = Guidance::new(&m, GuidanceSettings::default(), &TrimTarget::level(25.0, 0.2)).unwrap();
+    let g = Guidance::new(
+        &m,
+        GuidanceSettings::default(),
+        &TrimTarget::level(25.0, 0.2),
+    )
+    .unwrap();
     let c = g.command();
     let point = TrimPoint {
         target: c.commanded,
@@ -144,8 +155,12 @@ fn designs_stabilize_unstable_trims() {
         iterations: 0,
         evaluations: 0,
     };
-    let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02, false).unwrap();
-    assert!(spectral_radius(&d.ad) > 1.0, "open loop {}", spectral_radius(&d.ad));
+    let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02).unwrap();
+    assert!(
+        spectral_radius(&d.ad) > 1.0,
+        "open loop {}",
+        spectral_radius(&d.ad)
+    );
 }
 
 /// A state that is not a number gives the trim's controls (open loop for
@@ -153,7 +168,12 @@ fn designs_stabilize_unstable_trims() {
 #[test]
 fn a_non_finite_state_falls_back_to_the_trim() {
     let m = model();
-    let g = Guidance::new(&m, GuidanceSettings::default(), &TrimTarget::level(25.0, 0.05)).unwrap();
+    let g = Guidance::new(
+        &m,
+        GuidanceSettings::default(),
+        &TrimTarget::level(25.0, 0.05),
+    )
+    .unwrap();
     let c = g.command();
     let point = TrimPoint {
         target: c.commanded,
@@ -166,10 +186,9 @@ fn a_non_finite_state_falls_back_to_the_trim() {
     let mut x = point.state();
     x[crate::dynamics::VEL] = f64::NAN;
     let lim = crate::flight::input_limits(m.aircraft(), crate::trim::MorphDof::Dihedral);
-    let out = fb.update(&m, &point, &x, &Reference::default(), &lim, 0.02);
+    let out = fb.update(&m, &point, &x, &lim, 0.02);
     assert!(!out.active);
     assert_eq!(out.controls, point.controls);
     assert_eq!(fb.counters().open_loop_ticks, 1);
     assert!(input_vector(&out.controls).iter().all(|v| v.is_finite()));
 }
-

@@ -452,50 +452,64 @@ fn offboard_holds_attitudes_the_open_loop_cannot() {
     );
 }
 
-/// HOLD is a hold: after a maneuver (10 s of OFFBOARD at pitch 0.1 rad,
-/// heading −0.15 rad, the case) HOLD keeps the heading of the path
-/// it was entered on within 2° and the height within 5 m for 5 minutes,
-/// wings level.
+/// HOLD is a hold: after a maneuver (10 s of OFFBOARD at an attitude: the
+/// issue's pitch 0.1 rad / heading −0.15 rad, and the three attitudes the
+/// client tests hold) HOLD keeps the heading of the path it was entered on
+/// within 2° and the height within 5 m for 5 minutes, wings level.
 #[test]
 fn hold_keeps_heading_and_height_after_a_maneuver() {
-    let mut v = vehicle(VehicleConfig::default());
-    let q = quat_from_euler(0.0, 0.1, -0.15);
-    let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
-    setpoint(&mut v, q);
-    cmd(
-        &mut v,
-        MavCmd::MAV_CMD_DO_SET_MODE,
-        [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    );
-    run(&mut v, 10.0, Some(q));
-    assert_eq!(
+    for (pitch, heading) in [
+        (0.1f64, -0.15f64),
+        (12f64.to_radians(), (-8f64).to_radians()),
+        (8f64.to_radians(), 6f64.to_radians()),
+        ((-5f64).to_radians(), 10f64.to_radians()),
+    ] {
+        let mut v = vehicle(VehicleConfig::default());
+        let q = quat_from_euler(0.0, pitch, heading);
+        let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+        setpoint(&mut v, q);
         cmd(
             &mut v,
             MavCmd::MAV_CMD_DO_SET_MODE,
-            [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    let (chi0, h0) = v.hold_reference();
-    let mut out = Vec::new();
-    let (mut dchi, mut dh, mut roll) = (0.0f64, 0.0f64, 0.0f64);
-    for k in 0..(300.0 / v.dt()) as usize {
-        v.tick(&mut out);
-        out.clear();
-        if k as f64 * v.dt() < 30.0 {
-            continue; // the recovery from the maneuver
+            [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        run(&mut v, 10.0, Some(q));
+        assert_eq!(
+            cmd(
+                &mut v,
+                MavCmd::MAV_CMD_DO_SET_MODE,
+                [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]
+            ),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        let (chi0, h0) = v.hold_reference();
+        let mut out = Vec::new();
+        let (mut dchi, mut dh, mut roll) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..(300.0 / v.dt()) as usize {
+            v.tick(&mut out);
+            out.clear();
+            if std::env::var("DIAG_V").is_ok() && k % 25 == 0 && k < 800 {
+                let s = FlightSnapshot::of(v.state());
+                let (r, p, y) = euler_of(&v);
+                let c = v.command();
+                let fb = v.flight().last_feedback().unwrap();
+                eprintln!("{:5.2} a {:+.3} b {:+.3} U {:.1} r {:+.3} p {:+.3} y {:+.3} h {:+.1} | cmd {:+.3} {:+.3} cl {} | du {:+.2} {:+.3} {:+.3} {:+.3} {:+.3} {:+.3} sat {} | T {:.1} el {:+.3}", k as f64 * v.dt(), s.alpha, s.beta, s.airspeed, r, p, y, -v.state()[2], c.commanded.alpha, c.commanded.beta, c.clamped as u8, fb.delta[0], fb.delta[1], fb.delta[2], fb.delta[3], fb.delta[4], fb.delta[5], fb.saturated as u8, c.controls.thrust, c.controls.elevator);
+            }
+            if k as f64 * v.dt() < 30.0 {
+                continue; // the recovery from the maneuver
+            }
+            let p = v.flight_path();
+            dchi = dchi.max(angle_diff(p.y.atan2(p.x), chi0));
+            let h = -v.state()[crate::dynamics::POS + 2] + START_HEIGHT;
+            dh = dh.max((h - h0).abs());
+            roll = roll.max(euler_of(&v).0.abs());
         }
-        let p = v.flight_path();
-        dchi = dchi.max(angle_diff(p.y.atan2(p.x), chi0));
-        let h = -v.state()[crate::dynamics::POS + 2] + START_HEIGHT;
-        dh = dh.max((h - h0).abs());
-        roll = roll.max(euler_of(&v).0.abs());
+        assert_eq!(v.stats().resets, 0, "departed after ({pitch}, {heading})");
+        assert!(
+            dchi.to_degrees() < 2.0 && dh < 5.0 && roll.to_degrees() < 2.0,
+            "after ({pitch}, {heading}): heading {:.3}°, height {dh:.2} m, roll {:.3}°",
+            dchi.to_degrees(),
+            roll.to_degrees()
+        );
     }
-    assert_eq!(v.stats().resets, 0);
-    assert!(
-        dchi.to_degrees() < 2.0 && dh < 5.0 && roll.to_degrees() < 2.0,
-        "heading {:.3}°, height {dh:.2} m, roll {:.3}°",
-        dchi.to_degrees(),
-        roll.to_degrees()
-    );
 }
