@@ -1,7 +1,8 @@
 //! Guidance and mission benchmarks (a bench binary, not a timed test):
 //! one guidance tick along a multiaxis scroll (p50 / p99 over thousands of
-//! ticks), a whole scroll mission's wall time, and the full paper set's wall
-//! time on all cores.
+//! ticks), the same with the LQR feedback (gains cached and redesigned
+//! every tick), a whole scroll mission's wall time, and the full paper
+//! set's wall time on all cores.
 //!
 //! `cargo bench --bench missions [-- --json FILE]`
 
@@ -10,9 +11,12 @@ use std::time::Instant;
 
 use morphwing::aircraft::Aircraft;
 use morphwing::dynamics::Model;
-use morphwing::guidance::{Guidance, GuidanceSettings, TargetPath};
+use morphwing::flight::{input_limits, Command, Flight, FlightConfig, Frame};
+use morphwing::guidance::feedback::{Feedback, FeedbackSettings};
+use morphwing::guidance::{ActuatorModel, Guidance, GuidanceSettings, TargetPath};
+use morphwing::integrate::DopriSettings;
 use morphwing::mission::{collect_spec_files, run_many, run_mission, MissionSpec};
-use morphwing::trim::{ConstraintSide, MorphConfig, MorphDof, TrimTarget};
+use morphwing::trim::{ConstraintSide, MorphConfig, MorphDof, TrimPoint, TrimTarget};
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -88,6 +92,68 @@ fn main() {
     };
     println!("guidance tick (multiaxis scroll, {} ticks): p50 {p50:.1} µs, p99 {p99:.1} µs, max {max:.1} µs", ticks.len());
 
+    // 1b. Guidance tick with feedback: the closed loop flies the same scroll
+    // (Flight, LQR on), and a mirror guidance + feedback is timed on the
+    // flown states, once redesigning the gains when the commanded trim
+    // moved more than 0.005 rad (the default) and once at every tick.
+    let mut fb_json = Vec::new();
+    for regain in [0.005, 0.0] {
+        let fs = FeedbackSettings {
+            regain_step: regain,
+            ..FeedbackSettings::default()
+        };
+        let cfg = FlightConfig {
+            dt: 0.02,
+            dopri: DopriSettings::default(),
+            actuator: ActuatorModel::Perfect,
+            feedback: Some(fs),
+        };
+        let limits = input_limits(model.aircraft(), MorphDof::Dihedral);
+        let mut samples = Vec::new();
+        let mut designs = 0;
+        for _rep in 0..3 {
+            let t0 = TrimTarget::level(25.0, 0.0);
+            let g = Guidance::new(&model, settings, &t0).expect("initial trim");
+            let mut flight = Flight::new(&model, g.clone(), cfg, 0.0);
+            let mut mirror = g;
+            let mut fb = Feedback::new(fs);
+            for k in 0..750 {
+                let (a, b) = path.at(k as f64 * 0.02);
+                let target = TrimTarget {
+                    speed: 25.0,
+                    alpha: a,
+                    beta: b,
+                    roll: 0.0,
+                };
+                let x = *flight.state();
+                let s = Instant::now();
+                let c = *mirror.tick(&target, 0.02).expect("target");
+                let point = TrimPoint {
+                    target: c.commanded,
+                    controls: c.controls,
+                    residual_norm: 0.0,
+                    iterations: 0,
+                    evaluations: 0,
+                };
+                std::hint::black_box(fb.update(&model, &point, &x, &limits, 0.02));
+                samples.push(s.elapsed().as_secs_f64() * 1e6);
+                flight.tick(Command::Track(&target), &Frame::default(), true, &[], |_, _, _| {});
+            }
+            designs += fb.counters().designs;
+        }
+        let mut v = samples.clone();
+        let (q50, q99, qmax) = (
+            percentile(&mut v, 0.5),
+            percentile(&mut v, 0.99),
+            percentile(&mut v, 1.0),
+        );
+        println!(
+            "guidance tick + LQR feedback (regain step {regain} rad, {} ticks, {designs} designs): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
+            samples.len()
+        );
+        fb_json.push(serde_json::json!({"regain_step": regain, "p50": q50, "p99": q99, "max": qmax, "ticks": samples.len(), "designs": designs}));
+    }
+
     // 2. Whole missions, one thread: a 30 s and a 90 s yaw scroll (the
     // costliest kind: the Dutch roll is excited all along), a 120 s pitch
     // scroll and a 60 s waypoint mission.
@@ -136,6 +202,7 @@ fn main() {
     if let Some(p) = json_path {
         let j = serde_json::json!({
             "guidance_tick_us": {"p50": p50, "p99": p99, "max": max, "ticks": ticks.len()},
+            "guidance_feedback_tick_us": fb_json,
             "missions": single,
             "paper_set": {"missions": specs.len(), "passed": passed, "simulated_s": sim, "wall_s": wall, "threads": threads},
         });

@@ -8,8 +8,8 @@
 //! the guidance in the loop (and the feedback, unless turned off). A point
 //! is *held* when over the judging window (the second half by default) the
 //! α and β errors stay within their tolerances (default 0.5°), |roll|
-//! within its tolerance (1°), and the flight neither departs nor leaves the
-//! target clamped. The *interior* points are those whose four grid
+//! within its tolerance (1°), and the flight does not depart (a target
+//! held back at the trim-space edge shows as its error). The *interior* points are those whose four grid
 //! neighbours are on the branch too (one grid step inside the edge); the
 //! headline figure is the fraction of interior points held.
 
@@ -138,8 +138,7 @@ fn spec_for(
          [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
          [run]\nduration = {dur:?}\nmode = \"guidance\"\nfeedback = \"{fb}\"\n\
          [criteria]\nwindow = [{w0:?}, {dur:?}]\n\
-         alpha_err_max = {tol:?}\nbeta_err_max = {tol:?}\nroll_max = {rtol:?}\n\
-         clamped_fraction_max = 0.0\n",
+         alpha_err_max = {tol:?}\nbeta_err_max = {tol:?}\nroll_max = {rtol:?}\n",
         speed = map.spec.speed,
         gamma = c.gamma,
         side = match c.side {
