@@ -137,7 +137,13 @@ fn main() {
                 };
                 std::hint::black_box(fb.update(&model, &point, &x, &limits, 0.02));
                 samples.push(s.elapsed().as_secs_f64() * 1e6);
-                flight.tick(Command::Track(&target), &Frame::default(), true, &[], |_, _, _| {});
+                flight.tick(
+                    Command::Track(&target),
+                    &Frame::default(),
+                    true,
+                    &[],
+                    |_, _, _| {},
+                );
             }
             designs += fb.counters().designs;
         }

@@ -665,7 +665,7 @@ impl Design {
             return Err(DesignError::NonFinite);
         }
         let rho = spectral_radius(&(&ad - &bd * &k));
-        if !(rho < 1.0) {
+        if rho.is_nan() || rho >= 1.0 {
             return Err(DesignError::Unstable(rho));
         }
         let residual = dare_residual(&ad, &bd, &q, &r, &x);

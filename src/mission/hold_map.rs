@@ -188,8 +188,8 @@ pub fn hold_map(
             .is_some_and(|p| p.feasible && p.branch == Some(0))
     };
     let mut flown = Vec::new();
-    for ia in 0..na {
-        for ib in 0..nb {
+    for (ia, &alpha) in alphas.iter().enumerate() {
+        for (ib, &beta) in betas.iter().enumerate() {
             if !on_branch(ia, ib) {
                 continue;
             }
@@ -201,7 +201,7 @@ pub fn hold_map(
                 && on_branch(ia + 1, ib)
                 && on_branch(ia, ib - 1)
                 && on_branch(ia, ib + 1);
-            flown.push((alphas[ia], betas[ib], interior));
+            flown.push((alpha, beta, interior));
         }
     }
     let specs: Vec<MissionSpec> = flown

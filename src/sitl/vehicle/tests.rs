@@ -420,10 +420,6 @@ fn offboard_holds_attitudes_the_open_loop_cannot() {
                 v.tick(&mut out);
                 out.clear();
                 let (r, p, y) = euler_of(&v);
-                if std::env::var("DIAG_V").is_ok() && (v.time() * 50.0).round() as i64 % 50 == 0 {
-                    let s = FlightSnapshot::of(v.state());
-                    eprintln!("t {:.1} pitch {:.3} yaw {:.3} roll {:.3} alpha {:.4} beta {:.4} fb {:?} z {:?} {:?}", v.time(), (p - pitch).to_degrees(), (y - yaw).to_degrees(), r.to_degrees(), s.alpha, s.beta, v.flight().last_feedback().map(|f| (f.delta, f.saturated, f.active)), v.flight().feedback().map(|f| f.integrator()), v.flight().feedback().map(|f| *f.counters()));
-                }
                 worst.0 = worst.0.max(angle_diff(p, pitch));
                 worst.1 = worst.1.max(angle_diff(y, yaw));
                 worst.2 = worst.2.max(r.abs());
@@ -433,8 +429,6 @@ fn offboard_holds_attitudes_the_open_loop_cannot() {
                 worst.1.to_degrees(),
                 worst.2.to_degrees(),
             );
-            let c = v.command();
-            eprintln!("fb {fb} {pitch_deg}/{heading_deg}: req {:.4} {:.4} cmd {:.4} {:.4} clamped {} {:?} errs {dp:.3} {dy:.3} {dr:.3}", c.requested.alpha, c.requested.beta, c.commanded.alpha, c.commanded.beta, c.clamped, c.limiting_control);
             if fb > 0.5 {
                 assert_eq!(v.stats().resets, 0, "departed at {pitch_deg}/{heading_deg}");
                 assert!(
@@ -488,13 +482,6 @@ fn hold_keeps_heading_and_height_after_a_maneuver() {
         for k in 0..(300.0 / v.dt()) as usize {
             v.tick(&mut out);
             out.clear();
-            if std::env::var("DIAG_V").is_ok() && k % 25 == 0 && k < 800 {
-                let s = FlightSnapshot::of(v.state());
-                let (r, p, y) = euler_of(&v);
-                let c = v.command();
-                let fb = v.flight().last_feedback().unwrap();
-                eprintln!("{:5.2} a {:+.3} b {:+.3} U {:.1} r {:+.3} p {:+.3} y {:+.3} h {:+.1} | cmd {:+.3} {:+.3} cl {} | du {:+.2} {:+.3} {:+.3} {:+.3} {:+.3} {:+.3} sat {} | T {:.1} el {:+.3}", k as f64 * v.dt(), s.alpha, s.beta, s.airspeed, r, p, y, -v.state()[2], c.commanded.alpha, c.commanded.beta, c.clamped as u8, fb.delta[0], fb.delta[1], fb.delta[2], fb.delta[3], fb.delta[4], fb.delta[5], fb.saturated as u8, c.controls.thrust, c.controls.elevator);
-            }
             if k as f64 * v.dt() < 30.0 {
                 continue; // the recovery from the maneuver
             }
