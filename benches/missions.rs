@@ -16,7 +16,7 @@ use morphwing::guidance::feedback::{Feedback, FeedbackSettings};
 use morphwing::guidance::{ActuatorModel, Guidance, GuidanceSettings, TargetPath};
 use morphwing::integrate::DopriSettings;
 use morphwing::mission::{collect_spec_files, run_many, run_mission, MissionSpec};
-use morphwing::trim::{ConstraintSide, MorphConfig, MorphDof, TrimPoint, TrimTarget};
+use morphwing::trim::{ConstraintSide, MorphConfig, MorphDof, TrimTarget};
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -128,13 +128,7 @@ fn main() {
                 let x = *flight.state();
                 let s = Instant::now();
                 let c = *mirror.tick(&target, 0.02).expect("target");
-                let point = TrimPoint {
-                    target: c.commanded,
-                    controls: c.controls,
-                    residual_norm: 0.0,
-                    iterations: 0,
-                    evaluations: 0,
-                };
+                let point = c.point();
                 std::hint::black_box(fb.update(&model, &point, &x, &limits, 0.02));
                 samples.push(s.elapsed().as_secs_f64() * 1e6);
                 flight.tick(

@@ -262,6 +262,17 @@ impl Default for Aircraft {
 }
 
 impl Aircraft {
+    /// The deflection limit (±, rad) of the control surface with this role
+    /// (0 when the airframe has none).
+    pub fn surface_limit(&self, role: ControlRole) -> f64 {
+        self.stabilizers
+            .iter()
+            .filter_map(|s| s.control.as_ref())
+            .find(|c| c.role == role)
+            .map(|c| c.flap.limit_rad)
+            .unwrap_or(0.0)
+    }
+
     /// Parse and validate a TOML definition; `path` names it in errors.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, AircraftError> {
         let ac: Aircraft = toml::from_str(text).map_err(|e| AircraftError::Parse {

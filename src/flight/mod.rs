@@ -30,7 +30,7 @@ use crate::guidance::{
     actuator::CHANNELS, ActuatorBank, ActuatorModel, Guidance, GuidanceCommand, GuidanceError,
 };
 use crate::integrate::{Dopri5, DopriSettings, IntegrateError};
-use crate::trim::{MorphDof, TrimPoint, TrimTarget};
+use crate::trim::{MorphDof, TrimTarget};
 
 /// |α| beyond which a flight counts as departed (70°).
 pub const DEPARTURE_ALPHA: f64 = 70.0 * std::f64::consts::PI / 180.0;
@@ -84,8 +84,8 @@ pub fn departure(x: &StateVec, speed: f64) -> Option<Departure> {
 /// sweep/dihedral/incidence, right sweep/dihedral/incidence.
 pub fn channel_limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
     let (el, ru) = (
-        surface_limit(ac, ControlRole::Elevator),
-        surface_limit(ac, ControlRole::Rudder),
+        ac.surface_limit(ControlRole::Elevator),
+        ac.surface_limit(ControlRole::Rudder),
     );
     let l = &ac.wing.limits;
     let lo = [
@@ -113,22 +113,13 @@ pub fn channel_limits(ac: &Aircraft) -> ([f64; CHANNELS], [f64; CHANNELS]) {
     (lo, hi)
 }
 
-fn surface_limit(ac: &Aircraft, role: ControlRole) -> f64 {
-    ac.stabilizers
-        .iter()
-        .filter_map(|s| s.control.as_ref())
-        .find(|c| c.role == role)
-        .map(|c| c.flap.limit_rad)
-        .unwrap_or(0.0)
-}
-
 /// The feedback's input limits for a morph DOF.
 pub fn input_limits(ac: &Aircraft, dof: MorphDof) -> InputLimits {
     let l = &ac.wing.limits;
     InputLimits {
         thrust: ac.thrust.limits,
-        elevator: surface_limit(ac, ControlRole::Elevator),
-        rudder: surface_limit(ac, ControlRole::Rudder),
+        elevator: ac.surface_limit(ControlRole::Elevator),
+        rudder: ac.surface_limit(ControlRole::Rudder),
         incidence: l.incidence,
         morph: match dof {
             MorphDof::Dihedral => l.dihedral,
@@ -410,13 +401,7 @@ impl<'m> Flight<'m> {
         };
         let feedback = match self.feedback.as_mut() {
             Some(fb) => {
-                let point = TrimPoint {
-                    target: command.commanded,
-                    controls: command.controls,
-                    residual_norm: 0.0,
-                    iterations: 0,
-                    evaluations: 0,
-                };
+                let point = command.point();
                 let x_path = to_path_frame(&self.x, &frame.c_np, &frame.origin);
                 Some(fb.update(self.model, &point, &x_path, &self.limits, dt))
             }

@@ -813,6 +813,19 @@ impl Feedback {
         }
     }
 
+    /// A tick flown open loop (the trim's controls), counted.
+    fn open_loop(&mut self, trim: Controls, design_failed: bool) -> FeedbackOutput {
+        self.counters.open_loop_ticks += 1;
+        self.u_prev = None;
+        FeedbackOutput {
+            controls: trim,
+            delta: [0.0; N_INPUTS],
+            saturated: false,
+            active: false,
+            design_failed,
+        }
+    }
+
     /// One tick: the closed-loop controls for the flown state `x_path`
     /// (expressed in the path frame of the commanded trim `point`).
     pub fn update(
@@ -842,15 +855,7 @@ impl Feedback {
         let trim = point.controls;
         let u0 = input_vector(&trim);
         let Some((d, _, _)) = &self.design else {
-            self.counters.open_loop_ticks += 1;
-            self.u_prev = None;
-            return FeedbackOutput {
-                controls: trim,
-                delta: [0.0; N_INPUTS],
-                saturated: false,
-                active: false,
-                design_failed,
-            };
+            return self.open_loop(trim, design_failed);
         };
         let s = &self.settings;
         let x_tr = point.state();
@@ -888,15 +893,7 @@ impl Feedback {
             e[n_x + n_int + N_INPUTS + i] = prev_rate[i];
         }
         if !e.iter().all(|v| v.is_finite()) {
-            self.counters.open_loop_ticks += 1;
-            self.u_prev = None;
-            return FeedbackOutput {
-                controls: trim,
-                delta: [0.0; N_INPUTS],
-                saturated: false,
-                active: false,
-                design_failed,
-            };
+            return self.open_loop(trim, design_failed);
         }
         // The integrators' share, bounded on its own: it corrects model
         // error near the trim. Unbounded it can carry the loop onto another

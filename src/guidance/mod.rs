@@ -131,6 +131,30 @@ pub struct GuidanceCommand {
     pub solves: u32,
 }
 
+impl GuidanceCommand {
+    /// The commanded trim as a trim point (its solve statistics unset).
+    pub fn point(&self) -> TrimPoint {
+        TrimPoint {
+            target: self.commanded,
+            controls: self.controls,
+            residual_norm: 0.0,
+            iterations: 0,
+            evaluations: 0,
+        }
+    }
+}
+
+/// Level flight (zero α, β, roll) at the speed of `t`: the origin of the
+/// rays the edge margin is measured along.
+fn level_of(t: &TrimTarget) -> TrimTarget {
+    TrimTarget {
+        alpha: 0.0,
+        beta: 0.0,
+        roll: 0.0,
+        ..*t
+    }
+}
+
 /// The onboard guidance.
 #[derive(Debug, Clone)]
 pub struct Guidance<'m> {
@@ -413,12 +437,7 @@ impl<'m> Guidance<'m> {
         let mut edge: Option<(TrimPoint, TrimPoint)> = None; // (edge, start)
         if m > 0.0 && self.settings.edge_probe > 0.0 {
             let p = self.last;
-            let level = TrimTarget {
-                alpha: 0.0,
-                beta: 0.0,
-                roll: 0.0,
-                ..p.target
-            };
+            let level = level_of(&p.target);
             let d = distance(&level, &p.target);
             if self.out.clamped {
                 edge = Some((p, p));
@@ -457,12 +476,7 @@ impl<'m> Guidance<'m> {
             }
         }
         if let Some((edge, start)) = edge {
-            let level = TrimTarget {
-                alpha: 0.0,
-                beta: 0.0,
-                roll: 0.0,
-                ..edge.target
-            };
+            let level = level_of(&edge.target);
             let d = distance(&level, &edge.target);
             let held = lerp(&edge.target, &level, (m / d.max(1e-9)).min(1.0));
             // Warm from the last held point when it is near; otherwise by

@@ -796,14 +796,7 @@ impl Vehicle {
     }
 
     fn guidance_point(&self) -> crate::trim::TrimPoint {
-        let c = self.flight.guidance().command();
-        crate::trim::TrimPoint {
-            target: c.commanded,
-            controls: c.controls,
-            iterations: 0,
-            evaluations: 0,
-            residual_norm: 0.0,
-        }
+        self.flight.guidance().command().point()
     }
 
     fn run_command(

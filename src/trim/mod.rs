@@ -298,14 +298,7 @@ impl TrimPoint {
 }
 
 fn control_limit(model: &Model, role: ControlRole) -> f64 {
-    model
-        .aircraft()
-        .stabilizers
-        .iter()
-        .filter_map(|s| s.control.as_ref())
-        .find(|c| c.role == role)
-        .map(|c| c.flap.limit_rad)
-        .unwrap_or(0.0)
+    model.aircraft().surface_limit(role)
 }
 
 /// The pitch-plane residual: (u̇, ẇ, q̇) in (thrust, elevator, incidence).

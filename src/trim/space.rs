@@ -305,15 +305,10 @@ pub struct TrimSpaceMap {
 /// Limits of the two-angle controls, as [`super::trim_two_angle`] sets them.
 fn control_limits(model: &Model, dof: MorphDof) -> [(&'static str, f64, f64); 6] {
     let ac = model.aircraft();
-    let surf = |role: ControlRole| {
-        ac.stabilizers
-            .iter()
-            .filter_map(|s| s.control.as_ref())
-            .find(|c| c.role == role)
-            .map(|c| c.flap.limit_rad)
-            .unwrap_or(0.0)
-    };
-    let (el, ru) = (surf(ControlRole::Elevator), surf(ControlRole::Rudder));
+    let (el, ru) = (
+        ac.surface_limit(ControlRole::Elevator),
+        ac.surface_limit(ControlRole::Rudder),
+    );
     let inc = ac.wing.limits.incidence;
     let half = 0.5 * (inc[1] - inc[0]);
     let (mname, m) = match dof {

@@ -26,13 +26,7 @@ fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
         };
         let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
         let c = *g.command();
-        let point = TrimPoint {
-            target: c.commanded,
-            controls: c.controls,
-            residual_norm: 0.0,
-            iterations: 0,
-            evaluations: 0,
-        };
+        let point = c.point();
         let dt = 0.02;
         let lin = continuous_model(&m, &point);
         let (_, bd) = discretize_actuated(&lin, dt);
@@ -127,13 +121,7 @@ fn designs_stabilize_unstable_trims() {
         };
         let g = Guidance::new(&m, settings, &t).unwrap();
         let c = g.command();
-        let point = TrimPoint {
-            target: c.commanded,
-            controls: c.controls,
-            residual_norm: 0.0,
-            iterations: 0,
-            evaluations: 0,
-        };
+        let point = c.point();
         let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02).unwrap();
         assert!(d.spectral_radius < 1.0);
         assert!(d.residual < 1e-9, "residual {:e}", d.residual);
@@ -148,13 +136,7 @@ fn designs_stabilize_unstable_trims() {
     )
     .unwrap();
     let c = g.command();
-    let point = TrimPoint {
-        target: c.commanded,
-        controls: c.controls,
-        residual_norm: 0.0,
-        iterations: 0,
-        evaluations: 0,
-    };
+    let point = c.point();
     let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02).unwrap();
     assert!(
         spectral_radius(&d.ad) > 1.0,
@@ -175,13 +157,7 @@ fn a_non_finite_state_falls_back_to_the_trim() {
     )
     .unwrap();
     let c = g.command();
-    let point = TrimPoint {
-        target: c.commanded,
-        controls: c.controls,
-        residual_norm: 0.0,
-        iterations: 0,
-        evaluations: 0,
-    };
+    let point = c.point();
     let mut fb = Feedback::new(FeedbackSettings::default());
     let mut x = point.state();
     x[crate::dynamics::VEL] = f64::NAN;
