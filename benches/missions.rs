@@ -95,9 +95,10 @@ fn main() {
     // 1b. Guidance tick with feedback: the closed loop flies the same scroll
     // (Flight, LQR on), and a mirror guidance + feedback is timed on the
     // flown states, once redesigning the gains when the commanded trim
-    // moved more than 0.005 rad (the default) and once at every tick.
+    // moved more than 0.02 rad (the default) or 0.005 rad, and at every
+    // tick.
     let mut fb_json = Vec::new();
-    for regain in [0.005, 0.0] {
+    for regain in [0.02, 0.005, 0.0] {
         let fs = FeedbackSettings {
             regain_step: regain,
             ..FeedbackSettings::default()

@@ -1125,8 +1125,8 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
                 "LQR at {} Hz ({} states): spectral radius {:.5}, slowest closed-loop mode {:.3} /s, Riccati residual {:.1e}",
                 a.lqr_rate,
                 d.ad.nrows(),
-                d.spectral_radius,
-                d.spectral_radius.ln() / d.dt,
+                d.spectral_radius(),
+                d.spectral_radius().ln() / d.dt,
                 d.residual
             ),
             Some(Err(e)) => println!("LQR: {e}"),

@@ -43,7 +43,7 @@
 //!   is bounded. Near the trim-space edge the
 //!   feedback has only the authority the trim leaves, by construction.
 //! - Scheduling: gains are recomputed when the commanded trim moved more than
-//!   [`FeedbackSettings::regain_step`] (in α, β, roll, rad) since the last
+//!   [`FeedbackSettings::regain_step`] (0.02 rad in α, β, roll) since the last
 //!   design, or the active wing or the reference changed kind; in between the
 //!   last gains are used (measured in `benches/missions.rs`).
 //! - A design that fails (no stabilizing Riccati solution, a non-finite
@@ -190,7 +190,7 @@ pub struct FeedbackSettings {
     /// Bryson weights.
     pub weights: FeedbackWeights,
     /// Redesign the gains when the commanded trim moved more than this in
-    /// (α, β, roll), rad. 0 = every tick. Default 0.005.
+    /// (α, β, roll), rad. 0 = every tick. Default 0.02.
     pub regain_step: f64,
     /// Bound of each integrated angle error, rad·s (the airspeed's scales
     /// with its weight). Default 0.3.
@@ -223,7 +223,7 @@ impl Default for FeedbackSettings {
     fn default() -> Self {
         Self {
             weights: FeedbackWeights::default(),
-            regain_step: 0.005,
+            regain_step: 0.02,
             integral_limit: 0.3,
             attitude_clip: 0.4,
             velocity_clip: 6.0,
@@ -247,8 +247,9 @@ pub enum DesignError {
     /// A matrix to invert was singular.
     #[error("singular matrix in the Riccati iteration")]
     Singular,
-    /// The closed loop is not stable (spectral radius ≥ 1).
-    #[error("closed loop not stable: spectral radius {0:.4}")]
+    /// The closed loop is not stable (the doubling iteration's `A_k` did
+    /// not vanish; its norm).
+    #[error("closed loop not stable (doubling iterate norm {0:.3e})")]
     Unstable(f64),
 }
 
@@ -272,8 +273,6 @@ pub struct Design {
     pub k: DMatrix<f64>,
     /// Relative Riccati residual ‖…‖/‖X‖.
     pub residual: f64,
-    /// Spectral radius of `Ad − Bd K`.
-    pub spectral_radius: f64,
     /// Sample time, s.
     pub dt: f64,
 }
@@ -560,6 +559,11 @@ pub fn solve_dare(
             return Err(DesignError::NonFinite);
         }
         if dh <= 1e-13 * scale {
+            // A_k = (Ad − Bd·K)^(2^k) up to a similarity: it vanishes
+            // exactly when the closed loop is stable.
+            if ak.norm() > 1e-6 {
+                return Err(DesignError::Unstable(ak.norm()));
+            }
             return Ok(hk);
         }
     }
@@ -599,6 +603,13 @@ fn matrix_json(m: &DMatrix<f64>) -> serde_json::Value {
 }
 
 impl Design {
+    /// Spectral radius of the closed loop `Ad − Bd K` (an eigenvalue
+    /// computation: the design itself certifies stability by the doubling
+    /// iteration's `A_k → 0`, cheaper than this).
+    pub fn spectral_radius(&self) -> f64 {
+        spectral_radius(&(&self.ad - &self.bd * &self.k))
+    }
+
     /// The design as JSON: sample time, the discrete model, the weights,
     /// the Riccati solution, the gain, its residual and spectral radius
     /// (rows of numbers; for an independent check of the solver).
@@ -606,7 +617,7 @@ impl Design {
         serde_json::json!({
             "dt": self.dt,
             "inputs": INPUT_NAMES,
-            "spectral_radius": self.spectral_radius,
+            "spectral_radius": self.spectral_radius(),
             "riccati_residual": self.residual,
             "a": matrix_json(&self.lin.a),
             "b": matrix_json(&self.lin.b),
@@ -664,10 +675,6 @@ impl Design {
         if !k.iter().all(|v| v.is_finite()) {
             return Err(DesignError::NonFinite);
         }
-        let rho = spectral_radius(&(&ad - &bd * &k));
-        if rho.is_nan() || rho >= 1.0 {
-            return Err(DesignError::Unstable(rho));
-        }
         let residual = dare_residual(&ad, &bd, &q, &r, &x);
         Ok(Self {
             lin,
@@ -678,7 +685,6 @@ impl Design {
             x,
             k,
             residual,
-            spectral_radius: rho,
             dt,
         })
     }

@@ -123,10 +123,8 @@ fn designs_stabilize_unstable_trims() {
         let c = g.command();
         let point = c.point();
         let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02).unwrap();
-        assert!(d.spectral_radius < 1.0);
+        assert!(d.spectral_radius() < 1.0);
         assert!(d.residual < 1e-9, "residual {:e}", d.residual);
-        let rho_cl = spectral_radius(&(&d.ad - &d.bd * &d.k));
-        assert!((rho_cl - d.spectral_radius).abs() < 1e-12);
     }
     // (0.2, 0) is the pitch divergence: the open loop's Ad has |λ| > 1.
     let g = Guidance::new(
