@@ -5,7 +5,7 @@
 //!
 //! # Equations of motion
 //! Newton–Euler on the composite system about the body-fixed reference point
-//! S (see `../shared/notes/multibody.md`; equivalent to the paper's Lagrange
+//! S (see `docs/multibody.md`; equivalent to the paper's Lagrange
 //! form, Eq. 2). For every body i with centre `p_i(t)` (from S, in B), B-frame
 //! derivatives `ṗ_i, p̈_i`, central inertia `J_i(t)` and relative angular
 //! velocity `u_i` (non-zero only for the wings):
