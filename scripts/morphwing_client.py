@@ -518,6 +518,23 @@ def flight_path(conn, timeout: float = 2.0, retries: int = 3):
     return None
 
 
+def recv_batch(conn, types, timeout: float = 0.05, most: int = 1000) -> list:
+    """Wait up to ``timeout`` s for one message of ``types``, then take every
+    one already received behind it (at most ``most``): a loop that acts on
+    the newest simulation time then sees it, not a backlog's. Empty on
+    timeout."""
+    m = conn.recv_match(type=types, blocking=True, timeout=timeout)
+    if m is None:
+        return []
+    batch = [m]
+    while len(batch) < most:
+        m = conn.recv_match(type=types, blocking=False)
+        if m is None:
+            break
+        batch.append(m)
+    return batch
+
+
 def send_attitude_target(conn, q, thrust: float = 0.5, type_mask: int = 7,
                          time_boot_ms: int = 0, body_rates=(0.0, 0.0, 0.0)):
     """SET_ATTITUDE_TARGET as MAVSDK's set_attitude sends it (type_mask 7:
@@ -614,17 +631,11 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     t = 0.0
     recent = []  # the last 3 setpoints sent, newest first
     while time.monotonic() - w0 < wall_limit:
-        m = conn.recv_match(type=types, blocking=True, timeout=0.05)
-        if m is None:
-            continue
         # Everything already received first: the setpoint is then computed
         # for the newest simulation time, not for a backlog's.
-        batch = [m]
-        while len(batch) < 1000:
-            m = conn.recv_match(type=types, blocking=False)
-            if m is None:
-                break
-            batch.append(m)
+        batch = recv_batch(conn, types)
+        if not batch:
+            continue
         for m in batch:
             if m.get_type() == "COMMAND_ACK":
                 if m.command == 176 and ack is None:

@@ -247,17 +247,11 @@ def hold_pymavlink(v, c, h: Hold) -> Hold:
     n_sent = 0
     ack = None
     while time.monotonic() - w0 < wall_limit:
-        m = c.recv_match(type=types, blocking=True, timeout=0.05)
-        if m is None:
-            continue
         # Everything already received first (as fly_profile): the clock is
         # then the newest simulation time, not a backlog's.
-        batch = [m]
-        while len(batch) < 1000:
-            m = c.recv_match(type=types, blocking=False)
-            if m is None:
-                break
-            batch.append(m)
+        batch = mc.recv_batch(c, types)
+        if not batch:
+            continue
         for m in batch:
             kind = m.get_type()
             if kind == "COMMAND_ACK":

@@ -64,6 +64,16 @@ fn setpoint(v: &mut Vehicle, q: [f32; 4]) {
     );
 }
 
+/// One setpoint, then the OFFBOARD request (PX4 main mode 6); its answer.
+fn offboard_at(v: &mut Vehicle, q: [f32; 4]) -> MavResult {
+    setpoint(v, q);
+    cmd(
+        v,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    )
+}
+
 fn q_of(alpha: f64, beta: f64) -> [f32; 4] {
     let q = quat_from_euler(0.0, alpha, -beta);
     [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32]
@@ -136,15 +146,7 @@ fn offboard_needs_setpoints_then_tracks_the_target_and_fails_safe() {
         MavResult::MAV_RESULT_DENIED
     );
     let q = q_of(0.1, 0.05);
-    setpoint(&mut v, q);
-    assert_eq!(
-        cmd(
-            &mut v,
-            MavCmd::MAV_CMD_DO_SET_MODE,
-            [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    assert_eq!(offboard_at(&mut v, q), MavResult::MAV_RESULT_ACCEPTED);
     assert_eq!(v.mode(), Mode::Offboard);
     run(&mut v, 4.0, Some(q));
     assert_eq!(v.stats().resets, 0, "no departure");
@@ -367,12 +369,7 @@ fn lockstep_runs_are_bit_for_bit_reproducible() {
             ..VehicleConfig::default()
         });
         let q = q_of(0.08, -0.1);
-        setpoint(&mut v, q);
-        cmd(
-            &mut v,
-            MavCmd::MAV_CMD_DO_SET_MODE,
-            [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        );
+        offboard_at(&mut v, q);
         run(&mut v, 2.0, Some(q));
         *v.state()
     };
@@ -404,15 +401,7 @@ fn offboard_holds_attitudes_the_open_loop_cannot() {
             let (pitch, yaw) = (pitch_deg.to_radians(), heading_deg.to_radians());
             let q = quat_from_euler(0.0, pitch, yaw);
             let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
-            setpoint(&mut v, q);
-            assert_eq!(
-                cmd(
-                    &mut v,
-                    MavCmd::MAV_CMD_DO_SET_MODE,
-                    [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-                ),
-                MavResult::MAV_RESULT_ACCEPTED
-            );
+            assert_eq!(offboard_at(&mut v, q), MavResult::MAV_RESULT_ACCEPTED);
             run(&mut v, 10.0, Some(q));
             let mut worst = (0.0f64, 0.0f64, 0.0f64);
             for _ in 0..(20.0 / v.dt()) as usize {
@@ -461,12 +450,7 @@ fn hold_keeps_heading_and_height_after_a_maneuver() {
         let mut v = vehicle(VehicleConfig::default());
         let q = quat_from_euler(0.0, pitch, heading);
         let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
-        setpoint(&mut v, q);
-        cmd(
-            &mut v,
-            MavCmd::MAV_CMD_DO_SET_MODE,
-            [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        );
+        offboard_at(&mut v, q);
         run(&mut v, 10.0, Some(q));
         assert_eq!(
             cmd(
