@@ -283,7 +283,7 @@ fn main() {
         t0.controls.inputs(),
     )
     .expect("maneuver schedule");
-    let x0 = t0.state();
+    let x0 = t0.state(&model);
     let (rtol, atol) = match MISSION_TOLERANCE {
         Integrator::Dopri { rtol, atol } => (rtol, atol),
         Integrator::Rk4 { .. } => unreachable!("missions use Dormand–Prince"),

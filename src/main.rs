@@ -459,7 +459,8 @@ struct TrimArgs {
     /// Sideslip β, rad (non-zero, or any of --roll/--constraint/--morph, selects the two-angle set).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     beta: f64,
-    /// Roll, rad.
+    /// Bank, rad: a non-zero roll is the coordinated level turn at that bank
+    /// (turn rate g·tan φ / U, positive turns right).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     roll: f64,
     /// Dihedral constraint Γ, rad.
@@ -1144,6 +1145,20 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
     Ok(0)
 }
 
+/// The coordinated turn of a trim target, for JSON reports (`null` when
+/// wings level).
+fn turn_json(t: &TrimTarget, gravity: f64) -> serde_json::Value {
+    let w = t.turn_rate(gravity);
+    if w == 0.0 {
+        return serde_json::Value::Null;
+    }
+    serde_json::json!({
+        "rate_rad_s": w,
+        "radius_m": t.speed / w.abs(),
+        "load_factor": 1.0 / t.roll.cos(),
+    })
+}
+
 fn run_trim(a: TrimArgs) -> Result<i32> {
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
@@ -1182,6 +1197,7 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
                     "left_wing": { "sweep_rad": l[0], "dihedral_rad": l[1], "incidence_rad": l[2] },
                     "right_wing": { "sweep_rad": r[0], "dihedral_rad": r[1], "incidence_rad": r[2] },
                     "limiting_control": null,
+                    "turn": turn_json(&target, model.gravity()),
                 });
                 println!("{}", serde_json::to_string_pretty(&j)?);
             } else {
@@ -1213,6 +1229,16 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
                     "  right           {:10.4} {:10.4} {:10.4}",
                     r[0], r[1], r[2]
                 );
+                let turn = target.turn_rate(model.gravity());
+                if turn != 0.0 {
+                    println!(
+                        "  turn            {:10.4} rad/s ({:.2}°/s), radius {:.1} m, load factor {:.3} (coordinated level turn at this bank)",
+                        turn,
+                        turn.to_degrees(),
+                        a.speed / turn.abs(),
+                        1.0 / a.roll.cos()
+                    );
+                }
                 if two_angle {
                     println!(
                         "  active wing     {} (constraint Γ = {} rad, {:?})",

@@ -109,7 +109,7 @@ fn trim_converges_everywhere_inside_the_trim_space_in_every_configuration() {
                                         mp.alpha, mp.beta
                                     )
                                 });
-                            let d = m.rhs(&p.state(), &p.controls.inputs());
+                            let d = m.rhs(&p.state(&m), &p.controls.inputs());
                             let r = Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
                             assert!(r < 1e-8, "{speed} m/s {config:?}: residual {r}");
                             let c = mp.controls.expect("feasible point has controls");

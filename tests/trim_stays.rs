@@ -136,7 +136,7 @@ fn run(speed: f64, alpha: f64, gamma: f64) -> Outcome {
     let m = model();
     let tp = trim(&m, speed, alpha, gamma);
     let u = tp.controls.inputs();
-    let x0 = tp.state();
+    let x0 = tp.state(&m);
     let s0 = State::from_vec(&x0);
     let y0 = Vector4::new(s0.v_b.x, s0.v_b.z, 0.0, alpha);
     let a = longitudinal_jacobian(&m, speed, &y0, &u);

@@ -367,6 +367,15 @@ impl Model {
         self.mass
     }
 
+    /// The gravity that acts, m/s² (0 with gravity switched off).
+    pub fn gravity(&self) -> f64 {
+        if self.switches.gravity {
+            self.gravity
+        } else {
+            0.0
+        }
+    }
+
     /// Names of the lifting surfaces in station-sink order.
     pub fn surface_names(&self) -> Vec<String> {
         let mut v = vec!["left_wing".to_string(), "right_wing".to_string()];

@@ -15,6 +15,10 @@
 //! - The actuators ([`ActuatorBank`]) turn the tick's command into C²
 //!   segments; Dormand–Prince integrates the full model over the tick, with
 //!   dense-output samples at the times the caller asks for.
+//! - A target with roll is a coordinated turn ([`crate::trim`]): the path
+//!   frame the feedback measures in turns with the commanded trim's turn
+//!   rate, about the local vertical, from the caller's frame
+//!   ([`Flight::turn_heading`], reset by [`Flight::reset_turn`]).
 //! - A departure from controlled flight (|α| > 70°, |ω| > 10 rad/s, airspeed
 //!   below 30 % of the guidance airspeed, a non-finite state, a failed
 //!   integration) is reported as a typed [`Departure`].
@@ -223,6 +227,9 @@ pub struct Flight<'m> {
     commanded: Inputs,
     /// The feedback's output in the last tick.
     last_feedback: Option<FeedbackOutput>,
+    /// Heading the commanded turns have turned the path frame by since the
+    /// last [`Flight::reset_turn`], rad.
+    turn_heading: f64,
 }
 
 impl<'m> Flight<'m> {
@@ -233,7 +240,7 @@ impl<'m> Flight<'m> {
         let (lo, hi) = channel_limits(ac);
         let limits = input_limits(ac, guidance.settings().morph.dof);
         let start = *guidance.command();
-        let x = start.commanded.state();
+        let x = start.commanded.state(model);
         let bank = ActuatorBank::new(cfg.actuator, &start.controls.inputs(), t0, lo, hi);
         let dp = Dopri5::new(DopriSettings {
             h_max: cfg.dt,
@@ -253,6 +260,31 @@ impl<'m> Flight<'m> {
             t: t0,
             commanded: start.controls.inputs(),
             last_feedback: None,
+            turn_heading: 0.0,
+        }
+    }
+
+    /// The heading (rad, positive right) the commanded turns have turned
+    /// the caller's path frame by since the last [`Self::reset_turn`].
+    pub fn turn_heading(&self) -> f64 {
+        self.turn_heading
+    }
+
+    /// Re-anchor the turning path frame on the caller's frame (a new
+    /// reference path: a mode change, a new OFFBOARD session).
+    pub fn reset_turn(&mut self) {
+        self.turn_heading = 0.0;
+    }
+
+    /// `frame` turned by [`Self::turn_heading`] about the local vertical:
+    /// the path frame the feedback measures in.
+    pub fn turned(&self, frame: &Frame) -> Frame {
+        if self.turn_heading == 0.0 {
+            return *frame;
+        }
+        Frame {
+            c_np: crate::dynamics::frames::rot_z(self.turn_heading) * frame.c_np,
+            origin: frame.origin,
         }
     }
 
@@ -399,6 +431,7 @@ impl<'m> Flight<'m> {
             },
             Command::Feedforward(c) => (*c, None),
         };
+        let frame = self.turned(frame);
         let feedback = match self.feedback.as_mut() {
             Some(fb) => {
                 let point = command.point();
@@ -430,6 +463,13 @@ impl<'m> Flight<'m> {
         self.t = t1;
         self.commanded = inputs;
         self.last_feedback = feedback;
+        // The reference path turns with the commanded trim (zero when wings
+        // level); wrapped to (−π, π].
+        let turn = command.commanded.turn_rate(self.model.gravity());
+        if turn != 0.0 {
+            let h = self.turn_heading + turn * dt;
+            self.turn_heading = h - std::f64::consts::TAU * (h / std::f64::consts::TAU).round();
+        }
         let departure = match res {
             Err(e) => Some(Departure::Integration(e)),
             Ok(_) => departure(&self.x, command.commanded.speed),

@@ -356,7 +356,7 @@ fn moving_inputs(c: &Controls, rate: &[f64; N_INPUTS], accel: &[f64; N_INPUTS]) 
 
 /// The continuous augmented model at a trim point (see [`LinearModel`]).
 pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
-    let x_tr = point.state();
+    let x_tr = point.state(model);
     let inputs = point.controls.inputs();
     let steps = JacobianSteps::for_speed(point.target.speed);
     let f = |x: &StateVec| model.rhs(x, &inputs);
@@ -864,7 +864,7 @@ impl Feedback {
             return self.open_loop(trim, design_failed);
         };
         let s = &self.settings;
-        let x_tr = point.state();
+        let x_tr = point.state(model);
         let dx = local(&x_tr, x_path);
         let (n_x, n_int) = (N_CORE, N_INT);
         let mut e = DVector::zeros(n_x + n_int + 2 * N_INPUTS);
@@ -877,12 +877,15 @@ impl Feedback {
             e[i] = dx[i].clamp(-clip, clip);
         }
         let y = measured(x_path);
+        // The trim's own aerodynamic angles: the target's α, β are Euler
+        // angles to the path, equal to them only wings level.
+        let y_tr = measured(&x_tr);
         let err: [f64; N_INT] = std::array::from_fn(|i| {
             let (v, clip) = match INTEGRATED[i] {
-                Integrated::Alpha => (y[0] - point.target.alpha, s.attitude_clip),
-                Integrated::Beta => (y[1] - point.target.beta, s.attitude_clip),
+                Integrated::Alpha => (y[0] - y_tr[0], s.attitude_clip),
+                Integrated::Beta => (y[1] - y_tr[1], s.attitude_clip),
                 Integrated::Attitude(k) => (dx[E_ATT + k], s.attitude_clip),
-                Integrated::Airspeed => (y[3] - point.target.speed, s.velocity_clip),
+                Integrated::Airspeed => (y[3] - y_tr[3], s.velocity_clip),
             };
             if v.is_finite() {
                 v.clamp(-clip, clip)

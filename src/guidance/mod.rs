@@ -584,7 +584,7 @@ mod tests {
         assert!(c.limiting_control.is_some());
         assert!(c.commanded.beta > 0.05 && c.commanded.beta < 1.2);
         // The commanded point is a real trim point.
-        let x = c.commanded.state();
+        let x = c.commanded.state(&m);
         let d = m.rhs(&x, &c.controls.inputs());
         let r = nalgebra::Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
         assert!(r < 1e-8, "residual {r}");

@@ -46,6 +46,9 @@ pub const FORCE_DISARM: f32 = 21196.0;
 pub const HOLD_HEIGHT_TIME: f64 = 10.0;
 /// HOLD's largest commanded climb or sink rate, m/s.
 pub const HOLD_CLIMB_RATE: f64 = 1.5;
+/// The smallest roll of an attitude target that is a turn, rad (0.5°):
+/// below it the target is wings level.
+pub const TURN_ROLL_MIN: f64 = 0.5 * std::f64::consts::PI / 180.0;
 
 /// Home: PX4 SITL's default location (Zürich), m above MSL.
 pub const HOME: (f64, f64, f64) = (47.397742, 8.545594, 488.0);
@@ -423,11 +426,17 @@ impl Vehicle {
         };
         self.hold_ref = (chi, self.flight.state()[crate::dynamics::POS + 2]);
         self.flight.reset_integrator();
+        self.flight.reset_turn();
     }
 
-    /// What HOLD holds: (heading rad from north, height above home m).
+    /// What HOLD holds: (heading rad from north, height above home m). The
+    /// heading includes what a turn still in progress at HOLD entry turned
+    /// while its bank was taken out.
     pub fn hold_reference(&self) -> (f64, f64) {
-        (self.hold_ref.0, -self.hold_ref.1 + START_HEIGHT)
+        (
+            angle_wrap(self.hold_ref.0 + self.flight.turn_heading()),
+            -self.hold_ref.1 + START_HEIGHT,
+        )
     }
 
     fn morph_of(p: &Params) -> MorphConfig {
@@ -856,6 +865,7 @@ impl Vehicle {
                         if self.mode != Mode::Offboard {
                             self.path_ref = self.flight_path();
                             self.flight.reset_integrator();
+                            self.flight.reset_turn();
                             self.note(MavSeverity::MAV_SEVERITY_INFO, "Mode: OFFBOARD");
                         }
                         self.mode = Mode::Offboard;
@@ -1080,20 +1090,39 @@ impl Vehicle {
         self.path_ref
     }
 
+    /// The path the attitude targets are relative to now: the path at
+    /// OFFBOARD entry, turned by the coordinated turns flown since.
+    pub fn reference_path(&self) -> Vector3<f64> {
+        crate::dynamics::frames::rot_z(self.flight.turn_heading()) * self.path_ref
+    }
+
     /// The trim target the guidance flies now.
+    ///
+    /// OFFBOARD: the attitude's 3-2-1 angles relative to the reference path
+    /// ([`Self::reference_path`]). Wings level (|roll| below
+    /// [`TURN_ROLL_MIN`]) is the NPAS target: pitch → α, heading → β = −(yaw
+    /// relative to the path). A roll is a coordinated level turn at that
+    /// bank with zero aerodynamic sideslip
+    /// ([`TrimTarget::coordinated_turn`]); its yaw is ignored (the heading changes all
+    /// the turn long, as in a fixed-wing autopilot's attitude mode).
     pub fn trim_target(&self) -> TrimTarget {
         let speed = self.params.get(idx::AIRSPEED);
         match (self.mode, self.setpoint) {
             (Mode::Offboard, Some((q, _))) => {
-                let (a, b, r) = target_from_attitude(&q, &self.path_ref);
+                let (a, b, r) = target_from_attitude(&q, &self.reference_path());
                 // The guidance clamps to the trim space; keep the angles in
                 // its domain (|angle| < 90°) first.
                 let lim = 1.5;
-                TrimTarget {
-                    speed,
-                    alpha: a.clamp(-lim, lim),
-                    beta: b.clamp(-lim, lim),
-                    roll: r.clamp(-lim, lim),
+                let (a, b, r) = (a.clamp(-lim, lim), b.clamp(-lim, lim), r.clamp(-lim, lim));
+                if r.abs() >= TURN_ROLL_MIN {
+                    TrimTarget::coordinated_turn(speed, a, r)
+                } else {
+                    TrimTarget {
+                        speed,
+                        alpha: a,
+                        beta: b,
+                        roll: 0.0,
+                    }
                 }
             }
             _ => TrimTarget {

@@ -250,7 +250,7 @@ pub fn linearize_state(
 pub fn linearize(model: &Model, point: &TrimPoint) -> Linearization {
     linearize_state(
         model,
-        &point.state(),
+        &point.state(model),
         &point.controls.inputs(),
         &JacobianSteps::for_speed(point.target.speed),
     )

@@ -131,7 +131,12 @@ fn wrap(a: f64) -> f64 {
 
 /// The yaw-perturbation deviation metrics (Eq. 7) at a trim point.
 pub fn yaw_deviation(model: &Model, point: &TrimPoint, settings: &YawPerturbation) -> YawDeviation {
-    yaw_deviation_state(model, &point.state(), &point.controls.inputs(), settings)
+    yaw_deviation_state(
+        model,
+        &point.state(model),
+        &point.controls.inputs(),
+        settings,
+    )
 }
 
 /// [`yaw_deviation`] from a trim state and its inputs.

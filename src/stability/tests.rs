@@ -172,7 +172,7 @@ fn jacobian_is_insensitive_to_the_difference_step() {
     let tp = level_trim(&m);
     let base = JacobianSteps::for_speed(25.0);
     let ev = |k: f64| {
-        let lin = linearize_state(&m, &tp.state(), &tp.controls.inputs(), &base.scaled(k));
+        let lin = linearize_state(&m, &tp.state(&m), &tp.controls.inputs(), &base.scaled(k));
         identify_modes(&lin).unwrap()
     };
     let (a, b, c) = (ev(1.0), ev(0.1), ev(10.0));
@@ -405,7 +405,7 @@ fn a_stable_trim_point_stays_put_for_20_seconds() {
     let m = model();
     let tp = two_angle(&m, &gamma03(), 0.1, 0.1);
     assert!(stability_report(&m, &tp).all_stable);
-    let x_tr = tp.state();
+    let x_tr = tp.state(&m);
     let resp = simulate_constant(
         &m,
         &x_tr,
@@ -435,8 +435,11 @@ fn a_stable_trim_point_stays_put_for_20_seconds() {
 fn yaw_perturbation_is_a_sideslip_step_and_metrics_follow_dihedral() {
     let m = model();
     let level = level_trim(&m);
-    let x0 = yaw_perturbed_state(&level.state(), 0.05);
-    let (v_tr, v0) = (flight_coordinates(&level.state()), flight_coordinates(&x0));
+    let x0 = yaw_perturbed_state(&level.state(&m), 0.05);
+    let (v_tr, v0) = (
+        flight_coordinates(&level.state(&m)),
+        flight_coordinates(&x0),
+    );
     // Same NED velocity: airspeed and path kept, β steps by −Δψ.
     assert!((v0[Y_V] - v_tr[Y_V]).abs() < 1e-12);
     assert!((v0[Y_BETA] - (v_tr[Y_BETA] - 0.05)).abs() < 1e-3);

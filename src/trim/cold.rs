@@ -430,18 +430,17 @@ pub fn solve_cold_pitch_plane(
 mod tests {
     use super::*;
     use crate::aircraft::Aircraft;
-    use crate::dynamics::{Side, State};
+    use crate::dynamics::Side;
     use crate::trim::{ConstraintSide, MorphDof};
-    use nalgebra::Vector3;
 
     fn model() -> Model {
         Model::new(&Aircraft::default()).unwrap()
     }
 
-    /// ‖(v̇, ω̇)‖ from the controls through `Model::rhs`, state built here.
+    /// ‖(v̇, ω̇)‖ from the controls through `Model::rhs`, state built
+    /// independently ([`crate::trim::check::residual`]).
     fn residual(m: &Model, t: &TrimTarget, c: &Controls) -> f64 {
-        let x = State::flight(t.speed, t.alpha, t.beta, t.roll, 0.0, Vector3::zeros()).to_vec();
-        m.rhs(&x, &c.inputs()).fixed_rows::<6>(7).norm()
+        crate::trim::check::residual(m, t.speed, t.alpha, t.beta, t.roll, c)
     }
 
     #[test]

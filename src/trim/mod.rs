@@ -4,10 +4,25 @@
 //! simulator integrates.
 //!
 //! # The trim state
-//! Straight flight along north at airspeed U with the fuselage at 3-2-1 Euler
-//! angles (yaw −β, pitch α, roll φ), zero rates and static wings
+//! Level flight at airspeed U, heading north at the instant the state
+//! describes, with the fuselage at 3-2-1 Euler angles (yaw −β, pitch α,
+//! roll φ) relative to the flight path and static wings
 //! ([`State::flight`]); for φ = 0 these α, β are exactly the body-axis angle
 //! of attack and sideslip. The residual is the body acceleration `(v̇, ω̇)`.
+//!
+//! # Roll is a coordinated turn
+//! A banked straight flight is not a trim of a fixed-wing aircraft (the
+//! tilted lift has nowhere to go), so a target with roll φ is the steady
+//! level turn a fixed-wing autopilot flies at that bank: the path turns about
+//! the local vertical at `Ω = g·tan φ / U` ([`TrimTarget::turn_rate`],
+//! positive φ — right wing down — turns right), the body rates are
+//! `ω_b = C_bn·(0, 0, Ω)` ([`TrimTarget::state`]), and the trim balances the
+//! body accelerations of that rotating motion (constant body velocity and
+//! rates; gravity is constant in body axes because the rotation is about the
+//! vertical). At this Ω the horizontal component of the tilted lift is the
+//! centripetal force `m·U·Ω`, so no side force is needed at β = 0. α and β
+//! keep their meaning relative to the (turning) path frame; φ = 0 is
+//! straight flight, bit for bit as before.
 //!
 //! # Control sets
 //! - *Pitch plane* (β = φ = 0): thrust, elevator, symmetric incidence; the
@@ -133,17 +148,47 @@ impl TrimTarget {
         Ok(())
     }
 
-    /// The trim state (zero rates, straight flight along north).
-    pub fn state(&self) -> StateVec {
-        State::flight(
+    /// The coordinated level turn at `bank` with the fuselage pitched `alpha`
+    /// to the path: zero *aerodynamic* sideslip, which takes the Euler
+    /// β = −atan(sin α · tan φ) (a body pitched up and rolled about its own
+    /// x axis otherwise sees the path from the side: v_b = U·(cos β sin α
+    /// sin φ + sin β cos φ)).
+    pub fn coordinated_turn(speed: f64, alpha: f64, bank: f64) -> Self {
+        Self {
+            speed,
+            alpha,
+            beta: -(alpha.sin() * bank.tan()).atan(),
+            roll: bank,
+        }
+    }
+
+    /// The coordinated level turn rate about the local vertical at this
+    /// bank, `Ω = g·tan φ / U`, rad/s (0 for wings level; positive turns
+    /// right). `gravity` is the model's ([`Model::gravity`]).
+    pub fn turn_rate(&self, gravity: f64) -> f64 {
+        if self.roll == 0.0 {
+            return 0.0;
+        }
+        gravity * self.roll.tan() / self.speed
+    }
+
+    /// The trim state of `model`: heading north at this instant, body rates
+    /// of the coordinated turn ([`Self::turn_rate`]; zero for wings level).
+    pub fn state(&self, model: &Model) -> StateVec {
+        let turn = self.turn_rate(model.gravity());
+        let mut s = State::flight(
             self.speed,
             self.alpha,
             self.beta,
             self.roll,
             0.0,
             Vector3::zeros(),
-        )
-        .to_vec()
+        );
+        if turn != 0.0 {
+            let c_nb = crate::dynamics::frames::dcm_from_quat(&s.quat);
+            s.w_b = c_nb.transpose() * Vector3::new(0.0, 0.0, turn);
+        }
+        s.to_vec()
     }
 }
 
@@ -291,9 +336,9 @@ pub struct TrimPoint {
 }
 
 impl TrimPoint {
-    /// The trim state vector.
-    pub fn state(&self) -> StateVec {
-        self.target.state()
+    /// The trim state vector of `model` (see [`TrimTarget::state`]).
+    pub fn state(&self, model: &Model) -> StateVec {
+        self.target.state(model)
     }
 }
 
@@ -429,7 +474,7 @@ pub fn trim_pitch_plane(
     let inc = ac.wing.limits.incidence;
     let p = PitchPlane {
         model,
-        x: target.state(),
+        x: target.state(model),
         gamma,
         lo: SVector::<f64, 3>::new(ac.thrust.limits[0], -el, inc[0]),
         hi: SVector::<f64, 3>::new(ac.thrust.limits[1], el, inc[1]),
@@ -516,7 +561,7 @@ pub fn trim_two_angle_cached(
     let active = config.active_wing(target.beta);
     let p = TwoAngle {
         model,
-        x: target.state(),
+        x: target.state(model),
         config: *config,
         active,
         lo: Vector6::new(ac.thrust.limits[0], -el, -ru, inc[0], -half, morph_lim[0]),
@@ -557,6 +602,36 @@ pub fn trim_two_angle_cached(
             evaluations: s.evaluations,
         }),
         Err(f) => Err(map_failure(f, p.names(), |c| p.controls(c))),
+    }
+}
+
+/// Test support: the trim residual rebuilt from the controls without the
+/// trim code's state (the turn's body rates from the Euler angles directly).
+#[cfg(test)]
+pub(crate) mod check {
+    use super::Controls;
+    use crate::dynamics::{Model, State};
+    use nalgebra::Vector3;
+
+    /// ‖(v̇, ω̇)‖ at (U, α, β, φ) in the coordinated turn
+    /// `Ω = g·tan φ / U`: the local vertical in body axes is
+    /// `(−sin θ, sin φ cos θ, cos φ cos θ)` with pitch θ = α on a level path.
+    pub(crate) fn residual(
+        m: &Model,
+        speed: f64,
+        alpha: f64,
+        beta: f64,
+        roll: f64,
+        c: &Controls,
+    ) -> f64 {
+        let turn = m.gravity() * roll.tan() / speed;
+        let down_b = Vector3::new(
+            -alpha.sin(),
+            roll.sin() * alpha.cos(),
+            roll.cos() * alpha.cos(),
+        );
+        let x = State::flight(speed, alpha, beta, roll, 0.0, turn * down_b).to_vec();
+        m.rhs(&x, &c.inputs()).fixed_rows::<6>(7).norm()
     }
 }
 

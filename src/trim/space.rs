@@ -2142,9 +2142,7 @@ impl PitchPlaneMap {
 mod tests {
     use super::*;
     use crate::aircraft::Aircraft;
-    use crate::dynamics::State;
     use crate::trim::cold::{solve_cold, solve_cold_pitch_plane};
-    use nalgebra::Vector3;
     use std::sync::OnceLock;
     use std::time::Instant;
 
@@ -2171,9 +2169,7 @@ mod tests {
     /// ‖(v̇, ω̇)‖ re-evaluated from the controls through `Model::rhs`, with
     /// the state built independently of the trim code.
     fn residual(m: &Model, speed: f64, alpha: f64, beta: f64, roll: f64, c: &Controls) -> f64 {
-        let x = State::flight(speed, alpha, beta, roll, 0.0, Vector3::zeros()).to_vec();
-        let d = m.rhs(&x, &c.inputs());
-        d.fixed_rows::<6>(7).norm()
+        crate::trim::check::residual(m, speed, alpha, beta, roll, c)
     }
 
     fn within_limits(map: &TrimSpaceMap, c: &Controls) -> bool {

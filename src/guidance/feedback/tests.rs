@@ -50,7 +50,7 @@ fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
                 &[],
                 |_, _, _| {},
             );
-            let dx = local(&point.state(), f.state());
+            let dx = local(&point.state(&m), f.state());
             let mut du = DVector::zeros(N_INPUTS);
             du[j] = h;
             let pred = &bd * &du;
@@ -157,7 +157,7 @@ fn a_non_finite_state_falls_back_to_the_trim() {
     let c = g.command();
     let point = c.point();
     let mut fb = Feedback::new(FeedbackSettings::default());
-    let mut x = point.state();
+    let mut x = point.state(&m);
     x[crate::dynamics::VEL] = f64::NAN;
     let lim = crate::flight::input_limits(m.aircraft(), crate::trim::MorphDof::Dihedral);
     let out = fb.update(&m, &point, &x, &lim, 0.02);

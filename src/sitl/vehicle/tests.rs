@@ -484,3 +484,79 @@ fn hold_keeps_heading_and_height_after_a_maneuver() {
         );
     }
 }
+
+/// A roll target is a coordinated level turn (issue target: bank within 2°
+/// of ±30° in a steady turn, height within ±5 m over 30 s): the turn rate
+/// is measured from the flown heading and checked against g·tan φ / U, the
+/// sideslip stays near zero, and the aircraft turns the way it banks. After
+/// the turn, wings level again, the target's heading is relative to the
+/// turned path.
+#[test]
+fn roll_targets_fly_coordinated_level_turns() {
+    for bank_deg in [30.0f64, -30.0] {
+        let mut v = vehicle(VehicleConfig::default());
+        let bank = bank_deg.to_radians();
+        let pitch = 0.05;
+        // The yaw of a turn target is ignored: north, as MAVSDK's example.
+        let q = quat_from_euler(bank, pitch, 0.0);
+        let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+        assert_eq!(offboard_at(&mut v, q), MavResult::MAV_RESULT_ACCEPTED);
+        run(&mut v, 10.0, Some(q));
+        let h0 = -v.state()[crate::dynamics::POS + 2];
+        let chi_path = |v: &Vehicle| {
+            let p = v.flight_path();
+            p.y.atan2(p.x)
+        };
+        let (chi0, t0) = (chi_path(&v), v.time());
+        let mut out = Vec::new();
+        let (mut droll, mut dh, mut beta) = (0.0f64, 0.0f64, 0.0f64);
+        let mut turned = 0.0;
+        let mut last = chi0;
+        for _ in 0..(30.0 / v.dt()) as usize {
+            setpoint(&mut v, q);
+            v.tick(&mut out);
+            out.clear();
+            let (r, _, _) = euler_of(&v);
+            droll = droll.max((r - bank).abs());
+            dh = dh.max((-v.state()[crate::dynamics::POS + 2] - h0).abs());
+            beta = beta.max(FlightSnapshot::of(v.state()).beta.abs());
+            let chi = chi_path(&v);
+            turned += angle_wrap(chi - last);
+            last = chi;
+        }
+        assert_eq!(v.stats().resets, 0, "departed at bank {bank_deg}°");
+        let rate = turned / (v.time() - t0);
+        let expected = v.flight().model().gravity() * bank.tan() / 25.0;
+        eprintln!(
+            "bank {bank_deg}°: roll error {:.2e}°, height {dh:.3} m, turn rate {rate:.5} (coordinated {expected:.5}) rad/s, |β| {:.2e}°",
+            droll.to_degrees(),
+            beta.to_degrees()
+        );
+        assert!(
+            droll.to_degrees() < 2.0 && dh < 5.0,
+            "bank {bank_deg}°: roll error {:.3}°, height {dh:.2} m",
+            droll.to_degrees()
+        );
+        assert!(
+            (rate - expected).abs() < 0.02 * expected.abs(),
+            "bank {bank_deg}°: turn rate {rate:.4} rad/s, coordinated {expected:.4}"
+        );
+        assert!(
+            beta.to_degrees() < 0.5,
+            "sideslip {:.3}°",
+            beta.to_degrees()
+        );
+        // Wings level again: straight flight on the turned path.
+        let q0 = quat_from_euler(0.0, pitch, chi_path(&v));
+        let q0 = [q0[0] as f32, q0[1] as f32, q0[2] as f32, q0[3] as f32];
+        run(&mut v, 20.0, Some(q0));
+        let chi1 = chi_path(&v);
+        run(&mut v, 10.0, Some(q0));
+        assert!(
+            angle_diff(chi_path(&v), chi1).to_degrees() < 1.0 && euler_of(&v).0.abs() < 0.02,
+            "after the turn: heading moved {:.2}°, roll {:.2}°",
+            angle_diff(chi_path(&v), chi1).to_degrees(),
+            euler_of(&v).0.to_degrees()
+        );
+    }
+}
