@@ -394,6 +394,10 @@ struct TrimSpaceArgs {
     /// β range, rad.
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
     beta: Vec<f64>,
+    /// Bank, rad: map the coordinated level turns at this roll (turn rate
+    /// g·tan φ / U) instead of straight flight.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    roll: f64,
     /// Grid points in α.
     #[arg(long, default_value_t = 49)]
     n_alpha: usize,
@@ -1455,10 +1459,13 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             );
         }
     }
+    if !(a.roll.is_finite() && a.roll.abs() < 1.5) {
+        bail!("--roll must be a bank within ±1.5 rad, got {}", a.roll);
+    }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let config = morph_config(a.gamma, a.constraint, a.morph);
-    let spec = GridSpec::uniform(
+    let mut spec = GridSpec::uniform(
         (a.alpha[0], a.alpha[1]),
         a.n_alpha,
         (a.beta[0], a.beta[1]),
@@ -1466,6 +1473,7 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         a.speed,
         config,
     );
+    spec.roll = a.roll;
     let settings = MapSettings::default();
     let total = a.n_alpha * a.n_beta;
     let bar = indicatif::ProgressBar::new(total as u64);
@@ -1491,7 +1499,13 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     )?;
     let alphas: Vec<f64> =
         morphwing::trim::space::linspace(a.alpha[0].max(-0.5), a.alpha[1].min(0.8), 131);
-    if let Ok(pp) = map_pitch_plane(&model, a.speed, &alphas, a.gamma, &settings) {
+    // The pitch-plane map is of straight flight only.
+    let pitch_plane = if a.roll == 0.0 {
+        map_pitch_plane(&model, a.speed, &alphas, a.gamma, &settings).ok()
+    } else {
+        None
+    };
+    if let Some(pp) = pitch_plane {
         std::fs::write(a.out.join("pitch_plane.csv"), pp.to_csv())?;
         pp.write_plot(&a.out.join("pitch_plane.svg"))?;
         std::fs::write(
@@ -1519,7 +1533,7 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                         speed: sp,
                         alpha: p.alpha,
                         beta: p.beta,
-                        roll: 0.0,
+                        roll: a.roll,
                     },
                     controls: c,
                     residual_norm: p.residual_norm,
@@ -1581,13 +1595,14 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         hm.write_plot(
             &a.out.join("hold_map.svg"),
             &format!(
-                "Held {} s: {} of {} interior points ({:.1} %), U {} m/s, Γ {} rad, feedback {}",
+                "Held {} s: {} of {} interior points ({:.1} %), U {} m/s, Γ {} rad, bank {} rad, feedback {}",
                 duration,
                 hm.interior_held,
                 hm.interior,
                 100.0 * hm.interior_fraction,
                 a.speed,
                 a.gamma,
+                a.roll,
                 a.hold_feedback
             ),
         )?;
@@ -1626,8 +1641,19 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             v.map(|x| format!("{:.1}°", x.to_degrees()))
                 .unwrap_or_else(|| "-".into())
         };
+        let turn = if a.roll == 0.0 {
+            String::new()
+        } else {
+            let t = TrimTarget::level(a.speed, 0.0);
+            let w = TrimTarget { roll: a.roll, ..t }.turn_rate(model.gravity());
+            format!(
+                ", coordinated turns at bank {:.1}° ({:.3} rad/s)",
+                a.roll.to_degrees(),
+                w
+            )
+        };
         println!(
-            "trim space at {} m/s, Γ = {} rad, {:?} constraint, {:?} control ({}×{} grid)",
+            "trim space at {} m/s, Γ = {} rad, {:?} constraint, {:?} control ({}×{} grid){turn}",
             a.speed, a.gamma, config.side, config.dof, ext.grid.0, ext.grid.1
         );
         println!(
@@ -1649,7 +1675,8 @@ fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             "  all feasible points: {}, trim branches found: {}",
             ext.all.points, ext.branches
         );
-        println!("{total} points mapped in {map_s:.3} s; wrote {} (trim_space.csv, extents.json, {} plots, pitch_plane.*)", a.out.display(), plots.len());
+        let pp = if a.roll == 0.0 { ", pitch_plane.*" } else { "" };
+        println!("{total} points mapped in {map_s:.3} s; wrote {} (trim_space.csv, extents.json, {} plots{pp})", a.out.display(), plots.len());
     }
     Ok(0)
 }

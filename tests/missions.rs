@@ -227,3 +227,47 @@ fn a_mission_over_mavlink_matches_the_headless_run() {
     assert!((h.thrust_max_n - w.thrust_max_n).abs() < 1e-3);
     assert!(wire.samples.len() + 2 >= headless.samples.len());
 }
+
+/// A mission with roll is a coordinated level turn: the closed loop holds
+/// the bank, α and β (an NPAS step inside the turn) and the height, and the
+/// ground track is a circle of radius U²/(g·tan φ) (fitted by least squares
+/// to the flown positions: an independent check of the turn rate). The
+/// open loop (the paper's feed-forward) does not hold it.
+#[test]
+fn a_banked_mission_is_a_coordinated_level_turn() {
+    let s = spec("mission_specs/examples/turn_bank30_step.toml");
+    let r = run_mission(&s);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    assert!(r.passed(), "{:?}", r.checks);
+    let win: Vec<_> = r.samples.iter().filter(|x| x.t >= 15.0).collect();
+    // Kåsa fit: x² + y² = 2a·x + 2b·y + c, r² = c + a² + b².
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in &win {
+        let (n, e, d) = (x.x[0], x.x[1], x.x[2]);
+        let row = nalgebra::Vector3::new(2.0 * n, 2.0 * e, 1.0);
+        ata += row * row.transpose();
+        atb += row * (n * n + e * e);
+        zmin = zmin.min(d);
+        zmax = zmax.max(d);
+    }
+    let p = ata.lu().solve(&atb).expect("circle fit");
+    let radius = (p[2] + p[0] * p[0] + p[1] * p[1]).sqrt();
+    let expected = 25.0f64.powi(2) / (9.80665 * 0.5236f64.tan());
+    eprintln!(
+        "turn radius {radius:.2} m (U²/(g tan φ) = {expected:.2} m), height band {:.4} m",
+        zmax - zmin
+    );
+    assert!(
+        (radius - expected).abs() < 0.01 * expected,
+        "radius {radius} vs {expected}"
+    );
+    assert!(zmax - zmin < 0.5, "height band {} m", zmax - zmin);
+    let mut open = s.clone();
+    open.run.feedback = Some(morphwing::mission::spec::FeedbackMode::None);
+    assert!(
+        !run_mission(&open).passed(),
+        "the open loop held the turn too"
+    );
+}

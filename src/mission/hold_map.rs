@@ -3,12 +3,13 @@
 //!
 //! Every feasible point of the level-flight branch (branch 0 of a
 //! [`TrimSpaceMap`]) is flown as a mission: trimmed level flight at the
-//! map's airspeed and morph configuration, a C² step (1 s) at t = 2 s to the
+//! map's airspeed, bank (a map at a non-zero roll is one of coordinated
+//! turns) and morph configuration, a C² step (1 s) at t = 2 s to the
 //! point's (α, β), held to the end, through the full nonlinear model with
 //! the guidance in the loop (and the feedback, unless turned off). A point
 //! is *held* when over the judging window (the second half by default) the
-//! α and β errors stay within their tolerances (default 0.5°), |roll|
-//! within its tolerance (1°), and the flight does not depart (a target
+//! α and β errors stay within their tolerances (default 0.5°), the roll
+//! error within its tolerance (1°), and the flight does not depart (a target
 //! held back at the trim-space edge shows as its error). The *interior* points are those whose four grid
 //! neighbours are on the branch too (one grid step inside the edge); the
 //! headline figure is the fraction of interior points held.
@@ -76,8 +77,8 @@ pub struct HoldCell {
     pub alpha_err_max: f64,
     /// Max |β error| over the window, rad.
     pub beta_err_max: f64,
-    /// Max |roll| over the window, rad.
-    pub roll_max: f64,
+    /// Max |roll error| over the window (roll − the map's bank), rad.
+    pub roll_err_max: f64,
     /// Fraction of ticks with the target clamped at the trim-space edge.
     pub clamped_fraction: f64,
 }
@@ -133,13 +134,14 @@ fn spec_for(
     };
     let text = format!(
         "name = \"hold_a{alpha:+.4}_b{beta:+.4}\"\n\
-         [vehicle]\n{aircraft}speed = {speed:?}\ngamma = {gamma:?}\n\
+         [vehicle]\n{aircraft}speed = {speed:?}\ngamma = {gamma:?}\nroll = {roll:?}\n\
          constraint = \"{side}\"\nmorph = \"{dof}\"\n\
          [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
          [run]\nduration = {dur:?}\nmode = \"guidance\"\nfeedback = \"{fb}\"\n\
          [criteria]\nwindow = [{w0:?}, {dur:?}]\n\
-         alpha_err_max = {tol:?}\nbeta_err_max = {tol:?}\nroll_max = {rtol:?}\n",
+         alpha_err_max = {tol:?}\nbeta_err_max = {tol:?}\nroll_err_max = {rtol:?}\n",
         speed = map.spec.speed,
+        roll = map.spec.roll,
         gamma = c.gamma,
         side = match c.side {
             ConstraintSide::Inboard => "inboard",
@@ -227,7 +229,7 @@ pub fn hold_map(
                 error: r.error.clone(),
                 alpha_err_max: m.map_or(f64::NAN, |m| m.alpha.max),
                 beta_err_max: m.map_or(f64::NAN, |m| m.beta.max),
-                roll_max: m.map_or(f64::NAN, |m| m.roll_abs_max),
+                roll_err_max: m.map_or(f64::NAN, |m| m.roll.max),
                 clamped_fraction: m.map_or(f64::NAN, |m| m.clamped_fraction),
             }
         })
@@ -263,7 +265,7 @@ impl HoldMap {
     /// CSV: one row per flown point (angles in rad).
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "alpha_rad,beta_rad,interior,held,alpha_err_max_rad,beta_err_max_rad,roll_max_rad,clamped_fraction,error\n",
+            "alpha_rad,beta_rad,interior,held,alpha_err_max_rad,beta_err_max_rad,roll_err_max_rad,clamped_fraction,error\n",
         );
         for c in &self.cells {
             s += &format!(
@@ -274,7 +276,7 @@ impl HoldMap {
                 u8::from(c.held),
                 c.alpha_err_max,
                 c.beta_err_max,
-                c.roll_max,
+                c.roll_err_max,
                 c.clamped_fraction,
                 c.error.as_deref().unwrap_or("").replace([',', '\n'], ";")
             );

@@ -222,13 +222,25 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
     let mut flight = Flight::new(&model, guidance, flight_config(spec), 0.0);
     let surfaces = model.surface_names();
     let mut samples = Vec::with_capacity(n + 1);
+    // The response is the aerodynamic α, β and the roll: so is the target.
+    // Wings level the target's α, β are those angles; in a turn (roll ≠ 0)
+    // they are Euler angles to the path, so the trim state's own
+    // aerodynamic angles are the target.
+    let target_angles = |t: f64| {
+        let (a, b) = spec.path.at(t);
+        if v.roll == 0.0 {
+            (a, b, v.roll)
+        } else {
+            let s = FlightSnapshot::of(&target_at(t).state(&model));
+            (s.alpha, s.beta, v.roll)
+        }
+    };
     let record =
         |t: f64, x: &StateVec, u: &Inputs, clamped: bool, limiting: Option<&'static str>| {
             let s = FlightSnapshot::of(x);
-            let (a, b) = spec.path.at(t);
             MissionSample {
                 t,
-                target: (a, b, v.roll),
+                target: target_angles(t),
                 response: (s.alpha, s.beta, s.euler.0),
                 airspeed: s.airspeed,
                 x: *x,
@@ -449,6 +461,7 @@ fn evaluate(res: &mut MissionResult, model: &Model, dt: f64, failures: u64) {
     check("beta_rms_max", m.beta.rms, c.beta_rms_max);
     check("beta_err_max", m.beta.max, c.beta_err_max);
     check("roll_rms_max", m.roll.rms, c.roll_rms_max);
+    check("roll_err_max", m.roll.max, c.roll_err_max);
     check("roll_max", m.roll_abs_max, c.roll_max);
     check("thrust_max_g", m.thrust_max_g, c.thrust_max_g);
     check(

@@ -166,6 +166,8 @@ pub struct Criteria {
     pub beta_err_max: Option<f64>,
     /// Max RMS of the roll error.
     pub roll_rms_max: Option<f64>,
+    /// Max |roll error| (roll − the roll target: the bank of a turn).
+    pub roll_err_max: Option<f64>,
     /// Max |roll|.
     pub roll_max: Option<f64>,
     /// Max commanded thrust, in g (thrust / weight).
@@ -310,6 +312,7 @@ impl MissionSpec {
             ("criteria.beta_rms_max", c.beta_rms_max),
             ("criteria.beta_err_max", c.beta_err_max),
             ("criteria.roll_rms_max", c.roll_rms_max),
+            ("criteria.roll_err_max", c.roll_err_max),
             ("criteria.roll_max", c.roll_max),
             ("criteria.thrust_max_g", c.thrust_max_g),
             ("criteria.clamped_fraction_max", c.clamped_fraction_max),
