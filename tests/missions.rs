@@ -254,7 +254,8 @@ fn a_banked_mission_is_a_coordinated_level_turn() {
     }
     let p = ata.lu().solve(&atb).expect("circle fit");
     let radius = (p[2] + p[0] * p[0] + p[1] * p[1]).sqrt();
-    let expected = 25.0f64.powi(2) / (9.80665 * 0.5236f64.tan());
+    let g = morphwing::aircraft::Aircraft::default().gravity;
+    let expected = s.vehicle.speed.powi(2) / (g * s.vehicle.roll.tan());
     eprintln!(
         "turn radius {radius:.2} m (U²/(g tan φ) = {expected:.2} m), height band {:.4} m",
         zmax - zmin

@@ -605,6 +605,14 @@ pub fn trim_two_angle_cached(
     }
 }
 
+/// Unit of a control, for reports (`thrust_n`, `elevator_rad`, …).
+pub fn control_key(name: &str) -> String {
+    match name {
+        "thrust" => "thrust_n".into(),
+        other => format!("{other}_rad"),
+    }
+}
+
 /// Test support: the trim residual rebuilt from the controls without the
 /// trim code's state (the turn's body rates from the Euler angles directly).
 #[cfg(test)]
@@ -632,13 +640,5 @@ pub(crate) mod check {
         );
         let x = State::flight(speed, alpha, beta, roll, 0.0, turn * down_b).to_vec();
         m.rhs(&x, &c.inputs()).fixed_rows::<6>(7).norm()
-    }
-}
-
-/// Unit of a control, for reports (`thrust_n`, `elevator_rad`, …).
-pub fn control_key(name: &str) -> String {
-    match name {
-        "thrust" => "thrust_n".into(),
-        other => format!("{other}_rad"),
     }
 }
