@@ -738,9 +738,9 @@ fn run_serve(a: ServeArgs) -> Result<i32> {
         for r in &reports {
             let drops: u64 = r.dropped.values().sum();
             println!(
-                "vehicle {}: {:.1} s simulated in {:.1} s ({:.1}x), {} frames sent, {} received, {} dropped, {} setpoints ({} refused), {} failsafes, {} resets",
+                "vehicle {}: {:.1} s simulated in {:.1} s ({:.1}x), {} frames sent, {} received, {} dropped, {} setpoints ({} refused), {} failsafes, {} resets, {} landings, {} crashes",
                 r.system_id, r.sim_time, r.wall_time, r.speedup, r.frames_sent, r.frames_received,
-                drops + r.flood_dropped + r.kernel_dropped, r.setpoints, r.rejected_setpoints, r.failsafes, r.resets
+                drops + r.flood_dropped + r.kernel_dropped, r.setpoints, r.rejected_setpoints, r.failsafes, r.resets, r.landings, r.crashes
             );
         }
     }

@@ -264,6 +264,29 @@ impl<'m> Flight<'m> {
         }
     }
 
+    /// Move the flight, as it is, to position `pos_n` (NED, m) and turn it
+    /// by `heading` (rad, about the local vertical): body velocity, rates
+    /// and everything relative to the body stay (a restart somewhere else).
+    pub fn place(&mut self, pos_n: Vector3<f64>, heading: f64) {
+        use crate::dynamics::{frames::quat_mul, POS, QUAT};
+        let q = self.x.fixed_rows::<4>(QUAT).into_owned();
+        let (s, c) = (0.5 * heading).sin_cos();
+        let qz = nalgebra::Vector4::new(c, 0.0, 0.0, s);
+        self.x
+            .fixed_rows_mut::<4>(QUAT)
+            .copy_from(&quat_mul(&qz, &q));
+        self.x.fixed_rows_mut::<3>(POS).copy_from(&pos_n);
+        self.dp.invalidate_derivative();
+    }
+
+    /// At rest on the ground: the state becomes `x` (the caller's, e.g. zero
+    /// velocity at the touchdown point) and time runs on by `dt` without
+    /// integrating, until a restart.
+    pub fn rest(&mut self, x: StateVec, dt: f64) {
+        self.x = x;
+        self.t += dt;
+    }
+
     /// The heading (rad, positive right) the commanded turns have turned
     /// the caller's path frame by since the last [`Self::reset_turn`].
     pub fn turn_heading(&self) -> f64 {

@@ -48,10 +48,11 @@ pub mod idx {
     pub const LOCKSTEP: usize = 12;
     pub const SYS_ID: usize = 13;
     pub const FB_ENABLE: usize = 14;
+    pub const TAKEOFF_ALT: usize = 15;
 }
 
 /// All parameters.
-pub const DEFS: [ParamDef; 15] = [
+pub const DEFS: [ParamDef; 16] = [
     ParamDef {
         name: "MW_GAMMA",
         kind: ParamKind::Float,
@@ -186,6 +187,15 @@ pub const DEFS: [ParamDef; 15] = [
         max: 1.0,
         writable: true,
         doc: "1: LQR feedback around the trim (targets held; HOLD keeps wings level, heading and height); 0: the paper's open loop",
+    },
+    ParamDef {
+        name: "MIS_TAKEOFF_ALT",
+        kind: ParamKind::Float,
+        default: 30.0,
+        min: 5.0,
+        max: 500.0,
+        writable: true,
+        doc: "Take-off altitude above home, m: TAKEOFF climbs to it, then HOLD (PX4's name)",
     },
 ];
 

@@ -236,8 +236,12 @@ pub struct VehicleReport {
     pub rejected_setpoints: u64,
     /// Failsafes.
     pub failsafes: u64,
-    /// Restarts after departures.
+    /// Restarts after departures and crashes.
     pub resets: u64,
+    /// Landings (LAND touchdowns within the landing limits).
+    pub landings: u64,
+    /// Crashes (any other ground contact).
+    pub crashes: u64,
     /// Peers seen.
     pub peers: Vec<String>,
     /// Wall-clock time from a SET_ATTITUDE_TARGET arriving to the guidance
@@ -598,6 +602,8 @@ impl Runner {
             rejected_setpoints: s.rejected_setpoints,
             failsafes: s.failsafes,
             resets: s.resets,
+            landings: s.landings,
+            crashes: s.crashes,
             peers: self.seen.clone(),
             tick_lateness: percentiles(&self.lateness),
             tick_lateness_p95: {

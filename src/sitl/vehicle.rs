@@ -38,6 +38,10 @@ pub const PX4_MAIN_AUTO: u32 = 4;
 pub const PX4_MAIN_OFFBOARD: u32 = 6;
 /// PX4 AUTO sub mode LOITER (MAVSDK's HOLD).
 pub const PX4_SUB_LOITER: u32 = 3;
+/// PX4 AUTO sub mode TAKEOFF.
+pub const PX4_SUB_TAKEOFF: u32 = 2;
+/// PX4 AUTO sub mode LAND.
+pub const PX4_SUB_LAND: u32 = 6;
 /// The force-disarm magic of MAV_CMD_COMPONENT_ARM_DISARM param 2.
 pub const FORCE_DISARM: f32 = 21196.0;
 
@@ -46,6 +50,32 @@ pub const FORCE_DISARM: f32 = 21196.0;
 pub const HOLD_HEIGHT_TIME: f64 = 10.0;
 /// HOLD's largest commanded climb or sink rate, m/s.
 pub const HOLD_CLIMB_RATE: f64 = 1.5;
+/// The path angle HOLD, TAKEOFF and LAND command changes at most this
+/// fast, rad/s (1.1°/s): a step of the path frame is a step of the
+/// attitude error, and a 3° one at once (TAKEOFF's 1.5 m/s) drives the
+/// symmetric incidence to its authority and the wing to stall.
+pub const CLIMB_ANGLE_RATE: f64 = 0.02;
+/// HOLD never holds lower than this above home, m (it climbs to it).
+pub const HOLD_MIN_HEIGHT: f64 = 10.0;
+/// LAND's glide: sink rate above the flare, m/s.
+pub const LAND_SINK_RATE: f64 = 2.0;
+/// LAND's flare: below `LAND_SINK_RATE · LAND_FLARE_TIME` (5 m) the sink
+/// rate commanded is the height over this time, s (an exponential flare)…
+pub const LAND_FLARE_TIME: f64 = 2.5;
+/// …but never less than this, m/s, so that the flare ends on the ground.
+pub const LAND_TOUCHDOWN_SINK: f64 = 0.3;
+/// A touchdown in LAND is a landing when the sink rate is at most this,
+/// m/s, and the attitude within [`LAND_MAX_ATTITUDE`]; any other ground
+/// contact is a crash.
+pub const LAND_MAX_SINK: f64 = 1.5;
+/// Largest |roll| and |pitch| of a landing, rad (15°).
+pub const LAND_MAX_ATTITUDE: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// TAKEOFF from the ground is a hand launch at this height above home, m,
+/// trimmed at the airspeed.
+pub const LAUNCH_HEIGHT: f64 = 3.0;
+/// TAKEOFF is complete (and HOLD takes over) within this of its altitude, m.
+pub const TAKEOFF_DONE: f64 = 1.0;
+
 /// The smallest roll of an attitude target that is a turn, rad (0.5°):
 /// below it the target is wings level.
 pub const TURN_ROLL_MIN: f64 = 0.5 * std::f64::consts::PI / 180.0;
@@ -63,6 +93,10 @@ pub enum Mode {
     Hold,
     /// OFFBOARD: attitude targets from the client.
     Offboard,
+    /// AUTO.TAKEOFF: climb to `MIS_TAKEOFF_ALT` wings level, then HOLD.
+    Takeoff,
+    /// AUTO.LAND: glide, flare, touch down, disarm.
+    Land,
 }
 
 impl Mode {
@@ -71,6 +105,8 @@ impl Mode {
         match self {
             Mode::Hold => (PX4_MAIN_AUTO << 16) | (PX4_SUB_LOITER << 24),
             Mode::Offboard => PX4_MAIN_OFFBOARD << 16,
+            Mode::Takeoff => (PX4_MAIN_AUTO << 16) | (PX4_SUB_TAKEOFF << 24),
+            Mode::Land => (PX4_MAIN_AUTO << 16) | (PX4_SUB_LAND << 24),
         }
     }
 
@@ -79,6 +115,8 @@ impl Mode {
         match self {
             Mode::Hold => "HOLD",
             Mode::Offboard => "OFFBOARD",
+            Mode::Takeoff => "TAKEOFF",
+            Mode::Land => "LAND",
         }
     }
 }
@@ -147,6 +185,10 @@ pub struct VehicleStats {
     pub resets: u64,
     /// Failsafes (offboard setpoint loss).
     pub failsafes: u64,
+    /// Landings (touchdowns in LAND within the landing limits).
+    pub landings: u64,
+    /// Crashes (any other ground contact).
+    pub crashes: u64,
     /// Telemetry messages produced.
     pub telemetry: u64,
 }
@@ -252,6 +294,15 @@ pub struct Vehicle {
     /// What HOLD holds (with feedback): the heading (rad from north) and
     /// the down position (m) taken when HOLD was entered.
     hold_ref: (f64, f64),
+    /// On the ground after a landing (the flight at rest).
+    landed: bool,
+    /// The last touchdown: (sink rate m/s, ground speed m/s, time s).
+    touchdown: Option<(f64, f64, f64)>,
+    /// TAKEOFF's altitude above home, m.
+    takeoff_height: f64,
+    /// The path angle HOLD, TAKEOFF and LAND command now (slew-limited to
+    /// `CLIMB_ANGLE_RATE`), rad.
+    climb_angle: f64,
     /// Time of the start of the current flight (after a reset), s.
     t_reset: f64,
     armed: bool,
@@ -364,6 +415,10 @@ impl Vehicle {
             params,
             flight,
             hold_ref: (0.0, 0.0),
+            landed: false,
+            touchdown: None,
+            takeoff_height: 0.0,
+            climb_angle: 0.0,
             t_reset: 0.0,
             armed: true,
             mode: Mode::Hold,
@@ -424,9 +479,222 @@ impl Vehicle {
         } else {
             0.0
         };
-        self.hold_ref = (chi, self.flight.state()[crate::dynamics::POS + 2]);
+        // The path angle starts from the flown one (slewed from there).
+        self.climb_angle = (-p.z).clamp(-0.5, 0.5).asin();
+        // Never lower than HOLD_MIN_HEIGHT above home.
+        let z = self.flight.state()[crate::dynamics::POS + 2];
+        self.hold_ref = (chi, z.min(START_HEIGHT - HOLD_MIN_HEIGHT));
         self.flight.reset_integrator();
         self.flight.reset_turn();
+    }
+
+    /// Height of the centre of gravity above home (the ground plane), m.
+    pub fn height(&self) -> f64 {
+        START_HEIGHT - self.flight.state()[crate::dynamics::POS + 2]
+    }
+
+    /// On the ground after a landing.
+    pub fn landed(&self) -> bool {
+        self.landed
+    }
+
+    /// The last touchdown: (sink rate m/s, ground speed m/s, time s).
+    pub fn touchdown(&self) -> Option<(f64, f64, f64)> {
+        self.touchdown
+    }
+
+    /// The MAVLink landed state.
+    pub fn landed_state(&self) -> MavLandedState {
+        if self.landed {
+            MavLandedState::MAV_LANDED_STATE_ON_GROUND
+        } else {
+            match self.mode {
+                Mode::Land => MavLandedState::MAV_LANDED_STATE_LANDING,
+                Mode::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+                _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+            }
+        }
+    }
+
+    /// Enter LAND (with feedback: the glide is a tilted path frame).
+    fn start_land(&mut self) -> (MavResult, i32) {
+        if self.landed {
+            return (MavResult::MAV_RESULT_ACCEPTED, 0);
+        }
+        if self.flight.feedback().is_none() {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Land refused: needs the feedback (MW_FB_ENABLE 1)",
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if self.mode != Mode::Land {
+            self.mode = Mode::Land;
+            self.enter_hold();
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!(
+                    "Landing: glide at {LAND_SINK_RATE} m/s, flare below {:.0} m",
+                    LAND_SINK_RATE * LAND_FLARE_TIME
+                ),
+            );
+        }
+        (MavResult::MAV_RESULT_ACCEPTED, 0)
+    }
+
+    /// Enter TAKEOFF to `height` above home: a climb when airborne, a hand
+    /// launch (trimmed at `LAUNCH_HEIGHT`) from the ground.
+    fn start_takeoff(&mut self, height: f64) -> (MavResult, i32) {
+        let d = &params::DEFS[idx::TAKEOFF_ALT];
+        if !(height.is_finite() && height >= d.min && height <= d.max) {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                format!(
+                    "Takeoff refused: altitude {height:.1} m above home outside {}..{} m",
+                    d.min, d.max
+                ),
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if self.flight.feedback().is_none() {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Takeoff refused: needs the feedback (MW_FB_ENABLE 1)",
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if !self.armed {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Takeoff refused: disarmed (arm first)",
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if self.landed {
+            let x = *self.flight.state();
+            let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+            let fwd = c_nb * Vector3::x();
+            let heading = fwd.y.atan2(fwd.x);
+            let level = TrimTarget {
+                speed: self.params.get(idx::AIRSPEED),
+                alpha: self.params.get(idx::HOLD_ALPHA),
+                beta: 0.0,
+                roll: 0.0,
+            };
+            let g = match Guidance::new(self.model, Self::settings(&self.params), &level) {
+                Ok(g) => g,
+                Err(e) => {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_CRITICAL,
+                        format!("Takeoff refused: no trim to launch into: {e}"),
+                    );
+                    return (MavResult::MAV_RESULT_FAILED, 0);
+                }
+            };
+            let t = self.flight.time();
+            self.flight.restart(g, t);
+            let mut pos = x.fixed_rows::<3>(crate::dynamics::POS).into_owned();
+            pos.z = START_HEIGHT - LAUNCH_HEIGHT;
+            self.flight.place(pos, heading);
+            self.landed = false;
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Launched at {LAUNCH_HEIGHT} m, climbing to {height:.0} m"),
+            );
+        } else {
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Takeoff: climbing to {height:.0} m, then HOLD"),
+            );
+        }
+        self.takeoff_height = height;
+        self.mode = Mode::Takeoff;
+        self.setpoint = None;
+        self.enter_hold();
+        (MavResult::MAV_RESULT_ACCEPTED, 0)
+    }
+
+    /// The climb rate (m/s) HOLD, TAKEOFF and LAND command at height `h`.
+    fn climb_command(&self, h: f64) -> f64 {
+        match self.mode {
+            Mode::Land => -(h / LAND_FLARE_TIME).clamp(LAND_TOUCHDOWN_SINK, LAND_SINK_RATE),
+            Mode::Takeoff => ((self.takeoff_height - h) / HOLD_HEIGHT_TIME)
+                .clamp(-HOLD_CLIMB_RATE, HOLD_CLIMB_RATE),
+            _ => ((-self.hold_ref.1 + START_HEIGHT - h) / HOLD_HEIGHT_TIME)
+                .clamp(-HOLD_CLIMB_RATE, HOLD_CLIMB_RATE),
+        }
+    }
+
+    /// Ground contact at the end of a tick: a landing (LAND, gentle, level)
+    /// or a crash.
+    fn ground_contact(&mut self, t: f64) {
+        let x = *self.flight.state();
+        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+        let v_n = c_nb * x.fixed_rows::<3>(crate::dynamics::VEL).into_owned();
+        let (sink, ground) = (v_n.z, v_n.x.hypot(v_n.y));
+        let (roll, pitch, yaw) = euler_321(&c_nb);
+        self.touchdown = Some((sink, ground, t));
+        let gentle = sink <= LAND_MAX_SINK
+            && roll.abs() <= LAND_MAX_ATTITUDE
+            && pitch.abs() <= LAND_MAX_ATTITUDE;
+        if self.mode == Mode::Land && gentle {
+            self.stats.landings += 1;
+            self.landed = true;
+            self.armed = false;
+            self.setpoint = None;
+            // At rest where it touched down, level at its heading.
+            let mut rest = crate::dynamics::State::from_vec(&x);
+            rest.pos_n.z = START_HEIGHT;
+            rest.quat = crate::dynamics::frames::quat_from_euler(0.0, 0.0, yaw);
+            rest.v_b = Vector3::zeros();
+            rest.w_b = Vector3::zeros();
+            self.flight.rest(rest.to_vec(), 0.0);
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!(
+                    "Landed: touchdown at {sink:.2} m/s sink, {ground:.1} m/s ground speed; disarmed"
+                ),
+            );
+            return;
+        }
+        self.stats.crashes += 1;
+        self.note(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            format!(
+                "Crashed at t={t:.1}s: ground contact in {} at {sink:.2} m/s sink, roll {:.0}°, pitch {:.0}°",
+                self.mode.name(),
+                roll.to_degrees(),
+                pitch.to_degrees()
+            ),
+        );
+        self.restart_after("crash");
+    }
+
+    /// Restart in level trim and HOLD after a departure or a crash (when
+    /// `MW_AUTO_RESET` is on); the health shows it.
+    fn restart_after(&mut self, what: &str) {
+        let speed = self.params.get(idx::AIRSPEED);
+        self.stats.resets += 1;
+        if self.params.get(idx::AUTO_RESET) >= 0.5 {
+            let level = TrimTarget {
+                speed,
+                alpha: self.params.get(idx::HOLD_ALPHA),
+                beta: 0.0,
+                roll: 0.0,
+            };
+            if let Err(e) = self.reset_to(&level) {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_EMERGENCY,
+                    format!("Reset failed: {e}"),
+                );
+            } else {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    format!("Restarted in level trim after the {what}, HOLD"),
+                );
+            }
+        }
+        self.health = Health::Diverged;
     }
 
     /// What HOLD holds: (heading rad from north, height above home m). The
@@ -589,6 +857,8 @@ impl Vehicle {
             base_mode: base,
             system_status: if self.health == Health::Diverged {
                 MavState::MAV_STATE_CRITICAL
+            } else if self.landed {
+                MavState::MAV_STATE_STANDBY
             } else {
                 MavState::MAV_STATE_ACTIVE
             },
@@ -824,6 +1094,9 @@ impl Vehicle {
                     }
                     self.armed = true;
                     (MAV_RESULT_ACCEPTED, 0)
+                } else if self.landed || !self.armed {
+                    self.armed = false;
+                    (MAV_RESULT_ACCEPTED, 0)
                 } else if c.param2 == FORCE_DISARM {
                     self.armed = false;
                     self.note(
@@ -851,6 +1124,17 @@ impl Vehicle {
                 let main = finite_or(c.param2, 0.0) as u32;
                 let sub = finite_or(c.param3, 0.0) as u32;
                 match (main, sub) {
+                    (PX4_MAIN_OFFBOARD, _) if self.landed => {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_WARNING,
+                            "Offboard refused: on the ground (take off first)",
+                        );
+                        (MAV_RESULT_DENIED, 0)
+                    }
+                    (PX4_MAIN_AUTO, PX4_SUB_LAND) => self.start_land(),
+                    (PX4_MAIN_AUTO, PX4_SUB_TAKEOFF) => {
+                        self.start_takeoff(self.params.get(idx::TAKEOFF_ALT))
+                    }
                     (PX4_MAIN_OFFBOARD, _) => {
                         let fresh = self.setpoint.is_some_and(|(_, ts)| {
                             self.flight.time() - ts <= self.offboard_timeout()
@@ -890,12 +1174,22 @@ impl Vehicle {
                         self.note(
                             MavSeverity::MAV_SEVERITY_WARNING,
                             format!(
-                                "Mode {main}/{sub} not available: use OFFBOARD (6) or HOLD (4/3)"
+                                "Mode {main}/{sub} not available: use OFFBOARD (6), HOLD (4/3), TAKEOFF (4/2) or LAND (4/6)"
                             ),
                         );
                         (MAV_RESULT_DENIED, 0)
                     }
                 }
+            }
+            MavCmd::MAV_CMD_NAV_LAND => self.start_land(),
+            MavCmd::MAV_CMD_NAV_TAKEOFF => {
+                // param7: altitude AMSL (NaN: MIS_TAKEOFF_ALT above home).
+                let h = if c.param7.is_finite() {
+                    c.param7 as f64 - HOME.2
+                } else {
+                    self.params.get(idx::TAKEOFF_ALT)
+                };
+                self.start_takeoff(h)
             }
             MavCmd::MAV_CMD_DO_CHANGE_SPEED => {
                 let u = c.param2 as f64;
@@ -1027,6 +1321,7 @@ impl Vehicle {
             .map_err(|e| e.to_string())?;
         let t = self.flight.time();
         self.flight.restart(g, t);
+        self.landed = false;
         self.t_reset = t;
         self.mode = Mode::Hold;
         self.setpoint = None;
@@ -1161,6 +1456,10 @@ impl Vehicle {
     /// with its simulation time; immediate messages (STATUSTEXT) with the
     /// tick's start time.
     pub fn tick(&mut self, out: &mut Vec<Timed>) {
+        if self.landed {
+            self.tick_on_ground(out);
+            return;
+        }
         let dt = self.dt();
         let t0 = self.flight.time();
         let t1 = t0 + dt;
@@ -1180,16 +1479,18 @@ impl Vehicle {
         // heading it was entered with (wings level) and its height by an
         // outer loop on the inner attitude loop: the path frame is tilted to
         // the climb angle that closes the height error in HOLD_HEIGHT_TIME
-        // (at most HOLD_CLIMB_RATE); without feedback HOLD trims level
-        // flight along whatever path is flown.
+        // (at most HOLD_CLIMB_RATE); TAKEOFF climbs the same way to its
+        // altitude, LAND tilts it to the glide and the flare
+        // (`climb_command`); without feedback HOLD trims level flight along
+        // whatever path is flown.
         let origin = Vector3::zeros();
         let frame = match self.mode {
-            Mode::Hold if closed => {
-                let x = self.flight.state();
-                let h = -x[crate::dynamics::POS + 2];
-                let climb = ((-self.hold_ref.1 - h) / HOLD_HEIGHT_TIME)
-                    .clamp(-HOLD_CLIMB_RATE, HOLD_CLIMB_RATE);
-                let gamma = (climb / target.speed.max(1.0)).clamp(-0.5, 0.5).asin();
+            Mode::Hold | Mode::Takeoff | Mode::Land if closed => {
+                let climb = self.climb_command(self.height());
+                let want = (climb / target.speed.max(1.0)).clamp(-0.5, 0.5).asin();
+                let step = CLIMB_ANGLE_RATE * dt;
+                self.climb_angle += (want - self.climb_angle).clamp(-step, step);
+                let gamma = self.climb_angle;
                 let chi = self.hold_ref.0;
                 let dir = Vector3::new(
                     gamma.cos() * chi.cos(),
@@ -1263,33 +1564,47 @@ impl Vehicle {
         }
         // Departure or divergence: report and restart.
         if let Some(why) = tick.departure {
-            let speed = self.params.get(idx::AIRSPEED);
-            self.stats.resets += 1;
             self.note(
                 MavSeverity::MAV_SEVERITY_CRITICAL,
                 format!("Departed at t={t1:.1}s: {why}"),
             );
-            if self.params.get(idx::AUTO_RESET) >= 0.5 {
-                let level = TrimTarget {
-                    speed,
-                    alpha: self.params.get(idx::HOLD_ALPHA),
-                    beta: 0.0,
-                    roll: 0.0,
-                };
-                if let Err(e) = self.reset_to(&level) {
-                    self.note(
-                        MavSeverity::MAV_SEVERITY_EMERGENCY,
-                        format!("Reset failed: {e}"),
-                    );
-                } else {
-                    self.note(
-                        MavSeverity::MAV_SEVERITY_WARNING,
-                        "Restarted in level trim, HOLD",
-                    );
-                }
-            }
-            self.health = Health::Diverged;
+            self.restart_after("departure");
+        } else if self.height() <= 0.0 {
+            self.ground_contact(t1);
+        } else if self.mode == Mode::Takeoff
+            && (self.height() - self.takeoff_height).abs() <= TAKEOFF_DONE
+        {
+            self.mode = Mode::Hold;
+            self.enter_hold();
+            self.hold_ref.1 = START_HEIGHT - self.takeoff_height;
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Takeoff complete at {:.1} m: HOLD", self.height()),
+            );
         }
+    }
+
+    /// A tick on the ground: time runs, the telemetry samples the vehicle at
+    /// rest, nothing is integrated.
+    fn tick_on_ground(&mut self, out: &mut Vec<Timed>) {
+        let dt = self.dt();
+        let t0 = self.flight.time();
+        let x = *self.flight.state();
+        let u = *self.flight.commanded();
+        for (ts, i) in self.due_times(t0, t0 + dt) {
+            let id = self.streams[i].id;
+            if id == NAMED_VALUE_FLOAT_DATA::ID {
+                for k in 0..NAMED_VALUES.len() {
+                    out.push((ts, self.named_value(k, ts, &x, &u)));
+                }
+                self.stats.telemetry += NAMED_VALUES.len() as u64;
+            } else if let Some(m) = self.message(id, ts, &x, &u) {
+                out.push((ts, m));
+                self.stats.telemetry += 1;
+            }
+        }
+        self.flight.rest(x, dt);
+        self.stats.ticks += 1;
     }
 
     fn autopilot_version(&self) -> MavMessage {
@@ -1559,7 +1874,7 @@ impl Vehicle {
             EXTENDED_SYS_STATE_DATA::ID => {
                 MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
                     vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
-                    landed_state: MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                    landed_state: self.landed_state(),
                 })
             }
             GPS_RAW_INT_DATA::ID => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
