@@ -8,8 +8,10 @@
 #   1. cargo fmt --all --check
 #   2. cargo clippy --all-targets -- -D warnings         (skipped by --quick)
 #   3. cargo test --all-targets, then cargo test --doc   (--locked if Cargo.lock exists)
-#   4. Python venv at .venv from scripts/requirements-test.txt
-#      (reinstalled only when that file or the interpreter changes)
+#   4. Python venv at .venv from scripts/requirements-test.txt, and one at
+#      .venv-mavsdk3 from scripts/requirements-mavsdk3.txt (MAVSDK-Python 3,
+#      the gRPC API, for tests/python/test_mavsdk3.py); each reinstalled
+#      only when its file or the interpreter changes
 #   5. cargo build --bin morphwing, then pytest tests/python with real
 #      MAVSDK / pymavlink / MAVProxy clients against it   (skipped if no tests)
 #   6. the same client suite again with every vehicle that does not choose
@@ -60,7 +62,8 @@ export PIP_DISABLE_PIP_VERSION_CHECK=1
 
 REQ=scripts/requirements-test.txt
 VENV=.venv
-STAMP=$VENV/.requirements-test.sha256
+REQ3=scripts/requirements-mavsdk3.txt
+VENV3=.venv-mavsdk3
 PY_TEST_DIR=tests/python
 
 LOCKED=()
@@ -151,8 +154,9 @@ pick_python() {
 
 py_version() { "$1" -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])'; }
 
-setup_venv() {
-    local py want have="" hash
+setup_venv() { # setup_venv VENV REQUIREMENTS
+    local VENV=$1 REQ=$2 py want have="" hash
+    local STAMP=$VENV/.requirements.sha256
     py=$(pick_python)
     want=$(py_version "$py") || { echo "error: cannot run Python interpreter '$py'" >&2; return 1; }
     [[ $want == 3.11.* ]] || echo "warning: $py is Python $want; $REQ is pinned for CPython 3.11" >&2
@@ -200,8 +204,14 @@ if ((NO_PYTHON)); then
     skip "pytest $PY_TEST_DIR at speed-up" "--no-python"
 else
     step "python venv ($VENV) from $REQ"
-    setup_venv
+    setup_venv "$VENV" "$REQ"
     step_done
+    # MAVSDK-Python 3 (the gRPC API) cannot share a venv with MAVSDK 4:
+    # its own, for tests/python/test_mavsdk3.py.
+    step "python venv ($VENV3) from $REQ3"
+    setup_venv "$VENV3" "$REQ3"
+    step_done
+    export MORPHWING_MAVSDK3_PYTHON=$ROOT/$VENV3/bin/python
 
     if ! has_python_tests; then
         skip "pytest $PY_TEST_DIR" "no test_*.py / *_test.py files there yet"

@@ -51,10 +51,13 @@ pub const HOLD_HEIGHT_TIME: f64 = 10.0;
 /// HOLD's largest commanded climb or sink rate, m/s.
 pub const HOLD_CLIMB_RATE: f64 = 1.5;
 /// The path angle HOLD, TAKEOFF and LAND command changes at most this
-/// fast, rad/s (1.1°/s): a step of the path frame is a step of the
-/// attitude error, and a 3° one at once (TAKEOFF's 1.5 m/s) drives the
-/// symmetric incidence to its authority and the wing to stall.
-pub const CLIMB_ANGLE_RATE: f64 = 0.02;
+/// fast, rad/s (2.9°/s), from the flown path angle at entry: a step of the
+/// path frame is a step of the attitude error, and a 3° one at once
+/// (TAKEOFF's 1.5 m/s) drives the symmetric incidence to its authority and
+/// the wing to stall. (After the multiaxis scroll, 0.02 rad/s let HOLD sink
+/// 13 m while it levelled the path, and a level frame at entry turned the
+/// heading by 3.5°; 0.05 rad/s: 5.4 m and 1.2°.)
+pub const CLIMB_ANGLE_RATE: f64 = 0.05;
 /// HOLD never holds lower than this above home, m (it climbs to it).
 pub const HOLD_MIN_HEIGHT: f64 = 10.0;
 /// LAND's glide: sink rate above the flare, m/s.
@@ -651,9 +654,7 @@ impl Vehicle {
             self.flight.rest(rest.to_vec(), 0.0);
             self.note(
                 MavSeverity::MAV_SEVERITY_INFO,
-                format!(
-                    "Landed: touchdown at {sink:.2} m/s sink, {ground:.1} m/s ground speed; disarmed"
-                ),
+                format!("Landed at {sink:.2} m/s sink, {ground:.1} m/s; disarmed"),
             );
             return;
         }
@@ -661,7 +662,7 @@ impl Vehicle {
         self.note(
             MavSeverity::MAV_SEVERITY_CRITICAL,
             format!(
-                "Crashed at t={t:.1}s: ground contact in {} at {sink:.2} m/s sink, roll {:.0}°, pitch {:.0}°",
+                "Crashed in {} at {sink:.1} m/s sink, roll {:.0}, pitch {:.0} deg",
                 self.mode.name(),
                 roll.to_degrees(),
                 pitch.to_degrees()

@@ -122,7 +122,7 @@ def test_commands_all_acked(sitl, mav):
         (512, (25000,), MAV_RESULT_ACCEPTED),        # MORPHWING_MORPH_STATE
         (512, (65000,), MAV_RESULT_UNSUPPORTED),
         (520, (1,), MAV_RESULT_ACCEPTED),            # autopilot capabilities
-        (22, (), MAV_RESULT_UNSUPPORTED),            # NAV_TAKEOFF
+        (22, (), MAV_RESULT_DENIED),                 # NAV_TAKEOFF to 0 m AMSL: below home
         (246, (1,), MAV_RESULT_UNSUPPORTED),         # reboot
         (44000, (1.0,), MAV_RESULT_DENIED),          # STEP, not in lockstep
         (31999, (), MAV_RESULT_UNSUPPORTED),         # id unknown to any dialect

@@ -754,3 +754,76 @@ fn takeoff_climbs_to_its_altitude_then_holds() {
         "below the smallest take-off altitude"
     );
 }
+
+/// The HOLD target after the paper's multiaxis scroll (Fig. 11,
+/// T = 10 s, Γ = 0.3 inboard, flown in OFFBOARD as the target path of
+/// mission_specs/paper/multiaxis_scroll_T10.toml): over five minutes of
+/// HOLD the heading stays within 2° of HOLD's reference; after 30 s of
+/// recovery the height stays within 5 m and the wings level within 2°
+/// (the recovery's height transient, ~5 m, is printed).
+#[test]
+fn hold_after_the_multiaxis_scroll_keeps_heading_and_height() {
+    let spec = crate::mission::MissionSpec::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("mission_specs/paper/multiaxis_scroll_T10.toml"),
+    )
+    .expect("spec");
+    let mut v = vehicle(VehicleConfig {
+        morph: MorphConfig {
+            gamma: spec.vehicle.gamma,
+            side: spec.vehicle.constraint,
+            dof: spec.vehicle.morph,
+        },
+        ..VehicleConfig::default()
+    });
+    let mut out = Vec::new();
+    let (a0, b0) = spec.path.at(0.0);
+    assert_eq!(
+        offboard_at(&mut v, q_of(a0, b0)),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let t0 = v.time();
+    while v.time() - t0 < spec.run.duration {
+        let (a, b) = spec.path.at(v.time() - t0);
+        setpoint(&mut v, q_of(a, b));
+        v.tick(&mut out);
+        out.clear();
+    }
+    assert_eq!(v.stats().resets, 0, "departed during the scroll");
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let (chi0, h0) = v.hold_reference();
+    let (mut all, mut late) = ((0.0f64, 0.0f64, 0.0f64), (0.0f64, 0.0f64, 0.0f64));
+    for k in 0..(300.0 / v.dt()) as usize {
+        v.tick(&mut out);
+        out.clear();
+        let p = v.flight_path();
+        let e = (
+            angle_diff(p.y.atan2(p.x), chi0),
+            (v.height() - h0).abs(),
+            euler_of(&v).0.abs(),
+        );
+        all = (all.0.max(e.0), all.1.max(e.1), all.2.max(e.2));
+        if k as f64 * v.dt() >= 30.0 {
+            late = (late.0.max(e.0), late.1.max(e.1), late.2.max(e.2));
+        }
+    }
+    let deg = |x: (f64, f64, f64)| (x.0.to_degrees(), x.1, x.2.to_degrees());
+    eprintln!(
+        "HOLD after the multiaxis scroll: whole 300 s heading {:.3}°, height {:.2} m, roll {:.2}°; after 30 s {:.3}°, {:.2} m, {:.3}°",
+        deg(all).0, deg(all).1, deg(all).2, deg(late).0, deg(late).1, deg(late).2
+    );
+    assert_eq!(v.stats().resets, 0, "departed in HOLD");
+    assert!(
+        all.0.to_degrees() < 2.0 && late.1 < 5.0 && late.2.to_degrees() < 2.0,
+        "whole {:?}, after 30 s {:?}",
+        deg(all),
+        deg(late)
+    );
+}
