@@ -98,9 +98,10 @@ fn main() {
     // moved more than 0.02 rad (the default) or 0.005 rad, and at every
     // tick.
     let mut fb_json = Vec::new();
-    for regain in [0.02, 0.005, 0.0] {
+    for (regain, spread) in [(0.02, false), (0.02, true), (0.005, false), (0.0, false)] {
         let fs = FeedbackSettings {
             regain_step: regain,
+            spread,
             ..FeedbackSettings::default()
         };
         let cfg = FlightConfig {
@@ -149,10 +150,11 @@ fn main() {
             percentile(&mut v, 1.0),
         );
         println!(
-            "guidance tick + LQR feedback (regain step {regain} rad, {} ticks, {designs} designs): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
+            "guidance tick + LQR feedback (regain step {regain} rad{}, {} ticks, {designs} designs): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
+            if spread { ", design spread over ticks" } else { "" },
             samples.len()
         );
-        fb_json.push(serde_json::json!({"regain_step": regain, "p50": q50, "p99": q99, "max": qmax, "ticks": samples.len(), "designs": designs}));
+        fb_json.push(serde_json::json!({"regain_step": regain, "spread": spread, "p50": q50, "p99": q99, "max": qmax, "ticks": samples.len(), "designs": designs}));
     }
 
     // 2. Whole missions, one thread: a 30 s and a 90 s yaw scroll (the

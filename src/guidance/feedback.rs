@@ -211,6 +211,17 @@ pub struct FeedbackSettings {
     /// asymmetric incidence, 0.5 rad for the morph DOF; a share at its
     /// bound counts as saturation.
     pub authority: [f64; N_INPUTS],
+    /// Spread a redesign over guidance ticks ([`DesignJob`]): the last
+    /// gains fly on until the new ones are ready (~6 ticks later; designed
+    /// for where the commanded trim is predicted to be then), so no tick
+    /// carries a whole design (~0.55 ms). The first design, and one after
+    /// the active wing changed, are computed at once. Default false:
+    /// measured, the paper's multiaxis scroll at T = 10 s departs with it
+    /// (8 of the 20 paper maneuvers depart instead of 7; also with the
+    /// design for the current point, and at any regain step down to
+    /// 0.005 rad), so staleness of a few ticks is what these maneuvers
+    /// cannot take; `benches/missions.rs` shows what it buys in latency.
+    pub spread: bool,
     /// Largest share of the integrators per input (within `authority`).
     /// Default unbounded. (Bounded tightly it stops the loop short of
     /// targets it otherwise holds; unbounded, a fast large target change
@@ -230,6 +241,7 @@ impl Default for FeedbackSettings {
             rate_clip: 2.0,
             authority: [f64::INFINITY, f64::INFINITY, f64::INFINITY, 0.2, 0.25, 0.5],
             integral_authority: [f64::INFINITY; N_INPUTS],
+            spread: false,
         }
     }
 }
@@ -535,39 +547,79 @@ pub fn solve_dare(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, DesignError> {
-    let n = a.nrows();
-    let rinv = r.clone().try_inverse().ok_or(DesignError::Singular)?;
-    let mut ak = a.clone();
-    let mut gk = b * &rinv * b.transpose();
-    let mut hk = q.clone();
-    let eye = DMatrix::<f64>::identity(n, n);
-    for _ in 0..64 {
-        let w = (&eye + &gk * &hk)
+    let mut sda = Sda::new(a, b, q, r)?;
+    loop {
+        if let Some(x) = sda.step()? {
+            return Ok(x);
+        }
+    }
+}
+
+/// Most doubling iterations before [`DesignError::NoConvergence`].
+const SDA_MAX_ITER: usize = 64;
+
+/// The doubling iteration of [`solve_dare`], one step at a time (so that a
+/// design can be spread over guidance ticks).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sda {
+    ak: DMatrix<f64>,
+    gk: DMatrix<f64>,
+    hk: DMatrix<f64>,
+    iter: usize,
+}
+
+impl Sda {
+    /// Start the iteration for `(A, B, Q, R)`.
+    pub fn new(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+    ) -> Result<Self, DesignError> {
+        let rinv = r.clone().try_inverse().ok_or(DesignError::Singular)?;
+        Ok(Self {
+            ak: a.clone(),
+            gk: b * &rinv * b.transpose(),
+            hk: q.clone(),
+            iter: 0,
+        })
+    }
+
+    /// One doubling step: `Some(X)` once converged.
+    pub fn step(&mut self) -> Result<Option<DMatrix<f64>>, DesignError> {
+        if self.iter >= SDA_MAX_ITER {
+            return Err(DesignError::NoConvergence);
+        }
+        self.iter += 1;
+        let n = self.ak.nrows();
+        let eye = DMatrix::<f64>::identity(n, n);
+        let (ak, gk, hk) = (&self.ak, &self.gk, &self.hk);
+        let w = (&eye + gk * hk)
             .lu()
             .try_inverse()
             .ok_or(DesignError::Singular)?;
-        let aw = &ak * &w;
-        let g_next = &gk + &aw * &gk * ak.transpose();
-        let h_next = &hk + ak.transpose() * &hk * &w * &ak;
-        let a_next = &aw * &ak;
-        let dh = (&h_next - &hk).norm();
+        let aw = ak * &w;
+        let g_next = gk + &aw * gk * ak.transpose();
+        let h_next = hk + ak.transpose() * hk * &w * ak;
+        let a_next = &aw * ak;
+        let dh = (&h_next - hk).norm();
         let scale = h_next.norm();
-        ak = a_next;
-        gk = (&g_next + g_next.transpose()) * 0.5;
-        hk = (&h_next + h_next.transpose()) * 0.5;
+        self.ak = a_next;
+        self.gk = (&g_next + g_next.transpose()) * 0.5;
+        self.hk = (&h_next + h_next.transpose()) * 0.5;
         if !scale.is_finite() {
             return Err(DesignError::NonFinite);
         }
         if dh <= 1e-13 * scale {
             // A_k = (Ad − Bd·K)^(2^k) up to a similarity: it vanishes
             // exactly when the closed loop is stable.
-            if ak.norm() > 1e-6 {
-                return Err(DesignError::Unstable(ak.norm()));
+            if self.ak.norm() > 1e-6 {
+                return Err(DesignError::Unstable(self.ak.norm()));
             }
-            return Ok(hk);
+            return Ok(Some(self.hk.clone()));
         }
+        Ok(None)
     }
-    Err(DesignError::NoConvergence)
 }
 
 /// The DARE residual relative to ‖X‖.
@@ -637,57 +689,169 @@ impl Design {
         weights: &FeedbackWeights,
         dt: f64,
     ) -> Result<Self, DesignError> {
-        let lin = continuous_model(model, point);
-        if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
-            .iter()
-            .all(|m| m.iter().all(|v| v.is_finite()))
-        {
-            return Err(DesignError::NonFinite);
+        let mut job = DesignJob::new(point, weights, dt);
+        loop {
+            if let Some(d) = job.advance(model) {
+                return d;
+            }
         }
-        let (ad, bd) = discretize_actuated(&lin, dt);
-        let n0 = lin.a.nrows();
-        // The actuator states carry no weight of their own.
-        let mut qd = DVector::zeros(n0 + 2 * N_INPUTS);
-        for i in 0..N_CORE {
-            let s = match i / 3 {
-                0 => weights.velocity,
-                1 => weights.rate,
-                _ => weights.attitude,
-            };
-            qd[i] = 1.0 / (s * s);
-        }
-        for (i, kind) in INTEGRATED.iter().enumerate() {
-            qd[N_CORE + i] = 1.0 / integral_scale(weights, *kind).powi(2);
-        }
-        // Per-tick cost: the continuous weights times dt.
-        let q = DMatrix::from_diagonal(&(qd * dt));
-        let rd = DVector::from_iterator(
-            N_INPUTS,
-            weights.input_scales().iter().map(|s| dt / (s * s)),
-        );
-        let r = DMatrix::from_diagonal(&rd);
-        let x = solve_dare(&ad, &bd, &q, &r)?;
-        let s = &r + bd.transpose() * &x * &bd;
-        let k = s
-            .lu()
-            .solve(&(bd.transpose() * &x * &ad))
-            .ok_or(DesignError::Singular)?;
-        if !k.iter().all(|v| v.is_finite()) {
-            return Err(DesignError::NonFinite);
-        }
-        let residual = dare_residual(&ad, &bd, &q, &r, &x);
-        Ok(Self {
-            lin,
-            ad,
-            bd,
-            q,
-            r,
-            x,
-            k,
-            residual,
-            dt,
-        })
     }
+}
+
+/// Ticks a spread design takes, as the prediction of its point assumes
+/// (the linearization, the discretization, ~12 doubling steps at
+/// [`SDA_STEPS_PER_TICK`]).
+pub const JOB_TICKS: f64 = 6.0;
+
+/// Doubling iterations a [`DesignJob`] runs per guidance tick.
+pub const SDA_STEPS_PER_TICK: usize = 3;
+
+/// A gain design in stages, so that a redesign can be spread over
+/// guidance ticks instead of stalling one ([`FeedbackSettings::spread`]):
+/// the linearization (~60 µs), the discretization and weights (~70 µs),
+/// then [`SDA_STEPS_PER_TICK`] doubling steps a tick (~35 µs each; ~12 to
+/// converge), then the gain. The numbers are those of [`Design::new`],
+/// which runs the same stages at once: bit for bit the same design, and a
+/// deterministic number of ticks later.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignJob {
+    point: TrimPoint,
+    weights: FeedbackWeights,
+    dt: f64,
+    stage: JobStage,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum JobStage {
+    Start,
+    Linearized(Box<LinearModel>),
+    Riccati(Box<RiccatiStage>),
+    Done,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct RiccatiStage {
+    lin: LinearModel,
+    ad: DMatrix<f64>,
+    bd: DMatrix<f64>,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    sda: Sda,
+}
+
+impl DesignJob {
+    /// A design of the gains at `point` for sample time `dt`, not started.
+    pub fn new(point: &TrimPoint, weights: &FeedbackWeights, dt: f64) -> Self {
+        Self {
+            point: *point,
+            weights: *weights,
+            dt,
+            stage: JobStage::Start,
+        }
+    }
+
+    /// The trim point designed for.
+    pub fn point(&self) -> &TrimPoint {
+        &self.point
+    }
+
+    /// Run the next stage: `Some` with the design (or why it failed) once
+    /// finished, `None` while stages remain.
+    pub fn advance(&mut self, model: &Model) -> Option<Result<Design, DesignError>> {
+        match std::mem::replace(&mut self.stage, JobStage::Done) {
+            JobStage::Start => {
+                let lin = continuous_model(model, &self.point);
+                if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
+                    .iter()
+                    .all(|m| m.iter().all(|v| v.is_finite()))
+                {
+                    return Some(Err(DesignError::NonFinite));
+                }
+                self.stage = JobStage::Linearized(Box::new(lin));
+                None
+            }
+            JobStage::Linearized(lin) => {
+                let (ad, bd) = discretize_actuated(&lin, self.dt);
+                let (q, r) = weight_matrices(&self.weights, lin.a.nrows(), self.dt);
+                match Sda::new(&ad, &bd, &q, &r) {
+                    Ok(sda) => {
+                        self.stage = JobStage::Riccati(Box::new(RiccatiStage {
+                            lin: *lin,
+                            ad,
+                            bd,
+                            q,
+                            r,
+                            sda,
+                        }));
+                        None
+                    }
+                    Err(e) => Some(Err(e)),
+                }
+            }
+            JobStage::Riccati(mut st) => {
+                for _ in 0..SDA_STEPS_PER_TICK {
+                    match st.sda.step() {
+                        Err(e) => return Some(Err(e)),
+                        Ok(Some(x)) => return Some(finish(*st, x, self.dt)),
+                        Ok(None) => {}
+                    }
+                }
+                self.stage = JobStage::Riccati(st);
+                None
+            }
+            JobStage::Done => Some(Err(DesignError::NoConvergence)),
+        }
+    }
+}
+
+/// `Q` and `R` of the discrete design: Bryson's scales, per tick (the
+/// continuous weights times `dt`); the actuator states carry no weight.
+fn weight_matrices(weights: &FeedbackWeights, n0: usize, dt: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut qd = DVector::zeros(n0 + 2 * N_INPUTS);
+    for i in 0..N_CORE {
+        let s = match i / 3 {
+            0 => weights.velocity,
+            1 => weights.rate,
+            _ => weights.attitude,
+        };
+        qd[i] = 1.0 / (s * s);
+    }
+    for (i, kind) in INTEGRATED.iter().enumerate() {
+        qd[N_CORE + i] = 1.0 / integral_scale(weights, *kind).powi(2);
+    }
+    let q = DMatrix::from_diagonal(&(qd * dt));
+    let rd = DVector::from_iterator(
+        N_INPUTS,
+        weights.input_scales().iter().map(|s| dt / (s * s)),
+    );
+    (q, DMatrix::from_diagonal(&rd))
+}
+
+/// The gain from the Riccati solution `x`.
+fn finish(st: RiccatiStage, x: DMatrix<f64>, dt: f64) -> Result<Design, DesignError> {
+    let RiccatiStage {
+        lin, ad, bd, q, r, ..
+    } = st;
+    let s = &r + bd.transpose() * &x * &bd;
+    let k = s
+        .lu()
+        .solve(&(bd.transpose() * &x * &ad))
+        .ok_or(DesignError::Singular)?;
+    if !k.iter().all(|v| v.is_finite()) {
+        return Err(DesignError::NonFinite);
+    }
+    let residual = dare_residual(&ad, &bd, &q, &r, &x);
+    Ok(Design {
+        lin,
+        ad,
+        bd,
+        q,
+        r,
+        x,
+        k,
+        residual,
+        dt,
+    })
 }
 
 /// Counters of the feedback loop (in `--stats-json` and report.json).
@@ -725,6 +889,11 @@ pub struct FeedbackOutput {
 pub struct Feedback {
     settings: FeedbackSettings,
     design: Option<(Design, TrimTarget, crate::dynamics::Side)>,
+    /// A redesign in progress (with [`FeedbackSettings::spread`]).
+    job: Option<DesignJob>,
+    /// The commanded trim target of the last update (the rate of the
+    /// commanded trim, for the spread design's prediction).
+    last_target: Option<TrimTarget>,
     z: [f64; N_INT],
     /// The previous tick's command deviation from its trim (the segment's
     /// start) and its rate.
@@ -754,6 +923,8 @@ impl Feedback {
         Self {
             settings,
             design: None,
+            job: None,
+            last_target: None,
             z: [0.0; N_INT],
             u_prev: None,
             counters: FeedbackCounters::default(),
@@ -791,6 +962,8 @@ impl Feedback {
     pub fn reset(&mut self) {
         self.z = [0.0; N_INT];
         self.design = None;
+        self.job = None;
+        self.last_target = None;
         self.u_prev = None;
     }
 
@@ -819,6 +992,40 @@ impl Feedback {
         }
     }
 
+    /// Where a spread design is computed for: the commanded trim where it
+    /// will be when the design is ready ([`JOB_TICKS`] ahead at the rate it
+    /// moved in the last tick), trimmed there from the current controls;
+    /// the current point when it does not move, or when that trim fails or
+    /// is on the other wing. (Designed for where the point was, the gains
+    /// lag a fast maneuver by the design's ticks: the multiaxis scroll at
+    /// T = 10 s departed with them.)
+    fn predicted(&self, model: &Model, point: &TrimPoint) -> TrimPoint {
+        let Some(last) = self.last_target else {
+            return *point;
+        };
+        let t = point.target;
+        let k = JOB_TICKS;
+        let ahead = TrimTarget {
+            speed: t.speed + k * (t.speed - last.speed),
+            alpha: t.alpha + k * (t.alpha - last.alpha),
+            beta: t.beta + k * (t.beta - last.beta),
+            roll: t.roll + k * (t.roll - last.roll),
+        };
+        if ahead == t {
+            return *point;
+        }
+        match crate::trim::trim_two_angle(
+            model,
+            &ahead,
+            &point.controls.config,
+            Some(&point.controls),
+            &crate::trim::NewtonSettings::default(),
+        ) {
+            Ok(tp) if tp.controls.active == point.controls.active => tp,
+            _ => *point,
+        }
+    }
+
     /// A tick flown open loop (the trim's controls), counted.
     fn open_loop(&mut self, trim: Controls, design_failed: bool) -> FeedbackOutput {
         self.counters.open_loop_ticks += 1;
@@ -843,11 +1050,39 @@ impl Feedback {
         dt: f64,
     ) -> FeedbackOutput {
         let mut design_failed = false;
-        if self.needs_design(point, dt) {
+        // Gains that cannot serve this point at all (none yet, the other
+        // wing active, another tick length) are designed at once; a point
+        // that only moved starts a spread redesign while the last gains fly.
+        let usable = self.design.as_ref().is_some_and(|(d, _, side)| {
+            *side == point.controls.active && (d.dt - dt).abs() <= 1e-12
+        });
+        let outcome = if !usable || (!self.settings.spread && self.needs_design(point, dt)) {
+            self.job = None;
             self.counters.designs += 1;
-            match Design::new(model, point, &self.settings.weights, dt) {
+            Some((
+                Design::new(model, point, &self.settings.weights, dt),
+                point.target,
+                point.controls.active,
+            ))
+        } else {
+            if self.job.is_none() && self.needs_design(point, dt) {
+                self.counters.designs += 1;
+                let at = self.predicted(model, point);
+                self.job = Some(DesignJob::new(&at, &self.settings.weights, dt));
+            }
+            match self.job.as_mut().map(|j| (j.advance(model), *j.point())) {
+                Some((Some(r), p)) => {
+                    self.job = None;
+                    Some((r, p.target, p.controls.active))
+                }
+                _ => None,
+            }
+        };
+        self.last_target = Some(point.target);
+        if let Some((r, target, side)) = outcome {
+            match r {
                 Ok(d) => {
-                    self.design = Some((d, point.target, point.controls.active));
+                    self.design = Some((d, target, side));
                     self.last_error = None;
                 }
                 Err(e) => {

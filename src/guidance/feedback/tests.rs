@@ -166,3 +166,73 @@ fn a_non_finite_state_falls_back_to_the_trim() {
     assert_eq!(fb.counters().open_loop_ticks, 1);
     assert!(input_vector(&out.controls).iter().all(|v| v.is_finite()));
 }
+
+/// A design spread over ticks is the design computed at once, bit for bit,
+/// a fixed number of stages later (the linearization, the discretization,
+/// then the doubling steps three a tick); and a loop with `spread` keeps
+/// flying its last gains meanwhile: it holds a target it redesigns for.
+#[test]
+fn a_spread_design_is_the_same_design_a_few_ticks_later() {
+    let m = model();
+    let w = FeedbackWeights::default();
+    for (alpha, beta) in [(0.0, 0.0), (0.1, 0.15), (-0.1, -0.2)] {
+        let t = TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta,
+            roll: 0.0,
+        };
+        let g = Guidance::new(&m, GuidanceSettings::default(), &t).unwrap();
+        let point = g.command().point();
+        let at_once = Design::new(&m, &point, &w, 0.02).unwrap();
+        let mut job = DesignJob::new(&point, &w, 0.02);
+        let mut stages = 1;
+        let spread = loop {
+            if let Some(r) = job.advance(&m) {
+                break r.unwrap();
+            }
+            stages += 1;
+        };
+        assert_eq!(spread, at_once, "at ({alpha}, {beta})");
+        // ~12 doubling steps: 2 + 4 or 5 stages.
+        assert!((5..=8).contains(&stages), "{stages} stages");
+    }
+    // A loop that spreads its redesigns holds a step it redesigns along.
+    let fs = FeedbackSettings {
+        spread: true,
+        ..FeedbackSettings::default()
+    };
+    let cfg = FlightConfig {
+        dt: 0.02,
+        dopri: DopriSettings::default(),
+        actuator: crate::guidance::ActuatorModel::Perfect,
+        feedback: Some(fs),
+    };
+    let t0 = TrimTarget::level(25.0, 0.0);
+    let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+    let mut f = Flight::new(&m, g, cfg, 0.0);
+    let target = TrimTarget {
+        speed: 25.0,
+        alpha: 0.1,
+        beta: 0.1,
+        roll: 0.0,
+    };
+    for _ in 0..1500 {
+        let tick = f.tick(
+            Command::Track(&target),
+            &Frame::default(),
+            true,
+            &[],
+            |_, _, _| {},
+        );
+        assert!(tick.departure.is_none());
+    }
+    let s = FlightSnapshot::of(f.state());
+    assert!(
+        (s.alpha - 0.1).abs() < 1e-3 && (s.beta - 0.1).abs() < 1e-3,
+        "α {}, β {}",
+        s.alpha,
+        s.beta
+    );
+    assert!(f.feedback().unwrap().counters().designs > 2);
+}
