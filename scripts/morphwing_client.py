@@ -535,6 +535,43 @@ def recv_batch(conn, types, timeout: float = 0.05, most: int = 1000) -> list:
     return batch
 
 
+class StatusTexts:
+    """Reassemble MAVLink 2 chunked STATUSTEXTs (pymavlink delivers the
+    chunks as they come): ``feed(msg)`` returns the whole text once its
+    last chunk arrived (or at once for an unchunked one, ``id`` 0), else
+    None. A chunk whose text is shorter than 50 bytes ends its text."""
+
+    def __init__(self):
+        self.parts = {}
+
+    def feed(self, m):
+        text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
+        cid = getattr(m, "id", 0) or 0
+        if cid == 0:
+            return text
+        key = (m.get_srcSystem(), m.get_srcComponent(), cid)
+        self.parts.setdefault(key, {})[getattr(m, "chunk_seq", 0)] = text
+        if len(text.encode()) >= 50:
+            return None
+        chunks = self.parts.pop(key)
+        return "".join(chunks[k] for k in sorted(chunks))
+
+
+def recv_statustext(conn, timeout: float = 5.0, cond=None):
+    """The next whole STATUSTEXT (chunks joined) satisfying ``cond``, or
+    None after ``timeout`` wall seconds."""
+    joiner = StatusTexts()
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = recv(conn, "STATUSTEXT", max(0.0, deadline - time.monotonic()))
+        if m is None:
+            return None
+        text = joiner.feed(m)
+        if text is not None and (cond is None or cond(text)):
+            return text
+    return None
+
+
 def send_attitude_target(conn, q, thrust: float = 0.5, type_mask: int = 7,
                          time_boot_ms: int = 0, body_rates=(0.0, 0.0, 0.0)):
     """SET_ATTITUDE_TARGET as MAVSDK's set_attitude sends it (type_mask 7:

@@ -47,20 +47,25 @@ enum Cmd {
     /// Print or export the aircraft definition with its mass properties.
     #[command(subcommand)]
     Aircraft(AircraftCmd),
-    /// Open-loop simulation to a CSV time series, a summary and a plot.
+    /// Open-loop simulation to a CSV time series, a summary and a plot
     ///
     /// Examples:
     ///   morphwing sim --duration 60                       # trimmed level flight at 25 m/s
     ///   morphwing sim --duration 60 --thrust 0            # the same trim, then a glide
     ///   morphwing sim --schedule my.toml --out out/run1   # scheduled morphing
+    #[command(verbatim_doc_comment)]
     Sim(Box<SimArgs>),
-    /// Solve one trim point (pitch-plane or two-angle).
+    /// Solve one trim point (pitch-plane, two-angle, coordinated turn)
     ///
     /// Examples:
     ///   morphwing trim --speed 25 --alpha 0.2
     ///   morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
+    ///   morphwing trim --alpha 0.05 --roll 0.5236                   # a coordinated turn at 30° of bank
+    #[command(verbatim_doc_comment)]
     Trim(TrimArgs),
-    /// Map the trim space by natural continuation over an (α, β) grid (and
+    /// Map the trim space over an (α, β) grid; holding maps with --hold.
+    ///
+    /// Natural continuation over an (α, β) grid (and
     /// the pitch plane over α): CSV of every point, extents, plots like
     /// Figs. 4–5; `--stability` adds the Dutch-roll damping map (Fig. 7A),
     /// `--deviation` the δψ, δφ maps of Eq. 7.
@@ -69,7 +74,12 @@ enum Cmd {
     ///   morphwing trim-space --gamma 0.3 --constraint inboard
     ///   morphwing trim-space --morph sweep --n-alpha 100 --n-beta 100 --json
     ///   morphwing trim-space --speeds 25,30,40,50        # airspeed sweep of the extents
+    ///   morphwing trim-space --hold 60 --out out/hold     # the holding map (closed loop)
+    ///   morphwing trim-space --roll 0.5236 --hold 60      # … of coordinated turns at 30° of bank
+    #[command(verbatim_doc_comment)]
     TrimSpace(Box<TrimSpaceArgs>),
+    /// Linear stability at a trim point (modes, Eq. 7; the LQR with --lqr).
+    ///
     /// Linearize the full nonlinear model at a trim point: eigenvalues, modes
     /// (short period, phugoid, Dutch roll, roll subsidence, spiral) and the
     /// yaw-perturbation metrics of Eq. 7.
@@ -77,11 +87,14 @@ enum Cmd {
     /// Examples:
     ///   morphwing stability --speed 25 --alpha 0
     ///   morphwing stability --alpha -0.2 --beta 0.1 --gamma 0.3 --constraint inboard --json
+    #[command(verbatim_doc_comment)]
     Stability(Box<StabilityArgs>),
     /// Run mission specs (maneuvers as tests) or list them.
     #[command(subcommand)]
     Mission(MissionCmd),
-    /// The MAVLink SITL vehicle: a PX4-flavoured MAVLink 2 autopilot on UDP,
+    /// The MAVLink 2 SITL vehicle on UDP (PX4-flavoured).
+    ///
+    /// A PX4-flavoured MAVLink 2 autopilot on UDP,
     /// trimmed in level flight, whose onboard QNPAS guidance flies attitude
     /// targets (SET_ATTITUDE_TARGET in OFFBOARD) by wing morphing.
     ///
@@ -94,14 +107,18 @@ enum Cmd {
     ///   morphwing serve --vehicles 4                      # system ids 1-4, API ports 14540-14543
     ///   morphwing serve --lockstep                        # time advances on MAV_CMD_MORPHWING_STEP
     ///   morphwing serve --signing-passphrase secret       # MAVLink 2 signing required
+    #[command(verbatim_doc_comment)]
     Serve(Box<ServeArgs>),
-    /// Print or write the MAVLink dialect (morphwing.xml, including
+    /// Print or write the MAVLink dialect (morphwing.xml).
+    ///
+    /// The dialect (morphwing.xml, including
     /// common.xml) for clients that generate their own bindings.
     ///
     /// Examples:
     ///   morphwing dialect                          # print morphwing.xml
     ///   morphwing dialect --standalone             # without <include>, for MAVSDK load_custom_xml
     ///   morphwing dialect --write out/dialect      # morphwing.xml + common.xml, standard.xml, minimal.xml
+    #[command(verbatim_doc_comment)]
     Dialect {
         /// Omit the <include> of common.xml (one self-contained file).
         #[arg(long)]
@@ -205,6 +222,7 @@ enum MissionCmd {
     ///   morphwing mission run mission_specs --tag quick
     ///   morphwing mission run mission_specs/examples/hold_trim.toml --via spawn
     ///   morphwing mission run spec.toml --via udpout:127.0.0.1:14580   # a running `serve`
+    #[command(verbatim_doc_comment)]
     Run {
         /// Spec files or folders (searched for *.toml).
         #[arg(required = true)]
@@ -721,18 +739,9 @@ fn run_serve(a: ServeArgs) -> Result<i32> {
         .enable_all()
         .build()
         .context("starting the tokio runtime")?;
-    let connect_help = !a.quiet;
-    let reports = rt.block_on(async move {
-        if connect_help {
-            println!(
-                "connect: MAVSDK  await sdk.add_any_connection(\"udpin://0.0.0.0:14540\")\n\
-                 \x20        pymavlink mavutil.mavlink_connection(\"udpin:0.0.0.0:14550\")\n\
-                 \x20        MAVProxy  mavproxy.py --master=udpin:0.0.0.0:14550\n\
-                 Ctrl-C stops (tlog flushed)."
-            );
-        }
-        serve(cfg).await
-    });
+    // serve prints each vehicle's links and connection strings once every
+    // socket is bound (a bind error comes first, alone).
+    let reports = rt.block_on(serve(cfg));
     let reports = reports.map_err(anyhow::Error::msg)?;
     if !a.quiet {
         for r in &reports {

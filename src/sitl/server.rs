@@ -834,6 +834,18 @@ pub fn connection_help(cfg: &ServeConfig, k: usize, sysid: u8) -> String {
                     *p as usize
                 };
                 s += &format!("\n  {:<4} link: local UDP {local} -> {h}:{p}", l.name);
+                // A client on that host listens on the remote port.
+                s += &match l.name.as_str() {
+                    "gcs" => format!(
+                        "\n         connect: pymavlink mavutil.mavlink_connection(\"udpin:0.0.0.0:{p}\"), \
+                         mavproxy.py --master=udpin:0.0.0.0:{p}{}",
+                        if p == 14550 { ", QGroundControl (its default)" } else { "" }
+                    ),
+                    _ => format!(
+                        "\n         connect: MAVSDK await sdk.add_any_connection(\"udpin://0.0.0.0:{p}\"), \
+                         pymavlink mavutil.mavlink_connection(\"udpin:0.0.0.0:{p}\")"
+                    ),
+                };
             }
             None => {
                 s += &format!(
@@ -925,9 +937,6 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             });
         }
         drop(tx);
-        if cfg.verbose {
-            println!("{}", connection_help(&cfg, k, sysid as u8));
-        }
         let runner = Runner {
             v,
             links,
@@ -959,7 +968,14 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
         runners.push((runner, rx));
     }
     // Every vehicle is built (trimmed, sockets bound) before any flies, so
-    // that building the later ones does not delay the first ones' ticks.
+    // that building the later ones does not delay the first ones' ticks;
+    // how to connect is printed only once every socket is bound.
+    if cfg.verbose {
+        for (k, (r, _)) in runners.iter().enumerate() {
+            println!("{}", connection_help(&cfg, k, r.v.system_id()));
+        }
+        println!("Ctrl-C stops (tlog flushed).");
+    }
     let mut handles = Vec::new();
     for (runner, rx) in runners {
         handles.push(tokio::spawn(run_vehicle(runner, rx, stop_rx.clone())));
@@ -1022,7 +1038,52 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::cadence;
+    use super::{cadence, connection_help, LinkSpec, ServeConfig};
+
+    /// The connection strings follow the links: the instance offsets the
+    /// API port, `--gcs` moves the ground-station one (QGroundControl is
+    /// named only on its default port).
+    #[test]
+    fn connection_help_names_the_ports_the_links_send_to() {
+        let cfg = ServeConfig {
+            aircraft: crate::aircraft::Aircraft::default(),
+            vehicle: crate::sitl::vehicle::VehicleConfig::default(),
+            vehicles: 2,
+            instance: 3,
+            bind: "0.0.0.0".into(),
+            links: ServeConfig::default_links(
+                ("127.0.0.1".into(), 18591),
+                ("127.0.0.1".into(), 14540),
+            ),
+            tlog: None,
+            signing_key: None,
+            duration: None,
+            stats_json: None,
+            verbose: true,
+        };
+        let h = connection_help(&cfg, 1, 2);
+        assert!(h.contains("vehicle 2 (system id 2)"), "{h}");
+        assert!(h.contains("local UDP 14584 -> 127.0.0.1:14544"), "{h}");
+        assert!(
+            h.contains("sdk.add_any_connection(\"udpin://0.0.0.0:14544\")"),
+            "{h}"
+        );
+        assert!(h.contains("udpin:0.0.0.0:18591"), "{h}");
+        assert!(!h.contains("14550") && !h.contains("QGroundControl"), "{h}");
+        let d = ServeConfig {
+            instance: 0,
+            links: ServeConfig::default_links(
+                ("127.0.0.1".into(), 14550),
+                ("127.0.0.1".into(), 14540),
+            ),
+            ..cfg
+        };
+        let h = connection_help(&d, 0, 1);
+        assert!(
+            h.contains("udpin://0.0.0.0:14540") && h.contains("QGroundControl"),
+            "{h}"
+        );
+    }
 
     #[test]
     fn a_stall_moves_the_stream_cadence_by_at_most_ten_percent() {

@@ -322,6 +322,8 @@ pub struct Vehicle {
     last_rejection_note: f64,
     /// Last STATUSTEXT about a failed gain design (one a second at most).
     last_feedback_note: f64,
+    /// The `id` of the last chunked STATUSTEXT.
+    next_text_id: u16,
     /// Simulation time the wall clock stands for when a message arrives
     /// (ahead of `t` while the simulation lags its schedule); setpoints are
     /// stamped with it so that a lag cannot trip the failsafe early.
@@ -339,6 +341,48 @@ impl std::fmt::Debug for Vehicle {
             .field("armed", &self.armed)
             .finish_non_exhaustive()
     }
+}
+
+/// Bytes of text in one STATUSTEXT.
+pub const STATUSTEXT_LEN: usize = 50;
+
+/// `text` as STATUSTEXT messages: one with `id` 0 when it fits in 50
+/// bytes; otherwise chunks of at most 50 bytes (cut at character
+/// boundaries) with the same non-zero `id` and `chunk_seq` 0, 1, …, the
+/// last one shorter than 50 bytes (an empty one follows a full last chunk),
+/// so that its NUL ends the text, as MAVLink 2 defines the reassembly
+/// (MAVSDK reassembles, tested; pymavlink shows the chunks).
+/// At most 256 chunks (12 800 bytes); the rest is cut.
+pub fn statustext_chunks(severity: MavSeverity, text: &str, id: u16) -> Vec<STATUSTEXT_DATA> {
+    let make = |t: &str, seq: usize| STATUSTEXT_DATA {
+        severity,
+        text: t.into(),
+        id,
+        chunk_seq: seq as u8,
+    };
+    if text.len() <= STATUSTEXT_LEN || id == 0 {
+        let mut cut = text.len().min(STATUSTEXT_LEN);
+        while !text.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        return vec![make(&text[..cut], 0)];
+    }
+    let mut out = Vec::new();
+    let mut rest = text;
+    let mut last = 0;
+    while !rest.is_empty() && out.len() < 256 {
+        let mut cut = rest.len().min(STATUSTEXT_LEN);
+        while !rest.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        out.push(make(&rest[..cut], out.len()));
+        last = cut;
+        rest = &rest[cut..];
+    }
+    if out.len() < 256 && last == STATUSTEXT_LEN {
+        out.push(make("", out.len()));
+    }
+    out
 }
 
 fn angle_wrap(a: f64) -> f64 {
@@ -433,6 +477,7 @@ impl Vehicle {
             statustext: VecDeque::new(),
             last_rejection_note: f64::NEG_INFINITY,
             last_feedback_note: f64::NEG_INFINITY,
+            next_text_id: 0,
             rx_time: 0.0,
             link_errors: 0,
         };
@@ -868,19 +913,21 @@ impl Vehicle {
     }
 
     /// Drain queued STATUSTEXTs.
+    /// Drain queued STATUSTEXTs: a text longer than one message's 50 bytes
+    /// goes whole, in MAVLink 2 chunks ([`statustext_chunks`]).
     pub fn drain_statustext(&mut self, out: &mut Vec<MavMessage>) {
         while let Some((severity, text)) = self.statustext.pop_front() {
-            // STATUSTEXT carries 50 bytes: cut at a character boundary.
-            let mut cut = text.len().min(50);
-            while !text.is_char_boundary(cut) {
-                cut -= 1;
-            }
-            out.push(MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-                severity,
-                text: text[..cut].into(),
-                id: 0,
-                chunk_seq: 0,
-            }));
+            let id = if text.len() > STATUSTEXT_LEN {
+                self.next_text_id = self.next_text_id.wrapping_add(1).max(1);
+                self.next_text_id
+            } else {
+                0
+            };
+            out.extend(
+                statustext_chunks(severity, &text, id)
+                    .into_iter()
+                    .map(MavMessage::STATUSTEXT),
+            );
         }
     }
 

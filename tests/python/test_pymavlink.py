@@ -84,8 +84,11 @@ def test_parameters(sitl, mav):
         m = mc.set_param(c, name, val, is_int=is_int)
         assert m is not None, name
         assert mc.param_value(m) == pytest.approx(keep), (name, val, m)
-        st = mc.recv(c, "STATUSTEXT", 1.0)
+        st = mc.recv_statustext(c, 1.0)
         assert st is not None, f"no STATUSTEXT for refused {name}={val}"
+        # Whole, however long (MAVLink 2 chunks joined): it ends with the
+        # parameter's allowed range or the reason, not mid-word.
+        assert name in st, st
 
     # A float parameter is set.
     m = mc.set_param(c, "COM_OF_LOSS_T", 0.8)

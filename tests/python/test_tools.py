@@ -121,3 +121,29 @@ def test_tlog_reads_back_with_mavlogdump(sitl, mav, tmp_path):
                        timeout=60)
     assert r.returncode == 0, r.stderr
     assert int(r.stdout.strip()) > 10
+
+
+def test_serve_banner_names_its_own_ports_and_follows_a_bind_error(binary):
+    """`serve` prints how to connect only once its sockets are bound, with
+    the ports its links really use (-i offsets the API port, --gcs moves
+    the ground-station one); a bind error comes alone, before any of it."""
+    import socket
+    k = mc.pick_instance()
+    gcs = mc.free_udp_port()
+    p = subprocess.run([str(binary), "serve", "-i", str(k), "--gcs", f"127.0.0.1:{gcs}",
+                        "--duration", "1"], capture_output=True, text=True, timeout=30)
+    assert p.returncode == 0, p.stderr
+    assert f"udpin://0.0.0.0:{14540 + k}" in p.stdout, p.stdout
+    assert f"udpin:0.0.0.0:{gcs}" in p.stdout, p.stdout
+    assert "14550" not in p.stdout and "0.0.0.0:14540\"" not in p.stdout, p.stdout
+    # The GCS link's local port taken: the error, and no connection help.
+    busy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    busy.bind(("0.0.0.0", 18570 + k))
+    try:
+        p = subprocess.run([str(binary), "serve", "-i", str(k), "--gcs", f"127.0.0.1:{gcs}",
+                            "--duration", "1"], capture_output=True, text=True, timeout=30)
+    finally:
+        busy.close()
+    assert p.returncode != 0
+    assert "cannot bind UDP" in p.stderr and str(18570 + k) in p.stderr, p.stderr
+    assert "connect:" not in p.stdout and "Ctrl-C" not in p.stdout, p.stdout

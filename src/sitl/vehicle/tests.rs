@@ -827,3 +827,62 @@ fn hold_after_the_multiaxis_scroll_keeps_heading_and_height() {
         deg(late)
     );
 }
+
+fn text_of(m: &STATUSTEXT_DATA) -> String {
+    let b: Vec<u8> = m.text.iter().copied().take_while(|&c| c != 0).collect();
+    String::from_utf8(b).expect("UTF-8")
+}
+
+/// A STATUSTEXT longer than 50 bytes is sent whole: chunks of the same
+/// non-zero id, chunk_seq from 0, the last shorter than 50 bytes (an empty
+/// chunk after a full one), cut at character boundaries; joined they are
+/// the text. A short text is one message with id 0.
+#[test]
+fn long_statustexts_are_chunked_whole() {
+    let sev = MavSeverity::MAV_SEVERITY_WARNING;
+    let short = statustext_chunks(sev, "Mode: OFFBOARD", 0);
+    assert_eq!(short.len(), 1);
+    assert_eq!((short[0].id, short[0].chunk_seq), (0, 0));
+    assert_eq!(text_of(&short[0]), "Mode: OFFBOARD");
+    for text in [
+        "Offboard refused: no attitude setpoints (stream them first)".to_string(),
+        "x".repeat(100),
+        format!("{}° heading, α {}", "é".repeat(30), "β".repeat(40)),
+    ] {
+        let chunks = statustext_chunks(sev, &text, 7);
+        assert!(chunks.len() >= 2, "{text}");
+        let mut joined = String::new();
+        for (i, c) in chunks.iter().enumerate() {
+            assert_eq!((c.id, c.chunk_seq as usize), (7, i));
+            joined += &text_of(c);
+        }
+        assert_eq!(joined, text);
+        let last = chunks.last().map(text_of).unwrap_or_default();
+        assert!(last.len() < STATUSTEXT_LEN, "the last chunk ends the text");
+    }
+    // Through the vehicle: a refusal comes out whole, with its own id.
+    let mut v = vehicle(VehicleConfig::default());
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_DENIED
+    );
+    let mut out = Vec::new();
+    v.drain_statustext(&mut out);
+    let texts: Vec<&STATUSTEXT_DATA> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => Some(t),
+            _ => None,
+        })
+        .collect();
+    let joined: String = texts.iter().map(|t| text_of(t)).collect();
+    assert_eq!(
+        joined,
+        "Offboard refused: no attitude setpoints (stream them first)"
+    );
+    assert!(texts.iter().all(|t| t.id == texts[0].id && t.id != 0));
+}
