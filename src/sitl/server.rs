@@ -1038,7 +1038,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{cadence, connection_help, LinkSpec, ServeConfig};
+    use super::{cadence, connection_help, ServeConfig};
 
     /// The connection strings follow the links: the instance offsets the
     /// API port, `--gcs` moves the ground-station one (QGroundControl is
