@@ -1599,16 +1599,7 @@ impl Vehicle {
                 continue;
             };
             let (xs, u) = (*xs, *u);
-            let id = self.streams[i].id;
-            if id == NAMED_VALUE_FLOAT_DATA::ID {
-                for k in 0..NAMED_VALUES.len() {
-                    out.push((ts, self.named_value(k, ts, &xs, &u)));
-                }
-                self.stats.telemetry += NAMED_VALUES.len() as u64;
-            } else if let Some(m) = self.message(id, ts, &xs, &u) {
-                out.push((ts, m));
-                self.stats.telemetry += 1;
-            }
+            self.emit(i, ts, &xs, &u, out);
         }
         // Departure or divergence: report and restart.
         if let Some(why) = tick.departure {
@@ -1640,19 +1631,24 @@ impl Vehicle {
         let x = *self.flight.state();
         let u = *self.flight.commanded();
         for (ts, i) in self.due_times(t0, t0 + dt) {
-            let id = self.streams[i].id;
-            if id == NAMED_VALUE_FLOAT_DATA::ID {
-                for k in 0..NAMED_VALUES.len() {
-                    out.push((ts, self.named_value(k, ts, &x, &u)));
-                }
-                self.stats.telemetry += NAMED_VALUES.len() as u64;
-            } else if let Some(m) = self.message(id, ts, &x, &u) {
-                out.push((ts, m));
-                self.stats.telemetry += 1;
-            }
+            self.emit(i, ts, &x, &u, out);
         }
         self.flight.rest(x, dt);
         self.stats.ticks += 1;
+    }
+
+    /// Stream `i`'s message(s) at time `ts` of state `x` and inputs `u`.
+    fn emit(&mut self, i: usize, ts: f64, x: &StateVec, u: &Inputs, out: &mut Vec<Timed>) {
+        let id = self.streams[i].id;
+        if id == NAMED_VALUE_FLOAT_DATA::ID {
+            for k in 0..NAMED_VALUES.len() {
+                out.push((ts, self.named_value(k, ts, x, u)));
+            }
+            self.stats.telemetry += NAMED_VALUES.len() as u64;
+        } else if let Some(m) = self.message(id, ts, x, u) {
+            out.push((ts, m));
+            self.stats.telemetry += 1;
+        }
     }
 
     fn autopilot_version(&self) -> MavMessage {

@@ -33,9 +33,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
+import mavsdk_support
 import morphwing_client as mc
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync  # noqa: E402
@@ -322,10 +322,7 @@ async def hold_mavsdk(port: int, h: Hold, speedup: float, xml: str) -> Hold:
     the vehicle's time of the switch."""
     h.client = "mavsdk"
     w0 = time.monotonic()
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
-    system = await sdk.first_autopilot(timeout_s=10)
-    assert system is not None, "MAVSDK found no autopilot"
+    sdk, system = await mavsdk_support.connect(port)
     async with sdk:
         tel = TelemetryAsync(system)
         offboard = OffboardAsync(system)

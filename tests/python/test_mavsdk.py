@@ -14,9 +14,9 @@ import math
 import pytest
 
 import morphwing_client as mc
+from mavsdk_support import connect
 
 import mavsdk  # noqa: E402  (pinned in scripts/requirements-test.txt: a missing client is a failure)
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E402
@@ -44,14 +44,6 @@ async def first(gen, timeout: float = 5.0, cond=lambda x: True):
             if cond(x):
                 return x
     return await asyncio.wait_for(go(), timeout)
-
-
-async def connect(port: int):
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
-    system = await sdk.first_autopilot(timeout_s=10)
-    assert system is not None, "MAVSDK found no autopilot"
-    return sdk, system
 
 
 async def morph_messages(direct: MavlinkDirectAsync, n: int, timeout: float = 5.0):

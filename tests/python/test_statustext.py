@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import asyncio
 
+import mavsdk_support
 import morphwing_client as mc
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 
 REFUSAL = "Offboard refused: no attitude setpoints (stream them first)"
@@ -27,10 +27,7 @@ def test_pymavlink_joins_the_chunks_of_a_long_statustext(sitl, mav):
 
 
 async def mavsdk_sees(port: int, gcs_port: int) -> str:
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
-    system = await sdk.first_autopilot(timeout_s=10)
-    assert system is not None, "MAVSDK found no autopilot"
+    sdk, system = await mavsdk_support.connect(port)
     async with sdk:
         tel = TelemetryAsync(system)
         got = asyncio.get_running_loop().create_future()

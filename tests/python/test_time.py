@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+import mavsdk_support
 import morphwing_client as mc
 
 SKIP = {"HEARTBEAT", "BAD_DATA"}
@@ -136,17 +137,13 @@ def test_speedup_50(sitl, mav):
 
 
 def test_speedup_50_mavsdk(sitl):
-    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync
     from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 
     v = sitl("--speedup", 50)
 
     async def go():
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        await sdk.add_any_connection(f"udpin://0.0.0.0:{v.api_port}")
-        system = await sdk.first_autopilot(timeout_s=10)
-        assert system is not None
+        sdk, system = await mavsdk_support.connect(v.api_port)
         async with sdk:
             tel, off = TelemetryAsync(system), OffboardAsync(system)
 

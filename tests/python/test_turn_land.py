@@ -27,9 +27,9 @@ import math
 import re
 import time
 
+import mavsdk_support
 import morphwing_client as mc
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync  # noqa: E402
 
@@ -175,10 +175,7 @@ def test_pymavlink_roll_targets_are_turns_then_land(sitl, mav):
 
 
 async def land_mavsdk(port: int, speedup: float):
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
-    system = await sdk.first_autopilot(timeout_s=10)
-    assert system is not None, "MAVSDK found no autopilot"
+    sdk, system = await mavsdk_support.connect(port)
     async with sdk:
         tel = TelemetryAsync(system)
         action = ActionAsync(system)
