@@ -10,9 +10,7 @@ use morphwing::dynamics::{Inputs, Model, State, WingMorph};
 use morphwing::mission::MissionSpec;
 use morphwing::plot::{self, Panel, Series};
 use morphwing::sim::{self, Integrator, Schedule, SimSettings};
-use morphwing::trim::{
-    self, ConstraintSide, MorphConfig, MorphDof, NewtonSettings, TrimError, TrimTarget,
-};
+use morphwing::trim::{self, ConstraintSide, MorphConfig, MorphDof, TrimError, TrimTarget};
 use nalgebra::Vector3;
 
 #[derive(Parser)]
@@ -847,13 +845,15 @@ fn run_sim(a: SimArgs) -> Result<i32> {
     .to_vec();
     let mut base = Inputs::default();
     if !a.no_trim {
-        let tp = trim::trim_pitch_plane(
+        // The same continuation from level flight as `trim` and
+        // `stability` (Newton from neutral controls found other branches:
+        // at α 0.24 a stalled wing with 43 N of thrust for 12 N).
+        let tp = trim::cold::solve_cold_pitch_plane(
             &model,
             a.speed,
             a.alpha,
             a.gamma,
-            None,
-            &NewtonSettings::default(),
+            &trim::cold::ColdSettings::default(),
         )
         .with_context(|| {
             format!(

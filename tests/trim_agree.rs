@@ -138,3 +138,42 @@ fn trim_converges_everywhere_inside_the_trim_space_in_every_configuration() {
     }
     assert!(checked > 100, "{checked} points");
 }
+
+/// `sim` starts from the trim `trim` reports (the same continuation from
+/// level flight), also where Newton from neutral controls lands on another
+/// branch (α 0.24: a stalled wing and 43 N of thrust for 12 N).
+#[test]
+fn sim_starts_from_the_trim_that_trim_reports() {
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let out = std::env::temp_dir().join(format!("mw_sim_trim_{}", std::process::id()));
+    for alpha in ["-0.15", "0.2", "0.24", "0.26"] {
+        let sim = std::process::Command::new(bin)
+            .args(["sim", "--alpha", alpha, "--duration", "0.1", "--out"])
+            .arg(&out)
+            .output()
+            .expect("run sim");
+        assert!(
+            sim.status.success(),
+            "{}",
+            String::from_utf8_lossy(&sim.stderr)
+        );
+        let err = String::from_utf8_lossy(&sim.stderr);
+        let sim_thrust: f64 = err
+            .split("trimmed: thrust ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no trimmed thrust in: {err}"));
+        let trim = std::process::Command::new(bin)
+            .args(["trim", "--alpha", alpha, "--json"])
+            .output()
+            .expect("run trim");
+        let j: serde_json::Value = serde_json::from_slice(&trim.stdout).expect("trim JSON");
+        let trim_thrust = j["thrust_n"].as_f64().expect("thrust_n");
+        assert!(
+            (sim_thrust - trim_thrust).abs() < 2e-3,
+            "α {alpha}: sim {sim_thrust} N, trim {trim_thrust} N"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
