@@ -330,12 +330,12 @@ struct Runner {
     clock: Option<(Instant, f64)>,
     /// Arrival of the oldest setpoint not yet acted on.
     pending_setpoint: Option<Instant>,
-    /// Arrival-to-tick latencies, s (bounded).
-    latencies: Vec<f64>,
-    /// Arrival-to-effect latencies, s (bounded).
-    effect_latencies: Vec<f64>,
-    /// Tick lateness, s (bounded).
-    lateness: Vec<f64>,
+    /// Arrival-to-tick latencies, s.
+    latencies: Histogram,
+    /// Arrival-to-effect latencies, s.
+    effect_latencies: Histogram,
+    /// Tick lateness, s.
+    lateness: Histogram,
     /// Kernel drops on the links' sockets (as last read).
     kernel_dropped: u64,
 }
@@ -606,13 +606,7 @@ impl Runner {
             crashes: s.crashes,
             peers: self.seen.clone(),
             tick_lateness: percentiles(&self.lateness),
-            tick_lateness_p95: {
-                let mut l = self.lateness.clone();
-                l.sort_by(|a, b| a.total_cmp(b));
-                l.get(((l.len().max(1) - 1) as f64 * 0.95).round() as usize)
-                    .copied()
-                    .unwrap_or(0.0)
-            },
+            tick_lateness_p95: self.lateness.percentile(0.95),
             setpoint_latency: percentiles(&self.latencies),
             setpoint_effect_latency: percentiles(&self.effect_latencies),
         }
@@ -620,17 +614,81 @@ impl Runner {
 }
 
 /// (p50, p99, max, count) of a sample.
-fn percentiles(v: &[f64]) -> (f64, f64, f64, usize) {
-    let mut l = v.to_vec();
-    l.sort_by(|a, b| a.total_cmp(b));
-    let at = |p: f64| {
-        if l.is_empty() {
-            0.0
-        } else {
-            l[((l.len() - 1) as f64 * p).round() as usize]
+/// Durations (s) in fixed memory, for the exit percentiles of a flight of
+/// any length: log-spaced bins, 50 a decade (4.7 % wide) from 1 µs to
+/// 10⁴ s, plus a zero bin; the count and the maximum are exact, a
+/// percentile is its bin's geometric centre (within 2.4 % of the value).
+/// (Every sample was kept before: 1.5 MB an hour of flight at 50 Hz.)
+#[derive(Debug, Clone, PartialEq)]
+pub struct Histogram {
+    bins: Vec<u64>,
+    count: u64,
+    max: f64,
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self {
+            bins: vec![0; 1 + Self::DECADES * Self::PER_DECADE + 1],
+            count: 0,
+            max: 0.0,
         }
-    };
-    (at(0.5), at(0.99), l.last().copied().unwrap_or(0.0), l.len())
+    }
+}
+
+impl Histogram {
+    const PER_DECADE: usize = 50;
+    const DECADES: usize = 10;
+    const LOW: f64 = 1e-6;
+
+    /// Add one duration, s (negative and NaN count as 0).
+    pub fn record(&mut self, x: f64) {
+        let x = if x.is_finite() { x.max(0.0) } else { 0.0 };
+        let i = if x < Self::LOW {
+            0
+        } else {
+            let k = ((x / Self::LOW).log10() * Self::PER_DECADE as f64).floor() as usize;
+            1 + k.min(Self::DECADES * Self::PER_DECADE)
+        };
+        self.bins[i] += 1;
+        self.count += 1;
+        self.max = self.max.max(x);
+    }
+
+    /// Samples recorded.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The `p` quantile (0–1), s; 0 when empty.
+    pub fn percentile(&self, p: f64) -> f64 {
+        if self.count == 0 {
+            return 0.0;
+        }
+        let rank = ((self.count - 1) as f64 * p.clamp(0.0, 1.0)).round() as u64;
+        let mut seen = 0;
+        for (i, &n) in self.bins.iter().enumerate() {
+            seen += n;
+            if seen > rank {
+                if i == 0 {
+                    return 0.0;
+                }
+                let lo = Self::LOW * 10f64.powf((i - 1) as f64 / Self::PER_DECADE as f64);
+                let centre = lo * 10f64.powf(0.5 / Self::PER_DECADE as f64);
+                return centre.min(self.max);
+            }
+        }
+        self.max
+    }
+}
+
+fn percentiles(h: &Histogram) -> (f64, f64, f64, usize) {
+    (
+        h.percentile(0.5),
+        h.percentile(0.99),
+        h.max,
+        h.count() as usize,
+    )
 }
 
 async fn resolve(host: &str, port: u16) -> Result<SocketAddr, String> {
@@ -763,15 +821,11 @@ async fn run_vehicle(
             while r.v.time() <= target && n < MAX_TICKS_PER_ROUND {
                 let late = (target - r.v.time()) / speedup;
                 r.max_lag = r.max_lag.max(late);
-                if r.lateness.len() < 1_000_000 {
-                    r.lateness.push(late);
-                }
+                r.lateness.record(late);
                 if let Some(a) = r.pending_setpoint.take() {
-                    if r.latencies.len() < 1_000_000 {
-                        r.latencies.push(a.elapsed().as_secs_f64());
-                        r.effect_latencies
-                            .push(((r.v.time() - sim_at(epoch(&r), a)) / speedup).max(0.0));
-                    }
+                    r.latencies.record(a.elapsed().as_secs_f64());
+                    r.effect_latencies
+                        .record(((r.v.time() - sim_at(epoch(&r), a)) / speedup).max(0.0));
                 }
                 let mut timed = Vec::new();
                 r.v.set_link_errors(r.link_errors());
@@ -960,9 +1014,9 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             seen: Vec::new(),
             clock: None,
             pending_setpoint: None,
-            latencies: Vec::new(),
-            effect_latencies: Vec::new(),
-            lateness: Vec::new(),
+            latencies: Histogram::default(),
+            effect_latencies: Histogram::default(),
+            lateness: Histogram::default(),
             kernel_dropped: 0,
         };
         runners.push((runner, rx));
@@ -1038,7 +1092,44 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{cadence, connection_help, ServeConfig};
+    use super::{cadence, connection_help, Histogram, ServeConfig};
+
+    /// The histogram's percentiles are within its bin width of the exact
+    /// ones over six decades of durations; count and max are exact; its
+    /// memory does not grow with the samples.
+    #[test]
+    fn histogram_percentiles_match_the_sorted_samples() {
+        let mut h = Histogram::default();
+        let mut v = Vec::new();
+        let mut x: u64 = 12345;
+        for _ in 0..200_000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            let d = 1e-6 * 10f64.powf(6.0 * u);
+            h.record(d);
+            v.push(d);
+        }
+        let bins = h.bins.len();
+        h.record(f64::NAN);
+        h.record(-1.0);
+        v.push(0.0);
+        v.push(0.0);
+        v.sort_by(|a, b| a.total_cmp(b));
+        for p in [0.0, 0.01, 0.5, 0.95, 0.99, 1.0] {
+            let exact = v[((v.len() - 1) as f64 * p).round() as usize];
+            let got = h.percentile(p);
+            assert!(
+                (got - exact).abs() <= 0.03 * exact,
+                "p{p}: {got} vs {exact}"
+            );
+        }
+        assert_eq!(h.count(), 200_002);
+        assert_eq!(h.max, v[v.len() - 1]);
+        assert_eq!(h.bins.len(), bins);
+        assert_eq!(Histogram::default().percentile(0.5), 0.0);
+    }
 
     /// The connection strings follow the links: the instance offsets the
     /// API port, `--gcs` moves the ground-station one (QGroundControl is
