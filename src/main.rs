@@ -42,8 +42,12 @@ impl AircraftArg {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Print or export the aircraft definition with its mass properties.
-    #[command(subcommand)]
+    /// Print or export the aircraft definition with its mass properties
+    ///
+    /// Examples:
+    ///   morphwing aircraft show                           # TOML + mass properties, neutral point
+    ///   morphwing aircraft show --write my_uav.toml       # edit it, then --aircraft my_uav.toml anywhere
+    #[command(subcommand, verbatim_doc_comment)]
     Aircraft(AircraftCmd),
     /// Open-loop simulation to a CSV time series, a summary and a plot
     ///
@@ -87,8 +91,13 @@ enum Cmd {
     ///   morphwing stability --alpha -0.2 --beta 0.1 --gamma 0.3 --constraint inboard --json
     #[command(verbatim_doc_comment)]
     Stability(Box<StabilityArgs>),
-    /// Run mission specs (maneuvers as tests) or list them.
-    #[command(subcommand)]
+    /// Run mission specs (maneuvers as tests) or list them
+    ///
+    /// Examples:
+    ///   morphwing mission list                            # every spec under mission_specs/
+    ///   morphwing mission run mission_specs/paper         # the paper's 20 maneuvers, headless
+    ///   morphwing mission run mission_specs --tag quick --feedback lqr
+    #[command(subcommand, verbatim_doc_comment)]
     Mission(MissionCmd),
     /// The MAVLink 2 SITL vehicle on UDP (PX4-flavoured).
     ///
@@ -253,6 +262,12 @@ enum MissionCmd {
         feedback: Option<String>,
     },
     /// List mission specs with their path and criteria.
+    ///
+    /// Examples:
+    ///   morphwing mission list
+    ///   morphwing mission list mission_specs/paper
+    ///   morphwing mission list my_specs/turn.toml
+    #[command(verbatim_doc_comment)]
     List {
         /// Spec files or folders.
         #[arg(default_value = "mission_specs")]
@@ -265,7 +280,11 @@ enum AircraftCmd {
     /// Print the definition (TOML) and its mass properties, neutral point and
     /// static margin.
     ///
-    /// Example: morphwing aircraft show --write my_uav.toml
+    /// Examples:
+    ///   morphwing aircraft show
+    ///   morphwing aircraft show --write my_uav.toml       # to edit and pass back with --aircraft
+    ///   morphwing aircraft show --aircraft my_uav.toml --speed 40
+    #[command(verbatim_doc_comment)]
     Show {
         #[command(flatten)]
         aircraft: AircraftArg,
