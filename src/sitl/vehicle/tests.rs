@@ -74,9 +74,24 @@ fn offboard_at(v: &mut Vehicle, q: [f32; 4]) -> MavResult {
     )
 }
 
-fn q_of(alpha: f64, beta: f64) -> [f32; 4] {
-    let q = quat_from_euler(0.0, alpha, -beta);
+/// An attitude target (3-2-1 Euler angles, rad) as SET_ATTITUDE_TARGET's
+/// f32 quaternion.
+fn q_euler(roll: f64, pitch: f64, yaw: f64) -> [f32; 4] {
+    let q = quat_from_euler(roll, pitch, yaw);
     [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32]
+}
+
+fn q_of(alpha: f64, beta: f64) -> [f32; 4] {
+    q_euler(0.0, alpha, -beta)
+}
+
+/// Request HOLD (PX4 AUTO.LOITER); its answer.
+fn enter_hold(v: &mut Vehicle) -> MavResult {
+    cmd(
+        v,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0],
+    )
 }
 
 fn run(v: &mut Vehicle, seconds: f64, q: Option<[f32; 4]>) {
@@ -399,8 +414,7 @@ fn offboard_holds_attitudes_the_open_loop_cannot() {
             let mut out = Vec::new();
             assert!(v.apply_param(params::idx::FB_ENABLE, fb).is_ok());
             let (pitch, yaw) = (pitch_deg.to_radians(), heading_deg.to_radians());
-            let q = quat_from_euler(0.0, pitch, yaw);
-            let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+            let q = q_euler(0.0, pitch, yaw);
             assert_eq!(offboard_at(&mut v, q), MavResult::MAV_RESULT_ACCEPTED);
             run(&mut v, 10.0, Some(q));
             let mut worst = (0.0f64, 0.0f64, 0.0f64);
@@ -448,18 +462,10 @@ fn hold_keeps_heading_and_height_after_a_maneuver() {
         ((-5f64).to_radians(), 10f64.to_radians()),
     ] {
         let mut v = vehicle(VehicleConfig::default());
-        let q = quat_from_euler(0.0, pitch, heading);
-        let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+        let q = q_euler(0.0, pitch, heading);
         offboard_at(&mut v, q);
         run(&mut v, 10.0, Some(q));
-        assert_eq!(
-            cmd(
-                &mut v,
-                MavCmd::MAV_CMD_DO_SET_MODE,
-                [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]
-            ),
-            MavResult::MAV_RESULT_ACCEPTED
-        );
+        assert_eq!(enter_hold(&mut v), MavResult::MAV_RESULT_ACCEPTED);
         let (chi0, h0) = v.hold_reference();
         let mut out = Vec::new();
         let (mut dchi, mut dh, mut roll) = (0.0f64, 0.0f64, 0.0f64);
@@ -498,8 +504,7 @@ fn roll_targets_fly_coordinated_level_turns() {
         let bank = bank_deg.to_radians();
         let pitch = 0.05;
         // The yaw of a turn target is ignored: north, as MAVSDK's example.
-        let q = quat_from_euler(bank, pitch, 0.0);
-        let q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
+        let q = q_euler(bank, pitch, 0.0);
         assert_eq!(offboard_at(&mut v, q), MavResult::MAV_RESULT_ACCEPTED);
         run(&mut v, 10.0, Some(q));
         let h0 = -v.state()[crate::dynamics::POS + 2];
@@ -547,8 +552,7 @@ fn roll_targets_fly_coordinated_level_turns() {
             beta.to_degrees()
         );
         // Wings level again: straight flight on the turned path.
-        let q0 = quat_from_euler(0.0, pitch, chi_path(&v));
-        let q0 = [q0[0] as f32, q0[1] as f32, q0[2] as f32, q0[3] as f32];
+        let q0 = q_euler(0.0, pitch, chi_path(&v));
         run(&mut v, 20.0, Some(q0));
         let chi1 = chi_path(&v);
         run(&mut v, 10.0, Some(q0));
@@ -650,11 +654,7 @@ fn ground_contact_outside_land_is_a_crash_and_restarts() {
         MavResult::MAV_RESULT_ACCEPTED
     );
     run(&mut v, 2.0, Some(q_of(0.0, 0.05)));
-    cmd(
-        &mut v,
-        MavCmd::MAV_CMD_DO_SET_MODE,
-        [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0],
-    );
+    enter_hold(&mut v);
     assert!(
         run_until(&mut v, 900.0, |v| v.stats().crashes > 0),
         "no crash in 900 s of open-loop HOLD (height {:.1} m, {} resets)",
@@ -790,14 +790,7 @@ fn hold_after_the_multiaxis_scroll_keeps_heading_and_height() {
         out.clear();
     }
     assert_eq!(v.stats().resets, 0, "departed during the scroll");
-    assert_eq!(
-        cmd(
-            &mut v,
-            MavCmd::MAV_CMD_DO_SET_MODE,
-            [129.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    assert_eq!(enter_hold(&mut v), MavResult::MAV_RESULT_ACCEPTED);
     let (chi0, h0) = v.hold_reference();
     let (mut all, mut late) = ((0.0f64, 0.0f64, 0.0f64), (0.0f64, 0.0f64, 0.0f64));
     for k in 0..(300.0 / v.dt()) as usize {
