@@ -1177,6 +1177,18 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
     Ok(0)
 }
 
+/// Why the trim space ends where [`morphwing::guidance::edge_towards`]
+/// stopped.
+fn edge_reason(limiting: &str) -> String {
+    if limiting == morphwing::guidance::FOLD {
+        "the trim branch folds (no control is at a limit: a lifting surface's \
+         lift curve turns over where a tail surface stalls, README \"The paper, side by side\")"
+            .to_string()
+    } else {
+        format!("{limiting} at its limit")
+    }
+}
+
 /// The coordinated turn of a trim target, for JSON reports (`null` when
 /// wings level).
 fn turn_json(t: &TrimTarget, gravity: f64) -> serde_json::Value {
@@ -1283,6 +1295,13 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
             Ok(0)
         }
         Err(e) => {
+            // Where the trim space ends on the way there, and why.
+            let edge = match &e {
+                TrimError::InvalidTarget { .. } => None,
+                _ => morphwing::guidance::edge_towards(&model, &target, &config)
+                    .ok()
+                    .flatten(),
+            };
             if a.json {
                 let (lim, norm, it) = match &e {
                     TrimError::OutsideTrimSpace {
@@ -1296,13 +1315,51 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
                     } => (None, Some(*residual_norm), Some(*iterations)),
                     TrimError::InvalidTarget { .. } => (None, None, None),
                 };
+                let edge = edge.as_ref().map(|(p, lim)| {
+                    serde_json::json!({
+                        "speed_mps": p.target.speed, "alpha_rad": p.target.alpha,
+                        "beta_rad": p.target.beta, "roll_rad": p.target.roll,
+                        "limiting_control": lim,
+                    })
+                });
                 let j = serde_json::json!({
                     "converged": false, "control_set": set, "error": e.to_string(),
                     "limiting_control": lim, "residual_norm": norm, "iterations": it,
+                    "edge": edge,
                 });
                 println!("{}", serde_json::to_string_pretty(&j)?);
             } else {
                 eprintln!("error: {e}");
+                if let Some((p, lim)) = &edge {
+                    let t = &p.target;
+                    eprintln!(
+                        "  the trim space ends on the way from level flight at α {:.4} rad ({:.2}°), β {:.4} rad ({:.2}°), roll {:.4} rad: {}",
+                        t.alpha,
+                        t.alpha.to_degrees(),
+                        t.beta,
+                        t.beta.to_degrees(),
+                        t.roll,
+                        edge_reason(lim)
+                    );
+                    // 0.003 rad back towards level flight, printed to 3
+                    // decimals: inside the edge.
+                    let d = (t.alpha.powi(2) + t.beta.powi(2) + t.roll.powi(2)).sqrt();
+                    let k = ((d - 0.003) / d.max(1e-9)).max(0.0);
+                    let opt = |name: &str, v: f64| {
+                        if v != 0.0 {
+                            format!(" --{name} {:.3}", k * v)
+                        } else {
+                            String::new()
+                        }
+                    };
+                    eprintln!(
+                        "  nearest trim on that way: morphwing trim --speed {}{}{}{}",
+                        t.speed,
+                        opt("alpha", t.alpha),
+                        opt("beta", t.beta),
+                        opt("roll", t.roll),
+                    );
+                }
             }
             Ok(match e {
                 TrimError::InvalidTarget { .. } => 2,

@@ -177,3 +177,78 @@ fn sim_starts_from_the_trim_that_trim_reports() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A `trim` outside the trim space says where the space ends on the way from
+/// level flight and why, and the command it suggests trims (issue 12: `trim
+/// --alpha 1.2` answered only "did not converge"). The edge is checked
+/// against the definition: the suggested point trims, and a point 0.02 rad
+/// further out on the same ray does not.
+#[test]
+fn trim_outside_the_trim_space_names_the_edge_and_a_command_that_trims() {
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let trim = |args: &[String]| {
+        std::process::Command::new(bin)
+            .arg("trim")
+            .args(args)
+            .output()
+            .expect("run trim")
+    };
+    let cases: [(&[&str], &str); 3] = [
+        (&["--alpha", "1.2"], "folds"),
+        (&["--alpha", "-0.5"], "elevator at its limit"),
+        (&["--alpha", "0.3", "--beta", "0.4"], "rudder at its limit"),
+    ];
+    for (args, reason) in cases {
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        let out = trim(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("the trim space ends on the way from level flight")
+                && err.contains(reason),
+            "{args:?}: {err}"
+        );
+        let suggested: Vec<String> = err
+            .split("nearest trim on that way: morphwing trim ")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no suggestion in: {err}"))
+            .lines()
+            .next()
+            .unwrap_or_default()
+            .split_whitespace()
+            .map(str::to_string)
+            .collect();
+        let ok = trim(&suggested);
+        assert!(
+            ok.status.success(),
+            "{suggested:?} does not trim: {}",
+            String::from_utf8_lossy(&ok.stderr)
+        );
+        // 0.02 rad further out on the ray from level flight.
+        let mut beyond = suggested.clone();
+        let mut norm = 0.0f64;
+        for w in beyond.chunks(2) {
+            if w[0] != "--speed" {
+                norm += w[1].parse::<f64>().unwrap().powi(2);
+            }
+        }
+        let k = (norm.sqrt() + 0.02) / norm.sqrt();
+        for w in beyond.chunks_mut(2) {
+            if w[0] != "--speed" {
+                w[1] = format!("{}", k * w[1].parse::<f64>().unwrap());
+            }
+        }
+        let no = trim(&beyond);
+        assert!(
+            !no.status.success(),
+            "{beyond:?} trims: the edge is further out"
+        );
+    }
+    // JSON names it too.
+    let j = trim(&["--alpha".into(), "1.2".into(), "--json".into()]);
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).expect("trim JSON");
+    assert_eq!(v["converged"], false);
+    assert_eq!(v["edge"]["limiting_control"], "branch_fold");
+    let a = v["edge"]["alpha_rad"].as_f64().expect("edge alpha");
+    assert!((0.2..0.3).contains(&a), "edge α {a}");
+}

@@ -13,7 +13,10 @@
 //!   (natural continuation), with a bounded number of solves per tick.
 //! - A target outside the trim space is not an error: the guidance moves to
 //!   the farthest reachable trim state on the straight way to it (bisection),
-//!   holds there, and reports `clamped` with the limiting control.
+//!   holds there, and reports `clamped` with the limiting control. With
+//!   [`GuidanceSettings::slide`] (the closed loop) the roll goes first, so
+//!   that a turn is not left half unwound at a sideslip edge.
+//!   [`edge_towards`] finds the edge on the ray from level flight.
 //! - A solve that fails keeps the last good command (`healthy = false`).
 //!
 //! The guidance is open loop, as in the paper: it commands the trim
@@ -71,6 +74,12 @@ pub struct GuidanceSettings {
     /// the edge at speed. Default 0; the closed loop uses 0.02 (less than
     /// the 0.025-rad step of the default trim-space grid).
     pub edge_probe: f64,
+    /// Roll first: a slewed target's roll moves before its angles, and at
+    /// the edge the roll still moves on with the angles drawn in as needed
+    /// (see [`Guidance::tick`]), instead of the straight way that stops
+    /// wherever it meets the edge. Default false (the paper's open loop);
+    /// the closed loop sets it.
+    pub slide: bool,
 }
 
 impl Default for GuidanceSettings {
@@ -85,6 +94,7 @@ impl Default for GuidanceSettings {
             max_jump_ratio: 6.0,
             edge_margin: 0.0,
             edge_probe: 0.0,
+            slide: false,
         }
     }
 }
@@ -107,6 +117,10 @@ pub const FOLD: &str = "branch_fold";
 /// Continuity bound of the steps from the edge to the held point (0.01
 /// rad each).
 const HELD_JUMP_RATIO: f64 = 25.0;
+
+/// The roll moves along an edge at this fraction of `max_rate`: along an
+/// edge the trim is steepest (the rudder at its limit at a sideslip edge).
+const SLIDE_RATE: f64 = 0.25;
 
 /// The guidance output of one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -144,6 +158,20 @@ impl GuidanceCommand {
     }
 }
 
+/// The outcome of one continuation ([`Guidance::continue_towards`]).
+struct Continuation {
+    /// The last trim reached.
+    base: TrimPoint,
+    /// The target itself was reached.
+    reached: bool,
+    /// A solve failed on the way.
+    failed_any: bool,
+    /// The control limit met, if a limit stopped the way.
+    limiting: Option<&'static str>,
+    /// Trim solves made.
+    solves: u32,
+}
+
 /// Level flight (zero α, β, roll) at the speed of `t`: the origin of the
 /// rays the edge margin is measured along.
 fn level_of(t: &TrimTarget) -> TrimTarget {
@@ -178,6 +206,60 @@ fn lerp(a: &TrimTarget, b: &TrimTarget, s: f64) -> TrimTarget {
         beta: a.beta + s * (b.beta - a.beta),
         roll: a.roll + s * (b.roll - a.roll),
     }
+}
+
+/// Where the trim space ends on the straight way from level flight (at the
+/// target's speed) to `target`: the last trim the guidance's continuation
+/// reaches, and the control limit that stops it (`None` for the fold of
+/// the branch, [`FOLD`]'s case). `Ok(None)` when the target itself trims.
+/// This is how far a request that does not trim can be met, and why not
+/// further: the CLI's answer to `trim` outside the trim space.
+pub fn edge_towards(
+    model: &Model,
+    target: &TrimTarget,
+    morph: &MorphConfig,
+) -> Result<Option<(TrimPoint, &'static str)>, GuidanceError> {
+    target.validate().map_err(GuidanceError::Rejected)?;
+    let settings = GuidanceSettings {
+        morph: *morph,
+        max_rate: 0.0,
+        // The flight's per-tick steps (≤ 0.02 rad): larger steps can pass
+        // over the fold onto another branch.
+        max_substep: 0.01,
+        max_substeps: 1000,
+        bisections: 12,
+        // Near a limit the trim is steep (the elevator moves ~14 rad per
+        // rad of α next to its stop, where its effectiveness falls off):
+        // the looser bound of the held point's steps, so that the edge
+        // found is the limit and not a false branch jump before it.
+        max_jump_ratio: HELD_JUMP_RATIO,
+        ..GuidanceSettings::default()
+    };
+    let mut g = Guidance::new(model, settings, &level_of(target))?;
+    let c = *g.tick(target, 1.0)?;
+    if !c.clamped {
+        return Ok(None);
+    }
+    // The fine steps near a limit can stop on a control jump before Newton
+    // meets the bound: what lies a coarse step (0.05 rad) further out names
+    // the limit (or the fold, when that still fails without a bound).
+    let edge = c.point();
+    let level = level_of(target);
+    let d = distance(&level, &edge.target).max(1e-9);
+    let probe = lerp(&level, &edge.target, (d + 0.05) / d);
+    let limiting = match crate::trim::trim_two_angle(
+        model,
+        &probe,
+        morph,
+        Some(&edge.controls),
+        &settings.newton,
+    ) {
+        Err(TrimError::OutsideTrimSpace {
+            limiting_control, ..
+        }) => limiting_control,
+        _ => c.limiting_control.unwrap_or(FOLD),
+    };
+    Ok(Some((edge, limiting)))
 }
 
 impl<'m> Guidance<'m> {
@@ -314,31 +396,15 @@ impl<'m> Guidance<'m> {
         Ok(p)
     }
 
-    /// One guidance tick of `dt` seconds towards `target`.
-    pub fn tick(
-        &mut self,
-        target: &TrimTarget,
-        dt: f64,
-    ) -> Result<&GuidanceCommand, GuidanceError> {
-        target.validate().map_err(GuidanceError::Rejected)?;
-        self.out.requested = *target;
-        let requested = *target;
-        // Slew limit: the commanded target moves at most max_rate·dt.
-        let reach = self.settings.max_rate * dt.max(0.0);
-        let dist = distance(&self.last.target, &requested);
-        let slewed = dist > reach && reach > 0.0;
-        let limited = if slewed {
-            lerp(&self.last.target, &requested, reach / dist)
-        } else {
-            requested
-        };
-        let target = &limited;
+    /// Natural continuation from `from` towards `target` in sub-steps of at
+    /// most `max_substep` (at most `max_substeps`), bisecting towards the
+    /// edge at the first failure.
+    fn continue_towards(&self, from: TrimPoint, target: &TrimTarget) -> Continuation {
         let mut solves = 0u32;
-        let mut base = self.last;
+        let mut base = from;
         let mut limiting: Option<&'static str> = None;
         let mut reached = false;
         let mut failed_any = false;
-        // Continuation in sub-steps towards the target.
         let d = distance(&base.target, target).max((base.target.speed - target.speed).abs() / 5.0);
         let n =
             ((d / self.settings.max_substep).ceil() as usize).clamp(1, self.settings.max_substeps);
@@ -401,6 +467,101 @@ impl<'m> Guidance<'m> {
                 }
             }
         }
+        Continuation {
+            base,
+            reached,
+            failed_any,
+            limiting,
+            solves,
+        }
+    }
+
+    /// One guidance tick of `dt` seconds towards `target`.
+    pub fn tick(
+        &mut self,
+        target: &TrimTarget,
+        dt: f64,
+    ) -> Result<&GuidanceCommand, GuidanceError> {
+        target.validate().map_err(GuidanceError::Rejected)?;
+        self.out.requested = *target;
+        let requested = *target;
+        // Slew limit: the commanded target moves at most max_rate·dt.
+        let reach = self.settings.max_rate * dt.max(0.0);
+        let dist = distance(&self.last.target, &requested);
+        let slewed = dist > reach && reach > 0.0;
+        let limited = if slewed && self.settings.slide {
+            // Roll first: the roll moves by up to the whole step, the angles
+            // (and speed) with what is left of it. A roll that lingers is a
+            // turn that goes on (the path frame turns with it); from a turn
+            // to a target beyond the sideslip edge the straight way met the
+            // edge with most of the bank still on.
+            let last = self.last.target;
+            let droll = (requested.roll - last.roll).clamp(-reach, reach);
+            let rest = reach - droll.abs();
+            let ang = ((requested.alpha - last.alpha).powi(2)
+                + (requested.beta - last.beta).powi(2))
+            .sqrt();
+            let s_ang = if ang > 0.0 {
+                (rest / ang).min(1.0)
+            } else {
+                1.0
+            };
+            TrimTarget {
+                speed: last.speed + s_ang * (requested.speed - last.speed),
+                alpha: last.alpha + s_ang * (requested.alpha - last.alpha),
+                beta: last.beta + s_ang * (requested.beta - last.beta),
+                roll: last.roll + droll,
+            }
+        } else if slewed {
+            lerp(&self.last.target, &requested, reach / dist)
+        } else {
+            requested
+        };
+        let target = &limited;
+        let mut run = self.continue_towards(self.last, target);
+        // At the edge with the roll not yet where it is wanted, the roll
+        // keeps its priority: it moves on (at SLIDE_RATE of the slew rate)
+        // with the angles as they are or, where that leaves the trim space,
+        // drawn towards level flight (to 3/4, 1/2, 1/4 of them, or zero: one
+        // solve each; level flight is always inside). Targets without a
+        // roll change (the NPAS scrolls) are untouched: their edge is where
+        // the straight way meets it, as in the paper.
+        if self.settings.slide && !run.reached && run.failed_any {
+            let stop = run.base.target;
+            let droll = requested.roll - stop.roll;
+            if droll.abs() > 1e-9 {
+                let step = SLIDE_RATE
+                    * if reach > 0.0 {
+                        reach
+                    } else {
+                        self.settings.max_substep
+                    };
+                for f in [1.0, 0.75, 0.5, 0.25, 0.0] {
+                    let toward = TrimTarget {
+                        alpha: f * stop.alpha,
+                        beta: f * stop.beta,
+                        roll: requested.roll,
+                        ..stop
+                    };
+                    let gap = distance(&stop, &toward);
+                    let goal = lerp(&stop, &toward, (step / gap.max(1e-12)).min(1.0));
+                    run.solves += 1;
+                    // Near an edge the trim is steep: the looser
+                    // continuity bound of the held point's steps.
+                    if let Ok(p) = self.solve_within(&goal, &run.base, HELD_JUMP_RATIO) {
+                        run.base = p;
+                        break;
+                    }
+                }
+            }
+        }
+        let Continuation {
+            base,
+            reached,
+            failed_any,
+            mut limiting,
+            solves,
+        } = run;
         // A non-limit failure is a fold of the trim branch (with the abrupt
         // stall of the section data, lift curves fold over): continuation
         // cannot pass it, and the solutions beyond belong to another branch
@@ -524,6 +685,118 @@ mod tests {
 
     fn model() -> Model {
         Model::new(&Aircraft::default()).unwrap()
+    }
+
+    /// From a 30° turn, a wings-level target beyond the sideslip edge: with
+    /// `slide` (roll first) the command unwinds the roll and comes to the
+    /// same edge point as from level flight (roll 0); without it the straight
+    /// way from the turn stops at the edge with roll left over (the paper's
+    /// open loop keeps that). And a roll target met at an edge: the roll
+    /// still comes, the angles drawn in.
+    #[test]
+    fn roll_goes_first_and_is_not_left_at_the_edge() {
+        let m = model();
+        let turn = TrimTarget::coordinated_turn(25.0, 0.0, 30f64.to_radians());
+        let want = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta: 1.5,
+            roll: 0.0,
+        };
+        let run = |slide: bool, from: &TrimTarget| {
+            let settings = GuidanceSettings {
+                slide,
+                ..GuidanceSettings::default()
+            };
+            let mut g = Guidance::new(&m, settings, from).unwrap();
+            let mut c = *g.command();
+            // 5 s: the roll unwinds in about 2 s.
+            for _ in 0..250 {
+                c = *g.tick(&want, 0.02).unwrap();
+            }
+            c
+        };
+        let from_level = run(
+            true,
+            &TrimTarget {
+                roll: 0.0,
+                beta: 0.0,
+                ..turn
+            },
+        );
+        assert!(from_level.clamped, "{from_level:?}");
+        assert!(from_level.commanded.roll.abs() < 1e-9, "{from_level:?}");
+        let edge = from_level.commanded.beta;
+        assert!(edge > 0.1 && edge < 1.0, "the sideslip edge at {edge}");
+        let slid = run(true, &turn);
+        assert!(slid.clamped);
+        assert!(
+            slid.commanded.roll.abs() < 1e-3,
+            "roll unwound: {:?}",
+            slid.commanded
+        );
+        assert!(
+            (slid.commanded.beta - edge).abs() < 2e-3,
+            "{:?} vs edge {edge}",
+            slid.commanded
+        );
+        let stuck = run(false, &turn);
+        assert!(
+            stuck.commanded.roll > 0.05,
+            "without slide: {:?}",
+            stuck.commanded
+        );
+        // At the sideslip edge, a roll target beyond it: the roll comes.
+        let settings = GuidanceSettings {
+            slide: true,
+            ..GuidanceSettings::default()
+        };
+        let mut g = Guidance::new(&m, settings, &from_level.commanded).unwrap();
+        let banked = TrimTarget { roll: 0.6, ..want };
+        let mut c = *g.command();
+        for _ in 0..250 {
+            c = *g.tick(&banked, 0.02).unwrap();
+        }
+        assert!(
+            (c.commanded.roll - 0.6).abs() < 1e-3 && c.clamped,
+            "{:?}",
+            c.commanded
+        );
+    }
+
+    /// A coordinated turn at α ≈ 0 has β ≈ 0 with the sign of rounding:
+    /// the active wing must not follow that sign tick by tick (each switch
+    /// moves the closed loop's morph input to the other wing). Beyond the
+    /// band it still switches with the sign of β.
+    #[test]
+    fn rounding_sized_sideslip_does_not_switch_the_active_wing() {
+        let m = model();
+        let turn = |alpha: f64| TrimTarget::coordinated_turn(25.0, alpha, 30f64.to_radians());
+        let mut g = Guidance::new(&m, GuidanceSettings::default(), &turn(1e-7)).unwrap();
+        let first = g.command().controls.active;
+        for k in 0..50 {
+            let a = if k % 2 == 0 { -1e-7 } else { 1e-7 };
+            let c = g.tick(&turn(a), 0.02).unwrap();
+            assert!(c.healthy);
+            assert_eq!(
+                c.controls.active, first,
+                "tick {k}: β {:e}",
+                c.commanded.beta
+            );
+        }
+        for beta in [0.05, -0.05] {
+            let t = TrimTarget {
+                speed: 25.0,
+                alpha: 0.0,
+                beta,
+                roll: 0.0,
+            };
+            let mut c = *g.command();
+            for _ in 0..100 {
+                c = *g.tick(&t, 0.02).unwrap();
+            }
+            assert_eq!(c.controls.active, g.settings().morph.active_wing(beta));
+        }
     }
 
     #[test]

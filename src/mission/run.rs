@@ -181,6 +181,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             FeedbackMode::Lqr => EDGE_PROBE,
             FeedbackMode::None => 0.0,
         },
+        slide: spec.run.feedback() == FeedbackMode::Lqr,
         max_rate: spec
             .run
             .max_rate

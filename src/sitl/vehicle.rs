@@ -500,6 +500,7 @@ impl Vehicle {
             } else {
                 0.0
             },
+            slide: Self::feedback_on(p),
             ..GuidanceSettings::default()
         }
     }

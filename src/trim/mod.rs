@@ -235,6 +235,17 @@ impl Default for MorphConfig {
     }
 }
 
+/// Sideslip (rad) below which a warm-started two-angle trim keeps the
+/// active wing of its start instead of switching with the sign of β: the
+/// sign of a sideslip that small is rounding (a coordinated turn at α ≈ 0
+/// has β = −atan(sin α tan φ) ≈ ±1e-6 from an f32 attitude target), and a
+/// switch moves the morph DOF to the other wing, which for the closed loop
+/// changes what its morph input means mid-flight (measured: a 30° turn
+/// entered at pitch 0 departed within 12 s whenever the rounding flipped
+/// the sign). The trims on either side differ by a morph angle of the order
+/// of β itself.
+pub const ACTIVE_WING_BAND: f64 = 2e-3;
+
 impl MorphConfig {
     /// The actively morphing wing for a target sideslip β (β ≥ 0: right wing
     /// inboard).
@@ -558,7 +569,11 @@ pub fn trim_two_angle_cached(
         MorphDof::Dihedral => ac.wing.limits.dihedral,
         MorphDof::Sweep => ac.wing.limits.sweep,
     };
-    let active = config.active_wing(target.beta);
+    // A warm start keeps its active wing while |β| < ACTIVE_WING_BAND.
+    let active = match guess {
+        Some(g) if g.config == *config && target.beta.abs() < ACTIVE_WING_BAND => g.active,
+        _ => config.active_wing(target.beta),
+    };
     let p = TwoAngle {
         model,
         x: target.state(model),

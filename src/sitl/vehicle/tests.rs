@@ -565,6 +565,55 @@ fn roll_targets_fly_coordinated_level_turns() {
     }
 }
 
+/// MAVSDK's offboard_attitude example ends its turns with
+/// `Attitude(0, 0, 0)`: wings level facing north, wherever the turns left
+/// the heading. Facing north from a path heading south-west is a sideslip
+/// far beyond the trim space: the target is clamped to the sideslip edge,
+/// and that edge is held (wings level, height kept, no departure) for every
+/// heading the turn may have left, including headings near ±180° from the
+/// target, where the sign of the wanted sideslip flips. Measured before the
+/// fix (guidance without the slide and the swing onto the target's ray):
+/// from 13 s of a 30° turn a departure, from 14 s a steady 3.7 m/s descent
+/// at 6° nose-down into the ground at roll −2.5°.
+#[test]
+fn wings_level_after_a_turn_holds_a_yaw_beyond_the_sideslip_edge() {
+    for (turn_s, yaw_deg) in [(13.0, 0.0), (14.0, 0.0), (14.0, 240.0), (6.0, 0.0)] {
+        let mut v = vehicle(VehicleConfig::default());
+        let q_turn = q_euler(30f64.to_radians(), 0.0, 0.0);
+        assert_eq!(offboard_at(&mut v, q_turn), MavResult::MAV_RESULT_ACCEPTED);
+        run(&mut v, turn_s, Some(q_turn));
+        let q_level = q_euler(0.0, 0.0, f64::to_radians(yaw_deg));
+        run(&mut v, 10.0, Some(q_level));
+        let h0 = -v.state()[crate::dynamics::POS + 2];
+        let (mut droll, mut dh) = (0.0f64, 0.0f64);
+        let mut out = Vec::new();
+        for _ in 0..(20.0 / v.dt()) as usize {
+            setpoint(&mut v, q_level);
+            v.tick(&mut out);
+            out.clear();
+            droll = droll.max(euler_of(&v).0.abs());
+            dh = dh.max((-v.state()[crate::dynamics::POS + 2] - h0).abs());
+        }
+        let s = v.stats();
+        eprintln!(
+            "turn {turn_s} s, yaw {yaw_deg}°: roll ≤ {:.3}°, height ±{dh:.3} m, resets {}, clamped {}",
+            droll.to_degrees(),
+            s.resets,
+            v.command().clamped
+        );
+        assert_eq!(
+            s.resets + s.crashes,
+            0,
+            "turn {turn_s} s, yaw {yaw_deg}°: departed or crashed"
+        );
+        assert!(
+            droll.to_degrees() < 1.0 && dh < 1.0,
+            "turn {turn_s} s, yaw {yaw_deg}°: roll up to {:.2}°, height moved {dh:.2} m",
+            droll.to_degrees()
+        );
+    }
+}
+
 fn run_until(v: &mut Vehicle, seconds: f64, stop: impl Fn(&Vehicle) -> bool) -> bool {
     let mut out = Vec::new();
     for _ in 0..(seconds / v.dt()).round() as usize {
