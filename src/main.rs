@@ -29,14 +29,25 @@ struct AircraftArg {
     /// Aircraft definition (TOML); default: the built-in Pons & Cirak UAV.
     #[arg(long, value_name = "FILE", global = true)]
     aircraft: Option<PathBuf>,
+    /// Aerodynamic modelling choices, overriding the aircraft file's
+    /// `aero_profile`: physical (the default: standard section moments,
+    /// plain-flap model, axial body drag) or paper (Pons & Cirak as written:
+    /// Eq. 3's halved moment, deflection shifts the whole section curve,
+    /// fuselage cross-section drag only).
+    #[arg(long, value_name = "PROFILE", global = true)]
+    aero_profile: Option<morphwing::aircraft::AeroProfile>,
 }
 
 impl AircraftArg {
     fn load(&self) -> Result<Aircraft> {
-        Ok(match &self.aircraft {
+        let mut ac = match &self.aircraft {
             Some(p) => Aircraft::from_file(p)?,
             None => Aircraft::default(),
-        })
+        };
+        if let Some(p) = self.aero_profile {
+            ac.aero_profile = p;
+        }
+        Ok(ac)
     }
 }
 
@@ -260,6 +271,10 @@ enum MissionCmd {
         /// `none` (the paper's open loop), e.g. to compare the two.
         #[arg(long, value_parser = ["lqr", "none"])]
         feedback: Option<String>,
+        /// Override every spec's aerodynamic profile (`[vehicle]
+        /// aero_profile`, else its aircraft file's): physical or paper.
+        #[arg(long, value_name = "PROFILE")]
+        aero_profile: Option<morphwing::aircraft::AeroProfile>,
     },
     /// List mission specs with their path and criteria.
     ///
@@ -577,6 +592,7 @@ fn run(cli: Cli) -> Result<i32> {
             via,
             via_timeout,
             feedback,
+            aero_profile,
         }) => {
             let remote = match via {
                 Some(v) => {
@@ -603,7 +619,10 @@ fn run(cli: Cli) -> Result<i32> {
                 tag.as_deref(),
                 jobs,
                 remote,
-                feedback,
+                SpecOverrides {
+                    feedback,
+                    aero_profile,
+                },
             )
         }
         Cmd::Mission(MissionCmd::List { specs }) => mission_list(&specs),
@@ -1431,6 +1450,14 @@ fn mission_list(paths: &[PathBuf]) -> Result<i32> {
     Ok(0)
 }
 
+/// What `mission run` overrides in every spec.
+struct SpecOverrides {
+    /// `[run] feedback`.
+    feedback: Option<morphwing::mission::spec::FeedbackMode>,
+    /// `[vehicle] aero_profile`.
+    aero_profile: Option<morphwing::aircraft::AeroProfile>,
+}
+
 fn mission_run(
     paths: &[PathBuf],
     out: &Path,
@@ -1438,12 +1465,15 @@ fn mission_run(
     tag: Option<&str>,
     jobs: Option<usize>,
     remote: Option<morphwing::mission::remote::RemoteOptions>,
-    feedback: Option<morphwing::mission::spec::FeedbackMode>,
+    overrides: SpecOverrides,
 ) -> Result<i32> {
     let mut specs = load_specs(paths, tag)?;
-    if let Some(f) = feedback {
-        for s in &mut specs {
+    for s in &mut specs {
+        if let Some(f) = overrides.feedback {
             s.run.feedback = Some(f);
+        }
+        if let Some(p) = overrides.aero_profile {
+            s.vehicle.aero_profile = Some(p);
         }
     }
     if specs.is_empty() {

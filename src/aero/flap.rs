@@ -229,6 +229,9 @@ pub struct FlapModel {
     le_shift: f64,
     /// Camber-lift part c = sin θf/π (τ = k + c).
     camber: f64,
+    /// The paper profile's whole-curve shift instead of the plain-flap
+    /// model ([`FlapModel::whole_curve_shift`]).
+    whole_curve: bool,
 }
 
 impl FlapModel {
@@ -254,7 +257,31 @@ impl FlapModel {
             dcm: glauert_dcm_ddelta(e),
             le_shift: 1.0 - th / PI,
             camber: th.sin() / PI,
+            whole_curve: false,
         }
+    }
+
+    /// The paper profile's flap ([`crate::aircraft::AeroProfile::Paper`]):
+    /// the deflection shifts the *whole* section curve, stall included, by
+    /// the flap's effective angle, and adds the thin-airfoil moment:
+    /// `cl, cd = table(α + τ·δₑ)`, `cm = cm(α + τ·δₑ) + dcm/dδ·δₑ`, with the
+    /// same τ, dcm/dδ and large-deflection fall-off δₑ = η_d·δ as the
+    /// plain-flap model, at every α (also reversed and separated flow:
+    /// the paper's section data are "parameterized with respect to
+    /// stabilizer deflections" and nothing more is said). This is the
+    /// equivalent-angle form of the control-surface notes; it lets the tail
+    /// keep its lift to the elevator limit, as §4 states. `delta == 0` is
+    /// exactly the clean table.
+    pub fn whole_curve_shift(config: &FlapConfig) -> Self {
+        Self {
+            whole_curve: true,
+            ..Self::new(config)
+        }
+    }
+
+    /// Whether this is the paper profile's whole-curve shift.
+    pub fn is_whole_curve_shift(&self) -> bool {
+        self.whole_curve
     }
 
     /// Flap chord ratio E = cf/c.
@@ -332,6 +359,11 @@ impl FlapModel {
             ],
             camber_cl: 2.0 * PI * self.camber * de,
             dcm_de: self.dcm * de,
+            whole_shift: if self.whole_curve {
+                Some(self.tau * de)
+            } else {
+                None
+            },
             separated: OnceCell::new(),
         }
     }
@@ -367,6 +399,8 @@ pub struct FlapAt {
     camber_cl: f64,
     /// dcm/dδ·δₑ.
     dcm_de: f64,
+    /// τ·δₑ: the whole-curve shift of the paper profile, if that.
+    whole_shift: Option<f64>,
     /// Geometry of the separated-flow plate, on first use.
     separated: OnceCell<SeparatedGeometry>,
 }
@@ -444,6 +478,13 @@ impl FlapAt {
     pub fn coeffs(&self, table: &SectionTable, alpha: f64) -> SectionCoeffs {
         if self.zero {
             return table.coeffs(alpha);
+        }
+        if let Some(shift) = self.whole_shift {
+            let c = table.coeffs(alpha + shift);
+            return SectionCoeffs {
+                cm: c.cm + self.dcm_de,
+                ..c
+            };
         }
         let a_le = alpha + self.le_de;
         let (w, sign) = FlapModel::attached_weight(a_le);

@@ -211,6 +211,10 @@ pub struct Aircraft {
     pub air_density: f64,
     /// Gravitational acceleration, m/s².
     pub gravity: f64,
+    /// Which modelling choices the aerodynamics make (default
+    /// `physical`): see [`AeroProfile`].
+    #[serde(default)]
+    pub aero_profile: AeroProfile,
     /// Fuselage.
     pub fuselage: FuselageDef,
     /// Balancing point mass.
@@ -221,6 +225,53 @@ pub struct Aircraft {
     pub stabilizers: Vec<StabilizerDef>,
     /// Propulsion.
     pub thrust: ThrustDef,
+}
+
+/// The aerodynamic modelling choices, as a set.
+///
+/// - `physical` (default): the section moment ½ρV²c²·cm per unit span, the
+///   plain-flap model of [`crate::aero::FlapModel`] (the deflection moves the
+///   stall through its leading-edge part only), fuselage cross-flow *and*
+///   axial drag.
+/// - `paper`: Pons & Cirak's model as written: Eq. 3's moment ρV²b²·C_M with
+///   b the semichord (half of the standard value), a control deflection as a
+///   shift of the whole section curve by the flap's effective angle τ·δₑ,
+///   stall included (§4: the tail keeps its lift up to the elevator limit),
+///   and the fuselage's cross-section drag only (§2.4).
+///
+/// The mass, geometry, tables and everything else are the same: a user can
+/// see which choice makes which difference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AeroProfile {
+    /// Standard section moments, the plain-flap model, axial body drag.
+    #[default]
+    Physical,
+    /// The paper's equations as written.
+    Paper,
+}
+
+impl AeroProfile {
+    /// The profile's name as in the aircraft file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Physical => "physical",
+            Self::Paper => "paper",
+        }
+    }
+}
+
+impl std::str::FromStr for AeroProfile {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "physical" => Ok(Self::Physical),
+            "paper" => Ok(Self::Paper),
+            other => Err(format!(
+                "unknown aero profile `{other}`: expected `physical` or `paper`"
+            )),
+        }
+    }
 }
 
 /// The case-study UAV of Pons & Cirak Table 1, as TOML (compiled in).

@@ -46,7 +46,7 @@ use nalgebra::{Matrix3, SVector, Vector3, Vector4};
 use super::frames::{air_angles, dcm_from_quat, euler_321, quat_derivative, quat_from_euler};
 use super::kinematics::{hinge_b, wing_kinematics, Side, WingKinematics, WingMorph};
 use crate::aero::{atan2_odd, FlapModel, SectionCoeffs, SectionTable};
-use crate::aircraft::{v3, Aircraft, AircraftError, BodyInertia, ControlRole};
+use crate::aircraft::{v3, AeroProfile, Aircraft, AircraftError, BodyInertia, ControlRole};
 
 /// Number of states: position (3), quaternion (4), velocity (3), rates (3).
 pub const N_STATES: usize = 13;
@@ -163,6 +163,9 @@ struct FixedSurface {
     /// ρ · semichord · strip width.
     k_force: f64,
     semichord: f64,
+    /// Section moment per unit span over k_force·V²·cm: the chord c
+    /// (standard), or the semichord b (the paper profile's Eq. 3).
+    moment_len: f64,
     chord_b: Vector3<f64>,
     normal_b: Vector3<f64>,
     moment_axis_b: Vector3<f64>,
@@ -255,6 +258,8 @@ pub struct Model {
     wing_station_r: Vec<f64>,
     wing_k_force: f64,
     wing_semichord: f64,
+    /// Section moment length of the wings (see `strip_load_from_flow`).
+    wing_moment_len: f64,
     wing_table: usize,
     surfaces: Vec<FixedSurface>,
     tables: Vec<SectionTable>,
@@ -287,6 +292,11 @@ impl Model {
         let wing_table = table_index(&w.airfoil, "wing.airfoil")?;
         let ds_w = w.span / w.stations as f64;
         let wing_station_r = (0..w.stations).map(|k| (k as f64 + 0.5) * ds_w).collect();
+        // Section moment per unit span = k_force·moment_len·V²·cm.
+        let moment_factor = match ac.aero_profile {
+            AeroProfile::Physical => 2.0,
+            AeroProfile::Paper => 1.0,
+        };
         let mut surfaces = Vec::new();
         for (i, s) in ac.stabilizers.iter().enumerate() {
             let table = table_index(&s.airfoil, &format!("stabilizers[{i}].airfoil"))?;
@@ -312,14 +322,18 @@ impl Model {
                     .collect(),
                 k_force: rho * 0.5 * s.chord * ds,
                 semichord: 0.5 * s.chord,
+                moment_len: moment_factor * 0.5 * s.chord,
                 chord_b: c,
                 normal_b: n,
                 moment_axis_b: n.cross(&c),
                 table,
-                flap: s
-                    .control
-                    .as_ref()
-                    .map(|cs| (cs.role, FlapModel::new(&cs.flap), cs.flap.limit_rad)),
+                flap: s.control.as_ref().map(|cs| {
+                    let flap = match ac.aero_profile {
+                        AeroProfile::Physical => FlapModel::new(&cs.flap),
+                        AeroProfile::Paper => FlapModel::whole_curve_shift(&cs.flap),
+                    };
+                    (cs.role, flap, cs.flap.limit_rad)
+                }),
             });
         }
         let fixed = ac.fixed_bodies();
@@ -350,7 +364,14 @@ impl Model {
             tables,
             fus_stations_x: (0..f.stations).map(|k| (k as f64 + 0.5) * dx).collect(),
             fus_k_cross: 0.5 * rho * f.cd_crossflow * 2.0 * f.radius * dx,
-            fus_k_axial: 0.5 * rho * f.cd_axial * std::f64::consts::PI * f.radius * f.radius,
+            // The paper computes the fuselage's cross-section drag only.
+            fus_k_axial: match ac.aero_profile {
+                AeroProfile::Physical => {
+                    0.5 * rho * f.cd_axial * std::f64::consts::PI * f.radius * f.radius
+                }
+                AeroProfile::Paper => 0.0,
+            },
+            wing_moment_len: moment_factor * 0.5 * w.chord,
             thrust_point: v3(ac.thrust.point),
             thrust_axis: v3(ac.thrust.axis),
             aircraft: ac,
@@ -566,7 +587,7 @@ impl Model {
                     let st = strip_load_from_flow(
                         *fl,
                         self.wing_k_force,
-                        self.wing_semichord,
+                        self.wing_moment_len,
                         |a| wt.coeffs(a),
                         |a, sp| sink.station(si, ci * CHUNK + jj, a, sp),
                     );
@@ -730,24 +751,24 @@ fn surface_strips<S: StationSink>(
         let flows = &flows[..nst];
         for j in 0..nst / 2 {
             let jb = nst - 1 - j;
-            let a = strip_load_from_flow(flows[j], s.k_force, s.semichord, &coeffs, |a, sp| {
+            let a = strip_load_from_flow(flows[j], s.k_force, s.moment_len, &coeffs, |a, sp| {
                 sink.station(surface, j, a, sp)
             });
-            let b = strip_load_from_flow(flows[jb], s.k_force, s.semichord, &coeffs, |a, sp| {
+            let b = strip_load_from_flow(flows[jb], s.k_force, s.moment_len, &coeffs, |a, sp| {
                 sink.station(surface, jb, a, sp)
             });
             acc.add_pair(t[j], &a, t[jb], &b);
         }
         if nst % 2 == 1 {
             let j = nst / 2;
-            let a = strip_load_from_flow(flows[j], s.k_force, s.semichord, &coeffs, |a, sp| {
+            let a = strip_load_from_flow(flows[j], s.k_force, s.moment_len, &coeffs, |a, sp| {
                 sink.station(surface, j, a, sp)
             });
             acc.add(t[j], &a);
         }
     } else {
         let mut one = |j: usize| {
-            strip_load_from_flow(flow_at(j), s.k_force, s.semichord, &coeffs, |a, sp| {
+            strip_load_from_flow(flow_at(j), s.k_force, s.moment_len, &coeffs, |a, sp| {
                 sink.station(surface, j, a, sp)
             })
         };
@@ -781,7 +802,7 @@ fn strip_flow(vc: f64, vn: f64) -> (f64, f64, f64, f64, f64) {
 fn strip_load_from_flow(
     (vc, vn, v2, speed, alpha): (f64, f64, f64, f64, f64),
     k_force: f64,
-    semichord: f64,
+    moment_len: f64,
     coeffs: impl FnOnce(f64) -> SectionCoeffs,
     record: impl FnOnce(f64, f64),
 ) -> StripLoad {
@@ -797,8 +818,10 @@ fn strip_load_from_flow(
     StripLoad {
         fc: kv * (co.cl * vn - co.cd * vc),
         fn_: -kv * (co.cl * vc + co.cd * vn),
-        // Standard section cm: M′ = ½ρV²c²·cm = ρV²·b·(2b)·cm (see the module docs).
-        m: k_force * 2.0 * semichord * v2 * co.cm,
+        // Standard section cm: M′ = ½ρV²c²·cm = ρV²·b·(2b)·cm, moment_len
+        // 2b (see the module docs); the paper profile's Eq. 3 as written,
+        // ρV²b²·C_M, moment_len b.
+        m: k_force * moment_len * v2 * co.cm,
     }
 }
 

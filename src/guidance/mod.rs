@@ -14,8 +14,8 @@
 //! - A target outside the trim space is not an error: the guidance moves to
 //!   the farthest reachable trim state on the straight way to it (bisection),
 //!   holds there, and reports `clamped` with the limiting control. With
-//!   [`GuidanceSettings::slide`] (the closed loop) the roll goes first, so
-//!   that a turn is not left half unwound at a sideslip edge.
+//!   [`GuidanceSettings::slide`] (the closed loop) a turn is unwound first,
+//!   so that it is not left half unwound at a sideslip edge.
 //!   [`edge_towards`] finds the edge on the ray from level flight.
 //! - A solve that fails keeps the last good command (`healthy = false`).
 //!
@@ -74,11 +74,12 @@ pub struct GuidanceSettings {
     /// the edge at speed. Default 0; the closed loop uses 0.02 (less than
     /// the 0.025-rad step of the default trim-space grid).
     pub edge_probe: f64,
-    /// Roll first: a slewed target's roll moves before its angles, and at
-    /// the edge the roll still moves on with the angles drawn in as needed
-    /// (see [`Guidance::tick`]), instead of the straight way that stops
-    /// wherever it meets the edge. Default false (the paper's open loop);
-    /// the closed loop sets it.
+    /// Unwind turns first: out of a turn into a wings-level target the
+    /// roll moves before the angles, and at the edge a roll not yet reached
+    /// still moves on with the angles drawn in as needed (see
+    /// [`Guidance::tick`]), instead of the straight way that stops wherever
+    /// it meets the edge. Default false (the paper's open loop); the closed
+    /// loop sets it.
     pub slide: bool,
 }
 
@@ -489,12 +490,19 @@ impl<'m> Guidance<'m> {
         let reach = self.settings.max_rate * dt.max(0.0);
         let dist = distance(&self.last.target, &requested);
         let slewed = dist > reach && reach > 0.0;
-        let limited = if slewed && self.settings.slide {
-            // Roll first: the roll moves by up to the whole step, the angles
-            // (and speed) with what is left of it. A roll that lingers is a
-            // turn that goes on (the path frame turns with it); from a turn
-            // to a target beyond the sideslip edge the straight way met the
-            // edge with most of the bank still on.
+        let limited = if slewed
+            && self.settings.slide
+            && requested.roll == 0.0
+            && self.last.target.roll != 0.0
+        {
+            // Wings level first: out of a turn, the roll moves by up to the
+            // whole step, the angles (and speed) with what is left of it. A
+            // roll that lingers is a turn that goes on (the path frame turns
+            // with it); from a turn to a target beyond the sideslip edge the
+            // straight way met the edge with most of the bank still on. A
+            // turn reversal (to another roll) keeps the straight way: roll
+            // first there reversed the bank with the old sideslip kept (a
+            // skid) and departed.
             let last = self.last.target;
             let droll = (requested.roll - last.roll).clamp(-reach, reach);
             let rest = reach - droll.abs();

@@ -25,7 +25,7 @@ use mavlink_core::{MavHeader, MessageData};
 
 use super::run::{departure, judge, MissionResult, MissionSample};
 use super::spec::{FeedbackMode, GuidanceMode, MissionSpec};
-use crate::aircraft::Aircraft;
+use crate::aircraft::{AeroProfile, Aircraft};
 use crate::dynamics::frames::{dcm_from_quat, quat_from_euler};
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, WingMorph};
 use crate::guidance::ActuatorModel;
@@ -241,7 +241,8 @@ impl Client {
     }
 }
 
-fn connect(opts: &RemoteOptions) -> Result<Client, String> {
+/// Connect to the vehicle of `opts`; a spawned one flies `profile`.
+fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String> {
     let (bind, peer, child) = match &opts.via {
         Via::Udpin(a) => (*a, None, None),
         Via::Udpout(a) => (SocketAddr::from(([0, 0, 0, 0], 0)), Some(*a), None),
@@ -259,6 +260,8 @@ fn connect(opts: &RemoteOptions) -> Result<Client, String> {
                     "127.0.0.1",
                     "--link",
                     &port.to_string(),
+                    "--aero-profile",
+                    profile.name(),
                 ])
                 .stdin(std::process::Stdio::null())
                 .spawn()
@@ -377,14 +380,17 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
             spec.run.actuator
         ));
     }
-    let ac = match spec.aircraft_path() {
+    let mut ac = match spec.aircraft_path() {
         Some(p) => Aircraft::from_file(&p).map_err(|e| e.to_string())?,
         None => Aircraft::default(),
     };
+    if let Some(p) = spec.vehicle.aero_profile {
+        ac.aero_profile = p;
+    }
     let model = Model::new(&ac).map_err(|e| e.to_string())?;
     let weight = model.mass() * ac.gravity;
     let thrust_max = ac.thrust.limits[1];
-    let mut c = connect(opts)?;
+    let mut c = connect(opts, ac.aero_profile)?;
     let lockstep = c.param_get("SIM_LOCKSTEP")? >= 0.5;
     let speedup = c.param_get("SIM_SPEEDUP")?.max(1e-6);
     let v = &spec.vehicle;

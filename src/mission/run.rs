@@ -153,13 +153,16 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
         weight_n,
         feedback: FeedbackReport::default(),
     };
-    let ac = match spec.aircraft_path() {
+    let mut ac = match spec.aircraft_path() {
         Some(p) => match Aircraft::from_file(&p) {
             Ok(a) => a,
             Err(e) => return fail(e.to_string(), 0.0),
         },
         None => Aircraft::default(),
     };
+    if let Some(p) = spec.vehicle.aero_profile {
+        ac.aero_profile = p;
+    }
     let model = match Model::new(&ac) {
         Ok(m) => m,
         Err(e) => return fail(e.to_string(), 0.0),

@@ -49,6 +49,10 @@ pub struct VehicleSpec {
     /// Aircraft TOML file, relative to the spec file (default: built-in UAV).
     #[serde(default)]
     pub aircraft: Option<PathBuf>,
+    /// Aerodynamic profile, overriding the aircraft file's (`physical` or
+    /// `paper`, [`crate::aircraft::AeroProfile`]).
+    #[serde(default)]
+    pub aero_profile: Option<crate::aircraft::AeroProfile>,
     /// Airspeed U_tg, m/s.
     pub speed: f64,
     /// Dihedral constraint Γ, rad.

@@ -614,6 +614,24 @@ fn wings_level_after_a_turn_holds_a_yaw_beyond_the_sideslip_edge() {
     }
 }
 
+/// A turn reversal (+30° to −30° at pitch 3°, as test_turn_land.py flies
+/// it) keeps the straight way of the guidance: reversing the bank first
+/// with the old sideslip kept departed within 2 s.
+#[test]
+fn a_turn_reversal_at_pitch_three_degrees_holds() {
+    let mut v = vehicle(VehicleConfig::default());
+    let pitch = 3f64.to_radians();
+    let q1 = q_euler(30f64.to_radians(), pitch, 0.0);
+    assert_eq!(offboard_at(&mut v, q1), MavResult::MAV_RESULT_ACCEPTED);
+    run(&mut v, 30.0, Some(q1));
+    let q2 = q_euler(-30f64.to_radians(), pitch, 0.0);
+    run(&mut v, 15.0, Some(q2));
+    let s = v.stats();
+    assert_eq!(s.resets + s.crashes, 0, "departed in the reversal");
+    let roll = euler_of(&v).0.to_degrees();
+    assert!((roll + 30.0).abs() < 2.0, "roll {roll:.2}°");
+}
+
 fn run_until(v: &mut Vehicle, seconds: f64, stop: impl Fn(&Vehicle) -> bool) -> bool {
     let mut out = Vec::new();
     for _ in 0..(seconds / v.dt()).round() as usize {
