@@ -817,10 +817,30 @@ fn aircraft_show(ac: &Aircraft, write: Option<&Path>, speed: f64) -> Result<i32>
         sm.neutral_point_x
     );
     println!(
-        "# static margin   {:.1} % of the wing chord ({:.3} m)",
+        "# static margin   {:.1} % of the wing chord ({:.3} m) at zero morph and zero elevator",
         100.0 * sm.margin,
         sm.chord
     );
+    // The margin the aircraft flies with: at trims of the level-flight
+    // branch, with their elevator and incidence.
+    println!("# static margin at the level-flight trims ({speed} m/s, pitch plane, Γ 0; the trim's elevator and incidence held):");
+    let cs = morphwing::trim::cold::ColdSettings::default();
+    for alpha in [-0.1, 0.0, 0.1, 0.15, 0.2, 0.25] {
+        match morphwing::trim::cold::solve_cold_pitch_plane(&model, speed, alpha, 0.0, &cs) {
+            Ok(tp) => {
+                let u = tp.controls.inputs();
+                let m = model.static_margin_at(speed, alpha, &u);
+                println!(
+                    "#   α {alpha:+.2} rad: {:+6.1} %  (elevator {:+.3} rad, incidence {:+.3} rad, neutral point x {:.4} m)",
+                    100.0 * m.margin,
+                    tp.controls.elevator,
+                    tp.controls.incidence_sym,
+                    m.neutral_point_x
+                );
+            }
+            Err(e) => println!("#   α {alpha:+.2} rad: no trim ({e})"),
+        }
+    }
     if let Some(p) = write {
         std::fs::write(p, &toml).with_context(|| format!("writing {}", p.display()))?;
         eprintln!("wrote {}", p.display());

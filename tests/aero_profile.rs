@@ -224,3 +224,108 @@ fn paper_profile_reaches_the_elevator_limit_in_alpha() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// The static margin at a trim (`Model::static_margin_at`, from the loads
+/// about S) against a second route: the pitch acceleration of the full
+/// equations of motion (gravity and thrust off, zero rates), M_cg = I_yy·q̇,
+/// so that margin = (dM_cg/dα) / (c · dF_z/dα). Both profiles, trims from
+/// level flight to α 0.2 (where the physical one has lost its margin).
+#[test]
+fn static_margin_at_the_trim_agrees_with_the_pitch_acceleration() {
+    use morphwing::dynamics::{LoadSwitches, OMEGA};
+    use morphwing::trim::cold::{solve_cold_pitch_plane, ColdSettings};
+    for profile in [AeroProfile::Physical, AeroProfile::Paper] {
+        let ac = aircraft(profile, None);
+        let model = Model::new(&ac).unwrap();
+        let mut free = model.clone();
+        free.switches = LoadSwitches {
+            aero: true,
+            gravity: false,
+            thrust: false,
+        };
+        for alpha in [0.0, 0.1, 0.2] {
+            let tp =
+                solve_cold_pitch_plane(&model, 25.0, alpha, 0.0, &ColdSettings::default()).unwrap();
+            let u = tp.controls.inputs();
+            let sm = model.static_margin_at(25.0, alpha, &u);
+            let (l, r) = tp.controls.wing_angles();
+            let iyy = ac.mass_properties(l, r).inertia_cg_b[(1, 1)];
+            let da = 1e-3;
+            let x = |a: f64| State::flight(25.0, a, 0.0, 0.0, 0.0, Vector3::zeros()).to_vec();
+            let qdot = |a: f64| free.rhs(&x(a), &u)[OMEGA + 1];
+            let fz = |a: f64| free.loads(&x(a), &u).force_b.z;
+            let dm = iyy * (qdot(alpha + da) - qdot(alpha - da)) / (2.0 * da);
+            let dfz = (fz(alpha + da) - fz(alpha - da)) / (2.0 * da);
+            let est = dm / (ac.wing.chord * dfz);
+            eprintln!(
+                "{profile:?} α {alpha}: margin {:.4} loads, {est:.4} q̇",
+                sm.margin
+            );
+            assert!(
+                (est - sm.margin).abs() < 1e-3,
+                "{profile:?} α {alpha}: margin {} from the loads, {est} from q̇",
+                sm.margin
+            );
+        }
+    }
+}
+
+/// `sim` writes each surface's stall-relevant tip angle next to the
+/// geometric one (issue 11 item 5): the effective angle plus k·δₑ for the
+/// plain-flap model, plus τ·δₑ for the paper's whole-curve shift, the
+/// effective angle itself on the wings.
+#[test]
+fn sim_csv_has_the_stall_relevant_tip_angles() {
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let ac = Aircraft::default();
+    let cs = ac.stabilizers[0].control.as_ref().unwrap();
+    for (profile, flap) in [
+        ("physical", FlapModel::new(&cs.flap)),
+        ("paper", FlapModel::whole_curve_shift(&cs.flap)),
+    ] {
+        let dir = std::env::temp_dir().join(format!("mw_stall_{profile}_{}", std::process::id()));
+        let o = std::process::Command::new(bin)
+            .args([
+                "sim",
+                "--aero-profile",
+                profile,
+                "--alpha",
+                "0.1",
+                "--duration",
+                "0.1",
+                "--out",
+            ])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let csv = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .find(|p| p.extension().is_some_and(|x| x == "csv"))
+            .expect("a CSV");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let row: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let col = |n: &str| {
+            row[head
+                .iter()
+                .position(|h| *h == n)
+                .unwrap_or_else(|| panic!("no {n}"))]
+        };
+        let de = col("elevator_rad");
+        let shift = flap.stall_shift(de);
+        assert!(shift.abs() > 1e-3, "the trim has an elevator ({de})");
+        let hs = col("tip_stall_alpha_hs_rad") - col("tip_alpha_hs_rad");
+        assert!((hs - shift).abs() < 1e-8, "{profile}: {hs} vs {shift}");
+        let wing = col("tip_stall_alpha_right_wing_rad") - col("tip_alpha_right_wing_rad");
+        assert!(wing.abs() < 1e-12, "{profile}: wing {wing}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -279,6 +279,19 @@ impl FlapModel {
         }
     }
 
+    /// How far the deflection `delta` moves the angle that decides the
+    /// stall (rad, added to α): the leading-edge-equivalent shift k·δₑ of
+    /// the plain-flap model (its attached flow stalls where α + k·δₑ
+    /// reaches the clean stall), or τ·δₑ for the whole-curve shift.
+    pub fn stall_shift(&self, delta: f64) -> f64 {
+        let de = effective_deflection(self.clamp_deflection(delta));
+        if self.whole_curve {
+            self.tau * de
+        } else {
+            self.le_shift * de
+        }
+    }
+
     /// Whether this is the paper profile's whole-curve shift.
     pub fn is_whole_curve_shift(&self) -> bool {
         self.whole_curve

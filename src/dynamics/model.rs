@@ -383,6 +383,24 @@ impl Model {
         &self.aircraft
     }
 
+    /// Per surface (order of [`Self::surface_names`]), the shift of the
+    /// stall-relevant angle under the deflections of `u`: an elevator or
+    /// rudder moves the angle at which its surface stalls
+    /// ([`FlapModel::stall_shift`]); 0 for the wings and plain surfaces. The
+    /// stall-relevant (leading-edge-equivalent) angle of a station is its
+    /// effective angle of attack plus this.
+    pub fn stall_angle_shifts(&self, u: &Inputs) -> Vec<f64> {
+        let mut v = vec![0.0; 2];
+        v.extend(self.surfaces.iter().map(|s| match &s.flap {
+            Some((role, flap, _)) => flap.stall_shift(match role {
+                ControlRole::Elevator => u.elevator,
+                ControlRole::Rudder => u.rudder,
+            }),
+            None => 0.0,
+        }));
+        v
+    }
+
     /// Total mass, kg.
     pub fn mass(&self) -> f64 {
         self.mass
@@ -880,7 +898,17 @@ impl Model {
     /// about α = 0, zero rates): the body-x position about which the
     /// pitching moment does not change with α.
     pub fn static_margin(&self, speed: f64) -> StaticMargin {
-        let u = Inputs::default();
+        self.static_margin_at(speed, 0.0, &Inputs::default())
+    }
+
+    /// The static margin about angle of attack `alpha` with the controls
+    /// and morph `u` held (e.g. a trim's: [`crate::trim::Controls::inputs`]):
+    /// the body-x position about which the pitching moment does not change
+    /// with α there (level path, zero rates, central differences of ±1e-3
+    /// rad). At a trim this is the margin the aircraft flies with, which
+    /// the elevator and incidence of the trim change.
+    pub fn static_margin_at(&self, speed: f64, alpha: f64, u: &Inputs) -> StaticMargin {
+        let u = *u;
         let mut m = self.clone();
         m.switches = LoadSwitches {
             aero: true,
@@ -893,7 +921,7 @@ impl Model {
             let x = State::flight(speed, a, 0.0, 0.0, 0.0, Vector3::zeros()).to_vec();
             m.loads(&x, &u)
         };
-        let (lp, lm) = (at(da), at(-da));
+        let (lp, lm) = (at(alpha + da), at(alpha - da));
         let dfx = (lp.force_b.x - lm.force_b.x) / (2.0 * da);
         let dfz = (lp.force_b.z - lm.force_b.z) / (2.0 * da);
         let dmy = (lp.moment_s_b.y - lm.moment_s_b.y) / (2.0 * da);

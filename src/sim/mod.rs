@@ -63,6 +63,10 @@ pub struct Sample {
     /// tip station of each lifting surface (order of
     /// [`Model::surface_names`]).
     pub tips: Vec<(f64, f64)>,
+    /// The stall-relevant angle at each tip station: the effective angle
+    /// plus the control's stall shift ([`Model::stall_angle_shifts`]), rad
+    /// (equal to the effective angle on the wings and plain surfaces).
+    pub tip_stall: Vec<f64>,
 }
 
 /// A run's samples and how it ended.
@@ -91,12 +95,19 @@ pub fn tip_flow(model: &Model, x: &StateVec, u: &Inputs) -> Vec<(f64, f64)> {
 
 fn sample(model: &Model, t: f64, x: &StateVec, schedule: &Schedule) -> Sample {
     let u = schedule.inputs_at(t);
+    let tips = tip_flow(model, x, &u);
+    let tip_stall = tips
+        .iter()
+        .zip(model.stall_angle_shifts(&u))
+        .map(|(t, d)| t.0 + d)
+        .collect();
     Sample {
         t,
         x: *x,
         u,
         snap: FlightSnapshot::of(x),
-        tips: tip_flow(model, x, &u),
+        tips,
+        tip_stall,
     }
 }
 
@@ -173,6 +184,9 @@ pub fn csv_header(surfaces: &[String]) -> String {
     for s in surfaces {
         let _ = write!(h, ",tip_speed_{s}_mps");
     }
+    for s in surfaces {
+        let _ = write!(h, ",tip_stall_alpha_{s}_rad");
+    }
     h
 }
 
@@ -213,6 +227,7 @@ pub fn csv_row(s: &Sample) -> String {
         .iter()
         .chain(s.tips.iter().map(|t| &t.0))
         .chain(s.tips.iter().map(|t| &t.1))
+        .chain(s.tip_stall.iter())
         .enumerate()
     {
         if i > 0 {
