@@ -25,10 +25,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use mavlink_core::MessageData;
-use morphwing::aircraft::Aircraft;
 use morphwing::sitl::dialect::morphwing::*;
 use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport};
-use morphwing::sitl::vehicle::VehicleConfig;
 
 /// The server of the benches: one link per vehicle to `sink_port` (plus a
 /// second one when `two_links`, as `serve`'s default GCS + API pair).
@@ -53,10 +51,7 @@ fn config_links(
 
 fn config(vehicles: usize, local_port: u16, sink_port: u16, secs: f64) -> ServeConfig {
     ServeConfig {
-        aircraft: Aircraft::default(),
-        vehicle: VehicleConfig::default(),
         vehicles,
-        instance: 0,
         bind: "127.0.0.1".into(),
         links: vec![LinkSpec {
             name: "bench".into(),
@@ -64,11 +59,8 @@ fn config(vehicles: usize, local_port: u16, sink_port: u16, secs: f64) -> ServeC
             remote: Some(("127.0.0.1".into(), sink_port)),
             offset_remote: false,
         }],
-        tlog: None,
-        signing_key: None,
         duration: Some(Duration::from_secs_f64(secs)),
-        stats_json: None,
-        verbose: false,
+        ..ServeConfig::default()
     }
 }
 

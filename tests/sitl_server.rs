@@ -7,7 +7,6 @@
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-use morphwing::aircraft::Aircraft;
 use morphwing::sitl::dialect::morphwing::*;
 use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport, MAX_DATAGRAM};
 use morphwing::sitl::vehicle::VehicleConfig;
@@ -26,13 +25,10 @@ fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<Vehicl
     let port = sock.local_addr().expect("addr").port();
     let local = free_port();
     let cfg = ServeConfig {
-        aircraft: Aircraft::default(),
         vehicle: VehicleConfig {
             speedup,
             ..VehicleConfig::default()
         },
-        vehicles: 1,
-        instance: 0,
         bind: "127.0.0.1".into(),
         links: vec![LinkSpec {
             name: "test".into(),
@@ -40,11 +36,8 @@ fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<Vehicl
             remote: Some(("127.0.0.1".into(), port)),
             offset_remote: false,
         }],
-        tlog: None,
-        signing_key: None,
         duration: Some(Duration::from_secs_f64(secs)),
-        stats_json: None,
-        verbose: false,
+        ..ServeConfig::default()
     };
     let server = std::thread::spawn(move || {
         tokio::runtime::Builder::new_multi_thread()

@@ -157,6 +157,28 @@ pub struct ServeConfig {
     pub verbose: bool,
 }
 
+impl Default for ServeConfig {
+    /// What `morphwing serve` does with no options: the built-in aircraft,
+    /// one vehicle in level trim at instance 0, PX4 SITL's two links on all
+    /// interfaces (ground station 18570 → 127.0.0.1:14550, API 14580 →
+    /// 127.0.0.1:14540), no tlog, no signing, until stopped, quiet.
+    fn default() -> Self {
+        Self {
+            aircraft: Aircraft::default(),
+            vehicle: VehicleConfig::default(),
+            vehicles: 1,
+            instance: 0,
+            bind: "0.0.0.0".into(),
+            links: Self::default_links(("127.0.0.1".into(), 14550), ("127.0.0.1".into(), 14540)),
+            tlog: None,
+            signing_key: None,
+            duration: None,
+            stats_json: None,
+            verbose: false,
+        }
+    }
+}
+
 impl ServeConfig {
     /// PX4 SITL's links: GCS (18570 → 14550) and API (14580 → 14540).
     pub fn default_links(gcs: (String, u16), api: (String, u16)) -> Vec<LinkSpec> {
@@ -1137,20 +1159,14 @@ mod tests {
     #[test]
     fn connection_help_names_the_ports_the_links_send_to() {
         let cfg = ServeConfig {
-            aircraft: crate::aircraft::Aircraft::default(),
-            vehicle: crate::sitl::vehicle::VehicleConfig::default(),
             vehicles: 2,
             instance: 3,
-            bind: "0.0.0.0".into(),
             links: ServeConfig::default_links(
                 ("127.0.0.1".into(), 18591),
                 ("127.0.0.1".into(), 14540),
             ),
-            tlog: None,
-            signing_key: None,
-            duration: None,
-            stats_json: None,
             verbose: true,
+            ..ServeConfig::default()
         };
         let h = connection_help(&cfg, 1, 2);
         assert!(h.contains("vehicle 2 (system id 2)"), "{h}");

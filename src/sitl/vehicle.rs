@@ -306,8 +306,6 @@ pub struct Vehicle {
     /// The path angle HOLD, TAKEOFF and LAND command now (slew-limited to
     /// `CLIMB_ANGLE_RATE`), rad.
     climb_angle: f64,
-    /// Time of the start of the current flight (after a reset), s.
-    t_reset: f64,
     armed: bool,
     mode: Mode,
     /// Latest accepted setpoint: unit quaternion and its arrival time.
@@ -466,7 +464,6 @@ impl Vehicle {
             touchdown: None,
             takeoff_height: 0.0,
             climb_angle: 0.0,
-            t_reset: 0.0,
             armed: true,
             mode: Mode::Hold,
             setpoint: None,
@@ -1371,7 +1368,6 @@ impl Vehicle {
         let t = self.flight.time();
         self.flight.restart(g, t);
         self.landed = false;
-        self.t_reset = t;
         self.mode = Mode::Hold;
         self.setpoint = None;
         self.enter_hold();
@@ -1427,11 +1423,6 @@ impl Vehicle {
         } else {
             Vector3::x()
         }
-    }
-
-    /// The flight path the attitude targets are relative to.
-    pub fn path_reference(&self) -> Vector3<f64> {
-        self.path_ref
     }
 
     /// The path the attitude targets are relative to now: the path at
@@ -2043,11 +2034,6 @@ impl Vehicle {
     /// The vehicle's weight, N.
     pub fn weight(&self) -> f64 {
         self.weight
-    }
-
-    /// Simulation time since the last reset, s.
-    pub fn flight_time(&self) -> f64 {
-        self.flight.time() - self.t_reset
     }
 
     /// MAVLink header of the vehicle's frames (sequence set by the sender).

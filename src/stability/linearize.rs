@@ -95,12 +95,6 @@ impl Linearization {
         retract(&self.x_trim, dx)
     }
 
-    /// The error state of a full state (inverse of [`Self::state_of`];
-    /// `δθ = 2 log(q_tr⁻¹ ⊗ q)`).
-    pub fn error_of(&self, x: &StateVec) -> ErrVec {
-        local(&self.x_trim, x)
-    }
-
     /// The 9×9 block in `[δv_b, δω_b, δθ]` (closed: nothing depends on
     /// position).
     pub fn a9(&self) -> SMatrix<f64, 9, 9> {

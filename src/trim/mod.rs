@@ -620,14 +620,6 @@ pub fn trim_two_angle_cached(
     }
 }
 
-/// Unit of a control, for reports (`thrust_n`, `elevator_rad`, …).
-pub fn control_key(name: &str) -> String {
-    match name {
-        "thrust" => "thrust_n".into(),
-        other => format!("{other}_rad"),
-    }
-}
-
 /// Test support: the trim residual rebuilt from the controls without the
 /// trim code's state (the turn's body rates from the Euler angles directly).
 #[cfg(test)]
