@@ -64,6 +64,16 @@ fn bench_rhs(c: &mut Criterion) {
     g.bench_function(format!("default stations ({n} aero stations)"), |b| {
         b.iter(|| m.rhs(black_box(&x), black_box(&u)))
     });
+    // The paper profile (whole-curve flap shift, Eq. 3 moments): the same
+    // state and inputs.
+    let paper = Model::new(&Aircraft {
+        aero_profile: morphwing::aircraft::AeroProfile::Paper,
+        ..Aircraft::default()
+    })
+    .expect("paper profile");
+    g.bench_function(format!("paper profile ({n} aero stations)"), |b| {
+        b.iter(|| paper.rhs(black_box(&x), black_box(&u)))
+    });
     g.bench_function("with station_flow diagnostics", |b| {
         b.iter(|| m.station_flow(black_box(&x), black_box(&u)))
     });
