@@ -53,10 +53,11 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::DIHEDRAL;
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
 use crate::stability::linearize::{error_rate, local, retract};
 use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT};
-use crate::trim::{Controls, TrimPoint, TrimTarget};
+use crate::trim::{ConstraintSide, Controls, MorphDof, TrimPoint, TrimTarget};
 
 /// Number of feedback inputs.
 pub const N_INPUTS: usize = 6;
@@ -900,7 +901,17 @@ pub struct Feedback {
     u_prev: Option<([f64; N_INPUTS], [f64; N_INPUTS])>,
     counters: FeedbackCounters,
     last_error: Option<DesignError>,
+    /// The wing whose morph DOF the feedback moves: the trim's active wing,
+    /// kept through an inboard/outboard switch while the feedback still
+    /// holds it off its trim (see [`Feedback::feedback_point`]).
+    wing: Option<crate::dynamics::Side>,
 }
+
+/// The feedback keeps its morph input on the wing it was moving, after the
+/// trim's inboard/outboard switch, while its share there exceeds this
+/// (rad); below it the input moves to the trim's active wing, a step of at
+/// most this.
+pub const HANDOVER_SHARE: f64 = 0.02;
 
 /// Control limits in the feedback's input space.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -929,6 +940,56 @@ impl Feedback {
             u_prev: None,
             counters: FeedbackCounters::default(),
             last_error: None,
+            wing: None,
+        }
+    }
+
+    /// The wing whose morph DOF the feedback moves.
+    pub fn wing(&self) -> Option<crate::dynamics::Side> {
+        self.wing
+    }
+
+    /// The trim point as the feedback designs for and commands from: the
+    /// commanded trim itself, except across the paper's inboard/outboard
+    /// switch (β through zero, dihedral DOF). There the trim's morph moves
+    /// to the other wing in one tick; the feedback's share on the old wing
+    /// (up to 0.5 rad, seen at 0.36 rad in the rapid scrolls) would drop to
+    /// zero in that tick, and with it whatever it was holding: with
+    /// perfect actuators the wing jumped in one tick and the aircraft
+    /// departed at 12–19 rad/s (6 of the 7 paper maneuvers that departed,
+    /// each within 0.1 s of a β sign change). Instead the point is
+    /// relabelled with the old wing as the morph input (at its trim angle,
+    /// Γ, the constrained value) and the new active wing at its trim angle
+    /// as the fixed one: the same wing angles, the same trim, and the
+    /// feedback's deviations carry over unchanged. The input moves to the
+    /// trim's active wing once its share there is below
+    /// [`HANDOVER_SHARE`]. Only for the inboard/outboard constraints with
+    /// the dihedral DOF (a fixed-side constraint never switches; a sweep
+    /// trim has no value for the fixed wing's sweep).
+    fn feedback_point(&mut self, point: &TrimPoint) -> TrimPoint {
+        let c = &point.controls;
+        let switching = matches!(
+            c.config.side,
+            ConstraintSide::Inboard | ConstraintSide::Outboard
+        ) && c.config.dof == MorphDof::Dihedral;
+        let share = self.u_prev.map_or(0.0, |(d, _)| d[5]);
+        match self.wing {
+            Some(w) if switching && w != c.active && share.abs() > HANDOVER_SHARE => {
+                let (l, r) = c.wing_angles();
+                let (own, other) = match w {
+                    crate::dynamics::Side::Left => (l, r),
+                    crate::dynamics::Side::Right => (r, l),
+                };
+                let mut q = *point;
+                q.controls.active = w;
+                q.controls.morph = own[DIHEDRAL];
+                q.controls.config.gamma = other[DIHEDRAL];
+                q
+            }
+            _ => {
+                self.wing = Some(c.active);
+                *point
+            }
         }
     }
 
@@ -965,6 +1026,7 @@ impl Feedback {
         self.job = None;
         self.last_target = None;
         self.u_prev = None;
+        self.wing = None;
     }
 
     /// Carry counters over from an earlier loop (a restart).
@@ -1049,6 +1111,8 @@ impl Feedback {
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
+        let relabelled = self.feedback_point(point);
+        let point = &relabelled;
         let mut design_failed = false;
         // Gains that cannot serve this point at all (none yet, the other
         // wing active, another tick length) are designed at once; a point

@@ -518,6 +518,7 @@ impl<'m> Guidance<'m> {
         dt: f64,
     ) -> Result<&GuidanceCommand, GuidanceError> {
         target.validate().map_err(GuidanceError::Rejected)?;
+        let before = self.out.point();
         self.out.requested = *target;
         let requested = *target;
         // Slew limit: the commanded target moves at most max_rate·dt.
@@ -597,6 +598,53 @@ impl<'m> Guidance<'m> {
                 }
             }
         }
+        // At the edge with the roll where it is wanted, the point moves
+        // along the edge towards the target: the held point is the nearest
+        // reachable one, not wherever the straight way met the edge. A
+        // scroll that leaves the trim space and circles back (the paper's
+        // multiaxis scroll beyond our fold) was otherwise held in a corner
+        // of the space (the fold at the sideslip edge) while the target
+        // went round, and departed there. One step per tick of what the
+        // slew rate leaves after the straight way's progress, in the first direction of a fan about the
+        // target's (±30°, ±60°, ±85°) that trims and comes closer, with
+        // the ordinary continuity bound (a step over a fold onto another
+        // branch is refused).
+        if self.settings.slide
+            && !run.reached
+            && run.failed_any
+            && (requested.roll - run.base.target.roll).abs() <= 1e-9
+        {
+            let stop = run.base.target;
+            let step = if reach > 0.0 {
+                reach
+            } else {
+                self.settings.max_substep
+            };
+            let (da, db) = (requested.alpha - stop.alpha, requested.beta - stop.beta);
+            let gap = da.hypot(db);
+            if gap > 1e-6 && distance(&self.last.target, &stop) < step - 1e-6 {
+                let (ua, ub) = (da / gap, db / gap);
+                // What the straight way moved this tick counts against the
+                // step: the point moves at most at the slew rate.
+                let moved = distance(&self.last.target, &stop);
+                let len = (step - moved).min(gap);
+                for deg in [30.0f64, -30.0, 60.0, -60.0, 85.0, -85.0] {
+                    let (s, c) = deg.to_radians().sin_cos();
+                    let goal = TrimTarget {
+                        alpha: stop.alpha + len * (c * ua - s * ub),
+                        beta: stop.beta + len * (s * ua + c * ub),
+                        ..stop
+                    };
+                    run.solves += 1;
+                    if let Ok(p) = self.solve(&goal, &run.base) {
+                        if distance(&p.target, &requested) < distance(&stop, &requested) - 1e-9 {
+                            run.base = p;
+                            break;
+                        }
+                    }
+                }
+            }
+        }
         let Continuation {
             base,
             reached,
@@ -637,17 +685,42 @@ impl<'m> Guidance<'m> {
         // aircraft gets there (folds are where the linearization loses a
         // direction; flying into one at speed overshoots it).
         let m = self.settings.edge_margin;
-        let mut edge: Option<(TrimPoint, TrimPoint)> = None; // (edge, start)
+        // (start, held target): the continuation to the held point starts
+        // at the reached point.
+        let mut edge: Option<(TrimPoint, TrimTarget)> = None;
+        let along_ray = |e: &TrimTarget| {
+            let level = level_of(e);
+            let d = distance(&level, e);
+            lerp(e, &level, (m / d.max(1e-9)).min(1.0))
+        };
         if m > 0.0 && self.settings.edge_probe > 0.0 {
             let p = self.last;
             let level = level_of(&p.target);
             let d = distance(&level, &p.target);
             if self.out.clamped {
-                edge = Some((p, p));
+                edge = Some((p, along_ray(&p.target)));
             } else if d > 1e-6 {
-                let probe = lerp(&level, &p.target, (d + self.settings.edge_probe) / d);
-                self.out.solves += 1;
-                if let Err(e) = self.solve_within(&probe, &p, HELD_JUMP_RATIO) {
+                // Probes: on the ray from level flight, then along α and
+                // along β outwards (a target near the fold in α at a large
+                // sideslip is near no edge on the ray, and flying into the
+                // fold there pitched the aircraft through it). The first
+                // that fails is bisected for the edge, and the point held
+                // `edge_margin` inside it the way that probe went.
+                let sign = |x: f64| if x >= 0.0 { 1.0 } else { -1.0 };
+                let probe_ray = lerp(&level, &p.target, (d + self.settings.edge_probe) / d);
+                let probe_a = TrimTarget {
+                    alpha: p.target.alpha + sign(p.target.alpha) * self.settings.edge_probe,
+                    ..p.target
+                };
+                let probe_b = TrimTarget {
+                    beta: p.target.beta + sign(p.target.beta) * self.settings.edge_probe,
+                    ..p.target
+                };
+                for (k, probe) in [probe_ray, probe_a, probe_b].into_iter().enumerate() {
+                    self.out.solves += 1;
+                    let Err(e) = self.solve_within(&probe, &p, HELD_JUMP_RATIO) else {
+                        continue;
+                    };
                     // Bisect for the edge between the target and the probe.
                     let mut lim = match e {
                         TrimError::OutsideTrimSpace {
@@ -674,14 +747,24 @@ impl<'m> Guidance<'m> {
                     }
                     self.out.clamped = true;
                     self.out.limiting_control = Some(lim);
-                    edge = Some((lo, p));
+                    let e = lo.target;
+                    let held = match k {
+                        0 => along_ray(&e),
+                        1 => TrimTarget {
+                            alpha: sign(e.alpha) * (e.alpha.abs() - m).max(0.0),
+                            ..e
+                        },
+                        _ => TrimTarget {
+                            beta: sign(e.beta) * (e.beta.abs() - m).max(0.0),
+                            ..e
+                        },
+                    };
+                    edge = Some((p, held));
+                    break;
                 }
             }
         }
-        if let Some((edge, start)) = edge {
-            let level = level_of(&edge.target);
-            let d = distance(&level, &edge.target);
-            let held = lerp(&edge.target, &level, (m / d.max(1e-9)).min(1.0));
+        if let Some((start, held)) = edge {
             // Warm from the last held point when it is near; otherwise by
             // continuation from the start in steps of at most 0.01 rad (a
             // single Newton solve far from its start can land on another
@@ -709,7 +792,22 @@ impl<'m> Guidance<'m> {
         } else {
             self.held = None;
         }
-        let out = self.held.unwrap_or(self.last);
+        let mut out = self.held.unwrap_or(self.last);
+        // The command itself moves at most at the slew rate: between the
+        // held point, the edge and a target that comes back inside, the
+        // command would otherwise jump (0.04 rad in a tick, seen where a
+        // rapid scroll came back inside at the corner of a rudder edge and
+        // the fold: the aircraft pitched through the fold to 20°).
+        if self.settings.slide && reach > 0.0 {
+            let d = distance(&before.target, &out.target);
+            if d > reach + 1e-9 {
+                let goal = lerp(&before.target, &out.target, reach / d);
+                self.out.solves += 1;
+                if let Ok(p) = self.solve_within(&goal, &before, HELD_JUMP_RATIO) {
+                    out = p;
+                }
+            }
+        }
         self.out.controls = out.controls;
         self.out.commanded = out.target;
         if !reached && failed_any && limiting.is_none() && progressed {
@@ -903,5 +1001,175 @@ mod tests {
         let d = m.rhs(&x, &c.controls.inputs());
         let r = nalgebra::Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
         assert!(r < 1e-8, "residual {r}");
+    }
+
+    /// The fold's α at sideslip `beta` (Γ `gamma`, inboard dihedral): where
+    /// the straight way up in α at that β stops, open loop (no margin).
+    fn fold_at(m: &Model, gamma: f64, beta: f64) -> f64 {
+        let settings = GuidanceSettings {
+            morph: MorphConfig {
+                gamma,
+                ..MorphConfig::default()
+            },
+            max_substep: 0.01,
+            ..GuidanceSettings::default()
+        };
+        let from = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta,
+            roll: 0.0,
+        };
+        let mut g = Guidance::new(m, settings, &from).unwrap();
+        let up = TrimTarget { alpha: 0.6, ..from };
+        for _ in 0..400 {
+            g.tick(&up, 0.02).unwrap();
+        }
+        let c = g.command();
+        assert!(c.clamped && c.limiting_control == Some(FOLD), "{c:?}");
+        c.commanded.alpha
+    }
+
+    fn closed_loop_settings(gamma: f64) -> GuidanceSettings {
+        GuidanceSettings {
+            morph: MorphConfig {
+                gamma,
+                ..MorphConfig::default()
+            },
+            edge_margin: 0.06,
+            edge_probe: 0.02,
+            slide: true,
+            ..GuidanceSettings::default()
+        }
+    }
+
+    /// Beyond the fold (α 0.4, β 0), reached from the corner of the fold
+    /// and the sideslip edge: with `slide` the command moves along the edge
+    /// to the nearest reachable point (β back to zero, α at the fold, the
+    /// margin inside it); the straight way (the paper's open loop) stays in
+    /// the corner, where the paper's multiaxis scroll departed.
+    #[test]
+    fn a_target_beyond_the_fold_is_held_at_the_nearest_edge_point() {
+        let m = model();
+        let corner = TrimTarget {
+            speed: 25.0,
+            alpha: fold_at(&m, 0.3, -0.25) - 0.005,
+            beta: -0.25,
+            roll: 0.0,
+        };
+        let beyond = TrimTarget {
+            alpha: 0.4,
+            beta: 0.0,
+            ..corner
+        };
+        let fly = |settings: GuidanceSettings| {
+            let mut g = Guidance::new(&m, settings, &corner).unwrap();
+            for _ in 0..400 {
+                g.tick(&beyond, 0.02).unwrap();
+            }
+            *g.command()
+        };
+        let slid = fly(closed_loop_settings(0.3));
+        assert!(slid.clamped, "{slid:?}");
+        assert!(
+            slid.commanded.beta.abs() < 0.03,
+            "slid to β ≈ 0: {:?}",
+            slid.commanded
+        );
+        assert!(
+            slid.commanded.alpha > 0.12,
+            "up the fold: {:?}",
+            slid.commanded
+        );
+        let straight = fly(GuidanceSettings {
+            slide: false,
+            ..closed_loop_settings(0.3)
+        });
+        assert!(
+            straight.commanded.beta < -0.15,
+            "the straight way stays in the corner: {:?}",
+            straight.commanded
+        );
+    }
+
+    /// With `slide` the command moves at most `max_rate`·dt a tick, also
+    /// between the held point, the edge and a target that comes back
+    /// inside (the rapid scroll at T = 5 s, whose target leaves the trim
+    /// space and returns twice a period); and a target just below the fold
+    /// in α at a large sideslip, near no edge on the ray from level flight,
+    /// is held back in α (the α probe).
+    #[test]
+    fn the_command_moves_at_the_slew_rate_and_is_held_off_the_fold() {
+        let m = model();
+        let path = TargetPath::Scroll {
+            period: 5.0,
+            alpha_amp: 0.3,
+            beta_amp: 0.4,
+            alpha_cp: 0.0,
+            beta_cp: 0.0,
+        };
+        let at = |t: f64| {
+            let (alpha, beta) = path.at(t);
+            TrimTarget {
+                speed: 25.0,
+                alpha,
+                beta,
+                roll: 0.0,
+            }
+        };
+        let s = closed_loop_settings(0.0);
+        let mut g = Guidance::new(&m, s, &at(0.0)).unwrap();
+        let mut prev = g.command().commanded;
+        let (mut worst, mut clamped) = (0.0f64, 0);
+        for k in 1..=750 {
+            let c = *g.tick(&at(k as f64 * 0.02), 0.02).unwrap();
+            worst = worst.max(distance(&prev, &c.commanded));
+            clamped += usize::from(c.clamped);
+            prev = c.commanded;
+        }
+        assert!(clamped > 100, "the scroll leaves the space: {clamped}");
+        assert!(
+            worst <= s.max_rate * 0.02 + 1e-9,
+            "largest step of the command {worst} rad"
+        );
+        // The first sideslip (Γ 0, towards the rudder edge) where the ray's
+        // probe trims 0.015 rad below the fold (the fold is nearly level in
+        // β there, so the ray's probe rises by less than that): the case the
+        // α probe is for (the rapid scroll's corner).
+        let found = [-0.3, -0.28, -0.26, -0.24, -0.22]
+            .into_iter()
+            .find_map(|beta| {
+                let fold = fold_at(&m, 0.0, beta);
+                let near_fold = TrimTarget {
+                    alpha: fold - 0.015,
+                    beta,
+                    ..at(0.0)
+                };
+                let level = level_of(&near_fold);
+                let d = distance(&level, &near_fold);
+                let on_ray = lerp(&level, &near_fold, (d + s.edge_probe) / d);
+                let open = GuidanceSettings {
+                    morph: s.morph,
+                    ..GuidanceSettings::default()
+                };
+                let g = Guidance::new(&m, open, &near_fold).ok()?;
+                let c = g.command().controls;
+                crate::trim::trim_two_angle(&m, &on_ray, &s.morph, Some(&c), &s.newton)
+                    .ok()
+                    .map(|_| (fold, near_fold))
+            });
+        let (fold, near_fold) = found.expect("a point below the fold with the ray's probe inside");
+        let mut g = Guidance::new(&m, s, &near_fold).unwrap();
+        let mut c = *g.command();
+        for _ in 0..100 {
+            c = *g.tick(&near_fold, 0.02).unwrap();
+        }
+        assert!(c.clamped, "{c:?}");
+        assert!(
+            c.commanded.alpha < fold - 0.05,
+            "held the margin below the fold: {:?}",
+            c.commanded
+        );
+        assert!((c.commanded.beta - near_fold.beta).abs() < 1e-9);
     }
 }

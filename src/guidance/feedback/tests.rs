@@ -3,7 +3,7 @@ use crate::aircraft::Aircraft;
 use crate::flight::{Command, Flight, FlightConfig, Frame};
 use crate::guidance::{Guidance, GuidanceSettings};
 use crate::integrate::DopriSettings;
-use crate::trim::TrimTarget;
+use crate::trim::{MorphConfig, TrimTarget};
 
 fn model() -> Model {
     Model::new(&Aircraft::default()).unwrap()
@@ -235,4 +235,68 @@ fn a_spread_design_is_the_same_design_a_few_ticks_later() {
         s.beta
     );
     assert!(f.feedback().unwrap().counters().designs > 2);
+}
+
+/// The inboard/outboard switch does not take the feedback's morph input
+/// off the wing it is moving: with a share above [`HANDOVER_SHARE`] on the
+/// old wing, the point the feedback designs and commands from is the same
+/// trim (the same wing angles, state and other controls) relabelled with
+/// the old wing as the morph input; at or below it, the point is the trim
+/// itself and the input moves to the trim's active wing. Never for a
+/// fixed-side constraint (a failed wing) or the sweep DOF.
+#[test]
+fn the_feedback_keeps_its_wing_through_the_inboard_outboard_switch() {
+    use crate::dynamics::Side;
+    let m = model();
+    let t = TrimTarget {
+        speed: 25.0,
+        alpha: 0.05,
+        beta: -0.05,
+        roll: 0.0,
+    };
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            ..MorphConfig::default()
+        },
+        ..GuidanceSettings::default()
+    };
+    let g = Guidance::new(&m, settings, &t).unwrap();
+    let point = g.command().point();
+    let new = point.controls.active;
+    let old = match new {
+        Side::Left => Side::Right,
+        Side::Right => Side::Left,
+    };
+    let mut fb = Feedback::new(FeedbackSettings::default());
+    fb.wing = Some(old);
+    fb.u_prev = Some(([0.0, 0.0, 0.0, 0.0, 0.0, 0.1], [0.0; N_INPUTS]));
+    let q = fb.feedback_point(&point);
+    assert_eq!(q.controls.active, old);
+    assert_eq!(fb.wing(), Some(old));
+    assert_eq!(q.controls.wing_angles(), point.controls.wing_angles());
+    assert_eq!(q.target, point.target);
+    assert_eq!(q.controls.inputs(), point.controls.inputs());
+    assert!((q.controls.morph - 0.3).abs() < 1e-12, "the old wing at Γ");
+    // The share spent: the input moves to the trim's active wing.
+    fb.u_prev = Some(([0.0, 0.0, 0.0, 0.0, 0.0, HANDOVER_SHARE], [0.0; N_INPUTS]));
+    assert_eq!(fb.feedback_point(&point), point);
+    assert_eq!(fb.wing(), Some(new));
+    // A fixed-side constraint and the sweep DOF are never relabelled.
+    for config in [
+        MorphConfig {
+            side: ConstraintSide::Right,
+            ..point.controls.config
+        },
+        MorphConfig {
+            dof: MorphDof::Sweep,
+            ..point.controls.config
+        },
+    ] {
+        let mut p = point;
+        p.controls.config = config;
+        fb.wing = Some(old);
+        fb.u_prev = Some(([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], [0.0; N_INPUTS]));
+        assert_eq!(fb.feedback_point(&p), p, "{config:?}");
+    }
 }

@@ -1,0 +1,100 @@
+//! Issue 10's edge target: "a target beyond the edge is clamped and held at
+//! the edge without departure: all 20 paper maneuvers run to the end
+//! without departing".
+//!
+//! Each of the twenty specs of `mission_specs/paper` is flown closed loop
+//! (`feedback = "lqr"`), both as written (the paper's precomputed
+//! feed-forward plus the LQR, what the README's comparison reports) and
+//! with the onboard guidance computing the trims in the loop (what the
+//! vehicle flies). Twelve of them ask for α or β beyond our trim space.
+//! Asserted for every run: no departure and no guidance error (the whole
+//! duration is flown), wings level within 10° (the target roll is zero),
+//! and the flown α and β near the trim space: α ≤ 21° (the tail-stall fold
+//! is at 15°; measured up to 19.8° in the overshoot at the edge), |β| ≤ 24°
+//! (the rudder edge is at 17–20°; measured up to 21.5°), that is, held at
+//! the edge rather than flown through it. Before the edge slide, the
+//! command's slew limit, the α/β probes and the feedback's wing hand-over
+//! (issue 10, session 10) seven of them departed, the other five beyond
+//! the space reached α 56° or rolled 179° on the way.
+//!
+//! The open loop (the paper's method) is not asserted here: beyond the
+//! space it departs, as the README's comparison shows.
+
+use morphwing::mission::spec::{FeedbackMode, GuidanceMode, MissionSpec};
+use morphwing::mission::{collect_spec_files, run_many, MissionResult};
+
+fn paper_specs() -> Vec<MissionSpec> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("mission_specs/paper");
+    let files = collect_spec_files(&[dir]).expect("paper specs");
+    let specs: Vec<MissionSpec> = files
+        .iter()
+        .map(|f| MissionSpec::from_file(f).expect("spec"))
+        .collect();
+    assert_eq!(specs.len(), 20, "the paper's twenty maneuvers");
+    specs
+}
+
+fn judge(label: &str, results: &[MissionResult]) -> Vec<String> {
+    let mut bad = Vec::new();
+    for r in results {
+        let name = format!("{label} {}", r.spec.name);
+        let Some(m) = &r.metrics else {
+            bad.push(format!("{name}: no metrics ({:?})", r.error));
+            continue;
+        };
+        let last = r.samples.last().map_or(0.0, |s| s.t);
+        let (mut a_max, mut b_max) = (0.0f64, 0.0f64);
+        for s in &r.samples {
+            a_max = a_max.max(s.response.0.abs());
+            b_max = b_max.max(s.response.1.abs());
+        }
+        eprintln!(
+            "{name}: {:.1} s flown, α max {:.1}°, β max {:.1}°, roll max {:.1}°, error {:?}",
+            last,
+            a_max.to_degrees(),
+            b_max.to_degrees(),
+            m.roll_abs_max.to_degrees(),
+            r.error
+        );
+        if let Some(e) = &r.error {
+            bad.push(format!("{name}: {e}"));
+        }
+        if last < r.spec.run.duration - 0.05 {
+            bad.push(format!("{name}: stopped at {last:.2} s"));
+        }
+        if m.roll_abs_max.to_degrees() > 10.0 {
+            bad.push(format!("{name}: roll {:.1}°", m.roll_abs_max.to_degrees()));
+        }
+        if a_max.to_degrees() > 21.0 || b_max.to_degrees() > 24.0 {
+            bad.push(format!(
+                "{name}: α {:.1}°, β {:.1}° (through the edge)",
+                a_max.to_degrees(),
+                b_max.to_degrees()
+            ));
+        }
+    }
+    bad
+}
+
+#[test]
+fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
+    let mut bad = Vec::new();
+    for (label, mode) in [
+        ("precomputed+lqr", None),
+        ("guidance+lqr", Some(GuidanceMode::Guidance)),
+    ] {
+        let specs: Vec<MissionSpec> = paper_specs()
+            .into_iter()
+            .map(|mut s| {
+                s.run.feedback = Some(FeedbackMode::Lqr);
+                if let Some(m) = mode {
+                    s.run.mode = m;
+                }
+                s
+            })
+            .collect();
+        let results = run_many(&specs, 2, &|_| {});
+        bad.extend(judge(label, &results));
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
