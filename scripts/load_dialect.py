@@ -21,13 +21,12 @@ import argparse
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import morphwing_client as mc  # noqa: E402
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                                 formatter_class=mc.HelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("out/dialect"), help="output folder")
     ap.add_argument("--binary", type=Path, help="morphwing binary (default: $MORPHWING_BIN or target/)")
     ap.add_argument("--listen", metavar="URL", help="then decode from this connection, e.g. udpin:0.0.0.0:14540")

@@ -10,11 +10,9 @@ is installed (it is in the test venv, pulled in by MAVProxy).
 """
 import argparse
 import csv
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import morphwing_client as mc  # noqa: E402
 
 FIELDS = ["time_boot_ms", "alpha", "beta", "target_alpha", "target_beta", "airspeed",
@@ -24,7 +22,7 @@ FIELDS = ["time_boot_ms", "alpha", "beta", "target_alpha", "target_beta", "airsp
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                                 formatter_class=mc.HelpFormatter)
     ap.add_argument("--url", default="udpin:0.0.0.0:14540", help="pymavlink connection")
     ap.add_argument("--seconds", type=float, default=0, help="stop after this long (0: Ctrl-C)")
     ap.add_argument("--csv", type=Path, help="write every sample to this CSV")

@@ -12,13 +12,15 @@ suite in tests/python/ both need:
 - the NPAS target profiles (a multiaxis scroll) and the quaternion of an
   (alpha, beta, roll) target relative to the flight path.
 
-Import it from a script in scripts/ directly, or put scripts/ on sys.path.
+Installed by `pip install -e scripts/` (scripts/test.sh --venv-only does it),
+it imports from anywhere; a script in scripts/ finds it beside itself.
 MAVLINK20=1 is set here before pymavlink is imported, so import this module
 before importing pymavlink yourself.
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import json
 import math
@@ -792,3 +794,8 @@ def write_csv(path: Path, samples) -> None:
         for s in samples:
             w.writerow([f"{s.wall:.4f}", f"{s.sim:.4f}", f"{s.t:.4f}", s.sent_alpha, s.sent_beta,
                         s.target_alpha, s.target_beta, s.alpha, s.beta, s.clamped])
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """The example scripts' --help: the description as written, every
+    option's default shown."""

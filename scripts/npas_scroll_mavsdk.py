@@ -21,7 +21,6 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import morphwing_client as mc  # noqa: E402
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
@@ -79,14 +78,14 @@ async def fly(a):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                                 formatter_class=mc.HelpFormatter)
     ap.add_argument("--url", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL")
     ap.add_argument("--binary", type=Path, help="morphwing binary (for the dialect XML)")
-    ap.add_argument("--alpha", type=float, default=0.1)
-    ap.add_argument("--beta", type=float, default=0.2)
-    ap.add_argument("--period", type=float, default=15.0)
-    ap.add_argument("--ramp", type=float, default=3.0)
-    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--alpha", type=float, default=0.1, help="alpha amplitude, rad")
+    ap.add_argument("--beta", type=float, default=0.2, help="beta amplitude, rad")
+    ap.add_argument("--period", type=float, default=15.0, help="scroll period, s")
+    ap.add_argument("--ramp", type=float, default=3.0, help="ramp-in time, s")
+    ap.add_argument("--duration", type=float, default=20.0, help="flight time (simulation), s")
     asyncio.run(fly(ap.parse_args()))
 
 

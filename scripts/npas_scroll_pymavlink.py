@@ -21,15 +21,14 @@ import argparse
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import morphwing_client as mc  # noqa: E402  (sets MAVLINK20=1)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                                 formatter_class=mc.HelpFormatter)
     ap.add_argument("--url", default="udpin:0.0.0.0:14540",
-                    help="pymavlink connection (default: the API link, udpin:0.0.0.0:14540)")
+                    help="pymavlink connection (the API link)")
     ap.add_argument("--alpha", type=float, default=0.1, help="alpha amplitude, rad")
     ap.add_argument("--beta", type=float, default=0.2, help="beta amplitude, rad")
     ap.add_argument("--period", type=float, default=15.0, help="scroll period, s")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's one full test command. Run from anywhere:
 #
-#   scripts/test.sh [--quick] [--no-python] [--no-rust] [--no-speedup] [--recreate-venv]
+#   scripts/test.sh [--quick] [--no-python] [--no-rust] [--no-speedup] [--recreate-venv] [--venv-only]
 #
 # Steps, in order, each announced and timed; the first failure stops the run
 # with that step's exit code:
@@ -11,7 +11,9 @@
 #   4. Python venv at .venv from scripts/requirements-test.txt, and one at
 #      .venv-mavsdk3 from scripts/requirements-mavsdk3.txt (MAVSDK-Python 3,
 #      the gRPC API, for tests/python/test_mavsdk3.py); each reinstalled
-#      only when its file or the interpreter changes
+#      only when its file or the interpreter changes. The client package
+#      (scripts/pyproject.toml: morphwing_client) is installed editable
+#      into .venv
 #   5. cargo build --bin morphwing, then pytest tests/python with real
 #      MAVSDK / pymavlink / MAVProxy clients against it   (skipped if no tests)
 #   6. the same client suite again with every vehicle that does not choose
@@ -24,6 +26,7 @@
 #   --no-python      skip steps 4-6
 #   --no-rust        skip steps 1-3 (only the Python steps)
 #   --recreate-venv  delete .venv and build it again
+#   --venv-only      only step 4: the client venvs, for the example scripts
 #   -h, --help       this text
 # Environment:
 #   PYTHON           interpreter for the venv (default: python3.11, else python3)
@@ -36,7 +39,7 @@ set -euo pipefail
 
 usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "${BASH_SOURCE[0]}"; }
 
-QUICK=0 NO_PYTHON=0 NO_RUST=0 RECREATE_VENV=0 NO_SPEEDUP=0
+QUICK=0 NO_PYTHON=0 NO_RUST=0 RECREATE_VENV=0 NO_SPEEDUP=0 VENV_ONLY=0
 while (($#)); do
     case $1 in
         --quick) QUICK=1 ;;
@@ -44,6 +47,7 @@ while (($#)); do
         --no-rust) NO_RUST=1 ;;
         --no-speedup) NO_SPEEDUP=1 ;;
         --recreate-venv) RECREATE_VENV=1 ;;
+        --venv-only) VENV_ONLY=1 NO_RUST=1 ;;
         -h | --help) usage; exit 0 ;;
         *) echo "scripts/test.sh: unknown option: $1 (see --help)" >&2; exit 2 ;;
     esac
@@ -154,8 +158,8 @@ pick_python() {
 
 py_version() { "$1" -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])'; }
 
-setup_venv() { # setup_venv VENV REQUIREMENTS
-    local VENV=$1 REQ=$2 py want have="" hash
+setup_venv() { # setup_venv VENV REQUIREMENTS [EDITABLE_PROJECT_DIR]
+    local VENV=$1 REQ=$2 EDITABLE=${3:-} py want have="" hash
     local STAMP=$VENV/.requirements.sha256
     py=$(pick_python)
     want=$(py_version "$py") || { echo "error: cannot run Python interpreter '$py'" >&2; return 1; }
@@ -179,7 +183,11 @@ setup_venv() { # setup_venv VENV REQUIREMENTS
         echo "reusing $VENV (python $have)"
     fi
 
-    hash=$({ sha256sum "$REQ"; echo "python $want"; } | sha256sum | cut -d' ' -f1)
+    hash=$({
+        sha256sum "$REQ"
+        echo "python $want"
+        if [[ -n $EDITABLE ]]; then sha256sum "$EDITABLE/pyproject.toml"; echo "at $ROOT"; fi
+    } | sha256sum | cut -d' ' -f1)
     if [[ -f $STAMP && $(<"$STAMP") == "$hash" ]]; then
         echo "$REQ unchanged since last install: not reinstalling"
         return 0
@@ -189,6 +197,10 @@ setup_venv() { # setup_venv VENV REQUIREMENTS
     local t0
     t0=$(now)
     "$VENV/bin/python" -m pip install -q -r "$REQ"
+    if [[ -n $EDITABLE ]]; then
+        echo "pip install -q -e $EDITABLE"
+        "$VENV/bin/python" -m pip install -q -e "$EDITABLE"
+    fi
     echo "$hash" >"$STAMP"
     echo "installed in $(since "$t0") s"
 }
@@ -204,7 +216,7 @@ if ((NO_PYTHON)); then
     skip "pytest $PY_TEST_DIR at speed-up" "--no-python"
 else
     step "python venv ($VENV) from $REQ"
-    setup_venv "$VENV" "$REQ"
+    setup_venv "$VENV" "$REQ" scripts
     step_done
     # MAVSDK-Python 3 (the gRPC API) cannot share a venv with MAVSDK 4:
     # its own, for tests/python/test_mavsdk3.py.
@@ -212,6 +224,10 @@ else
     setup_venv "$VENV3" "$REQ3"
     step_done
     export MORPHWING_MAVSDK3_PYTHON=$ROOT/$VENV3/bin/python
+    if ((VENV_ONLY)); then
+        echo "client venv ready: $VENV/bin/python scripts/npas_scroll_pymavlink.py --help"
+        exit 0
+    fi
 
     if ! has_python_tests; then
         skip "pytest $PY_TEST_DIR" "no test_*.py / *_test.py files there yet"

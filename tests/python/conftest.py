@@ -18,7 +18,6 @@ else target/debug/morphwing (CI runs the suite after `cargo test`).
 
 from __future__ import annotations
 
-import sys
 import os
 import time
 from pathlib import Path
@@ -26,7 +25,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "scripts"))
 
 import morphwing_client as mc  # noqa: E402  (sets MAVLINK20=1 first)
 

@@ -108,7 +108,7 @@ def test_tlog_reads_back_with_mavlogdump(sitl, mav, tmp_path):
     # With the generated dialect the morph message decodes by name.
     mod_dir = Path(mc.generate_dialect(tmp_path / "d"))
     code = (
-        "import sys; sys.path.insert(0, %r); import morphwing_client as mc;"
+        "import morphwing_client as mc;"
         "mc.load_dialect(%r); from pymavlink import mavutil;"
         "m = mavutil.mavlink_connection(%r); n = 0\n"
         "while True:\n"
@@ -116,7 +116,7 @@ def test_tlog_reads_back_with_mavlogdump(sitl, mav, tmp_path):
         "    if x is None: break\n"
         "    n += 1; assert x.target_airspeed == 25.0\n"
         "print(n)"
-    ) % (str(mc.REPO / "scripts"), str(mod_dir), str(tlog))
+    ) % (str(mod_dir), str(tlog))
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 0, r.stderr
