@@ -33,8 +33,9 @@ def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
     seen = {"ATTITUDE": 0, "UNKNOWN_25000": 0, "NAMED_VALUE_FLOAT": 0,
             "online": 0}
     # MAVProxy 1.8.75 passes on only some frames of an id outside its dialect
-    # to `watch` (2 of ~800 in one 40 s CI run, ≥ 3 in others): the morph
-    # message must be shown, once is enough.
+    # to `watch` (2 of ~800 in one 40 s CI run, ≥ 3 in others, none in one
+    # 40 s run): the morph message must be shown, once is enough, within
+    # 120 s (the other counts come within seconds).
     need = {"ATTITUDE": 3, "UNKNOWN_25000": 1, "NAMED_VALUE_FLOAT": 3, "online": 3}
     done = lambda: all(seen[k] >= n for k, n in need.items())  # noqa: E731
     text = []
@@ -42,7 +43,7 @@ def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
         sel = selectors.DefaultSelector()
         sel.register(p.stdout, selectors.EVENT_READ)
         buf = b""
-        deadline = time.monotonic() + 40
+        deadline = time.monotonic() + 120
         while time.monotonic() < deadline and not done():
             if not sel.select(timeout=0.5):
                 if p.poll() is not None:
