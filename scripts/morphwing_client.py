@@ -614,7 +614,9 @@ class Sample:
     alpha: float           # achieved
     beta: float
     clamped: int
-    recent: tuple = ()     # the last 3 (alpha, beta) sent before it, newest first
+    # The setpoints sent before it, newest first, as (alpha, beta, t): the
+    # profile time t each was sent at; the last REQUEST_HISTORY of them.
+    recent: tuple = ()
 
     @property
     def sent_alpha(self) -> float:
@@ -624,6 +626,10 @@ class Sample:
     @property
     def sent_beta(self) -> float:
         return self.recent[0][1] if self.recent else 0.0
+
+
+# How many of the setpoints sent a sample keeps (``Sample.recent``).
+REQUEST_HISTORY = 8
 
 
 def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
@@ -669,7 +675,7 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     next_send = 0.0  # profile time of the next setpoint
     types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK", "LOCAL_POSITION_NED"]
     t = 0.0
-    recent = []  # the last 3 setpoints sent, newest first
+    recent = []  # the last REQUEST_HISTORY setpoints sent, newest first
     while time.monotonic() - w0 < wall_limit:
         # Everything already received first: the setpoint is then computed
         # for the newest simulation time, not for a backlog's.
@@ -704,7 +710,7 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
             sent = profile(t)
             a_, b_, r_ = (tuple(sent) + (0.0,))[:3]  # (alpha, beta[, roll])
             send_attitude_target(conn, target_quaternion(a_, b_, r_, *path))
-            recent = [sent] + recent[:2]
+            recent = [(a_, b_, t)] + recent[:REQUEST_HISTORY - 1]
             n_sent += 1
             next_send += 1.0 / rate_hz
             if next_send <= t:  # fell behind (a telemetry gap): no burst
@@ -721,13 +727,15 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
 
 
 def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
-                    window: float = 2.0, steady_jump: float = 0.0):
+                    window: float = 2.0, steady_jump: float = 0.0, depth: int = 3):
     """Tracking of a flown profile, over the samples after ``skip`` seconds
     of profile (simulation) time: a dict of floats (rad).
 
     - ``alpha_max``/``beta_max``/``*_rms``: |achieved - reported target|.
     - ``req_*_max``: |reported target - setpoint sent|, against the nearest
-      of the last three setpoints sent (the newest may still be in flight).
+      (in both axes at once) of the ``depth`` newest setpoints sent before
+      the sample: the newest may still be in flight. ``req_depth_max``: how
+      far back (0 = the newest) the nearest one was, at most.
     - ``*_excess_max``: with ``rate`` (bounds on the profile's alpha and
       beta rates, rad/s), how far each error exceeds the target *jumps* in
       the preceding ``window`` seconds. The reported target moving by more
@@ -747,12 +755,16 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
     ea = [s.alpha - s.target_alpha for s in sel]
     eb = [s.beta - s.target_beta for s in sel]
 
-    def req(s, k):
-        target = s.target_alpha if k == 0 else s.target_beta
-        return min((abs(target - x[k]) for x in s.recent), default=abs(target))
+    def req(s):
+        """(|d alpha|, |d beta|, index) of the nearest of the newest sent."""
+        sent = s.recent[:depth] or [(0.0, 0.0)]
+        d = [(abs(s.target_alpha - x[0]), abs(s.target_beta - x[1]), i)
+             for i, x in enumerate(sent)]
+        return min(d, key=lambda e: max(e[0], e[1]))
 
-    ra = [req(s, 0) for s in sel]
-    rb = [req(s, 1) for s in sel]
+    matched = [req(s) for s in sel]
+    ra = [m[0] for m in matched]
+    rb = [m[1] for m in matched]
     allow, n_jump, jump_max = [], 0, 0.0
     jumps = []  # (t, size)
     prev = None
@@ -779,6 +791,7 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
         "alpha_excess_max": max(abs(e) - a for e, a in zip(ea, allow)),
         "beta_excess_max": max(abs(e) - a for e, a in zip(eb, allow)),
         "req_alpha_max": max(ra), "req_beta_max": max(rb),
+        "req_depth_max": max(m[2] for m in matched),
         "jumps": n_jump, "jump_max": jump_max,
         "alpha_rms_steady": rms([ea[i] for i in steady]),
         "beta_rms_steady": rms([eb[i] for i in steady]),

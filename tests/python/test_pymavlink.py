@@ -317,8 +317,8 @@ SCROLL_RATE = tuple(SCROLL[k] * (math.pi / (2 * SCROLL["ramp"]) + 2 * math.pi / 
                     for k in ("alpha_amp", "beta_amp"))
 # Tolerances (rad), after the first 1 s: achieved vs the vehicle-reported
 # requested target (max beyond the transient of any target jump; RMS over
-# the samples no jump precedes); reported target vs the nearest of the last
-# three setpoints sent (a client-latency and interpretation check: the path
+# the samples no jump precedes); reported target vs the nearest of the
+# newest setpoints sent (REQUEST_DEPTH_*; a client-latency and interpretation check: the path
 # frame frozen at OFFBOARD entry accounts for up to ~0.01).
 # Jumps: the client sends its setpoints from the simulation time its
 # telemetry shows; when this VM deschedules it for g ms, the vehicle flies
@@ -326,6 +326,18 @@ SCROLL_RATE = tuple(SCROLL[k] * (math.pi / (2 * SCROLL["ramp"]) + 2 * math.pi / 
 # jumps measured); at --speedup 50 g ms would be 50 g ms of flight, but
 # the vehicle's stall guard holds it after 0.15 s and creeps on in real
 # time, so the jumps stay a few hundredths of a radian.
+# How far back the setpoint the vehicle reports may be, in setpoints sent
+# (``tracking_errors``' depth): in real time the newest three. At
+# --speedup K the vehicle runs a round of ticks (up to 25, 0.5 s of flight
+# at 50x, after a late wake), reads its input only between rounds, and
+# sends a round's telemetry at once; the client may read it in several
+# pieces and answer each with a setpoint the vehicle reads only at its
+# next round. Measured on 2026-12-20 over 8 runs at 50x (2 250 samples):
+# the nearest was the 1st-4th newest (0-based index 0: 38 %, 1: 46 %,
+# 2: 15 %, 3: 1.5 %, 4: one sample); with the newest three only, 2 of 6
+# runs failed with a 0.017-0.041 rad request error that was this lag.
+REQUEST_DEPTH_REALTIME = 3
+REQUEST_DEPTH_SPEEDUP = 8
 TOL_TRACK_MAX = 0.02     # ~1.1 deg
 TOL_TRACK_RMS = 0.008
 TOL_REQUEST = 0.015
@@ -349,7 +361,9 @@ def test_npas_scroll_tracking(sitl, mav):
     samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0,
                                   speedup=v.speedup)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
-    e = mc.tracking_errors(samples, skip=1.0, rate=SCROLL_RATE, steady_jump=STEADY_JUMP)
+    depth = REQUEST_DEPTH_REALTIME if v.speedup == 1 else REQUEST_DEPTH_SPEEDUP
+    e = mc.tracking_errors(samples, skip=1.0, rate=SCROLL_RATE, steady_jump=STEADY_JUMP,
+                           depth=depth)
     print("scroll tracking (rad):", {k: round(x, 5) for k, x in e.items()})
     assert e["n"] > 200
     assert not any(s.clamped for s in samples)
