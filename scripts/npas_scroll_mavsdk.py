@@ -36,7 +36,23 @@ def attitude(alpha, beta, path):
     return Attitude(math.degrees(r), math.degrees(p), math.degrees(y), 0.5)
 
 
+def quiet_mavsdk_log(level: str) -> None:
+    """Route MAVSDK's own log (its C++ core prints coloured lines on this
+    process's stdout, which cut into the script's output) through Python:
+    uncoloured, on stderr, at ``level`` and above."""
+    from mavsdk.logging import LogLevel, log_subscribe
+    least = LogLevel[level.upper()]
+
+    def handler(lvl, message, file, line):
+        if lvl >= least:
+            print(f"mavsdk {lvl.name.lower()}: {message}", file=sys.stderr, flush=True)
+        return True  # no default (coloured stdout) line
+
+    log_subscribe(handler)
+
+
 async def fly(a):
+    quiet_mavsdk_log(a.mavsdk_log)
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await sdk.add_any_connection(a.url)
     system = await sdk.first_autopilot(timeout_s=15)
@@ -86,6 +102,8 @@ def main():
     ap.add_argument("--period", type=float, default=15.0, help="scroll period, s")
     ap.add_argument("--ramp", type=float, default=3.0, help="ramp-in time, s")
     ap.add_argument("--duration", type=float, default=20.0, help="flight time (simulation), s")
+    ap.add_argument("--mavsdk-log", choices=["debug", "info", "warn", "error"], default="warn",
+                    help="least level of MAVSDK's own log to show (on stderr)")
     asyncio.run(fly(ap.parse_args()))
 
 

@@ -13,11 +13,86 @@ use morphwing::sim::{self, Integrator, Schedule, SimSettings};
 use morphwing::trim::{self, ConstraintSide, MorphConfig, MorphDof, TrimError, TrimTarget};
 use nalgebra::Vector3;
 
+/// The examples of each `--help` and `-h` (`after_help`): one command a
+/// line, each runnable as written from the repository root (a test,
+/// `tests/help_examples.rs`, runs every one).
+const EX_TOP: &str = "\
+Examples:
+  morphwing serve                                   # the SITL vehicle: API scripts on 14540, a GCS on 14550
+  morphwing mission run mission_specs/paper         # the paper's 20 maneuvers, headless
+  morphwing trim --speed 25 --alpha 0.2             # one trim point
+Every command's --help (or -h) has its own examples.";
+const EX_AIRCRAFT: &str = "\
+Examples:
+  morphwing aircraft show                           # TOML + mass properties, neutral point
+  morphwing aircraft show --write my_uav.toml       # edit it, then --aircraft my_uav.toml anywhere";
+const EX_AIRCRAFT_SHOW: &str = "\
+Examples:
+  morphwing aircraft show
+  morphwing aircraft show --write my_uav.toml       # to edit and pass back with --aircraft
+  morphwing aircraft show --aircraft my_uav.toml --speed 40";
+const EX_SIM: &str = "\
+Examples:
+  morphwing sim --duration 60                       # trimmed level flight at 25 m/s
+  morphwing sim --duration 60 --thrust 0            # the same trim, then a glide
+  morphwing sim --schedule scripts/example_schedule.toml --duration 30 --out out/run1   # scheduled morphing";
+const EX_TRIM: &str = "\
+Examples:
+  morphwing trim --speed 25 --alpha 0.2
+  morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
+  morphwing trim --alpha 0.05 --roll 0.5236         # a coordinated turn at 30° of bank";
+const EX_TRIM_SPACE: &str = "\
+Examples:
+  morphwing trim-space --gamma 0.3 --constraint inboard
+  morphwing trim-space --morph sweep --n-alpha 100 --n-beta 100 --json
+  morphwing trim-space --speeds 25,30,40,50         # airspeed sweep of the extents
+  morphwing trim-space --hold 60 --out out/hold     # the holding map (closed loop)
+  morphwing trim-space --roll 0.5236 --hold 60      # … of coordinated turns at 30° of bank";
+const EX_TURBULENCE: &str = "\
+Examples:
+  morphwing turbulence                              # 1 h, moderate, 25 m/s, 100 m
+  morphwing turbulence --level light --height 300 --seed 7
+  morphwing turbulence --level 2.5 --duration 600 --out out/turb   # σ_w = 2.5 m/s";
+const EX_STABILITY: &str = "\
+Examples:
+  morphwing stability --speed 25 --alpha 0
+  morphwing stability --alpha -0.2 --beta 0.1 --gamma 0.3 --constraint inboard --json";
+const EX_MISSION: &str = "\
+Examples:
+  morphwing mission list                            # every spec under mission_specs/
+  morphwing mission run mission_specs/paper         # the paper's 20 maneuvers, headless
+  morphwing mission run mission_specs --tag quick --feedback lqr";
+const EX_MISSION_RUN: &str = "\
+Examples:
+  morphwing mission run mission_specs/paper/*.toml
+  morphwing mission run mission_specs --junit out/missions.xml
+  morphwing mission run mission_specs --tag quick
+  morphwing mission run mission_specs/examples/hold_trim.toml --via spawn
+  morphwing mission run mission_specs/examples/hold_trim.toml --via udpout:127.0.0.1:14580   # to a running serve, on its API port";
+const EX_MISSION_LIST: &str = "\
+Examples:
+  morphwing mission list
+  morphwing mission list mission_specs/paper
+  morphwing mission list mission_specs/examples/turn_bank30_step.toml";
+const EX_SERVE: &str = "\
+Examples:
+  morphwing serve                                   # one vehicle, real time
+  morphwing serve --speedup 20 --tlog out/flight.tlog
+  morphwing serve --vehicles 4                      # system ids 1-4, API ports 14540-14543
+  morphwing serve --lockstep                        # time advances on MAV_CMD_MORPHWING_STEP
+  morphwing serve --signing-passphrase secret       # MAVLink 2 signing required";
+const EX_DIALECT: &str = "\
+Examples:
+  morphwing dialect                                 # print morphwing.xml
+  morphwing dialect --standalone                    # without <include>, for MAVSDK load_custom_xml
+  morphwing dialect --write out/dialect             # morphwing.xml + common.xml, standard.xml, minimal.xml";
+
 #[derive(Parser)]
 #[command(
     name = "morphwing",
     version,
-    about = "Morphing-wing UAV flight model, trim-space analysis and SITL vehicle"
+    about = "Morphing-wing UAV flight model, trim-space analysis and SITL vehicle",
+    after_help = EX_TOP
 )]
 struct Cli {
     #[command(subcommand)]
@@ -54,27 +129,13 @@ impl AircraftArg {
 #[derive(Subcommand)]
 enum Cmd {
     /// Print or export the aircraft definition with its mass properties
-    ///
-    /// Examples:
-    ///   morphwing aircraft show                           # TOML + mass properties, neutral point
-    ///   morphwing aircraft show --write my_uav.toml       # edit it, then --aircraft my_uav.toml anywhere
-    #[command(subcommand, verbatim_doc_comment)]
+    #[command(after_help = EX_AIRCRAFT, subcommand, verbatim_doc_comment)]
     Aircraft(AircraftCmd),
     /// Open-loop simulation to a CSV time series, a summary and a plot
-    ///
-    /// Examples:
-    ///   morphwing sim --duration 60                       # trimmed level flight at 25 m/s
-    ///   morphwing sim --duration 60 --thrust 0            # the same trim, then a glide
-    ///   morphwing sim --schedule my.toml --out out/run1   # scheduled morphing
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_SIM, verbatim_doc_comment)]
     Sim(Box<SimArgs>),
     /// Solve one trim point (pitch-plane, two-angle, coordinated turn)
-    ///
-    /// Examples:
-    ///   morphwing trim --speed 25 --alpha 0.2
-    ///   morphwing trim --speed 25 --alpha 0.2 --beta 0.2 --gamma 0.3 --constraint inboard --json
-    ///   morphwing trim --alpha 0.05 --roll 0.5236                   # a coordinated turn at 30° of bank
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_TRIM, verbatim_doc_comment)]
     Trim(TrimArgs),
     /// Map the trim space over an (α, β) grid; holding maps with --hold.
     ///
@@ -82,14 +143,7 @@ enum Cmd {
     /// the pitch plane over α): CSV of every point, extents, plots like
     /// Figs. 4–5; `--stability` adds the Dutch-roll damping map (Fig. 7A),
     /// `--deviation` the δψ, δφ maps of Eq. 7.
-    ///
-    /// Examples:
-    ///   morphwing trim-space --gamma 0.3 --constraint inboard
-    ///   morphwing trim-space --morph sweep --n-alpha 100 --n-beta 100 --json
-    ///   morphwing trim-space --speeds 25,30,40,50        # airspeed sweep of the extents
-    ///   morphwing trim-space --hold 60 --out out/hold     # the holding map (closed loop)
-    ///   morphwing trim-space --roll 0.5236 --hold 60      # … of coordinated turns at 30° of bank
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_TRIM_SPACE, verbatim_doc_comment)]
     TrimSpace(Box<TrimSpaceArgs>),
     /// Dryden turbulence against its model spectra (MIL-F-8785C)
     ///
@@ -97,31 +151,17 @@ enum Cmd {
     /// height with the flight's own filters, estimates their spectra (Welch,
     /// Hann, half overlap) and compares them with the model per octave band:
     /// psd.csv, psd.svg (estimate and model, log-log), bands.csv, check.json.
-    ///
-    /// Examples:
-    ///   morphwing turbulence                                  # 1 h, moderate, 25 m/s, 100 m
-    ///   morphwing turbulence --level light --height 300 --seed 7
-    ///   morphwing turbulence --level 2.5 --duration 600 --out out/turb   # σ_w = 2.5 m/s
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_TURBULENCE, verbatim_doc_comment)]
     Turbulence(TurbulenceArgs),
     /// Linear stability at a trim point (modes, Eq. 7; the LQR with --lqr).
     ///
     /// Linearize the full nonlinear model at a trim point: eigenvalues, modes
     /// (short period, phugoid, Dutch roll, roll subsidence, spiral) and the
     /// yaw-perturbation metrics of Eq. 7.
-    ///
-    /// Examples:
-    ///   morphwing stability --speed 25 --alpha 0
-    ///   morphwing stability --alpha -0.2 --beta 0.1 --gamma 0.3 --constraint inboard --json
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_STABILITY, verbatim_doc_comment)]
     Stability(Box<StabilityArgs>),
     /// Run mission specs (maneuvers as tests) or list them
-    ///
-    /// Examples:
-    ///   morphwing mission list                            # every spec under mission_specs/
-    ///   morphwing mission run mission_specs/paper         # the paper's 20 maneuvers, headless
-    ///   morphwing mission run mission_specs --tag quick --feedback lqr
-    #[command(subcommand, verbatim_doc_comment)]
+    #[command(after_help = EX_MISSION, subcommand, verbatim_doc_comment)]
     Mission(MissionCmd),
     /// The MAVLink 2 SITL vehicle on UDP (PX4-flavoured).
     ///
@@ -131,25 +171,13 @@ enum Cmd {
     ///
     /// Links as PX4 SITL: sends to 127.0.0.1:14550 (ground stations) and
     /// 127.0.0.1:14540 (API scripts), answers whoever talks to it.
-    ///
-    /// Examples:
-    ///   morphwing serve                                   # one vehicle, real time
-    ///   morphwing serve --speedup 20 --tlog out/flight.tlog
-    ///   morphwing serve --vehicles 4                      # system ids 1-4, API ports 14540-14543
-    ///   morphwing serve --lockstep                        # time advances on MAV_CMD_MORPHWING_STEP
-    ///   morphwing serve --signing-passphrase secret       # MAVLink 2 signing required
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_SERVE, verbatim_doc_comment)]
     Serve(Box<ServeArgs>),
     /// Print or write the MAVLink dialect (morphwing.xml).
     ///
     /// The dialect (morphwing.xml, including
     /// common.xml) for clients that generate their own bindings.
-    ///
-    /// Examples:
-    ///   morphwing dialect                          # print morphwing.xml
-    ///   morphwing dialect --standalone             # without <include>, for MAVSDK load_custom_xml
-    ///   morphwing dialect --write out/dialect      # morphwing.xml + common.xml, standard.xml, minimal.xml
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_DIALECT, verbatim_doc_comment)]
     Dialect {
         /// Omit the <include> of common.xml (one self-contained file).
         #[arg(long)]
@@ -246,14 +274,7 @@ enum MissionCmd {
     /// Fly mission specs headless, faster than real time, in parallel; print a
     /// pass/fail table; write report.json, timeseries.csv and plots per spec.
     /// Exit status 1 if any spec fails, 2 on bad input.
-    ///
-    /// Examples:
-    ///   morphwing mission run mission_specs/paper/*.toml
-    ///   morphwing mission run mission_specs --junit out/missions.xml
-    ///   morphwing mission run mission_specs --tag quick
-    ///   morphwing mission run mission_specs/examples/hold_trim.toml --via spawn
-    ///   morphwing mission run spec.toml --via udpout:127.0.0.1:14580   # a running `serve`
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_MISSION_RUN, verbatim_doc_comment)]
     Run {
         /// Spec files or folders (searched for *.toml).
         #[arg(required = true)]
@@ -290,12 +311,7 @@ enum MissionCmd {
         aero_profile: Option<morphwing::aircraft::AeroProfile>,
     },
     /// List mission specs with their path and criteria.
-    ///
-    /// Examples:
-    ///   morphwing mission list
-    ///   morphwing mission list mission_specs/paper
-    ///   morphwing mission list my_specs/turn.toml
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_MISSION_LIST, verbatim_doc_comment)]
     List {
         /// Spec files or folders.
         #[arg(default_value = "mission_specs")]
@@ -307,12 +323,7 @@ enum MissionCmd {
 enum AircraftCmd {
     /// Print the definition (TOML) and its mass properties, neutral point and
     /// static margin.
-    ///
-    /// Examples:
-    ///   morphwing aircraft show
-    ///   morphwing aircraft show --write my_uav.toml       # to edit and pass back with --aircraft
-    ///   morphwing aircraft show --aircraft my_uav.toml --speed 40
-    #[command(verbatim_doc_comment)]
+    #[command(after_help = EX_AIRCRAFT_SHOW, verbatim_doc_comment)]
     Show {
         #[command(flatten)]
         aircraft: AircraftArg,
@@ -1033,9 +1044,9 @@ fn run_serve(a: ServeArgs) -> Result<i32> {
         for r in &reports {
             let drops: u64 = r.dropped.values().sum();
             println!(
-                "vehicle {}: {:.1} s simulated in {:.1} s ({:.1}x), {} frames sent, {} received, {} dropped, {} setpoints ({} refused), {} failsafes, {} resets, {} landings, {} crashes",
+                "vehicle {}: {:.1} s simulated in {:.1} s ({:.1}x), {} frames sent, {} received, {} dropped, {} setpoints ({} refused), {} failsafes, {} restarts after departures, {} commanded resets, {} landings, {} crashes",
                 r.system_id, r.sim_time, r.wall_time, r.speedup, r.frames_sent, r.frames_received,
-                drops + r.flood_dropped + r.kernel_dropped, r.setpoints, r.rejected_setpoints, r.failsafes, r.resets, r.landings, r.crashes
+                drops + r.flood_dropped + r.kernel_dropped, r.setpoints, r.rejected_setpoints, r.failsafes, r.resets, r.commanded_resets, r.landings, r.crashes
             );
         }
     }

@@ -272,39 +272,3 @@ fn a_banked_mission_is_a_coordinated_level_turn() {
         "the open loop held the turn too"
     );
 }
-
-/// Every subcommand's `--help` has examples, one command a line (clap
-/// joins doc-comment lines into one paragraph unless told not to: pasted,
-/// everything after the first `#` was a comment).
-#[test]
-fn help_examples_are_one_command_a_line() {
-    for args in [
-        &["sim"][..],
-        &["trim"],
-        &["trim-space"],
-        &["turbulence"],
-        &["stability"],
-        &["serve"],
-        &["dialect"],
-        &["mission"],
-        &["mission", "run"],
-        &["mission", "list"],
-        &["aircraft"],
-        &["aircraft", "show"],
-    ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_morphwing"))
-            .args(args)
-            .arg("--help")
-            .output()
-            .expect("run --help");
-        let text = String::from_utf8_lossy(&out.stdout);
-        let examples: Vec<&str> = text
-            .lines()
-            .filter(|l| l.trim_start().starts_with("morphwing "))
-            .collect();
-        assert!(!examples.is_empty(), "{args:?}: no examples in\n{text}");
-        for l in &examples {
-            assert_eq!(l.matches("morphwing ").count(), 1, "{args:?}: {l}");
-        }
-    }
-}

@@ -161,6 +161,12 @@ impl Client {
         p: [f32; 7],
         on_msg: &mut dyn FnMut(&MavMessage),
     ) -> Result<MavResult, String> {
+        self.send_command(command, p)?;
+        self.wait_ack(command, on_msg)
+    }
+
+    /// Send a COMMAND_LONG without waiting for its answer.
+    fn send_command(&mut self, command: MavCmd, p: [f32; 7]) -> Result<(), String> {
         let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: p[0],
             param2: p[1],
@@ -174,12 +180,29 @@ impl Client {
             target_component: 1,
             confirmation: 0,
         });
-        self.send(&msg)?;
+        self.send(&msg)
+    }
+
+    /// Wait for the COMMAND_ACK of `command`, passing the other messages on.
+    fn wait_ack(
+        &mut self,
+        command: MavCmd,
+        on_msg: &mut dyn FnMut(&MavMessage),
+    ) -> Result<MavResult, String> {
+        self.wait_ack_data(command, on_msg).map(|a| a.result)
+    }
+
+    /// [`Client::wait_ack`], the whole COMMAND_ACK.
+    fn wait_ack_data(
+        &mut self,
+        command: MavCmd,
+        on_msg: &mut dyn FnMut(&MavMessage),
+    ) -> Result<COMMAND_ACK_DATA, String> {
         let deadline = Instant::now() + self.timeout;
         while let Some((_, m)) = self.recv(deadline) {
             if let MavMessage::COMMAND_ACK(a) = &m {
                 if a.command == command {
-                    return Ok(a.result);
+                    return Ok(a.clone());
                 }
             }
             on_msg(&m);
@@ -328,6 +351,18 @@ struct Row {
     failures: u64,
 }
 
+/// The vehicle's time of a telemetry message, ms since boot.
+fn time_of(m: &MavMessage) -> Option<u32> {
+    match m {
+        MavMessage::ATTITUDE_QUATERNION(a) => Some(a.time_boot_ms),
+        MavMessage::LOCAL_POSITION_NED(l) => Some(l.time_boot_ms),
+        MavMessage::MORPHWING_MORPH_STATE(s) => Some(s.time_boot_ms),
+        MavMessage::ATTITUDE(a) => Some(a.time_boot_ms),
+        MavMessage::ACTUATOR_OUTPUT_STATUS(a) => Some((a.time_usec / 1000) as u32),
+        _ => None,
+    }
+}
+
 fn collect(rows: &mut BTreeMap<u32, Row>, m: &MavMessage) {
     match m {
         MavMessage::ATTITUDE_QUATERNION(a) => {
@@ -429,54 +464,6 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
         "MW_MORPH_DOF",
         if v.morph == MorphDof::Sweep { 1.0 } else { 0.0 },
     )?;
-    let (a0, b0) = spec.path.at(0.0);
-    let r = c.command(
-        MavCmd::MAV_CMD_MORPHWING_RESET,
-        [
-            v.speed as f32,
-            a0 as f32,
-            b0 as f32,
-            v.roll as f32,
-            0.0,
-            0.0,
-            0.0,
-        ],
-        &mut |_| {},
-    )?;
-    if r != MavResult::MAV_RESULT_ACCEPTED {
-        return Err(format!("MORPHWING_RESET to the path start: {r:?}"));
-    }
-    // The reset time: the vehicle's clock now.
-    let mut t_start = None;
-    let r = c.command(
-        MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        [
-            MORPHWING_MORPH_STATE_DATA::ID as f32,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-        ],
-        &mut |m| {
-            if let MavMessage::MORPHWING_MORPH_STATE(s) = m {
-                t_start = Some(s.time_boot_ms);
-            }
-        },
-    )?;
-    if r != MavResult::MAV_RESULT_ACCEPTED {
-        return Err(format!("REQUEST_MESSAGE MORPHWING_MORPH_STATE: {r:?}"));
-    }
-    let deadline = Instant::now() + c.timeout;
-    while t_start.is_none() {
-        match c.recv(deadline) {
-            Some((_, MavMessage::MORPHWING_MORPH_STATE(s))) => t_start = Some(s.time_boot_ms),
-            Some(_) => {}
-            None => return Err("no MORPHWING_MORPH_STATE after the reset".into()),
-        }
-    }
-    let t_start = t_start.unwrap_or(0);
     let us = (dt * 1e6) as f32;
     for id in [
         ATTITUDE_QUATERNION_DATA::ID,
@@ -519,25 +506,86 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
         s.target_system = c.sysid;
         s.target_component = 1;
     }
+    // The reset to the path's start, the first setpoint and OFFBOARD in one
+    // burst: the vehicle applies them in order before its next tick, so a
+    // paced one (which flies on between round trips: tens of ms of flight
+    // each at --speedup 50) does not fly HOLD away from the start first.
+    let (a0, b0) = spec.path.at(0.0);
+    c.send_command(
+        MavCmd::MAV_CMD_MORPHWING_RESET,
+        [
+            v.speed as f32,
+            a0 as f32,
+            b0 as f32,
+            v.roll as f32,
+            0.0,
+            0.0,
+            0.0,
+        ],
+    )?;
     c.send(&sp0)?;
-    let r = c.command(
+    c.send_command(
         MavCmd::MAV_CMD_DO_SET_MODE,
         [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        &mut |m| collect(&mut rows, m),
     )?;
+    let reset = c.wait_ack_data(MavCmd::MAV_CMD_MORPHWING_RESET, &mut |_| {})?;
+    if reset.result != MavResult::MAV_RESULT_ACCEPTED {
+        return Err(format!(
+            "MORPHWING_RESET to the path start: {:?}",
+            reset.result
+        ));
+    }
+    let r = c.wait_ack(MavCmd::MAV_CMD_DO_SET_MODE, &mut |_| {})?;
     if r != MavResult::MAV_RESULT_ACCEPTED {
         return Err(format!("DO_SET_MODE OFFBOARD: {r:?}"));
     }
+    let mut t_start = 0;
+    if lockstep {
+        // The reset time: the vehicle's clock now (it has not stepped).
+        let mut at = None;
+        let r = c.command(
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [
+                MORPHWING_MORPH_STATE_DATA::ID as f32,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
+            &mut |m| {
+                if let MavMessage::MORPHWING_MORPH_STATE(s) = m {
+                    at = Some(s.time_boot_ms);
+                }
+            },
+        )?;
+        if r != MavResult::MAV_RESULT_ACCEPTED {
+            return Err(format!("REQUEST_MESSAGE MORPHWING_MORPH_STATE: {r:?}"));
+        }
+        let deadline = Instant::now() + c.timeout;
+        while at.is_none() {
+            match c.recv(deadline) {
+                Some((_, MavMessage::MORPHWING_MORPH_STATE(s))) => at = Some(s.time_boot_ms),
+                Some(_) => {}
+                None => return Err("no MORPHWING_MORPH_STATE after the reset".into()),
+            }
+        }
+        t_start = at.unwrap_or(0);
+    }
     let n = (spec.run.duration / dt).round() as usize;
-    let wall0 = Instant::now();
-    for k in 0..n {
+    let send_at = |c: &mut Client, k: usize| -> Result<(), String> {
         let mut sp = setpoint((k as f64 + lookahead) * dt);
         if let MavMessage::SET_ATTITUDE_TARGET(s) = &mut sp {
             s.target_system = c.sysid;
             s.target_component = 1;
         }
-        c.send(&sp)?;
-        if lockstep {
+        c.send(&sp)
+    };
+    if lockstep {
+        // Nothing moves between commands: the path starts at the reset.
+        for k in 0..n {
+            send_at(&mut c, k)?;
             let r = c.command(
                 MavCmd::MAV_CMD_MORPHWING_STEP,
                 [dt as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -546,10 +594,45 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
             if r != MavResult::MAV_RESULT_ACCEPTED {
                 return Err(format!("MORPHWING_STEP: {r:?}"));
             }
-        } else {
-            let due = wall0 + Duration::from_secs_f64((k + 1) as f64 * dt / speedup);
-            while let Some((_, m)) = c.recv(due) {
-                collect(&mut rows, &m);
+        }
+    } else {
+        // A paced vehicle flies on between round trips (tens of ms of
+        // flight each at --speedup 50): the setpoints are clocked by the
+        // vehicle's time in its telemetry, as ArduPilot's autotest keeps
+        // time, not by the wall clock.
+        // The path starts at the reset, whose time the ACK carries
+        // (result_param2, ms): telemetry stamped at or before it, still
+        // queued at the reset, is the flight before it.
+        rows.clear();
+        t_start = u32::try_from(reset.result_param2).unwrap_or(0);
+        let after = t_start;
+        let wall_limit =
+            Instant::now() + Duration::from_secs_f64(spec.run.duration / speedup) + c.timeout * 2;
+        let mut sent = 1; // sp0: the first tick's setpoint
+        loop {
+            let Some((_, m)) = c.recv(wall_limit) else {
+                return Err(format!(
+                    "telemetry stopped at {:.2} s of the {:.1} s flight",
+                    rows.keys()
+                        .next_back()
+                        .map_or(0.0, |ms| ms.saturating_sub(t_start) as f64 * 1e-3),
+                    spec.run.duration
+                ));
+            };
+            let Some(ms) = time_of(&m) else { continue };
+            if ms <= after {
+                continue;
+            }
+            collect(&mut rows, &m);
+            let t = ms.saturating_sub(t_start) as f64 * 1e-3;
+            if t > spec.run.duration + dt {
+                break;
+            }
+            // The tick the vehicle is at: its setpoint and every one missed.
+            let k = ((t / dt).round() as usize).min(n);
+            if k >= sent && sent < n {
+                send_at(&mut c, k)?;
+                sent = k + 1;
             }
         }
     }

@@ -22,6 +22,12 @@ pub enum SpecError {
         /// Cause.
         source: std::io::Error,
     },
+    /// A spec path that does not exist.
+    #[error("{path}: no such file or folder")]
+    NotFound {
+        /// The path as given.
+        path: String,
+    },
     /// TOML syntax or schema error (the message names the field and line).
     #[error("{path}: {message}")]
     Parse {
@@ -265,7 +271,10 @@ impl MissionSpec {
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, SpecError> {
         let spec: MissionSpec = toml::from_str(text).map_err(|e| SpecError::Parse {
             path: path.into(),
-            message: e.to_string().trim_end().replace('\n', "\n    "),
+            message: unknown_field_at_its_line(text, &e)
+                .unwrap_or_else(|| e.to_string())
+                .trim_end()
+                .replace('\n', "\n    "),
         })?;
         spec.validate(path)?;
         Ok(spec)
@@ -274,9 +283,15 @@ impl MissionSpec {
     /// Read a spec file.
     pub fn from_file(path: &Path) -> Result<Self, SpecError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
-            path: p.clone(),
-            source,
+        let text = std::fs::read_to_string(path).map_err(|source| {
+            if source.kind() == std::io::ErrorKind::NotFound {
+                SpecError::NotFound { path: p.clone() }
+            } else {
+                SpecError::Io {
+                    path: p.clone(),
+                    source,
+                }
+            }
         })?;
         let mut s = Self::from_toml_str(&text, &p)?;
         s.source = Some(path.to_path_buf());
@@ -418,6 +433,56 @@ impl MissionSpec {
     }
 }
 
+/// An unknown field's error, pointing at the line that has the field.
+///
+/// A section whose type is chosen by a field (`[path] kind = "scroll"`)
+/// is read whole before its fields are checked, so `toml` reports an
+/// unknown field at the section's header; this finds the key in that
+/// section (up to the next header) and reports its line and column in the
+/// same format. `None` when the error is another one or the key is not
+/// found (the error is then shown as `toml` gives it).
+fn unknown_field_at_its_line(text: &str, e: &toml::de::Error) -> Option<String> {
+    let field = e
+        .message()
+        .strip_prefix("unknown field `")?
+        .split('`')
+        .next()?;
+    let start = e.span()?.start;
+    let mut offset = 0;
+    for (i, line) in text.lines().enumerate() {
+        let line_start = offset;
+        offset += line.len() + 1;
+        if offset <= start {
+            continue;
+        }
+        if line_start > start && line.trim_start().starts_with('[') {
+            return None;
+        }
+        // The key: at the line's start or after `{`/`,` of an inline table.
+        let mut from = 0;
+        while let Some(k) = line[from..].find(field) {
+            let at = from + k;
+            let before = line[..at].trim_end();
+            let after = line[at + field.len()..].trim_start();
+            let key_start = before.is_empty() || before.ends_with('{') || before.ends_with(',');
+            if key_start && (after.starts_with('=') || after.starts_with('.')) {
+                let n = i + 1;
+                let col = line[..at].chars().count() + 1;
+                let w = n.to_string().len();
+                let pad = " ".repeat(w);
+                return Some(format!(
+                    "TOML parse error at line {n}, column {col}\n{pad} |\n{n} | {line}\n{pad} | {}{}\n{}",
+                    " ".repeat(col - 1),
+                    "^".repeat(field.chars().count()),
+                    e.message()
+                ));
+            }
+            from = at + field.len();
+        }
+    }
+    None
+}
+
 /// Collect `*.toml` spec files from paths (files, or folders searched
 /// recursively), sorted.
 pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> {
@@ -441,9 +506,8 @@ pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> 
         } else if p.exists() {
             out.push(p.to_path_buf());
         } else {
-            return Err(SpecError::Io {
+            return Err(SpecError::NotFound {
                 path: p.display().to_string(),
-                source: std::io::Error::from(std::io::ErrorKind::NotFound),
             });
         }
         Ok(())
@@ -520,5 +584,60 @@ beta_rms_max = 0.05
             .unwrap_err()
             .to_string();
         assert!(e.contains("broken.toml"), "{e}");
+    }
+
+    /// The caret of an unknown field points at the line with the typo,
+    /// also in a section read whole first (`[path]`, chosen by `kind`),
+    /// where `toml` points at the header.
+    #[test]
+    fn an_unknown_field_is_shown_at_its_line() {
+        // GOOD starts with a newline: `beta_amp` is on line 10.
+        let e = MissionSpec::from_toml_str(&GOOD.replace("beta_amp", "beta_anp"), "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 10, column 1"), "{e}");
+        assert!(
+            e.contains("10 | beta_anp = 0.4") && e.contains("| ^^^^^^^^\n"),
+            "{e}"
+        );
+        assert!(e.contains("unknown field `beta_anp`"), "{e}");
+        assert!(!e.contains("| [path]"), "{e}");
+        // In a plain section the location was right already, and stays.
+        let e = MissionSpec::from_toml_str(&GOOD.replace("gamma", "gama"), "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 5, column 1") && e.contains("5 | gama = 0.3"),
+            "{e}"
+        );
+        // An inline table.
+        let text = GOOD
+            .replace(
+                "[path]\nkind = \"scroll\"\nperiod = 10.0\nbeta_amp = 0.4\n",
+                "",
+            )
+            .replace(
+                "name = \"t\"\n",
+                "name = \"t\"\npath = { kind = \"scroll\", period = 10.0, beta_anp = 0.4 }\n",
+            );
+        let e = MissionSpec::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("unknown field `beta_anp`") && e.contains("line 3, column 42"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_missing_spec_says_so_with_its_path() {
+        let e = MissionSpec::from_file(Path::new("no/such/spec.toml"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "no/such/spec.toml: no such file or folder");
+        let e = collect_spec_files(&[PathBuf::from("no/such/folder")])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "no/such/folder: no such file or folder");
     }
 }

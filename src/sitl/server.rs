@@ -53,6 +53,9 @@ const MAX_TICKS_PER_ROUND: usize = 25;
 pub const MAX_CATCHUP: f64 = 0.2;
 /// See [`MAX_CATCHUP`], s of wall clock.
 pub const MAX_CATCHUP_WALL: f64 = 0.025;
+/// Handling a message that takes longer than this (s of wall clock: a
+/// reset's or a parameter's re-trim) slips a paced schedule by its time.
+pub const HANDLE_SLIP_MIN: f64 = 0.0005;
 /// Stall guard (speed-up only, OFFBOARD): the simulation flies at most an
 /// allowance past the simulation time of the last setpoint, then holds
 /// (creeping on in real time) until the stream resumes; after
@@ -212,7 +215,8 @@ pub struct VehicleReport {
     pub speedup: f64,
     /// Largest lateness of a guidance tick behind its wall-clock schedule, s.
     pub max_lag: f64,
-    /// Stalls after which the schedule slipped ([`MAX_CATCHUP`]).
+    /// Stalls after which the schedule slipped ([`MAX_CATCHUP`]), and
+    /// messages whose handling slipped it ([`HANDLE_SLIP_MIN`]).
     pub slips: u64,
     /// Simulation time the slips gave up, s.
     pub slipped: f64,
@@ -260,6 +264,8 @@ pub struct VehicleReport {
     pub failsafes: u64,
     /// Restarts after departures and crashes.
     pub resets: u64,
+    /// Restarts commanded by MAV_CMD_MORPHWING_RESET.
+    pub commanded_resets: u64,
     /// Landings (LAND touchdowns within the landing limits).
     pub landings: u64,
     /// Crashes (any other ground contact).
@@ -561,7 +567,20 @@ impl Runner {
             }
             let mut out = Vec::new();
             self.v.set_link_errors(self.link_errors());
+            let began = Instant::now();
             self.v.handle(f.header, &f.msg, &mut out);
+            // A command that re-trims (MORPHWING_RESET, a parameter that
+            // moves the trim) can take milliseconds of wall clock, tens of
+            // ticks at --speedup 50: the schedule waits for it, as it slips
+            // on a stall (MAX_CATCHUP), rather than flying that time on
+            // before the commands queued behind it (the OFFBOARD a mission
+            // runner sends with its reset) are read.
+            let took = began.elapsed().as_secs_f64();
+            if let (true, Some((_, speedup))) = (took > HANDLE_SLIP_MIN, self.clock) {
+                self.delay_schedule(took);
+                self.slips += 1;
+                self.slipped += took * speedup;
+            }
             self.send_all(out).await;
             self.flush_statustext().await;
         }
@@ -624,6 +643,7 @@ impl Runner {
             rejected_setpoints: s.rejected_setpoints,
             failsafes: s.failsafes,
             resets: s.resets,
+            commanded_resets: s.commanded_resets,
             landings: s.landings,
             crashes: s.crashes,
             peers: self.seen.clone(),

@@ -186,6 +186,8 @@ pub struct VehicleStats {
     pub wrong_target: u64,
     /// Restarts after a departure or a diverged integration.
     pub resets: u64,
+    /// Restarts commanded by MAV_CMD_MORPHWING_RESET.
+    pub commanded_resets: u64,
     /// Failsafes (offboard setpoint loss).
     pub failsafes: u64,
     /// Landings (touchdowns in LAND within the landing limits).
@@ -1373,7 +1375,16 @@ impl Vehicle {
                     roll: pick(c.param4, self.cfg.initial.roll),
                 };
                 match self.reset_to(&target) {
-                    Ok(()) => (MAV_RESULT_ACCEPTED, 0),
+                    // The reset's time in result_param2 (ms, as time_boot_ms):
+                    // a paced client tells the flight before it from the
+                    // one after by it.
+                    Ok(()) => {
+                        self.stats.commanded_resets += 1;
+                        (
+                            MAV_RESULT_ACCEPTED,
+                            (self.flight.time() * 1e3).round() as i32,
+                        )
+                    }
                     Err(e) => {
                         self.note(
                             MavSeverity::MAV_SEVERITY_WARNING,

@@ -103,7 +103,7 @@
         <param index="7">Empty.</param>
       </entry>
       <entry value="44001" name="MAV_CMD_MORPHWING_RESET" hasLocation="false" isDestination="false">
-        <description>Restart the flight trimmed at a target (NaN keeps the serve default): state, position and guidance restart (simulation time goes on); mode becomes HOLD; the armed state is kept.</description>
+        <description>Restart the flight trimmed at a target (NaN keeps the serve default): state, position and guidance restart (simulation time goes on); mode becomes HOLD; the armed state is kept. The COMMAND_ACK (ACCEPTED) carries the simulation time of the reset in result_param2 (ms since boot, as time_boot_ms): telemetry stamped at or before it describes the flight before the reset.</description>
         <param index="1" label="Airspeed" units="m/s">Trim airspeed U.</param>
         <param index="2" label="Alpha" units="rad">Trim angle of attack.</param>
         <param index="3" label="Beta" units="rad">Trim sideslip.</param>
