@@ -18,7 +18,6 @@ MAVSDK: `morphwing dialect --standalone` gives one file without <include>
 for MavlinkDirect.load_custom_xml.
 """
 import argparse
-import sys
 from pathlib import Path
 
 import morphwing_client as mc  # noqa: E402

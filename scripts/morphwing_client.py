@@ -25,7 +25,6 @@ import importlib.util
 import json
 import math
 import os
-import shutil
 import signal
 import socket
 import struct
@@ -35,19 +34,43 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Optional
+from types import ModuleType
+from typing import Any, Callable, Iterable, Optional, Sequence, Union
 
 os.environ.setdefault("MAVLINK20", "1")
 
+# The standard MAVLink names (commands, message ids, flags, results), from
+# pymavlink's generated common dialect: ``mavlink.MAV_CMD_DO_SET_MODE``,
+# ``mavlink.MAVLINK_MSG_ID_ATTITUDE``. The morphwing extensions are below
+# (MORPH_STATE_ID, MAV_CMD_MORPHWING_*), checked against the dialect the
+# vehicle prints when it is loaded (:func:`load_dialect`).
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402  (after MAVLINK20)
+
 REPO = Path(__file__).resolve().parent.parent
 
+# Type names of the hints: a pymavlink connection (``mavutil.mavfile``) and
+# one of its decoded messages (``MAVLink_message``), which pymavlink types
+# only at run time; a quaternion [w, x, y, z].
+Conn = Any
+Message = Any
+Quat = list[float]
+
 # PX4 custom modes (main_mode << 16 | sub_mode << 24), as the vehicle uses.
+PX4_MAIN_MANUAL = 1
 PX4_MAIN_AUTO = 4
 PX4_SUB_LOITER = 3
 PX4_MAIN_OFFBOARD = 6
+PX4_SUB_LAND = 6
+PX4_SUB_TAKEOFF = 2
 MODE_HOLD = PX4_MAIN_AUTO << 16 | PX4_SUB_LOITER << 24  # 50593792, AUTO.LOITER
 MODE_OFFBOARD = PX4_MAIN_OFFBOARD << 16  # 393216
+# DO_SET_MODE's param1 as MAVSDK and QGroundControl send it: custom mode,
+# armed (129).
+BASE_MODE_CUSTOM = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+# COMPONENT_ARM_DISARM param2 that forces a disarm in flight (PX4's).
+FORCE_DISARM = 21196
 
+# The morphwing dialect's own ids (morphwing.xml; load_dialect checks them).
 MORPH_STATE_ID = 25000
 MAV_CMD_MORPHWING_STEP = 44000
 MAV_CMD_MORPHWING_RESET = 44001
@@ -56,20 +79,20 @@ MAV_CMD_MORPHWING_RESET = 44001
 # simulation time), as `morphwing serve` documents them (the client suite
 # checks this table against the vehicle's MESSAGE_INTERVAL answers).
 DEFAULT_STREAMS = (
-    (30, 50.0),     # ATTITUDE
-    (31, 50.0),     # ATTITUDE_QUATERNION
-    (33, 10.0),     # GLOBAL_POSITION_INT
-    (32, 10.0),     # LOCAL_POSITION_NED
-    (74, 10.0),     # VFR_HUD
-    (1, 2.0),       # SYS_STATUS
-    (245, 2.0),     # EXTENDED_SYS_STATE
-    (24, 5.0),      # GPS_RAW_INT
-    (242, 0.5),     # HOME_POSITION
-    (25000, 20.0),  # MORPHWING_MORPH_STATE
-    (375, 10.0),    # ACTUATOR_OUTPUT_STATUS
-    (251, 2.0),     # NAMED_VALUE_FLOAT
-    (83, 10.0),     # ATTITUDE_TARGET
-    (231, 1.0),     # WIND_COV
+    (mavlink.MAVLINK_MSG_ID_ATTITUDE, 50.0),
+    (mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, 50.0),
+    (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10.0),
+    (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 10.0),
+    (mavlink.MAVLINK_MSG_ID_VFR_HUD, 10.0),
+    (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 2.0),
+    (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 2.0),
+    (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, 5.0),
+    (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0.5),
+    (MORPH_STATE_ID, 20.0),
+    (mavlink.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS, 10.0),
+    (mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, 2.0),
+    (mavlink.MAVLINK_MSG_ID_ATTITUDE_TARGET, 10.0),
+    (mavlink.MAVLINK_MSG_ID_WIND_COV, 1.0),
 )
 
 # ACTUATOR_OUTPUT_STATUS channel order of the standard mirror.
@@ -256,15 +279,25 @@ def generate_dialect(dest: Path, binary: Optional[Path] = None) -> Path:
     return out
 
 
-def load_dialect(module_path: Optional[Path] = None, install: bool = True):
+def load_dialect(module_path: Optional[Path] = None, install: bool = True) -> ModuleType:
     """Import the generated dialect module (generating it into a temporary
     folder if no path is given) and, with ``install``, make pymavlink's
     mavutil use it for every connection created afterwards."""
     if module_path is None:
         module_path = generate_dialect(Path(tempfile.mkdtemp(prefix="mw_dialect_")))
     spec = importlib.util.spec_from_file_location("morphwing_dialect", module_path)
+    if spec is None or spec.loader is None:
+        raise RuntimeError(f"load_dialect: cannot import {module_path}")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
+    ours = {"MAVLINK_MSG_ID_MORPHWING_MORPH_STATE": MORPH_STATE_ID,
+            "MAV_CMD_MORPHWING_STEP": MAV_CMD_MORPHWING_STEP,
+            "MAV_CMD_MORPHWING_RESET": MAV_CMD_MORPHWING_RESET}
+    for name, value in ours.items():
+        if getattr(mod, name, None) != value:
+            raise RuntimeError(f"load_dialect: the vehicle's dialect has {name} = "
+                               f"{getattr(mod, name, None)}, this client {value}: "
+                               "client and binary are from different versions")
     if install:
         from pymavlink import mavutil
         mavutil.mavlink = mod
@@ -276,7 +309,7 @@ def load_dialect(module_path: Optional[Path] = None, install: bool = True):
 # pymavlink helpers
 # --------------------------------------------------------------------------
 
-def connect(url: str, source_system: int = 255, source_component: int = 190):
+def connect(url: str, source_system: int = 255, source_component: int = 190) -> Conn:
     """A pymavlink connection (e.g. ``udpin:0.0.0.0:14540``), MAVLink 2."""
     from pymavlink import mavutil
     conn = mavutil.mavlink_connection(url, source_system=source_system,
@@ -285,7 +318,7 @@ def connect(url: str, source_system: int = 255, source_component: int = 190):
     return conn
 
 
-def grow_receive_buffer(conn, size: int = 8 << 20) -> int:
+def grow_receive_buffer(conn: Conn, size: int = 8 << 20) -> int:
     """Enlarge a UDP connection's kernel receive buffer (SO_RCVBUFFORCE when
     permitted, else SO_RCVBUF up to net.core.rmem_max); returns the size
     granted. At --speedup 50 the default telemetry is ~10 000 messages a
@@ -309,7 +342,8 @@ def grow_receive_buffer(conn, size: int = 8 << 20) -> int:
     return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
 
 
-def recv(conn, types=None, timeout: float = 5.0, cond: Optional[Callable] = None):
+def recv(conn: Conn, types: Union[str, Sequence[str], None] = None, timeout: float = 5.0,
+         cond: Optional[Callable[[Message], bool]] = None) -> Optional[Message]:
     """The next message of one of ``types`` (name or list) satisfying
     ``cond``, or None after ``timeout`` wall seconds."""
     if isinstance(types, str):
@@ -328,7 +362,7 @@ def recv(conn, types=None, timeout: float = 5.0, cond: Optional[Callable] = None
             return m
 
 
-def wait_heartbeat(conn, timeout: float = 10.0):
+def wait_heartbeat(conn: Conn, timeout: float = 10.0) -> Optional[Message]:
     """The first HEARTBEAT from an autopilot (component 1); sets the
     connection's target system/component."""
     m = recv(conn, "HEARTBEAT", timeout,
@@ -340,14 +374,14 @@ def wait_heartbeat(conn, timeout: float = 10.0):
     return m
 
 
-def send_command(conn, command: int, *params: float, target_component: int = 1):
+def send_command(conn: Conn, command: int, *params: float, target_component: int = 1) -> None:
     """Send COMMAND_LONG (params after the given ones 0) without waiting."""
     p = list(params) + [0.0] * (7 - len(params))
     conn.mav.command_long_send(conn.target_system, target_component, command, 0, *p[:7])
 
 
-def command_long(conn, command: int, *params: float, target_component: int = 1,
-                 timeout: float = 2.0, retries: int = 3):
+def command_long(conn: Conn, command: int, *params: float, target_component: int = 1,
+                 timeout: float = 2.0, retries: int = 3) -> Optional[Message]:
     """Send COMMAND_LONG and return its COMMAND_ACK (None if none came)."""
     for _ in range(retries):
         send_command(conn, command, *params, target_component=target_component)
@@ -357,25 +391,28 @@ def command_long(conn, command: int, *params: float, target_component: int = 1,
     return None
 
 
-def set_mode(conn, main: int, sub: int = 0):
-    """PX4 custom mode via MAV_CMD_DO_SET_MODE (176), param1 129 as MAVSDK."""
-    return command_long(conn, 176, 129, main, sub)
+def set_mode(conn: Conn, main: int, sub: int = 0) -> Optional[Message]:
+    """PX4 custom mode via MAV_CMD_DO_SET_MODE, param1 BASE_MODE_CUSTOM as
+    MAVSDK sends it."""
+    return command_long(conn, mavlink.MAV_CMD_DO_SET_MODE, BASE_MODE_CUSTOM, main, sub)
 
 
-def set_message_interval(conn, msg_id: int, rate_hz: float):
-    """MAV_CMD_SET_MESSAGE_INTERVAL (511); rate 0 → default, <0 → off."""
+def set_message_interval(conn: Conn, msg_id: int, rate_hz: float) -> Optional[Message]:
+    """MAV_CMD_SET_MESSAGE_INTERVAL; rate 0 → default, <0 → off."""
     us = 0 if rate_hz == 0 else (-1 if rate_hz < 0 else 1e6 / rate_hz)
-    return command_long(conn, 511, msg_id, us)
+    return command_long(conn, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, us)
 
 
-def get_message_interval(conn, msg_id: int, timeout: float = 2.0, retries: int = 3):
-    """A stream's interval: MAV_CMD_REQUEST_MESSAGE (512) for
-    MESSAGE_INTERVAL (244), the current form of the deprecated
+def get_message_interval(conn: Conn, msg_id: int, timeout: float = 2.0,
+                         retries: int = 3) -> Optional[int]:
+    """A stream's interval: MAV_CMD_REQUEST_MESSAGE for
+    MESSAGE_INTERVAL, the current form of the deprecated
     MAV_CMD_GET_MESSAGE_INTERVAL (510; the vehicle answers both).
     ``interval_us`` of the answer (µs of simulation time; -1: stream off,
     0: not streamed), or None if no answer came or the command was refused."""
     for _ in range(retries):
-        send_command(conn, 512, 244, msg_id)
+        send_command(conn, mavlink.MAV_CMD_REQUEST_MESSAGE,
+                     mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL, msg_id)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             m = recv(conn, ["MESSAGE_INTERVAL", "COMMAND_ACK"], deadline - time.monotonic())
@@ -383,12 +420,13 @@ def get_message_interval(conn, msg_id: int, timeout: float = 2.0, retries: int =
                 break
             if m.get_type() == "MESSAGE_INTERVAL" and m.message_id == msg_id:
                 return m.interval_us
-            if m.get_type() == "COMMAND_ACK" and m.command == 512 and m.result != 0:
+            if (m.get_type() == "COMMAND_ACK" and m.command == mavlink.MAV_CMD_REQUEST_MESSAGE
+                    and m.result != mavlink.MAV_RESULT_ACCEPTED):
                 return None
     return None
 
 
-def only_streams(conn, rates: dict) -> list:
+def only_streams(conn: Conn, rates: dict[int, float]) -> list[Optional[Message]]:
     """Set the streams to ``rates`` ({message id: Hz of simulation time})
     and turn every other default stream off, as ArduPilot's autotest sets
     its stream rates: at ``--speedup 50`` the default telemetry is ~10 000
@@ -401,9 +439,9 @@ def only_streams(conn, rates: dict) -> list:
     return acks
 
 
-def request_message(conn, msg_id: int):
-    """MAV_CMD_REQUEST_MESSAGE (512)."""
-    return command_long(conn, 512, msg_id)
+def request_message(conn: Conn, msg_id: int) -> Optional[Message]:
+    """MAV_CMD_REQUEST_MESSAGE."""
+    return command_long(conn, mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
 
 
 def int_to_param_float(v: int) -> float:
@@ -412,38 +450,39 @@ def int_to_param_float(v: int) -> float:
 
 
 def param_float_to_int(f: float) -> int:
+    """The inverse of :func:`int_to_param_float`."""
     return struct.unpack("<i", struct.pack("<f", f))[0]
 
 
-def param_value(msg) -> float:
+def param_value(msg: Message) -> float:
     """A PARAM_VALUE's value, decoding integers bytewise."""
-    if msg.param_type in (5, 6):  # MAV_PARAM_TYPE_INT32 / UINT32... INT32 = 6
+    if msg.param_type in (mavlink.MAV_PARAM_TYPE_INT32, mavlink.MAV_PARAM_TYPE_UINT32):
         return float(param_float_to_int(msg.param_value))
     return float(msg.param_value)
 
 
-def param_name(msg) -> str:
+def param_name(msg: Message) -> str:
     n = msg.param_id
     if isinstance(n, bytes):
         n = n.decode(errors="replace")
     return n.rstrip("\x00")
 
 
-def read_param(conn, name: str, timeout: float = 2.0):
+def read_param(conn: Conn, name: str, timeout: float = 2.0) -> Optional[Message]:
     conn.mav.param_request_read_send(conn.target_system, 1, name.encode(), -1)
     return recv(conn, "PARAM_VALUE", timeout, cond=lambda m: param_name(m) == name)
 
 
-def set_param(conn, name: str, value: float, is_int: bool = False,
-              timeout: float = 2.0):
+def set_param(conn: Conn, name: str, value: float, is_int: bool = False,
+              timeout: float = 2.0) -> Optional[Message]:
     """PARAM_SET; returns the PARAM_VALUE answer."""
     v = int_to_param_float(int(value)) if is_int else float(value)
-    ptype = 6 if is_int else 9  # MAV_PARAM_TYPE_INT32 / REAL32
+    ptype = mavlink.MAV_PARAM_TYPE_INT32 if is_int else mavlink.MAV_PARAM_TYPE_REAL32
     conn.mav.param_set_send(conn.target_system, 1, name.encode(), v, ptype)
     return recv(conn, "PARAM_VALUE", timeout, cond=lambda m: param_name(m) == name)
 
 
-def vehicle_speedup(conn, timeout: float = 2.0) -> float:
+def vehicle_speedup(conn: Conn, timeout: float = 2.0) -> float:
     """The vehicle's speed-up (read-only parameter SIM_SPEEDUP; 1 if it
     does not answer)."""
     m = read_param(conn, "SIM_SPEEDUP", timeout)
@@ -456,7 +495,7 @@ def vehicle_speedup(conn, timeout: float = 2.0) -> float:
 # Attitude targets
 # --------------------------------------------------------------------------
 
-def quat_mul(a, b):
+def quat_mul(a: Sequence[float], b: Sequence[float]) -> Quat:
     aw, ax, ay, az = a
     bw, bx, by, bz = b
     return [aw * bw - ax * bx - ay * by - az * bz,
@@ -465,7 +504,7 @@ def quat_mul(a, b):
             aw * bz + ax * by - ay * bx + az * bw]
 
 
-def quat_from_euler(roll: float, pitch: float, yaw: float):
+def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
     """w, x, y, z of the 3-2-1 (yaw, pitch, roll) rotation body → NED."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
@@ -477,7 +516,7 @@ def quat_from_euler(roll: float, pitch: float, yaw: float):
 
 
 def target_quaternion(alpha: float, beta: float, roll: float = 0.0,
-                      path_heading: float = 0.0, path_climb: float = 0.0):
+                      path_heading: float = 0.0, path_climb: float = 0.0) -> Quat:
     """The fuselage attitude that means the trim target (alpha, beta, roll)
     relative to a flight path of heading ``path_heading`` and climb angle
     ``path_climb`` (the path the vehicle froze at OFFBOARD entry; about north
@@ -487,7 +526,7 @@ def target_quaternion(alpha: float, beta: float, roll: float = 0.0,
     return quat_mul(q_path, quat_from_euler(roll, alpha, -beta))
 
 
-def euler_from_quat(q):
+def euler_from_quat(q: Sequence[float]) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of the 3-2-1 rotation with quaternion w, x, y, z
     (the inverse of :func:`quat_from_euler`)."""
     w, x, y, z = q
@@ -497,7 +536,7 @@ def euler_from_quat(q):
     return roll, pitch, yaw
 
 
-def path_of_velocity(vn: float, ve: float, vd: float):
+def path_of_velocity(vn: float, ve: float, vd: float) -> tuple[float, float]:
     """(heading, climb angle) in rad of a flight path along the NED
     velocity (vn, ve, vd); (0, 0) for a vehicle at rest."""
     h = math.hypot(vn, ve)
@@ -506,7 +545,8 @@ def path_of_velocity(vn: float, ve: float, vd: float):
     return math.atan2(ve, vn), math.atan2(-vd, h)
 
 
-def flight_path(conn, timeout: float = 2.0, retries: int = 3):
+def flight_path(conn: Conn, timeout: float = 2.0,
+                retries: int = 3) -> Optional[tuple[float, float]]:
     """The vehicle's flight path now, (heading, climb angle) in rad, from a
     LOCAL_POSITION_NED asked for by MAV_CMD_REQUEST_MESSAGE (so it works
     with that stream off); None if none came. Outside OFFBOARD the vehicle
@@ -514,14 +554,16 @@ def flight_path(conn, timeout: float = 2.0, retries: int = 3):
     OFFBOARD entry: it is north and level only after start or a reset, and
     wherever the last maneuver left the vehicle otherwise."""
     for _ in range(retries):
-        send_command(conn, 512, 32)
+        send_command(conn, mavlink.MAV_CMD_REQUEST_MESSAGE,
+                     mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
         m = recv(conn, "LOCAL_POSITION_NED", timeout)
         if m is not None:
             return path_of_velocity(m.vx, m.vy, m.vz)
     return None
 
 
-def recv_batch(conn, types, timeout: float = 0.05, most: int = 1000) -> list:
+def recv_batch(conn: Conn, types: Union[str, Sequence[str]], timeout: float = 0.05,
+               most: int = 1000) -> list[Message]:
     """Wait up to ``timeout`` s for one message of ``types``, then take every
     one already received behind it (at most ``most``): a loop that acts on
     the newest simulation time then sees it, not a backlog's. Empty on
@@ -544,10 +586,10 @@ class StatusTexts:
     last chunk arrived (or at once for an unchunked one, ``id`` 0), else
     None. A chunk whose text is shorter than 50 bytes ends its text."""
 
-    def __init__(self):
-        self.parts = {}
+    def __init__(self) -> None:
+        self.parts: dict[tuple[int, int, int], dict[int, str]] = {}
 
-    def feed(self, m):
+    def feed(self, m: Message) -> Optional[str]:
         text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
         cid = getattr(m, "id", 0) or 0
         if cid == 0:
@@ -560,7 +602,8 @@ class StatusTexts:
         return "".join(chunks[k] for k in sorted(chunks))
 
 
-def recv_statustext(conn, timeout: float = 5.0, cond=None):
+def recv_statustext(conn: Conn, timeout: float = 5.0,
+                    cond: Optional[Callable[[str], bool]] = None) -> Optional[str]:
     """The next whole STATUSTEXT (chunks joined) satisfying ``cond``, or
     None after ``timeout`` wall seconds."""
     joiner = StatusTexts()
@@ -575,8 +618,9 @@ def recv_statustext(conn, timeout: float = 5.0, cond=None):
     return None
 
 
-def send_attitude_target(conn, q, thrust: float = 0.5, type_mask: int = 7,
-                         time_boot_ms: int = 0, body_rates=(0.0, 0.0, 0.0)):
+def send_attitude_target(conn: Conn, q: Sequence[float], thrust: float = 0.5, type_mask: int = 7,
+                         time_boot_ms: int = 0,
+                         body_rates: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
     """SET_ATTITUDE_TARGET as MAVSDK's set_attitude sends it (type_mask 7:
     body rates ignored; thrust is ignored by the trim guidance)."""
     conn.mav.set_attitude_target_send(
@@ -594,7 +638,8 @@ def smooth_ramp(t: float, ramp: float) -> float:
 
 
 def scroll_target(t: float, alpha_amp: float = 0.1, beta_amp: float = 0.2,
-                  period: float = 15.0, ramp: float = 3.0, alpha0: float = 0.0):
+                  period: float = 15.0, ramp: float = 3.0,
+                  alpha0: float = 0.0) -> tuple[float, float]:
     """A multiaxis NPAS scroll: alpha = alpha0 + r(t) alpha_amp sin(wt),
     beta = r(t) beta_amp cos(wt), r a smooth ramp-in (so the target starts
     at the level trim and its rate stays bounded)."""
@@ -632,10 +677,11 @@ class Sample:
 REQUEST_HISTORY = 8
 
 
-def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
-                rate_hz: float = 20.0, on_sample: Optional[Callable] = None,
+def fly_profile(conn: Conn, profile: Callable[[float], tuple], duration: float,
+                rate_hz: float = 20.0, on_sample: Optional[Callable[["Sample"], None]] = None,
                 start_offboard: bool = True, stop_hold: bool = True,
-                speedup: float = 1.0, path: Optional[tuple] = None):
+                speedup: float = 1.0, path: Optional[tuple[float, float]] = None,
+                ) -> tuple[list["Sample"], Optional[Message]]:
     """Stream SET_ATTITUDE_TARGET for ``profile(t) -> (alpha, beta)`` at
     ``rate_hz`` for ``duration`` seconds, entering OFFBOARD after the
     first setpoints (and back to HOLD at the end), and collect the
@@ -675,7 +721,7 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
     next_send = 0.0  # profile time of the next setpoint
     types = ["ATTITUDE", "MORPHWING_MORPH_STATE", "COMMAND_ACK", "LOCAL_POSITION_NED"]
     t = 0.0
-    recent = []  # the last REQUEST_HISTORY setpoints sent, newest first
+    recent: list[tuple[float, float, float]] = []  # the last REQUEST_HISTORY sent, newest first
     while time.monotonic() - w0 < wall_limit:
         # Everything already received first: the setpoint is then computed
         # for the newest simulation time, not for a backlog's.
@@ -684,7 +730,7 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
             continue
         for m in batch:
             if m.get_type() == "COMMAND_ACK":
-                if m.command == 176 and ack is None:
+                if m.command == mavlink.MAV_CMD_DO_SET_MODE and ack is None:
                     ack = m
                 continue
             if m.get_type() == "LOCAL_POSITION_NED":
@@ -718,16 +764,19 @@ def fly_profile(conn, profile: Callable[[float], tuple], duration: float,
             if follow_path and n_sent == 3:
                 # The path again just before the OFFBOARD request (the
                 # answer updates it in the loop above): it moves in HOLD.
-                send_command(conn, 512, 32)
+                send_command(conn, mavlink.MAV_CMD_REQUEST_MESSAGE,
+                             mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
             if start_offboard and n_sent == 5:
-                send_command(conn, 176, 129, PX4_MAIN_OFFBOARD)
+                send_command(conn, mavlink.MAV_CMD_DO_SET_MODE, BASE_MODE_CUSTOM,
+                             PX4_MAIN_OFFBOARD)
     if stop_hold:
         set_mode(conn, PX4_MAIN_AUTO, PX4_SUB_LOITER)
     return samples, ack
 
 
-def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
-                    window: float = 2.0, steady_jump: float = 0.0, depth: int = 3):
+def tracking_errors(samples: Sequence["Sample"], skip: float = 0.0,
+                    rate: tuple[float, float] = (0.0, 0.0), window: float = 2.0,
+                    steady_jump: float = 0.0, depth: int = 3) -> dict[str, float]:
     """Tracking of a flown profile, over the samples after ``skip`` seconds
     of profile (simulation) time: a dict of floats (rad).
 
@@ -755,7 +804,7 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
     ea = [s.alpha - s.target_alpha for s in sel]
     eb = [s.beta - s.target_beta for s in sel]
 
-    def req(s):
+    def req(s: Sample) -> tuple[float, float, int]:
         """(|d alpha|, |d beta|, index) of the nearest of the newest sent."""
         sent = s.recent[:depth] or [(0.0, 0.0)]
         d = [(abs(s.target_alpha - x[0]), abs(s.target_beta - x[1]), i)
@@ -765,8 +814,9 @@ def tracking_errors(samples, skip: float = 0.0, rate: tuple = (0.0, 0.0),
     matched = [req(s) for s in sel]
     ra = [m[0] for m in matched]
     rb = [m[1] for m in matched]
-    allow, n_jump, jump_max = [], 0, 0.0
-    jumps = []  # (t, size)
+    allow: list[float] = []
+    n_jump, jump_max = 0, 0.0
+    jumps: list[tuple[float, float]] = []  # (t, size)
     prev = None
     for s in sel:
         if prev is not None:

@@ -21,7 +21,8 @@ import argparse
 import sys
 from pathlib import Path
 
-import morphwing_client as mc  # noqa: E402  (sets MAVLINK20=1)
+import morphwing_client as mc
+from morphwing_client import mavlink  # noqa: E402  (sets MAVLINK20=1)
 
 
 def main():
@@ -47,7 +48,7 @@ def main():
     if speedup != 1.0:
         # K times the telemetry too: keep only what the scroll reads (the
         # morph state, and ATTITUDE at 10 Hz), or this loop falls behind.
-        mc.only_streams(c, {mc.MORPH_STATE_ID: 20, 30: 10})
+        mc.only_streams(c, {mc.MORPH_STATE_ID: 20, mavlink.MAVLINK_MSG_ID_ATTITUDE: 10})
         print(f"vehicle runs at {speedup:g}x real time: streams other than"
               " the morph state and ATTITUDE (10 Hz) turned off")
     if not a.no_reset:
@@ -69,7 +70,7 @@ def main():
 
     prof = lambda t: mc.scroll_target(t, a.alpha, a.beta, a.period, a.ramp)
     samples, ack = mc.fly_profile(c, prof, a.duration, on_sample=show, speedup=speedup)
-    print("OFFBOARD:", "accepted" if ack is not None and ack.result == 0 else f"refused ({ack})")
+    print("OFFBOARD:", "accepted" if ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED else f"refused ({ack})")
     if len(samples) > 1 and samples[-1].wall > samples[0].wall:
         flown = samples[-1].sim - samples[0].sim
         wall = samples[-1].wall - samples[0].wall

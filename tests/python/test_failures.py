@@ -22,10 +22,11 @@ import time
 
 import mavsdk_support
 import morphwing_client as mc
+from morphwing_client import mavlink
 
-MAV_CMD_INJECT_FAILURE = 420
-UNIT_SERVO, UNIT_MOTOR = 102, 101
-TYPE_OK, TYPE_STUCK = 0, 2
+MAV_CMD_INJECT_FAILURE = mavlink.MAV_CMD_INJECT_FAILURE
+UNIT_SERVO, UNIT_MOTOR = mavlink.FAILURE_UNIT_SYSTEM_SERVO, mavlink.FAILURE_UNIT_SYSTEM_MOTOR
+TYPE_OK, TYPE_STUCK = mavlink.FAILURE_TYPE_OK, mavlink.FAILURE_TYPE_STUCK
 RIGHT_DIHEDRAL = 8  # instance: channel 8 of the ACTUATOR_OUTPUT_STATUS mirror
 PACING = ("--speedup", "10", "--gamma", "0.3")
 TARGET = (0.1, -0.1)
@@ -46,10 +47,10 @@ def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
     c = mav(v)
     prof = lambda t: TARGET  # noqa: E731
     first, ack = mc.fly_profile(c, prof, 10.0, speedup=v.speedup, stop_hold=False)
-    assert ack is not None and ack.result == 0, ack
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     path = (0.0, 0.0)
     ack = mc.command_long(c, MAV_CMD_INJECT_FAILURE, UNIT_SERVO, TYPE_STUCK, RIGHT_DIHEDRAL)
-    assert ack is not None and ack.result == 0, ack
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     after, _ = mc.fly_profile(c, prof, 30.0, speedup=v.speedup, start_offboard=False,
                               path=path, stop_hold=False)
     win = [s for s in after if s.t >= 20.0]
@@ -67,7 +68,7 @@ def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
     assert s is not None and not (s.onboard_control_sensors_health & 0x8000), s
     # Cleared: healthy again, and no departure at any point.
     ack = mc.command_long(c, MAV_CMD_INJECT_FAILURE, UNIT_SERVO, TYPE_OK, RIGHT_DIHEDRAL)
-    assert ack is not None and ack.result == 0, ack
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     texts = texts_of(c, 2.0)
     assert not [t for t in texts if "Depart" in t or "Restart" in t], texts
     m = mc.recv(c, "MORPHWING_MORPH_STATE", 5.0, cond=lambda m: m.failed_channels == 0)

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import random
 import socket
 import time
@@ -15,6 +14,7 @@ import time
 import pytest
 
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 
 def still_flying(c, seconds: float = 2.5):
@@ -63,7 +63,7 @@ def test_garbage_and_malformed(sitl, mav):
     s = PacedSocket()
     dest = ("127.0.0.1", v.api_local)
     rng = random.Random(1)
-    good = raw_frame(c.mav, c.mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+    good = raw_frame(c.mav, c.mav.command_long_encode(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     n_sent = 0
     for _ in range(300):  # random datagrams, some starting with a magic byte
         d = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300)))
@@ -84,12 +84,12 @@ def test_garbage_and_malformed(sitl, mav):
     # Wrong target system / component: ignored, counted.
     for _ in range(10):
         s.sendto(raw_frame(c.mav, c.mav.command_long_encode(
-            99, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)), dest)
+            99, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)), dest)
     # A good frame glued behind garbage in one datagram.
     s.sendto(b"\x00\x01garbage" + good, dest)
     still_flying(c)
     # It still answers.
-    assert mc.command_long(c, 400, 1).result == 0
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
     st = mc.recv(c, "SYS_STATUS", 2)
     assert st.errors_comm > 0
     assert v.stop() == 0
@@ -118,7 +118,7 @@ def test_unpaced_burst_is_accounted_for(sitl, mav):
     for i in range(n):
         s.sendto(b"\x00" + junk[i % 50], dest)  # never a magic byte first
     still_flying(c)
-    assert mc.command_long(c, 400, 1).result == 0
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
     assert v.stop() == 0
     st = v.stats[0]
     print("burst: datagrams", st["datagrams"], "flood_dropped", st["flood_dropped"],
@@ -135,11 +135,11 @@ def test_mavlink1_frames_accepted(sitl, mav, dialect):
     # A MAVLink 1 encoder (pymavlink without MAVLINK20 framing).
     m1 = dialect.MAVLink(None, srcSystem=255, srcComponent=190)
     m1.WIRE_PROTOCOL_VERSION = "1.0"
-    f = m1.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(m1, force_mavlink1=True)
+    f = m1.command_long_encode(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0).pack(m1, force_mavlink1=True)
     assert f[0] == 0xFE
     c.port.sendto(f, ("127.0.0.1", v.api_local))
-    ack = mc.recv(c, "COMMAND_ACK", 2, cond=lambda m: m.command == 400)
-    assert ack is not None and ack.result == 0
+    ack = mc.recv(c, "COMMAND_ACK", 2, cond=lambda m: m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert v.stop() == 0
     assert v.stats[0]["v1_frames"] >= 1
 
@@ -162,7 +162,7 @@ def test_absurd_setpoints(sitl, mav):
     for _ in range(5):
         mc.send_attitude_target(c, q)
         time.sleep(0.05)
-    assert mc.set_mode(c, mc.PX4_MAIN_OFFBOARD).result == 0
+    assert mc.set_mode(c, mc.PX4_MAIN_OFFBOARD).result == mavlink.MAV_RESULT_ACCEPTED
     t0 = time.monotonic()
     clamped = False
     while time.monotonic() - t0 < 3 / v.speedup:  # 3 s of flight
@@ -174,7 +174,7 @@ def test_absurd_setpoints(sitl, mav):
     mc.set_mode(c, mc.PX4_MAIN_AUTO, mc.PX4_SUB_LOITER)
     # Absurd speeds.
     for u in (float("nan"), float("inf"), -1e9, 1e9, 0.0):
-        assert mc.command_long(c, 178, 0, u).result == 2
+        assert mc.command_long(c, mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, u).result == mavlink.MAV_RESULT_DENIED
     assert mc.set_param(c, "MW_AIRSPEED", float("nan")).param_value == pytest.approx(25.0)
     still_flying(c)
     assert v.stop() == 0
@@ -191,7 +191,7 @@ def test_command_flood(sitl, mav):
     # A big receive buffer, or the kernel drops most ACKs at our end.
     mc.grow_receive_buffer(c, 16 << 20)
     for i in range(n):
-        c.mav.command_long_send(1, 1, 400 if i % 2 else 31999, 0, 1, 0, 0, 0, 0, 0, 0)
+        c.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM if i % 2 else 31999, 0, 1, 0, 0, 0, 0, 0, 0)
     acks = 0
     t0 = time.monotonic()
     while time.monotonic() - t0 < 5:
@@ -204,7 +204,7 @@ def test_command_flood(sitl, mav):
     # must survive, answer again at once, and account for what it got.
     assert acks > 100
     still_flying(c)
-    assert mc.command_long(c, 400, 1).result == 0
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
     assert v.stop() == 0
     s = v.stats[0]
     print("flood stats: commands", s["commands"], "flood_dropped", s["flood_dropped"])
@@ -220,7 +220,7 @@ def test_client_vanishes_and_returns(sitl, mav):
         c = mc.connect(f"udpout:127.0.0.1:{v.api_local}")
         c.mav.heartbeat_send(6, 8, 0, 0, 0)
         mc.wait_heartbeat(c, 5)
-        assert mc.command_long(c, 400, 1).result == 0
+        assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
         c.close()
         time.sleep(0.5)
     assert v.stop() == 0
@@ -234,14 +234,14 @@ def test_signing(sitl, mav):
     v = sitl("--signing-passphrase", "morphwing-test")
     c = mav(v)
     # Unsigned: rejected (no ACK).
-    assert mc.command_long(c, 400, 1, timeout=0.5, retries=2) is None
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=0.5, retries=2) is None
     # Wrong key: rejected.
     c.setup_signing(hashlib.sha256(b"wrong").digest(), sign_outgoing=True)
-    assert mc.command_long(c, 400, 1, timeout=0.5, retries=2) is None
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=0.5, retries=2) is None
     # Right key: accepted, and the answers are signed.
     c.setup_signing(KEY, sign_outgoing=True)
-    ack = mc.command_long(c, 400, 1)
-    assert ack is not None and ack.result == 0
+    ack = mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert ack.get_signed()
     still_flying(c)
     assert v.stop() == 0

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import mavsdk_support
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E402
@@ -233,8 +234,8 @@ def hold_pymavlink(v, c, h: Hold) -> Hold:
     telemetry received before its COMMAND_ACK), then back to HOLD."""
     h.client = "pymavlink"
     w0 = time.monotonic()
-    acks = mc.only_streams(c, {30: ATTITUDE_HZ, mc.MORPH_STATE_ID: MORPH_HZ})
-    assert all(a is not None and a.result == 0 for a in acks), acks
+    acks = mc.only_streams(c, {mavlink.MAVLINK_MSG_ID_ATTITUDE: ATTITUDE_HZ, mc.MORPH_STATE_ID: MORPH_HZ})
+    assert all(a is not None and a.result == mavlink.MAV_RESULT_ACCEPTED for a in acks), acks
     path = mc.flight_path(c)
     assert path is not None, "no LOCAL_POSITION_NED"
     h.path = tuple(math.degrees(x) for x in path)
@@ -255,9 +256,9 @@ def hold_pymavlink(v, c, h: Hold) -> Hold:
         for m in batch:
             kind = m.get_type()
             if kind == "COMMAND_ACK":
-                if m.command == 176 and ack is None:
+                if m.command == mavlink.MAV_CMD_DO_SET_MODE and ack is None:
                     ack = m
-                    assert m.result == 0, f"OFFBOARD refused: {m}"
+                    assert m.result == mavlink.MAV_RESULT_ACCEPTED, f"OFFBOARD refused: {m}"
                     h.entry = sim
                 continue
             if kind == "STATUSTEXT":
@@ -287,12 +288,12 @@ def hold_pymavlink(v, c, h: Hold) -> Hold:
             if next_send <= sim:  # fell behind (a telemetry gap): no burst
                 next_send = sim + 1.0 / SETPOINT_HZ
             if n_sent == 5:
-                mc.send_command(c, 176, 129, mc.PX4_MAIN_OFFBOARD)
+                mc.send_command(c, mavlink.MAV_CMD_DO_SET_MODE, mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD)
     h.wall = time.monotonic() - w0
     assert ack is not None, "no COMMAND_ACK for the OFFBOARD request"
     h.notes.append(f"{n_sent} setpoints sent")
     back = mc.set_mode(c, mc.PX4_MAIN_AUTO, mc.PX4_SUB_LOITER)
-    assert back is not None and back.result == 0, back
+    assert back is not None and back.result == mavlink.MAV_RESULT_ACCEPTED, back
     return h
 
 

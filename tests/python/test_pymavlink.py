@@ -10,6 +10,7 @@ import time
 import pytest
 
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED = 0, 2, 3
 
@@ -104,34 +105,34 @@ def test_commands_all_acked(sitl, mav):
     c = mav(v)
     cases = [
         # (command, params, expected result)
-        (400, (1,), MAV_RESULT_ACCEPTED),            # arm (already armed)
-        (400, (0,), MAV_RESULT_DENIED),              # disarm in flight: refused
-        (176, (129, 6, 0), MAV_RESULT_DENIED),       # OFFBOARD without setpoints
-        (176, (129, 4, 3), MAV_RESULT_ACCEPTED),     # HOLD
-        (176, (29, 4, 3), MAV_RESULT_ACCEPTED),      # HOLD, other base flags
-        (176, (129, 1, 0), MAV_RESULT_DENIED),       # MANUAL: not available
-        (176, (1, 1, 0), MAV_RESULT_DENIED),         # idem
-        (176, (0, 0, 0), MAV_RESULT_UNSUPPORTED),    # non-custom mode
-        (178, (0, 28), MAV_RESULT_ACCEPTED),         # DO_CHANGE_SPEED
-        (178, (0, 300), MAV_RESULT_DENIED),
-        (511, (30, 1e6 / 25), MAV_RESULT_ACCEPTED),  # ATTITUDE at 25 Hz
-        (511, (65000, 1e5), MAV_RESULT_UNSUPPORTED),  # nothing to stream
-        (511, (float("nan"), 1e5), MAV_RESULT_DENIED),
+        (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,), MAV_RESULT_ACCEPTED),            # arm (already armed)
+        (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (0,), MAV_RESULT_DENIED),              # disarm in flight: refused
+        (mavlink.MAV_CMD_DO_SET_MODE, (mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD, 0), MAV_RESULT_DENIED),       # OFFBOARD without setpoints
+        (mavlink.MAV_CMD_DO_SET_MODE, (mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_AUTO, mc.PX4_SUB_LOITER), MAV_RESULT_ACCEPTED),     # HOLD
+        (mavlink.MAV_CMD_DO_SET_MODE, (29, mc.PX4_MAIN_AUTO, mc.PX4_SUB_LOITER), MAV_RESULT_ACCEPTED),      # HOLD, other base flags
+        (mavlink.MAV_CMD_DO_SET_MODE, (mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_MANUAL, 0), MAV_RESULT_DENIED),       # MANUAL: not available
+        (mavlink.MAV_CMD_DO_SET_MODE, (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mc.PX4_MAIN_MANUAL, 0), MAV_RESULT_DENIED),         # idem
+        (mavlink.MAV_CMD_DO_SET_MODE, (0, 0, 0), MAV_RESULT_UNSUPPORTED),    # non-custom mode
+        (mavlink.MAV_CMD_DO_CHANGE_SPEED, (0, 28), MAV_RESULT_ACCEPTED),         # DO_CHANGE_SPEED
+        (mavlink.MAV_CMD_DO_CHANGE_SPEED, (0, 300), MAV_RESULT_DENIED),
+        (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, (mavlink.MAVLINK_MSG_ID_ATTITUDE, 1e6 / 25), MAV_RESULT_ACCEPTED),  # ATTITUDE at 25 Hz
+        (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, (65000, 1e5), MAV_RESULT_UNSUPPORTED),  # nothing to stream
+        (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, (float("nan"), 1e5), MAV_RESULT_DENIED),
         (510, (30,), MAV_RESULT_ACCEPTED),           # GET_MESSAGE_INTERVAL (deprecated)
         (510, (float("nan"),), MAV_RESULT_DENIED),
-        (512, (244, 30), MAV_RESULT_ACCEPTED),       # MESSAGE_INTERVAL of ATTITUDE
-        (512, (148,), MAV_RESULT_ACCEPTED),          # AUTOPILOT_VERSION
-        (512, (242,), MAV_RESULT_ACCEPTED),          # HOME_POSITION
-        (512, (25000,), MAV_RESULT_ACCEPTED),        # MORPHWING_MORPH_STATE
-        (512, (65000,), MAV_RESULT_UNSUPPORTED),
-        (520, (1,), MAV_RESULT_ACCEPTED),            # autopilot capabilities
-        (22, (), MAV_RESULT_DENIED),                 # NAV_TAKEOFF to 0 m AMSL: below home
-        (246, (1,), MAV_RESULT_UNSUPPORTED),         # reboot
-        (44000, (1.0,), MAV_RESULT_DENIED),          # STEP, not in lockstep
+        (mavlink.MAV_CMD_REQUEST_MESSAGE, (mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE), MAV_RESULT_ACCEPTED),       # MESSAGE_INTERVAL of ATTITUDE
+        (mavlink.MAV_CMD_REQUEST_MESSAGE, (mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION,), MAV_RESULT_ACCEPTED),          # AUTOPILOT_VERSION
+        (mavlink.MAV_CMD_REQUEST_MESSAGE, (mavlink.MAVLINK_MSG_ID_HOME_POSITION,), MAV_RESULT_ACCEPTED),          # HOME_POSITION
+        (mavlink.MAV_CMD_REQUEST_MESSAGE, (mc.MORPH_STATE_ID,), MAV_RESULT_ACCEPTED),        # MORPHWING_MORPH_STATE
+        (mavlink.MAV_CMD_REQUEST_MESSAGE, (65000,), MAV_RESULT_UNSUPPORTED),
+        (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (1,), MAV_RESULT_ACCEPTED),            # autopilot capabilities
+        (mavlink.MAV_CMD_NAV_TAKEOFF, (), MAV_RESULT_DENIED),                 # NAV_TAKEOFF to 0 m AMSL: below home
+        (mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, (1,), MAV_RESULT_UNSUPPORTED),         # reboot
+        (mc.MAV_CMD_MORPHWING_STEP, (1.0,), MAV_RESULT_DENIED),          # STEP, not in lockstep
         (31999, (), MAV_RESULT_UNSUPPORTED),         # id unknown to any dialect
         (65535, (), MAV_RESULT_UNSUPPORTED),
-        (400, (0, 21196), MAV_RESULT_ACCEPTED),      # force disarm
-        (400, (1,), MAV_RESULT_ACCEPTED),            # re-arm
+        (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (0, mc.FORCE_DISARM), MAV_RESULT_ACCEPTED),      # force disarm
+        (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,), MAV_RESULT_ACCEPTED),            # re-arm
     ]
     for cmd, params, want in cases:
         ack = mc.command_long(c, cmd, *params, retries=1)
@@ -139,20 +140,20 @@ def test_commands_all_acked(sitl, mav):
         assert ack.result == want, f"{cmd} {params}: {ack.result} != {want}"
         assert ack.target_system == 255 and ack.target_component == 190
     # target_component 0 (pymavlink's default) is accepted too.
-    ack = mc.command_long(c, 400, 1, target_component=0)
+    ack = mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, target_component=0)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
     # Addressed to another component: ignored.
-    ack = mc.command_long(c, 400, 1, target_component=42, timeout=0.5, retries=1)
+    ack = mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, target_component=42, timeout=0.5, retries=1)
     assert ack is None
     # COMMAND_INT is answered as well.
-    c.mav.command_int_send(c.target_system, 1, 0, 178, 0, 0, 0, 26, 0, 0, 0, 0, 0)
-    ack = mc.recv(c, "COMMAND_ACK", 2, cond=lambda m: m.command == 178)
+    c.mav.command_int_send(c.target_system, 1, 0, mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 0, 0, 26, 0, 0, 0, 0, 0)
+    ack = mc.recv(c, "COMMAND_ACK", 2, cond=lambda m: m.command == mavlink.MAV_CMD_DO_CHANGE_SPEED)
     assert ack is not None and ack.result == MAV_RESULT_ACCEPTED
     # Force-disarm shows in the HEARTBEAT, re-arm too.
-    assert mc.command_long(c, 400, 0, 21196).result == MAV_RESULT_ACCEPTED
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, mc.FORCE_DISARM).result == MAV_RESULT_ACCEPTED
     hb = mc.recv(c, "HEARTBEAT", 2.5)
     assert not hb.base_mode & 128
-    assert mc.command_long(c, 400, 1).result == MAV_RESULT_ACCEPTED
+    assert mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == MAV_RESULT_ACCEPTED
     hb = mc.recv(c, "HEARTBEAT", 2.5)
     assert hb.base_mode & 128
 
@@ -160,16 +161,17 @@ def test_commands_all_acked(sitl, mav):
 def test_request_message(sitl, mav):
     v = sitl()
     c = mav(v)
-    for msg_id, name in [(148, "AUTOPILOT_VERSION"), (242, "HOME_POSITION"),
-                         (25000, "MORPHWING_MORPH_STATE")]:
+    for msg_id, name in [(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION, "AUTOPILOT_VERSION"),
+                         (mavlink.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION"),
+                         (mc.MORPH_STATE_ID, "MORPHWING_MORPH_STATE")]:
         # Turn the periodic stream off first, so the one we get is the answer.
         mc.set_message_interval(c, msg_id, -1)
-        c.mav.command_long_send(c.target_system, 1, 512, 0, msg_id, 0, 0, 0, 0, 0, 0)
+        c.mav.command_long_send(c.target_system, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, msg_id, 0, 0, 0, 0, 0, 0)
         seen = {}
         deadline = time.monotonic() + 2
         while time.monotonic() < deadline and len(seen) < 2:
             m = mc.recv(c, [name, "COMMAND_ACK"], 0.5)
-            if m is not None and (m.get_type() == name or m.command == 512):
+            if m is not None and (m.get_type() == name or m.command == mavlink.MAV_CMD_REQUEST_MESSAGE):
                 seen[m.get_type()] = m
         assert name in seen and "COMMAND_ACK" in seen, (name, seen)
         assert seen["COMMAND_ACK"].result == MAV_RESULT_ACCEPTED
@@ -184,11 +186,11 @@ def test_default_streams_match_the_vehicle(sitl, mav):
     c = mav(v)
     for msg_id, hz in mc.DEFAULT_STREAMS:
         assert mc.get_message_interval(c, msg_id) == round(1e6 / hz), msg_id
-    assert mc.get_message_interval(c, 147) == 0  # BATTERY_STATUS: not streamed
-    mc.set_message_interval(c, 30, -1)
-    assert mc.get_message_interval(c, 30) == -1
-    mc.set_message_interval(c, 30, 0)
-    assert mc.get_message_interval(c, 30) == 20000
+    assert mc.get_message_interval(c, mavlink.MAVLINK_MSG_ID_BATTERY_STATUS) == 0  # BATTERY_STATUS: not streamed
+    mc.set_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1)
+    assert mc.get_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE) == -1
+    mc.set_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0)
+    assert mc.get_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE) == 20000
     seen = set()
     t0 = time.monotonic()
     while time.monotonic() - t0 < 3.0:
@@ -197,9 +199,12 @@ def test_default_streams_match_the_vehicle(sitl, mav):
             seen.add(m.get_msgId())
     # Besides the streams: heartbeats, and answers/notes (late ACKs or
     # MESSAGE_INTERVALs of retried commands, STATUSTEXT).
-    allowed = {i for i, _ in mc.DEFAULT_STREAMS} | {0, 77, 244, 253}
+    allowed = {i for i, _ in mc.DEFAULT_STREAMS} | {
+        mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
+        mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_STATUSTEXT}
     assert seen <= allowed, sorted(seen - allowed)
-    assert {30, 31, 25000} <= seen
+    assert {mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+            mc.MORPH_STATE_ID} <= seen
 
 
 @pytest.mark.parametrize("rates", [(50, 100, 250)])
@@ -212,7 +217,7 @@ def test_message_interval_rates(sitl, mav, rates):
     k = v.speedup
     measured = {}
     for hz in rates:
-        ack = mc.set_message_interval(c, 30, hz)
+        ack = mc.set_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE, hz)
         assert ack.result == MAV_RESULT_ACCEPTED
         time.sleep(0.3)
         c.recv_match(blocking=False)  # drain the socket buffer a bit
@@ -245,8 +250,8 @@ def test_message_interval_rates(sitl, mav, rates):
         # (server::MAX_CATCHUP_WALL), so K within 10 %.
         assert abs(wall_rate / (hz * k) - 1) < (0.02 if k == 1 else 0.10), measured
     # 0 restores the default (50 Hz); -1 stops the stream.
-    assert mc.set_message_interval(c, 30, 0).result == MAV_RESULT_ACCEPTED
-    assert mc.set_message_interval(c, 30, -1).result == MAV_RESULT_ACCEPTED
+    assert mc.set_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0).result == MAV_RESULT_ACCEPTED
+    assert mc.set_message_interval(c, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1).result == MAV_RESULT_ACCEPTED
     time.sleep(0.2)
     while c.recv_match(blocking=False) is not None:
         pass
@@ -286,7 +291,7 @@ def test_offboard_failsafe(sitl, mav):
 def test_do_change_speed(sitl, mav):
     v = sitl()
     c = mav(v)
-    ack = mc.command_long(c, 178, 0, 30.0, -1)
+    ack = mc.command_long(c, mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 30.0, -1)
     assert ack.result == MAV_RESULT_ACCEPTED
     m = mc.read_param(c, "MW_AIRSPEED")
     assert m.param_value == pytest.approx(30.0)
@@ -303,8 +308,8 @@ def test_do_change_speed(sitl, mav):
             break
     print(f"airspeed {hud.airspeed:.2f} m/s after {time.monotonic() - t0:.1f} s")
     assert abs(hud.airspeed - 30.0) < 0.5
-    assert mc.command_long(c, 178, 0, 5.0).result == MAV_RESULT_DENIED
-    assert mc.command_long(c, 178, 0, float("nan")).result == MAV_RESULT_DENIED
+    assert mc.command_long(c, mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 5.0).result == MAV_RESULT_DENIED
+    assert mc.command_long(c, mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, float("nan")).result == MAV_RESULT_DENIED
 
 
 # NPAS multiaxis scroll: alpha = 0.1 sin(wt), beta = 0.2 cos(wt) with a 3 s
@@ -356,7 +361,7 @@ def test_npas_scroll_tracking(sitl, mav):
     # to 10 Hz); the other streams are turned off, as ArduPilot's autotest
     # sets its stream rates: at --speedup 50 the client then parses ~1 500
     # messages a wall second instead of ~10 000, and does not fall behind.
-    acks = mc.only_streams(c, {mc.MORPH_STATE_ID: 20, 30: 10})
+    acks = mc.only_streams(c, {mc.MORPH_STATE_ID: 20, mavlink.MAVLINK_MSG_ID_ATTITUDE: 10})
     assert all(a is not None and a.result == MAV_RESULT_ACCEPTED for a in acks)
     samples, ack = mc.fly_profile(c, lambda t: mc.scroll_target(t, **SCROLL), 15.0,
                                   speedup=v.speedup)

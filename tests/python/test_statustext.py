@@ -11,6 +11,7 @@ import asyncio
 
 import mavsdk_support
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 
@@ -21,7 +22,7 @@ def test_pymavlink_joins_the_chunks_of_a_long_statustext(sitl, mav):
     v = sitl()
     c = mav(v)
     ack = mc.set_mode(c, mc.PX4_MAIN_OFFBOARD)
-    assert ack is not None and ack.result == 2, ack  # DENIED
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_DENIED, ack  # DENIED
     text = mc.recv_statustext(c, 3.0, cond=lambda t: t.startswith("Offboard"))
     assert text == REFUSAL, text
 
@@ -40,7 +41,7 @@ async def mavsdk_sees(port: int, gcs_port: int) -> str:
         await asyncio.sleep(0.5)
         c = mc.connect(f"udpin:127.0.0.1:{gcs_port}")
         mc.wait_heartbeat(c)
-        mc.send_command(c, 176, 129, mc.PX4_MAIN_OFFBOARD)
+        mc.send_command(c, mavlink.MAV_CMD_DO_SET_MODE, mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD)
         try:
             return await asyncio.wait_for(got, 10)
         finally:

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 
 import pytest
 
 import mavsdk_support
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 SKIP = {"HEARTBEAT", "BAD_DATA"}
 
@@ -30,7 +30,7 @@ def scripted_lockstep_run(c, steps: int = 60, dt: float = 0.04):
             d = m.to_dict()
             log.append(d)
             if m.get_type() == "COMMAND_ACK" and m.command == mc.MAV_CMD_MORPHWING_STEP:
-                assert m.result == 0, m
+                assert m.result == mavlink.MAV_RESULT_ACCEPTED, m
                 return
         raise TimeoutError("no STEP ack")
 
@@ -40,7 +40,7 @@ def scripted_lockstep_run(c, steps: int = 60, dt: float = 0.04):
         a, b = mc.scroll_target(t, 0.1, 0.2, 3.0, 1.0)
         mc.send_attitude_target(c, mc.target_quaternion(a, b))
         if k == 3:
-            c.mav.command_long_send(c.target_system, 1, 176, 0, 129, 6, 0, 0, 0, 0, 0)
+            c.mav.command_long_send(c.target_system, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD, 0, 0, 0, 0, 0)
         step(dt)
     return log
 
@@ -73,8 +73,8 @@ def test_speedup_50(sitl, mav):
     c = mav(v)
     # Streams run at simulation rates (50x): keep the Python client's load
     # down. The commands are acknowledged at any speed-up.
-    acks = mc.only_streams(c, {25000: 1})  # the morph state at 50/s wall
-    assert all(a is not None and a.result == 0 for a in acks)
+    acks = mc.only_streams(c, {mc.MORPH_STATE_ID: 1})  # the morph state at 50/s wall
+    assert all(a is not None and a.result == mavlink.MAV_RESULT_ACCEPTED for a in acks)
     # Heartbeats at 1 Hz wall clock.
     beats = []
     t0 = time.monotonic()
@@ -105,7 +105,7 @@ def test_speedup_50(sitl, mav):
         t_last = time.monotonic()
         n += 1
         if n == 5:
-            c.mav.command_long_send(c.target_system, 1, 176, 0, 129, 6, 0, 0, 0, 0, 0)
+            c.mav.command_long_send(c.target_system, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD, 0, 0, 0, 0, 0)
         end = t_last + 0.05
         while time.monotonic() < end:
             m = c.recv_match(type=["HEARTBEAT", "STATUSTEXT", "COMMAND_ACK"],
@@ -116,7 +116,7 @@ def test_speedup_50(sitl, mav):
                 modes.append(m.custom_mode)
             elif m.get_type() == "STATUSTEXT" and "Failsafe" in m.text:
                 failsafe_texts.append(m.text)
-            elif m.get_type() == "COMMAND_ACK" and m.command == 176:
+            elif m.get_type() == "COMMAND_ACK" and m.command == mavlink.MAV_CMD_DO_SET_MODE:
                 acks.append(m.result)
     assert acks == [0]
     assert not failsafe_texts

@@ -10,9 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 BIN = Path(sys.executable).parent
 
@@ -81,7 +80,7 @@ def test_tlog_reads_back_with_mavlogdump(sitl, mav, tmp_path):
     c = mav(v)
     # Some inbound traffic too (the tlog records both directions).
     for _ in range(3):
-        mc.command_long(c, 400, 1)
+        mc.command_long(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     mc.recv(c, "MORPHWING_MORPH_STATE", 2)
     time.sleep(2.0)
     assert v.stop() == 0

@@ -29,6 +29,7 @@ import time
 
 import mavsdk_support
 import morphwing_client as mc
+from morphwing_client import mavlink
 
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync  # noqa: E402
@@ -61,8 +62,8 @@ def unwrap(deg):
 def fly_legs(v, c):
     """Fly LEGS in OFFBOARD; return per leg a list of (t, roll, yaw, height)
     samples relative to the leg's start, and the texts received."""
-    acks = mc.only_streams(c, {30: 25.0, 33: 10.0, 245: 5.0})
-    assert all(a is not None and a.result == 0 for a in acks), acks
+    acks = mc.only_streams(c, {mavlink.MAVLINK_MSG_ID_ATTITUDE: 25.0, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0})
+    assert all(a is not None and a.result == mavlink.MAV_RESULT_ACCEPTED for a in acks), acks
     types = ["ATTITUDE", "GLOBAL_POSITION_INT", "COMMAND_ACK", "STATUSTEXT"]
     total = sum(d for _, d in LEGS)
     legs = [[] for _ in LEGS]
@@ -75,8 +76,8 @@ def fly_legs(v, c):
         for m in mc.recv_batch(c, types):
             kind = m.get_type()
             if kind == "COMMAND_ACK":
-                if m.command == 176 and entry is None:
-                    assert m.result == 0, f"OFFBOARD refused: {m}"
+                if m.command == mavlink.MAV_CMD_DO_SET_MODE and entry is None:
+                    assert m.result == mavlink.MAV_RESULT_ACCEPTED, f"OFFBOARD refused: {m}"
                     entry = sim
                 continue
             if kind == "STATUSTEXT":
@@ -107,7 +108,7 @@ def fly_legs(v, c):
             n_sent += 1
             next_send = max(sim, next_send or sim) + 1.0 / SETPOINT_HZ
             if n_sent == 5:
-                mc.send_command(c, 176, 129, mc.PX4_MAIN_OFFBOARD)
+                mc.send_command(c, mavlink.MAV_CMD_DO_SET_MODE, mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD)
     assert entry is not None, "no COMMAND_ACK for the OFFBOARD request"
     return legs, texts
 
@@ -138,7 +139,7 @@ def test_pymavlink_roll_targets_are_turns_then_land(sitl, mav):
     assert not [x for x in texts if "Depart" in x or "Crash" in x], texts
     # LAND: LANDING, then ON_GROUND and disarmed.
     ack = mc.command_long(c, MAV_CMD_NAV_LAND)
-    assert ack is not None and ack.result == 0, ack
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     seen, vz, landed_text = set(), [], None
     sim0 = sim = None
     w0 = time.monotonic()
