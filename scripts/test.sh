@@ -26,7 +26,9 @@
 #   --no-python      skip steps 4-6
 #   --no-rust        skip steps 1-3 (only the Python steps)
 #   --recreate-venv  delete .venv and build it again
-#   --venv-only      only step 4: the client venvs, for the example scripts
+#   --venv-only      only the client venvs for the example scripts: .venv with
+#                    scripts/requirements-client.txt (pymavlink, mavsdk, the
+#                    client; the tests add the rest to it later) and .venv-mavsdk3
 #   -h, --help       this text
 # Environment:
 #   PYTHON           interpreter for the venv (default: python3.11, else python3)
@@ -66,6 +68,7 @@ export PIP_DISABLE_PIP_VERSION_CHECK=1
 
 REQ=scripts/requirements-test.txt
 VENV=.venv
+if ((VENV_ONLY)); then REQ=scripts/requirements-client.txt; fi
 REQ3=scripts/requirements-mavsdk3.txt
 VENV3=.venv-mavsdk3
 PY_TEST_DIR=tests/python
@@ -185,6 +188,10 @@ setup_venv() { # setup_venv VENV REQUIREMENTS [EDITABLE_PROJECT_DIR]
 
     hash=$({
         sha256sum "$REQ"
+        # ... and the files it includes (-r FILE, relative to it).
+        sed -n 's/^-r[[:space:]]*//p' "$REQ" | while read -r inc; do
+            sha256sum "$(dirname "$REQ")/$inc"
+        done
         echo "python $want"
         if [[ -n $EDITABLE ]]; then sha256sum "$EDITABLE/pyproject.toml"; echo "at $ROOT"; fi
     } | sha256sum | cut -d' ' -f1)

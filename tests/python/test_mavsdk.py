@@ -16,7 +16,7 @@ import pytest
 import morphwing_client as mc
 from mavsdk_support import connect
 
-import mavsdk  # noqa: E402  (pinned in scripts/requirements-test.txt: a missing client is a failure)
+import mavsdk  # noqa: E402  (pinned in scripts/requirements-client.txt: a missing client is a failure)
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync  # noqa: E402
