@@ -1417,6 +1417,20 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: no trim at this point: {e}");
+            if !matches!(e, TrimError::InvalidTarget { .. }) {
+                if let Ok(Some((p, lim))) =
+                    morphwing::guidance::edge_towards(&model, &target, &config)
+                {
+                    for l in edge_lines(
+                        "stability",
+                        &p.target,
+                        &lim,
+                        &config_args(t.gamma, t.constraint, t.morph),
+                    ) {
+                        eprintln!("{l}");
+                    }
+                }
+            }
             return Ok(match e {
                 TrimError::InvalidTarget { .. } => 2,
                 _ => 1,
@@ -1477,6 +1491,61 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
 
 /// Why the trim space ends where [`morphwing::guidance::edge_towards`]
 /// stopped.
+/// The morph-configuration options as given (for a command line to paste).
+fn config_args(gamma: f64, constraint: Option<SideArg>, morph: Option<DofArg>) -> String {
+    let mut s = String::new();
+    if gamma != 0.0 {
+        s += &format!(" --gamma {gamma}");
+    }
+    if let Some(c) = constraint {
+        if let Some(v) = c.to_possible_value() {
+            s += &format!(" --constraint {}", v.get_name());
+        }
+    }
+    if let Some(m) = morph {
+        if let Some(v) = m.to_possible_value() {
+            s += &format!(" --morph {}", v.get_name());
+        }
+    }
+    s
+}
+
+/// Where the trim space ends on the way from level flight to a target
+/// (`edge`, the last trim with the control at its limit or the fold), and
+/// the command (`trim` or `stability`) at a point just inside it.
+fn edge_lines(command: &str, edge: &TrimTarget, limiting: &str, config: &str) -> Vec<String> {
+    let t = edge;
+    // 0.003 rad back towards level flight, printed to 3 decimals: inside
+    // the edge.
+    let d = (t.alpha.powi(2) + t.beta.powi(2) + t.roll.powi(2)).sqrt();
+    let k = ((d - 0.003) / d.max(1e-9)).max(0.0);
+    let opt = |name: &str, v: f64| {
+        if v != 0.0 {
+            format!(" --{name} {:.3}", k * v)
+        } else {
+            String::new()
+        }
+    };
+    vec![
+        format!(
+            "  the trim space ends on the way from level flight at α {:.4} rad ({:.2}°), β {:.4} rad ({:.2}°), roll {:.4} rad: {}",
+            t.alpha,
+            t.alpha.to_degrees(),
+            t.beta,
+            t.beta.to_degrees(),
+            t.roll,
+            edge_reason(limiting)
+        ),
+        format!(
+            "  nearest trim on that way: morphwing {command} --speed {}{}{}{}{config}",
+            t.speed,
+            opt("alpha", t.alpha),
+            opt("beta", t.beta),
+            opt("roll", t.roll),
+        ),
+    ]
+}
+
 fn edge_reason(limiting: &str) -> String {
     if limiting == morphwing::guidance::FOLD {
         "the trim branch folds (no control is at a limit: a lifting surface's \
@@ -1629,34 +1698,14 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
             } else {
                 eprintln!("error: {e}");
                 if let Some((p, lim)) = &edge {
-                    let t = &p.target;
-                    eprintln!(
-                        "  the trim space ends on the way from level flight at α {:.4} rad ({:.2}°), β {:.4} rad ({:.2}°), roll {:.4} rad: {}",
-                        t.alpha,
-                        t.alpha.to_degrees(),
-                        t.beta,
-                        t.beta.to_degrees(),
-                        t.roll,
-                        edge_reason(lim)
-                    );
-                    // 0.003 rad back towards level flight, printed to 3
-                    // decimals: inside the edge.
-                    let d = (t.alpha.powi(2) + t.beta.powi(2) + t.roll.powi(2)).sqrt();
-                    let k = ((d - 0.003) / d.max(1e-9)).max(0.0);
-                    let opt = |name: &str, v: f64| {
-                        if v != 0.0 {
-                            format!(" --{name} {:.3}", k * v)
-                        } else {
-                            String::new()
-                        }
-                    };
-                    eprintln!(
-                        "  nearest trim on that way: morphwing trim --speed {}{}{}{}",
-                        t.speed,
-                        opt("alpha", t.alpha),
-                        opt("beta", t.beta),
-                        opt("roll", t.roll),
-                    );
+                    for l in edge_lines(
+                        "trim",
+                        &p.target,
+                        lim,
+                        &config_args(a.gamma, a.constraint, a.morph),
+                    ) {
+                        eprintln!("{l}");
+                    }
                 }
             }
             Ok(match e {

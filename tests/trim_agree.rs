@@ -193,10 +193,24 @@ fn trim_outside_the_trim_space_names_the_edge_and_a_command_that_trims() {
             .output()
             .expect("run trim")
     };
-    let cases: [(&[&str], &str); 3] = [
+    let cases: [(&[&str], &str); 4] = [
         (&["--alpha", "1.2"], "folds"),
         (&["--alpha", "-0.5"], "elevator at its limit"),
         (&["--alpha", "0.3", "--beta", "0.4"], "rudder at its limit"),
+        // The morph configuration given is in the suggestion too.
+        (
+            &[
+                "--alpha",
+                "0.35",
+                "--beta",
+                "0.2",
+                "--gamma",
+                "0.3",
+                "--constraint",
+                "inboard",
+            ],
+            "folds",
+        ),
     ];
     for (args, reason) in cases {
         let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
@@ -227,16 +241,25 @@ fn trim_outside_the_trim_space_names_the_edge_and_a_command_that_trims() {
         // 0.02 rad further out on the ray from level flight.
         let mut beyond = suggested.clone();
         let mut norm = 0.0f64;
+        let angle = |w: &[String]| ["--alpha", "--beta", "--roll"].contains(&w[0].as_str());
         for w in beyond.chunks(2) {
-            if w[0] != "--speed" {
+            if angle(w) {
                 norm += w[1].parse::<f64>().unwrap().powi(2);
             }
         }
         let k = (norm.sqrt() + 0.02) / norm.sqrt();
         for w in beyond.chunks_mut(2) {
-            if w[0] != "--speed" {
+            if angle(w) {
                 w[1] = format!("{}", k * w[1].parse::<f64>().unwrap());
             }
+        }
+        if args.contains(&"--gamma".to_string()) {
+            assert!(
+                suggested
+                    .join(" ")
+                    .ends_with("--gamma 0.3 --constraint inboard"),
+                "{suggested:?}"
+            );
         }
         let no = trim(&beyond);
         assert!(
@@ -251,4 +274,40 @@ fn trim_outside_the_trim_space_names_the_edge_and_a_command_that_trims() {
     assert_eq!(v["edge"]["limiting_control"], "branch_fold");
     let a = v["edge"]["alpha_rad"].as_f64().expect("edge alpha");
     assert!((0.2..0.3).contains(&a), "edge α {a}");
+}
+
+/// `stability` outside the trim space names the edge the same way, and its
+/// suggested command runs (exit 0).
+#[test]
+fn stability_outside_the_trim_space_names_the_edge() {
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let out = std::process::Command::new(bin)
+        .args(["stability", "--alpha", "1.2"])
+        .output()
+        .expect("run stability");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("the trim space ends on the way from level flight") && err.contains("folds"),
+        "{err}"
+    );
+    let suggested: Vec<&str> = err
+        .split("nearest trim on that way: morphwing ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no suggestion in: {err}"))
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .split_whitespace()
+        .collect();
+    assert_eq!(suggested.first(), Some(&"stability"), "{suggested:?}");
+    let ok = std::process::Command::new(bin)
+        .args(&suggested)
+        .output()
+        .expect("run the suggestion");
+    assert!(
+        ok.status.success(),
+        "{suggested:?}: {}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
 }
