@@ -8,6 +8,10 @@ gets every STATUSTEXT)."""
 from __future__ import annotations
 
 import asyncio
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import mavsdk_support
 import morphwing_client as mc
@@ -52,3 +56,82 @@ def test_mavsdk_shows_a_long_statustext_whole(sitl):
     v = sitl()
     text = asyncio.run(asyncio.wait_for(mavsdk_sees(v.api_port, v.gcs_port), 30))
     assert text == REFUSAL, text
+
+
+# Every refusal a client can trigger while flying (armed, HOLD, real time or
+# paced), in the order triggered below, as the vehicle words it: each longer
+# than one 50-byte chunk.
+REFUSALS = [
+    REFUSAL,
+    "Mode 5/0 not available: use OFFBOARD (6), HOLD (4/3), TAKEOFF (4/2) or LAND (4/6)",
+    "Disarm refused: in flight (force with param2 21196)",
+    "MORPHWING_STEP refused: not in lockstep (serve --lockstep)",
+    "Body-rate targets refused: send an attitude (type_mask 7)",
+    "Attitude target refused: |q| = 2.000 not a unit quaternion",
+]
+
+
+def trigger_refusals(c) -> None:
+    """Send what the vehicle refuses, without waiting for the ACKs (a wait
+    would read past the STATUSTEXTs this test wants)."""
+    mc.send_command(c, mavlink.MAV_CMD_DO_SET_MODE, mc.BASE_MODE_CUSTOM, mc.PX4_MAIN_OFFBOARD)
+    time.sleep(0.2)
+    mc.send_command(c, mavlink.MAV_CMD_DO_SET_MODE, mc.BASE_MODE_CUSTOM, 5, 0)
+    time.sleep(0.2)
+    mc.send_command(c, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+    time.sleep(0.2)
+    mc.send_command(c, mc.MAV_CMD_MORPHWING_STEP, 1.0)
+    time.sleep(0.2)
+    mc.send_attitude_target(c, [1.0, 0.0, 0.0, 0.0],
+                            type_mask=mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)
+    # The vehicle words a refused setpoint at most once a second of flight.
+    time.sleep(1.2)
+    mc.send_attitude_target(c, [2.0, 0.0, 0.0, 0.0])
+
+
+def test_every_refusal_arrives_whole_in_pymavlink_and_mavproxy(sitl, mav, tmp_path):
+    assert all(len(t.encode()) > 50 for t in REFUSALS)
+    v = sitl()
+    mavproxy = Path(sys.executable).parent / "mavproxy.py"
+    assert mavproxy.exists(), f"{mavproxy} not installed (scripts/test.sh installs it)"
+    log = open(tmp_path / "mavproxy.out", "wb")
+    p = subprocess.Popen([sys.executable, str(mavproxy), f"--master=udpin:127.0.0.1:{v.gcs_port}",
+                          "--daemon", "--non-interactive", f"--state-basedir={tmp_path}",
+                          "--cmd=set shownoise false"],
+                         stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                         cwd=tmp_path)
+    try:
+        c = mav(v)
+        # The streams off: this test reads nothing for seconds at a time,
+        # which at --speedup 50 is minutes of telemetry in the socket.
+        acks = mc.only_streams(c, {mavlink.MAVLINK_MSG_ID_ATTITUDE: 1})
+        assert all(a is not None and a.result == mavlink.MAV_RESULT_ACCEPTED for a in acks)
+        # MAVProxy sees the vehicle before the refusals start.
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            out = (tmp_path / "mavproxy.out").read_bytes().decode(errors="replace")
+            if "online system 1" in out or "Detected vehicle 1:1" in out:
+                break
+            time.sleep(0.2)
+        joiner, got = mc.StatusTexts(), []
+        t0 = time.monotonic()
+        trigger_refusals(c)
+        while time.monotonic() - t0 < 15 and len(got) < len(REFUSALS):
+            m = mc.recv(c, "STATUSTEXT", 0.5)
+            text = joiner.feed(m) if m is not None else None
+            if text is not None and ("refused" in text or "not available" in text):
+                got.append(text)
+        time.sleep(1.0)
+    finally:
+        p.terminate()
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        log.close()
+    assert got == REFUSALS, got
+    out = (tmp_path / "mavproxy.out").read_bytes().decode(errors="replace")
+    lines = out.splitlines()
+    for t in REFUSALS:
+        assert any(t in ln for ln in lines), f"MAVProxy did not show {t!r} whole:\n{out[-3000:]}"
