@@ -600,6 +600,11 @@ impl Runner {
                 self.signing.as_ref(),
             );
             self.send_raw(&ack).await;
+            self.v.note_once(format!(
+                "Command {} not supported by morphwing (not in its dialect)",
+                c.command
+            ));
+            self.flush_statustext().await;
         }
     }
 

@@ -321,6 +321,9 @@ pub struct Vehicle {
     stats: VehicleStats,
     statustext: VecDeque<(MavSeverity, String)>,
     last_rejection_note: f64,
+    /// Refusals of what clients ask for routinely (an unsupported command
+    /// or message), worded once each ([`Vehicle::note_once`]).
+    noted_once: std::collections::HashSet<String>,
     /// Last STATUSTEXT about a failed gain design (one a second at most).
     last_feedback_note: f64,
     /// The `id` of the last chunked STATUSTEXT.
@@ -479,6 +482,7 @@ impl Vehicle {
             stats: VehicleStats::default(),
             statustext: VecDeque::new(),
             last_rejection_note: f64::NEG_INFINITY,
+            noted_once: Default::default(),
             last_feedback_note: f64::NEG_INFINITY,
             next_text_id: 0,
             rx_time: 0.0,
@@ -912,6 +916,16 @@ impl Vehicle {
         }
     }
 
+    /// A refusal of something clients ask for routinely (MAVSDK and
+    /// QGroundControl probe for commands and messages at connect): an INFO
+    /// STATUSTEXT the first time each text comes up (at most 64 of them),
+    /// so the answer is explained without a flood.
+    pub fn note_once(&mut self, text: String) {
+        if self.noted_once.len() < 64 && self.noted_once.insert(text.clone()) {
+            self.note(MavSeverity::MAV_SEVERITY_INFO, text);
+        }
+    }
+
     /// HEARTBEAT (PX4 flavour, component 1).
     pub fn heartbeat(&self) -> MavMessage {
         let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
@@ -1301,6 +1315,10 @@ impl Vehicle {
                 let id = c.param1;
                 let us = c.param2;
                 if !id.is_finite() || id < 0.0 || !us.is_finite() {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        format!("SET_MESSAGE_INTERVAL refused: message id {id} and interval {us} us must be numbers, the id >= 0"),
+                    );
                     return (MAV_RESULT_DENIED, 0);
                 }
                 let id = id as u32;
@@ -1310,6 +1328,9 @@ impl Vehicle {
                 }
                 let t = self.flight.time();
                 let Some(s) = self.streams.iter_mut().find(|s| s.id == id) else {
+                    self.note_once(format!(
+                        "SET_MESSAGE_INTERVAL: message {id} is not streamed by morphwing"
+                    ));
                     return (MAV_RESULT_UNSUPPORTED, 0);
                 };
                 s.interval = if us < 0.0 {
@@ -1330,11 +1351,20 @@ impl Vehicle {
                     out.push(m);
                     (MAV_RESULT_ACCEPTED, 0)
                 }
-                None => (MAV_RESULT_DENIED, 0),
+                None => {
+                    self.note_once(format!(
+                        "GET_MESSAGE_INTERVAL refused: message id {} is not a message id",
+                        c.param1
+                    ));
+                    (MAV_RESULT_DENIED, 0)
+                }
             },
             MavCmd::MAV_CMD_REQUEST_MESSAGE => {
                 let id = c.param1;
                 if !id.is_finite() || id < 0.0 {
+                    self.note_once(format!(
+                        "REQUEST_MESSAGE refused: message id {id} is not a message id"
+                    ));
                     return (MAV_RESULT_DENIED, 0);
                 }
                 if id as u32 == MESSAGE_INTERVAL_DATA::ID {
@@ -1344,7 +1374,13 @@ impl Vehicle {
                             out.push(m);
                             (MAV_RESULT_ACCEPTED, 0)
                         }
-                        None => (MAV_RESULT_DENIED, 0),
+                        None => {
+                            self.note_once(format!(
+                                "REQUEST_MESSAGE refused: MESSAGE_INTERVAL of {}, not a message id",
+                                c.param2
+                            ));
+                            (MAV_RESULT_DENIED, 0)
+                        }
                     };
                 }
                 let t = self.flight.time();
@@ -1353,7 +1389,13 @@ impl Vehicle {
                         out.push(m);
                         (MAV_RESULT_ACCEPTED, 0)
                     }
-                    None => (MAV_RESULT_UNSUPPORTED, 0),
+                    None => {
+                        self.note_once(format!(
+                            "REQUEST_MESSAGE: message {} is not sent by morphwing",
+                            id as u32
+                        ));
+                        (MAV_RESULT_UNSUPPORTED, 0)
+                    }
                 }
             }
             #[allow(deprecated)]
@@ -1397,6 +1439,11 @@ impl Vehicle {
             MavCmd::MAV_CMD_INJECT_FAILURE => self.inject_failure(c.param1, c.param2, c.param3),
             other => {
                 tracing::debug!("unsupported command {other:?}");
+                self.note_once(format!(
+                    "Command {} ({}) not supported by morphwing",
+                    other as u32,
+                    format!("{other:?}").trim_start_matches("MAV_CMD_")
+                ));
                 (MAV_RESULT_UNSUPPORTED, 0)
             }
         }

@@ -135,3 +135,33 @@ def test_every_refusal_arrives_whole_in_pymavlink_and_mavproxy(sitl, mav, tmp_pa
     lines = out.splitlines()
     for t in REFUSALS:
         assert any(t in ln for ln in lines), f"MAVProxy did not show {t!r} whole:\n{out[-3000:]}"
+
+
+def test_unsupported_requests_are_answered_and_worded_once(sitl, mav):
+    """Every refused command is answered (UNSUPPORTED/DENIED) with a whole
+    STATUSTEXT naming it; what clients probe for routinely is worded once
+    (INFO), so a ground station's connect does not flood its log."""
+    v = sitl()
+    c = mav(v)
+    acks = mc.only_streams(c, {mavlink.MAVLINK_MSG_ID_ATTITUDE: 1})
+    assert all(a is not None and a.result == mavlink.MAV_RESULT_ACCEPTED for a in acks)
+    cases = [
+        ((mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1), mavlink.MAV_RESULT_UNSUPPORTED,
+         "Command 246 (PREFLIGHT_REBOOT_SHUTDOWN) not supported by morphwing"),
+        ((mavlink.MAV_CMD_REQUEST_MESSAGE, 65000), mavlink.MAV_RESULT_UNSUPPORTED,
+         "REQUEST_MESSAGE: message 65000 is not sent by morphwing"),
+        ((mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 65000, 1e5), mavlink.MAV_RESULT_UNSUPPORTED,
+         "SET_MESSAGE_INTERVAL: message 65000 is not streamed by morphwing"),
+        ((31999,), mavlink.MAV_RESULT_UNSUPPORTED,
+         "Command 31999 not supported by morphwing (not in its dialect)"),
+    ]
+    for twice in (False, True):
+        for (cmd, *params), result, text in cases:
+            mc.send_command(c, cmd, *params)
+            ack = mc.recv(c, "COMMAND_ACK", 3.0, cond=lambda m, cmd=cmd: m.command == cmd)
+            assert ack is not None and ack.result == result, (cmd, ack)
+            got = mc.recv_statustext(c, 1.0 if twice else 3.0, cond=lambda t: "morphwing" in t)
+            if twice:
+                assert got is None, f"worded again: {got!r}"
+            else:
+                assert got == text, (cmd, got)
