@@ -1424,7 +1424,7 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
                     for l in edge_lines(
                         "stability",
                         &p.target,
-                        &lim,
+                        lim,
                         &config_args(t.gamma, t.constraint, t.morph),
                     ) {
                         eprintln!("{l}");
