@@ -2,7 +2,8 @@
 //! evaluation at the default station count (with and without the per-station
 //! flow diagnostics), one RK4 and one Dormand–Prince step, and the trim
 //! solves of the guidance (warm-started from a neighbouring target) and of a
-//! cold start.
+//! cold start; one section-table lookup and one flapped-section evaluation
+//! (the innermost calls of the blade-element sum).
 //!
 //! ```text
 //! cargo bench --bench flight_model
@@ -205,12 +206,46 @@ fn bench_trim(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_sections(c: &mut Criterion) {
+    use morphwing::aero::flap::{FlapConfig, FlapModel};
+    use morphwing::aero::section::SectionTable;
+    let t = SectionTable::naca0012_default();
+    let flap = FlapModel::new(&FlapConfig {
+        chord_ratio: 0.4,
+        limit_rad: 0.87,
+    });
+    let mut g = c.benchmark_group("section");
+    // Angles over the full range, so the lookup's branches all run.
+    let alphas: Vec<f64> = (0..6200).map(|i| -3.1 + i as f64 * 1e-3).collect();
+    g.bench_function("SectionTable::coeffs, 6200 angles over ±3.1 rad", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &a in &alphas {
+                let k = t.coeffs(black_box(a));
+                acc += k.cl + k.cd + k.cm;
+            }
+            acc
+        })
+    });
+    g.bench_function("FlapModel::coeffs (E 0.4, δ 0.3), 6200 angles", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &a in &alphas {
+                let k = flap.coeffs(&t, black_box(a), black_box(0.3));
+                acc += k.cl + k.cd + k.cm;
+            }
+            acc
+        })
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .sample_size(30);
-    targets = bench_rhs, bench_steps, bench_trim
+    targets = bench_rhs, bench_steps, bench_trim, bench_sections
 }
 criterion_main!(benches);

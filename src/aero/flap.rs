@@ -920,22 +920,4 @@ mod tests {
         assert_eq!(m.clamp_deflection(2.0), 0.87);
         assert_eq!(m.clamp_deflection(-2.0), -0.87);
     }
-
-    /// Timing of the flap model (run with `--ignored --nocapture`).
-    #[test]
-    #[ignore]
-    fn flap_timing() {
-        let t = SectionTable::naca0012_default();
-        let m = model(0.4);
-        let n = 5_000_000;
-        let mut acc = 0.0;
-        let start = std::time::Instant::now();
-        for i in 0..n {
-            let a = -3.0 + (i % 6000) as f64 * 1e-3;
-            let c = m.coeffs(&t, std::hint::black_box(a), std::hint::black_box(0.3));
-            acc += c.cl + c.cd + c.cm;
-        }
-        let dt = start.elapsed().as_secs_f64() / n as f64;
-        println!("FlapModel::coeffs: {:.1} ns per call ({acc})", dt * 1e9);
-    }
 }

@@ -101,17 +101,6 @@ pub enum SheldahlKlimasRe {
     Re700k,
 }
 
-impl SheldahlKlimasRe {
-    /// The Reynolds number.
-    pub fn reynolds(self) -> f64 {
-        match self {
-            Self::Re160k => 1.6e5,
-            Self::Re360k => 3.6e5,
-            Self::Re700k => 7.0e5,
-        }
-    }
-}
-
 /// Wrap an angle (rad) into `[-π, π)`. Exactly `±π` both map to `-π`.
 /// Non-finite input gives NaN.
 #[inline]
@@ -1042,29 +1031,5 @@ mod tests {
             let c = t.coeffs(deg.to_radians());
             assert_relative_eq!(c.cl, col.interpolate(deg).unwrap(), epsilon = 1e-12);
         }
-    }
-
-    /// Timing of the lookup (run with `--ignored --nocapture`).
-    #[test]
-    #[ignore]
-    fn lookup_timing() {
-        let t = SectionTable::naca0012_default();
-        let n = 20_000_000;
-        let mut acc = 0.0;
-        let start = std::time::Instant::now();
-        let mut a = -3.0;
-        for _ in 0..n {
-            a += 0.000_31;
-            if a > 3.1 {
-                a -= 6.2;
-            }
-            let c = t.coeffs(std::hint::black_box(a));
-            acc += c.cl + c.cd + c.cm;
-        }
-        let dt = start.elapsed().as_secs_f64() / n as f64;
-        println!(
-            "SectionTable::coeffs: {:.2} ns per lookup ({acc})",
-            dt * 1e9
-        );
     }
 }
