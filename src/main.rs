@@ -1679,6 +1679,11 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
                     TrimError::NoConvergence {
                         residual_norm,
                         iterations,
+                    }
+                    | TrimError::BranchJump {
+                        residual_norm,
+                        iterations,
+                        ..
                     } => (None, Some(*residual_norm), Some(*iterations)),
                     TrimError::InvalidTarget { .. } => (None, None, None),
                 };

@@ -423,7 +423,9 @@ impl<'m> Guidance<'m> {
         }
         let step = distance(&from.target, &p.target).max(1e-3);
         if a.active == b.active && jump > ratio * step + 0.02 {
-            return Err(TrimError::NoConvergence {
+            return Err(TrimError::BranchJump {
+                jump,
+                step,
                 iterations: p.iterations,
                 residual_norm: p.residual_norm,
             });
@@ -833,6 +835,52 @@ mod tests {
     /// way from the turn stops at the edge with roll left over (the paper's
     /// open loop keeps that). And a roll target met at an edge: the roll
     /// still comes, the angles drawn in.
+    /// A converged solve whose controls moved more than the continuity bound
+    /// allows is a typed branch jump (not "did not converge"), with the
+    /// jump and the step; the same step within the bound is a trim.
+    #[test]
+    fn a_converged_solve_off_the_branch_is_a_branch_jump() {
+        let m = model();
+        let level = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta: 0.0,
+            roll: 0.0,
+        };
+        let g = Guidance::new(&m, GuidanceSettings::default(), &level).unwrap();
+        let from = g.last;
+        let to = TrimTarget {
+            alpha: 0.2,
+            ..level
+        };
+        // Bound 0: any control motion beyond 0.02 rad is "another branch".
+        match g.solve_within(&to, &from, 0.0) {
+            Err(TrimError::BranchJump {
+                jump,
+                step,
+                residual_norm,
+                ..
+            }) => {
+                assert!(jump > 0.02 && (step - 0.2).abs() < 1e-12, "{jump} {step}");
+                assert!(residual_norm < 1e-6, "{residual_norm}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let ok = g.solve_within(&to, &from, g.settings.max_jump_ratio);
+        assert!(ok.is_ok(), "{ok:?}");
+        let text = TrimError::BranchJump {
+            jump: 0.5,
+            step: 0.01,
+            iterations: 4,
+            residual_norm: 1e-12,
+        }
+        .to_string();
+        assert!(
+            text.contains("another branch") && text.contains("0.500 rad"),
+            "{text}"
+        );
+    }
+
     #[test]
     fn roll_goes_first_and_is_not_left_at_the_edge() {
         let m = model();

@@ -79,6 +79,23 @@ pub enum TrimError {
         /// Final residual norm.
         residual_norm: f64,
     },
+    /// Newton converged, but to another branch of the trim space: the
+    /// controls moved far more than the step from the last trim warrants
+    /// (a continuation across a fold lands on the far side).
+    #[error(
+        "trim jumped to another branch: the controls moved {jump:.3} rad for a {step:.4} rad step (Newton converged, residual {residual_norm:.1e})"
+    )]
+    BranchJump {
+        /// Largest control change, rad (sweep-like channels as their
+        /// effect).
+        jump: f64,
+        /// Distance of the target from the last trim, rad.
+        step: f64,
+        /// Iterations taken.
+        iterations: usize,
+        /// Final residual norm.
+        residual_norm: f64,
+    },
     /// The target is outside the trim space: a control is at its limit.
     #[error(
         "outside the trim space: {limiting_control} at its limit (residual {residual_norm:.3e})"

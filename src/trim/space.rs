@@ -255,10 +255,17 @@ impl MapPoint {
                 residual_norm: *residual_norm,
                 ..base
             },
-            Err(TrimError::NoConvergence {
-                iterations,
-                residual_norm,
-            }) => MapPoint {
+            Err(
+                TrimError::NoConvergence {
+                    iterations,
+                    residual_norm,
+                }
+                | TrimError::BranchJump {
+                    iterations,
+                    residual_norm,
+                    ..
+                },
+            ) => MapPoint {
                 status: PointStatus::NoTrim,
                 residual_norm: *residual_norm,
                 iterations: *iterations,
@@ -388,7 +395,8 @@ fn bilinear(a: &Controls, b: &Controls, c: &Controls) -> Controls {
 fn better_error(a: TrimError, b: TrimError) -> TrimError {
     let rank = |e: &TrimError| match e {
         TrimError::OutsideTrimSpace { residual_norm, .. } => (0, *residual_norm),
-        TrimError::NoConvergence { residual_norm, .. } => (1, *residual_norm),
+        TrimError::NoConvergence { residual_norm, .. }
+        | TrimError::BranchJump { residual_norm, .. } => (1, *residual_norm),
         TrimError::InvalidTarget { .. } => (2, 0.0),
     };
     let (ra, rb) = (rank(&a), rank(&b));
