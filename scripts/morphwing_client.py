@@ -234,6 +234,18 @@ class Sitl:
         return out.decode(errors="replace"), err.decode(errors="replace")
 
 
+def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
+    """SIGTERM a helper process (MAVProxy, a second vehicle), wait up to
+    ``timeout`` s, then SIGKILL; returns its exit code (None if killed)."""
+    proc.terminate()
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        return None
+
+
 def pick_instance(lo: int = 1000, hi: int = 3900, tries: int = 200) -> int:
     """An instance number whose default-link ports are all free (API remote
     14540+k, API local 14580+k, GCS local 18570+k)."""

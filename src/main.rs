@@ -1421,14 +1421,7 @@ fn run_stability(a: StabilityArgs) -> Result<i32> {
                 if let Ok(Some((p, lim))) =
                     morphwing::guidance::edge_towards(&model, &target, &config)
                 {
-                    for l in edge_lines(
-                        "stability",
-                        &p.target,
-                        lim,
-                        &config_args(t.gamma, t.constraint, t.morph),
-                    ) {
-                        eprintln!("{l}");
-                    }
+                    eprint_edge("stability", &p.target, lim, t.gamma, t.constraint, t.morph);
                 }
             }
             return Ok(match e {
@@ -1508,6 +1501,25 @@ fn config_args(gamma: f64, constraint: Option<SideArg>, morph: Option<DofArg>) -
         }
     }
     s
+}
+
+/// [`edge_lines`] on stderr, with the morph options as given.
+fn eprint_edge(
+    command: &str,
+    edge: &TrimTarget,
+    limiting: &str,
+    gamma: f64,
+    constraint: Option<SideArg>,
+    morph: Option<DofArg>,
+) {
+    for l in edge_lines(
+        command,
+        edge,
+        limiting,
+        &config_args(gamma, constraint, morph),
+    ) {
+        eprintln!("{l}");
+    }
 }
 
 /// Where the trim space ends on the way from level flight to a target
@@ -1703,14 +1715,7 @@ fn run_trim(a: TrimArgs) -> Result<i32> {
             } else {
                 eprintln!("error: {e}");
                 if let Some((p, lim)) = &edge {
-                    for l in edge_lines(
-                        "trim",
-                        &p.target,
-                        lim,
-                        &config_args(a.gamma, a.constraint, a.morph),
-                    ) {
-                        eprintln!("{l}");
-                    }
+                    eprint_edge("trim", &p.target, lim, a.gamma, a.constraint, a.morph);
                 }
             }
             Ok(match e {

@@ -123,12 +123,7 @@ def test_every_refusal_arrives_whole_in_pymavlink_and_mavproxy(sitl, mav, tmp_pa
                 got.append(text)
         time.sleep(1.0)
     finally:
-        p.terminate()
-        try:
-            p.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+        mc.stop_process(p)
         log.close()
     assert got == REFUSALS, got
     out = (tmp_path / "mavproxy.out").read_bytes().decode(errors="replace")

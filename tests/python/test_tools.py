@@ -62,12 +62,7 @@ def test_mavproxy_shows_attitude_and_morph(sitl, tmp_path):
                 if "online system 1" in s or "Detected vehicle 1:1" in s:
                     seen["online"] += 3
     finally:
-        p.terminate()
-        try:
-            p.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+        mc.stop_process(p)
     assert done(), (seen, "\n".join(text[:40]))
     att = next(s for s in text if s.startswith("< ATTITUDE "))
     assert "pitch" in att and "nan" not in att.lower()
