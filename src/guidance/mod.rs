@@ -193,7 +193,7 @@ pub struct Guidance<'m> {
     /// The point held inside the edge while clamped (with `edge_margin`).
     held: Option<TrimPoint>,
     out: GuidanceCommand,
-    cache: std::cell::RefCell<TrimCache>,
+    cache: TrimCache,
 }
 
 fn distance(a: &TrimTarget, b: &TrimTarget) -> f64 {
@@ -360,7 +360,7 @@ impl<'m> Guidance<'m> {
         Err(first)
     }
 
-    fn solve(&self, target: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, TrimError> {
+    fn solve(&mut self, target: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, TrimError> {
         self.solve_within(target, from, self.settings.max_jump_ratio)
     }
 
@@ -368,7 +368,7 @@ impl<'m> Guidance<'m> {
     /// whose controls moved more than `ratio` per radian of target motion
     /// (plus 0.02 rad) counts as another branch.
     fn solve_within(
-        &self,
+        &mut self,
         target: &TrimTarget,
         from: &TrimPoint,
         ratio: f64,
@@ -379,7 +379,7 @@ impl<'m> Guidance<'m> {
             &self.settings.morph,
             Some(&from.controls),
             &self.settings.newton,
-            &mut self.cache.borrow_mut(),
+            &mut self.cache,
         );
         // Sweep is a quadratic yaw effector about zero sweep: from a trim at
         // (near) zero sweep the warm Newton meets a singular Jacobian. The
@@ -436,7 +436,7 @@ impl<'m> Guidance<'m> {
     /// Natural continuation from `from` towards `target` in sub-steps of at
     /// most `max_substep` (at most `max_substeps`), bisecting towards the
     /// edge at the first failure.
-    fn continue_towards(&self, from: TrimPoint, target: &TrimTarget) -> Continuation {
+    fn continue_towards(&mut self, from: TrimPoint, target: &TrimTarget) -> Continuation {
         let mut solves = 0u32;
         let mut base = from;
         let mut limiting: Option<&'static str> = None;
@@ -847,7 +847,7 @@ mod tests {
             beta: 0.0,
             roll: 0.0,
         };
-        let g = Guidance::new(&m, GuidanceSettings::default(), &level).unwrap();
+        let mut g = Guidance::new(&m, GuidanceSettings::default(), &level).unwrap();
         let from = g.last;
         let to = TrimTarget {
             alpha: 0.2,
