@@ -364,23 +364,24 @@ fn time_of(m: &MavMessage) -> Option<u32> {
 }
 
 fn collect(rows: &mut BTreeMap<u32, Row>, m: &MavMessage) {
+    let Some(ms) = time_of(m) else { return };
     match m {
         MavMessage::ATTITUDE_QUATERNION(a) => {
-            let r = rows.entry(a.time_boot_ms).or_default();
+            let r = rows.entry(ms).or_default();
             r.q = Some([a.q1 as f64, a.q2 as f64, a.q3 as f64, a.q4 as f64]);
             r.w = Some([a.rollspeed as f64, a.pitchspeed as f64, a.yawspeed as f64]);
         }
         MavMessage::LOCAL_POSITION_NED(l) => {
-            let r = rows.entry(l.time_boot_ms).or_default();
+            let r = rows.entry(ms).or_default();
             r.pos = Some([l.x as f64, l.y as f64, l.z as f64 + START_HEIGHT]);
             r.v_n = Some([l.vx as f64, l.vy as f64, l.vz as f64]);
         }
         MavMessage::ACTUATOR_OUTPUT_STATUS(a) => {
-            let r = rows.entry((a.time_usec / 1000) as u32).or_default();
+            let r = rows.entry(ms).or_default();
             r.act = Some(std::array::from_fn(|i| a.actuator[i] as f64));
         }
         MavMessage::MORPHWING_MORPH_STATE(s) => {
-            let r = rows.entry(s.time_boot_ms).or_default();
+            let r = rows.entry(ms).or_default();
             r.clamped = s.clamped != 0;
             r.limiting = limit_name(s.limiting_control);
             r.failures = s.guidance_failures as u64;
@@ -603,9 +604,7 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
         // The path starts at the reset, whose time the ACK carries
         // (result_param2, ms): telemetry stamped at or before it, still
         // queued at the reset, is the flight before it.
-        rows.clear();
         t_start = u32::try_from(reset.result_param2).unwrap_or(0);
-        let after = t_start;
         let wall_limit =
             Instant::now() + Duration::from_secs_f64(spec.run.duration / speedup) + c.timeout * 2;
         let mut sent = 1; // sp0: the first tick's setpoint
@@ -620,7 +619,7 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
                 ));
             };
             let Some(ms) = time_of(&m) else { continue };
-            if ms <= after {
+            if ms <= t_start {
                 continue;
             }
             collect(&mut rows, &m);
