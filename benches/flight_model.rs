@@ -263,12 +263,43 @@ fn bench_sections(c: &mut Criterion) {
     g.finish();
 }
 
+/// The LQR design of the feedback at one trim, stage by stage: the
+/// linearization, the discretization along the actuator segments, one
+/// doubling step of the Riccati equation (~12 converge), the whole design.
+fn bench_lqr(c: &mut Criterion) {
+    use morphwing::guidance::feedback::{
+        continuous_model, discretize_actuated, Design, FeedbackWeights, Sda,
+    };
+    let m = model();
+    let tp = solve_cold(&m, &target(), &config(), &ColdSettings::default()).expect("trim");
+    let w = FeedbackWeights::default();
+    let d = Design::new(&m, &tp, &w, 0.02).expect("design");
+    let mut g = c.benchmark_group("lqr");
+    g.bench_function("linearization (continuous_model)", |b| {
+        b.iter(|| continuous_model(&m, black_box(&tp)))
+    });
+    g.bench_function("discretization (discretize_actuated)", |b| {
+        b.iter(|| discretize_actuated(black_box(&d.lin), 0.02))
+    });
+    g.bench_function("one doubling step (27 states)", |b| {
+        b.iter_batched(
+            || Sda::new(&d.ad, &d.bd, &d.q, &d.r).expect("sda"),
+            |mut sda| sda.step().map(|x| x.is_some()),
+            criterion::BatchSize::SmallInput,
+        )
+    });
+    g.bench_function("whole design (Design::new)", |b| {
+        b.iter(|| Design::new(&m, black_box(&tp), &w, 0.02))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .sample_size(30);
-    targets = bench_rhs, bench_steps, bench_trim, bench_sections
+    targets = bench_rhs, bench_steps, bench_trim, bench_sections, bench_lqr
 }
 criterion_main!(benches);

@@ -112,7 +112,7 @@ fn main() {
         };
         let limits = input_limits(model.aircraft(), MorphDof::Dihedral);
         let mut samples = Vec::new();
-        let mut designs = 0;
+        let (mut designs, mut immediate) = (0, 0);
         for _rep in 0..3 {
             let t0 = TrimTarget::level(25.0, 0.0);
             let g = Guidance::new(&model, settings, &t0).expect("initial trim");
@@ -142,6 +142,7 @@ fn main() {
                 );
             }
             designs += fb.counters().designs;
+            immediate += fb.counters().immediate_designs;
         }
         let mut v = samples.clone();
         let (q50, q99, qmax) = (
@@ -150,11 +151,15 @@ fn main() {
             percentile(&mut v, 1.0),
         );
         println!(
-            "guidance tick + LQR feedback (regain step {regain} rad{}, {} ticks, {designs} designs): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
-            if spread { ", design spread over ticks" } else { "" },
+            "guidance tick + LQR feedback (regain step {regain} rad{}, {} ticks, {designs} designs, {immediate} of them within a tick): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
+            if spread {
+                ", design spread over ticks: the default"
+            } else {
+                ", designed at once"
+            },
             samples.len()
         );
-        fb_json.push(serde_json::json!({"regain_step": regain, "spread": spread, "p50": q50, "p99": q99, "max": qmax, "ticks": samples.len(), "designs": designs}));
+        fb_json.push(serde_json::json!({"regain_step": regain, "spread": spread, "p50": q50, "p99": q99, "max": qmax, "ticks": samples.len(), "designs": designs, "immediate_designs": immediate}));
     }
 
     // 2. Whole missions, one thread: a 30 s and a 90 s yaw scroll (the

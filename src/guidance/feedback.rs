@@ -213,16 +213,33 @@ pub struct FeedbackSettings {
     /// bound counts as saturation.
     pub authority: [f64; N_INPUTS],
     /// Spread a redesign over guidance ticks ([`DesignJob`]): the last
-    /// gains fly on until the new ones are ready (~6 ticks later; designed
-    /// for where the commanded trim is predicted to be then), so no tick
-    /// carries a whole design (~0.55 ms). The first design, and one after
-    /// the active wing changed, are computed at once. Default false:
-    /// measured, the paper's multiaxis scroll at T = 10 s departs with it
-    /// (8 of the 20 paper maneuvers depart instead of 7; also with the
-    /// design for the current point, and at any regain step down to
-    /// 0.005 rad), so staleness of a few ticks is what these maneuvers
-    /// cannot take; `benches/missions.rs` shows what it buys in latency.
+    /// gains fly on until the new ones, designed for the commanded trim
+    /// where the redesign started, are ready ~6 ticks (0.12 s at 50 Hz)
+    /// later, so that no tick carries a whole design (~0.55 ms; guidance
+    /// tick p99 ~0.16 ms instead of ~0.55 ms, `benches/missions.rs`). The
+    /// first design, one after the active wing changed, and one the trim
+    /// outran ([`FeedbackSettings::urgent_step`]) are computed at once.
+    /// Default false: with it none of the 20 paper maneuvers departs, but
+    /// the rapid scroll at T = 5 s, Γ 0.3 outboard, rolls to 13° and the
+    /// multiaxis scroll at T = 10 s to 11° (4.6° and 3.8° designed at
+    /// once; `tests/paper_maneuvers.rs` allows 10°). That roll is not a
+    /// smooth function of the gains' staleness: designed at once with a
+    /// regain step of 0.01, 0.015, 0.025 or 0.03 rad instead of 0.02 the
+    /// same scrolls roll to 44°, 25°, 15° and 88° (README). (Designing for
+    /// where the trim was predicted to be when ready, extrapolated over the
+    /// job's ticks, made 7 of the 20 depart: at the trim-space edge the
+    /// extrapolated trim is past the clamp, next to the fold.)
     pub spread: bool,
+    /// With `spread`, a redesign is computed at once instead when the gains
+    /// in use were designed further than this from the commanded trim (in
+    /// the measure of `regain_step`): the trim moves faster than a spread
+    /// design can follow (a step's slew at `max_rate`, a rapid scroll).
+    /// Default 0.04 rad (twice `regain_step`). Measured: at 0.03 more than
+    /// 1 % of the ticks along the multiaxis scroll carry a whole design
+    /// again (p99 0.72 ms); without it (∞) the 25 m/s sweep holding map
+    /// holds 110 of 122 interior points with 9 departures, against 114
+    /// with 4 at 0.04 and 116 with 4 designed at once.
+    pub urgent_step: f64,
     /// Largest share of the integrators per input (within `authority`).
     /// Default unbounded. (Bounded tightly it stops the loop short of
     /// targets it otherwise holds; unbounded, a fast large target change
@@ -243,6 +260,7 @@ impl Default for FeedbackSettings {
             authority: [f64::INFINITY, f64::INFINITY, f64::INFINITY, 0.2, 0.25, 0.5],
             integral_authority: [f64::INFINITY; N_INPUTS],
             spread: false,
+            urgent_step: 0.04,
         }
     }
 }
@@ -699,11 +717,6 @@ impl Design {
     }
 }
 
-/// Ticks a spread design takes, as the prediction of its point assumes
-/// (the linearization, the discretization, ~12 doubling steps at
-/// [`SDA_STEPS_PER_TICK`]).
-pub const JOB_TICKS: f64 = 6.0;
-
 /// Doubling iterations a [`DesignJob`] runs per guidance tick.
 pub const SDA_STEPS_PER_TICK: usize = 3;
 
@@ -860,6 +873,10 @@ fn finish(st: RiccatiStage, x: DMatrix<f64>, dt: f64) -> Result<Design, DesignEr
 pub struct FeedbackCounters {
     /// Gain designs computed.
     pub designs: u64,
+    /// Of these, designs computed within one tick (the first, after an
+    /// active-wing switch, without [`FeedbackSettings::spread`], and when
+    /// the trim outran a spread one: [`FeedbackSettings::urgent_step`]).
+    pub immediate_designs: u64,
     /// Designs that failed (the tick fell back to the open loop).
     pub design_failures: u64,
     /// Ticks flown open loop because no gains were available.
@@ -885,6 +902,15 @@ pub struct FeedbackOutput {
     pub design_failed: bool,
 }
 
+/// How far the commanded trim moved from `from` to `to`: the sum of the
+/// angle changes, rad, and the airspeed change per 25 m/s.
+fn moved(from: &TrimTarget, to: &TrimTarget) -> f64 {
+    (from.alpha - to.alpha).abs()
+        + (from.beta - to.beta).abs()
+        + (from.roll - to.roll).abs()
+        + (from.speed - to.speed).abs() / 25.0
+}
+
 /// The gain-scheduled LQR with integral action.
 #[derive(Debug, Clone)]
 pub struct Feedback {
@@ -892,9 +918,6 @@ pub struct Feedback {
     design: Option<(Design, TrimTarget, crate::dynamics::Side)>,
     /// A redesign in progress (with [`FeedbackSettings::spread`]).
     job: Option<DesignJob>,
-    /// The commanded trim target of the last update (the rate of the
-    /// commanded trim, for the spread design's prediction).
-    last_target: Option<TrimTarget>,
     z: [f64; N_INT],
     /// The previous tick's command deviation from its trim (the segment's
     /// start) and its rate.
@@ -935,7 +958,6 @@ impl Feedback {
             settings,
             design: None,
             job: None,
-            last_target: None,
             z: [0.0; N_INT],
             u_prev: None,
             counters: FeedbackCounters::default(),
@@ -1024,7 +1046,6 @@ impl Feedback {
         self.z = [0.0; N_INT];
         self.design = None;
         self.job = None;
-        self.last_target = None;
         self.u_prev = None;
         self.wing = None;
     }
@@ -1043,49 +1064,20 @@ impl Feedback {
         match &self.design {
             None => true,
             Some((d, t, side)) => {
-                let moved = (t.alpha - point.target.alpha).abs()
-                    + (t.beta - point.target.beta).abs()
-                    + (t.roll - point.target.roll).abs()
-                    + (t.speed - point.target.speed).abs() / 25.0;
                 *side != point.controls.active
                     || (d.dt - dt).abs() > 1e-12
-                    || moved > self.settings.regain_step
+                    || moved(t, &point.target) > self.settings.regain_step
             }
         }
     }
 
-    /// Where a spread design is computed for: the commanded trim where it
-    /// will be when the design is ready ([`JOB_TICKS`] ahead at the rate it
-    /// moved in the last tick), trimmed there from the current controls;
-    /// the current point when it does not move, or when that trim fails or
-    /// is on the other wing. (Designed for where the point was, the gains
-    /// lag a fast maneuver by the design's ticks: the multiaxis scroll at
-    /// T = 10 s departed with them.)
-    fn predicted(&self, model: &Model, point: &TrimPoint) -> TrimPoint {
-        let Some(last) = self.last_target else {
-            return *point;
-        };
-        let t = point.target;
-        let k = JOB_TICKS;
-        let ahead = TrimTarget {
-            speed: t.speed + k * (t.speed - last.speed),
-            alpha: t.alpha + k * (t.alpha - last.alpha),
-            beta: t.beta + k * (t.beta - last.beta),
-            roll: t.roll + k * (t.roll - last.roll),
-        };
-        if ahead == t {
-            return *point;
-        }
-        match crate::trim::trim_two_angle(
-            model,
-            &ahead,
-            &point.controls.config,
-            Some(&point.controls),
-            &crate::trim::NewtonSettings::default(),
-        ) {
-            Ok(tp) if tp.controls.active == point.controls.active => tp,
-            _ => *point,
-        }
+    /// The gains in use were designed further from `point` than
+    /// [`FeedbackSettings::urgent_step`]: the commanded trim outruns a
+    /// spread redesign.
+    fn stale(&self, point: &TrimPoint) -> bool {
+        self.design
+            .as_ref()
+            .is_some_and(|(_, t, _)| moved(t, &point.target) > self.settings.urgent_step)
     }
 
     /// A tick flown open loop (the trim's controls), counted.
@@ -1120,9 +1112,12 @@ impl Feedback {
         let usable = self.design.as_ref().is_some_and(|(d, _, side)| {
             *side == point.controls.active && (d.dt - dt).abs() <= 1e-12
         });
-        let outcome = if !usable || (!self.settings.spread && self.needs_design(point, dt)) {
+        let outcome = if !usable
+            || ((!self.settings.spread || self.stale(point)) && self.needs_design(point, dt))
+        {
             self.job = None;
             self.counters.designs += 1;
+            self.counters.immediate_designs += 1;
             Some((
                 Design::new(model, point, &self.settings.weights, dt),
                 point.target,
@@ -1131,8 +1126,7 @@ impl Feedback {
         } else {
             if self.job.is_none() && self.needs_design(point, dt) {
                 self.counters.designs += 1;
-                let at = self.predicted(model, point);
-                self.job = Some(DesignJob::new(&at, &self.settings.weights, dt));
+                self.job = Some(DesignJob::new(point, &self.settings.weights, dt));
             }
             match self.job.as_mut().map(|j| (j.advance(model), *j.point())) {
                 Some((Some(r), p)) => {
@@ -1142,7 +1136,6 @@ impl Feedback {
                 _ => None,
             }
         };
-        self.last_target = Some(point.target);
         if let Some((r, target, side)) = outcome {
             match r {
                 Ok(d) => {

@@ -237,6 +237,64 @@ fn a_spread_design_is_the_same_design_a_few_ticks_later() {
     assert!(f.feedback().unwrap().counters().designs > 2);
 }
 
+/// With `spread`, a redesign past `regain_step` starts a job while the
+/// last gains fly; one past `urgent_step` (the trim outran the job) is
+/// computed at once, and the job is dropped.
+#[test]
+fn a_spread_loop_designs_at_once_when_the_trim_outruns_it() {
+    let m = model();
+    let fs = FeedbackSettings {
+        spread: true,
+        ..FeedbackSettings::default()
+    };
+    assert!(fs.regain_step < 0.03 && 0.03 < fs.urgent_step && fs.urgent_step < 0.05);
+    let point_at = |alpha: f64| {
+        let t = TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta: 0.0,
+            roll: 0.0,
+        };
+        Guidance::new(&m, GuidanceSettings::default(), &t)
+            .unwrap()
+            .command()
+            .point()
+    };
+    let lim = crate::flight::input_limits(m.aircraft(), crate::trim::MorphDof::Dihedral);
+    let mut fb = Feedback::new(fs);
+    let p0 = point_at(0.0);
+    fb.update(&m, &p0, &p0.state(&m), &lim, 0.02);
+    let first = fb.design().unwrap().clone();
+    assert_eq!(
+        (fb.counters().designs, fb.counters().immediate_designs),
+        (1, 1)
+    );
+    // Moved 0.03: a spread redesign starts; the first gains still fly.
+    let p1 = point_at(0.03);
+    fb.update(&m, &p1, &p1.state(&m), &lim, 0.02);
+    assert_eq!(
+        (fb.counters().designs, fb.counters().immediate_designs),
+        (2, 1)
+    );
+    assert_eq!(fb.design().unwrap(), &first);
+    // Moved 0.05 from the gains in use: designed at once, for this point.
+    let p2 = point_at(0.05);
+    fb.update(&m, &p2, &p2.state(&m), &lim, 0.02);
+    assert_eq!(
+        (fb.counters().designs, fb.counters().immediate_designs),
+        (3, 2)
+    );
+    let at_once = Design::new(&m, &p2, &fs.weights, 0.02).unwrap();
+    assert_eq!(fb.design().unwrap(), &at_once);
+    // The dropped job does not land later: the next ticks at the same
+    // point keep the design for it.
+    for _ in 0..10 {
+        fb.update(&m, &p2, &p2.state(&m), &lim, 0.02);
+    }
+    assert_eq!(fb.design().unwrap(), &at_once);
+    assert_eq!(fb.counters().designs, 3);
+}
+
 /// The inboard/outboard switch does not take the feedback's morph input
 /// off the wing it is moving: with a share above [`HANDOVER_SHARE`] on the
 /// old wing, the point the feedback designs and commands from is the same
