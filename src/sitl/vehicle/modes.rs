@@ -1,0 +1,241 @@
+//! HOLD, LAND and TAKEOFF: their references and commands, ground contact,
+//! and the restart after a departure or a crash.
+
+use super::*;
+
+impl Vehicle {
+    /// Enter HOLD's reference: the heading of the flown path and the
+    /// present height are what HOLD keeps (with feedback).
+    pub(super) fn enter_hold(&mut self) {
+        let p = self.flight_path();
+        let chi = if p.x.hypot(p.y) > 1e-6 {
+            p.y.atan2(p.x)
+        } else {
+            0.0
+        };
+        // The path angle starts from the flown one (slewed from there).
+        self.climb_angle = (-p.z).clamp(-0.5, 0.5).asin();
+        // Never lower than HOLD_MIN_HEIGHT above home.
+        let z = self.flight.state()[crate::dynamics::POS + 2];
+        self.hold_ref = (chi, z.min(START_HEIGHT - HOLD_MIN_HEIGHT));
+        self.flight.reset_integrator();
+        self.flight.reset_turn();
+    }
+
+    /// Height of the centre of gravity above home (the ground plane), m.
+    pub fn height(&self) -> f64 {
+        START_HEIGHT - self.flight.state()[crate::dynamics::POS + 2]
+    }
+
+    /// On the ground after a landing.
+    pub fn landed(&self) -> bool {
+        self.landed
+    }
+
+    /// The last touchdown: (sink rate m/s, ground speed m/s, time s).
+    pub fn touchdown(&self) -> Option<(f64, f64, f64)> {
+        self.touchdown
+    }
+
+    /// The MAVLink landed state.
+    pub fn landed_state(&self) -> MavLandedState {
+        if self.landed {
+            MavLandedState::MAV_LANDED_STATE_ON_GROUND
+        } else {
+            match self.mode {
+                Mode::Land => MavLandedState::MAV_LANDED_STATE_LANDING,
+                Mode::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+                _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+            }
+        }
+    }
+
+    /// Enter LAND (with feedback: the glide is a tilted path frame).
+    pub(super) fn start_land(&mut self) -> (MavResult, i32) {
+        if self.landed {
+            return (MavResult::MAV_RESULT_ACCEPTED, 0);
+        }
+        if self.flight.feedback().is_none() {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Land refused: needs the feedback (MW_FB_ENABLE 1)",
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if self.mode != Mode::Land {
+            self.mode = Mode::Land;
+            self.enter_hold();
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!(
+                    "Landing: glide at {LAND_SINK_RATE} m/s, flare below {:.0} m",
+                    LAND_SINK_RATE * LAND_FLARE_TIME
+                ),
+            );
+        }
+        (MavResult::MAV_RESULT_ACCEPTED, 0)
+    }
+
+    /// Enter TAKEOFF to `height` above home: a climb when airborne, a hand
+    /// launch (trimmed at `LAUNCH_HEIGHT`) from the ground.
+    pub(super) fn start_takeoff(&mut self, height: f64) -> (MavResult, i32) {
+        let d = &params::DEFS[idx::TAKEOFF_ALT];
+        if !(height.is_finite() && height >= d.min && height <= d.max) {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                format!(
+                    "Takeoff refused: altitude {height:.1} m above home outside {}..{} m",
+                    d.min, d.max
+                ),
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if self.flight.feedback().is_none() {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Takeoff refused: needs the feedback (MW_FB_ENABLE 1)",
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if !self.armed {
+            self.note(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Takeoff refused: disarmed (arm first)",
+            );
+            return (MavResult::MAV_RESULT_DENIED, 0);
+        }
+        if self.landed {
+            let x = *self.flight.state();
+            let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+            let fwd = c_nb * Vector3::x();
+            let heading = fwd.y.atan2(fwd.x);
+            let level = TrimTarget {
+                speed: self.params.get(idx::AIRSPEED),
+                alpha: self.params.get(idx::HOLD_ALPHA),
+                beta: 0.0,
+                roll: 0.0,
+            };
+            let g = match Guidance::new(self.model, Self::settings(&self.params), &level) {
+                Ok(g) => g,
+                Err(e) => {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_CRITICAL,
+                        format!("Takeoff refused: no trim to launch into: {e}"),
+                    );
+                    return (MavResult::MAV_RESULT_FAILED, 0);
+                }
+            };
+            let t = self.flight.time();
+            self.flight.restart(g, t);
+            let mut pos = x.fixed_rows::<3>(crate::dynamics::POS).into_owned();
+            pos.z = START_HEIGHT - LAUNCH_HEIGHT;
+            self.flight.place(pos, heading);
+            self.landed = false;
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Launched at {LAUNCH_HEIGHT} m, climbing to {height:.0} m"),
+            );
+        } else {
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Takeoff: climbing to {height:.0} m, then HOLD"),
+            );
+        }
+        self.takeoff_height = height;
+        self.mode = Mode::Takeoff;
+        self.setpoint = None;
+        self.enter_hold();
+        (MavResult::MAV_RESULT_ACCEPTED, 0)
+    }
+
+    /// The climb rate (m/s) HOLD, TAKEOFF and LAND command at height `h`.
+    pub(super) fn climb_command(&self, h: f64) -> f64 {
+        match self.mode {
+            Mode::Land => -(h / LAND_FLARE_TIME).clamp(LAND_TOUCHDOWN_SINK, LAND_SINK_RATE),
+            Mode::Takeoff => ((self.takeoff_height - h) / HOLD_HEIGHT_TIME)
+                .clamp(-HOLD_CLIMB_RATE, HOLD_CLIMB_RATE),
+            _ => ((-self.hold_ref.1 + START_HEIGHT - h) / HOLD_HEIGHT_TIME)
+                .clamp(-HOLD_CLIMB_RATE, HOLD_CLIMB_RATE),
+        }
+    }
+
+    /// Ground contact at the end of a tick: a landing (LAND, gentle, level)
+    /// or a crash.
+    pub(super) fn ground_contact(&mut self, t: f64) {
+        let x = *self.flight.state();
+        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+        let v_n = c_nb * x.fixed_rows::<3>(crate::dynamics::VEL).into_owned();
+        let (sink, ground) = (v_n.z, v_n.x.hypot(v_n.y));
+        let (roll, pitch, yaw) = euler_321(&c_nb);
+        self.touchdown = Some((sink, ground, t));
+        let gentle = sink <= LAND_MAX_SINK
+            && roll.abs() <= LAND_MAX_ATTITUDE
+            && pitch.abs() <= LAND_MAX_ATTITUDE;
+        if self.mode == Mode::Land && gentle {
+            self.stats.landings += 1;
+            self.landed = true;
+            self.armed = false;
+            self.setpoint = None;
+            // At rest where it touched down, level at its heading.
+            let mut rest = crate::dynamics::State::from_vec(&x);
+            rest.pos_n.z = START_HEIGHT;
+            rest.quat = crate::dynamics::frames::quat_from_euler(0.0, 0.0, yaw);
+            rest.v_b = Vector3::zeros();
+            rest.w_b = Vector3::zeros();
+            self.flight.rest(rest.to_vec(), 0.0);
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Landed at {sink:.2} m/s sink, {ground:.1} m/s; disarmed"),
+            );
+            return;
+        }
+        self.stats.crashes += 1;
+        self.note(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            format!(
+                "Crashed in {} at {sink:.1} m/s sink, roll {:.0}, pitch {:.0} deg",
+                self.mode.name(),
+                roll.to_degrees(),
+                pitch.to_degrees()
+            ),
+        );
+        self.restart_after("crash");
+    }
+
+    /// Restart in level trim and HOLD after a departure or a crash (when
+    /// `MW_AUTO_RESET` is on); the health shows it.
+    pub(super) fn restart_after(&mut self, what: &str) {
+        let speed = self.params.get(idx::AIRSPEED);
+        self.stats.resets += 1;
+        if self.params.get(idx::AUTO_RESET) >= 0.5 {
+            let level = TrimTarget {
+                speed,
+                alpha: self.params.get(idx::HOLD_ALPHA),
+                beta: 0.0,
+                roll: 0.0,
+            };
+            if let Err(e) = self.reset_to(&level) {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_EMERGENCY,
+                    format!("Reset failed: {e}"),
+                );
+            } else {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    format!("Restarted in level trim after the {what}, HOLD"),
+                );
+            }
+        }
+        self.health = Health::Diverged;
+    }
+
+    /// What HOLD holds: (heading rad from north, height above home m). The
+    /// heading includes what a turn still in progress at HOLD entry turned
+    /// while its bank was taken out.
+    pub fn hold_reference(&self) -> (f64, f64) {
+        (
+            angle_wrap(self.hold_ref.0 + self.flight.turn_heading()),
+            -self.hold_ref.1 + START_HEIGHT,
+        )
+    }
+}
