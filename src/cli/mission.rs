@@ -1,0 +1,220 @@
+//! `morphwing mission list|run`.
+
+use crate::*;
+
+#[derive(Subcommand)]
+pub(crate) enum MissionCmd {
+    /// Fly mission specs headless, faster than real time, in parallel; print a
+    /// pass/fail table; write report.json, timeseries.csv and plots per spec.
+    /// Exit status 1 if any spec fails, 2 on bad input.
+    #[command(after_help = EX_MISSION_RUN, verbatim_doc_comment)]
+    Run {
+        /// Spec files or folders (searched for *.toml).
+        #[arg(required = true)]
+        specs: Vec<PathBuf>,
+        /// Output folder (one sub-folder per spec).
+        #[arg(long, default_value = "out/missions")]
+        out: PathBuf,
+        /// Write JUnit XML here.
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
+        /// Only specs with this tag.
+        #[arg(long)]
+        tag: Option<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Fly over MAVLink instead of headless: `udpout:HOST:PORT` (a
+        /// running vehicle's local port, e.g. 127.0.0.1:14580),
+        /// `udpin:HOST:PORT` (listen where the vehicle sends, e.g.
+        /// 0.0.0.0:14540), or `spawn` (start a lockstep vehicle). Same
+        /// criteria as headless; specs run one after another.
+        #[arg(long, value_name = "LINK")]
+        via: Option<String>,
+        /// Seconds to wait for any one answer over MAVLink.
+        #[arg(long, default_value_t = 5.0)]
+        via_timeout: f64,
+        /// Override every spec's `[run] feedback`: `lqr` (closed loop) or
+        /// `none` (the paper's open loop), e.g. to compare the two.
+        #[arg(long, value_parser = ["lqr", "none"])]
+        feedback: Option<String>,
+        /// Override every spec's aerodynamic profile (`[vehicle]
+        /// aero_profile`, else its aircraft file's): physical, paper or fused.
+        #[arg(long, value_name = "PROFILE")]
+        aero_profile: Option<morphwing::aircraft::AeroProfile>,
+    },
+    /// List mission specs with their path and criteria.
+    #[command(after_help = EX_MISSION_LIST, verbatim_doc_comment)]
+    List {
+        /// Spec files or folders.
+        #[arg(default_value = "mission_specs")]
+        specs: Vec<PathBuf>,
+    },
+}
+
+pub(crate) fn load_specs(paths: &[PathBuf], tag: Option<&str>) -> Result<Vec<MissionSpec>> {
+    let files = morphwing::mission::collect_spec_files(paths)?;
+    let mut specs = Vec::new();
+    let mut errors = Vec::new();
+    for f in &files {
+        match MissionSpec::from_file(f) {
+            Ok(s) => {
+                if tag.is_none_or(|t| s.tags.iter().any(|x| x == t)) {
+                    specs.push(s);
+                }
+            }
+            Err(e) => errors.push(e.to_string()),
+        }
+    }
+    if !errors.is_empty() {
+        bail!(
+            "{} spec file(s) have errors:\n  {}",
+            errors.len(),
+            errors.join("\n  ")
+        );
+    }
+    let mut names = std::collections::HashSet::new();
+    for s in &specs {
+        if !names.insert(s.name.clone()) {
+            bail!(
+                "two specs are named `{}` (names must be unique: they name the output folders)",
+                s.name
+            );
+        }
+    }
+    Ok(specs)
+}
+
+pub(crate) fn mission_list(paths: &[PathBuf]) -> Result<i32> {
+    let specs = load_specs(paths, None)?;
+    println!(
+        "{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} tags",
+        "name", "path", "T [s]", "dur", "Γ [rad]", "side"
+    );
+    for s in &specs {
+        let kind = serde_json::to_value(&s.path)
+            .ok()
+            .and_then(|v| v.get("kind").and_then(|k| k.as_str().map(String::from)))
+            .unwrap_or_default();
+        println!(
+            "{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} {}",
+            s.name,
+            kind,
+            s.path
+                .period()
+                .map(|p| format!("{p}"))
+                .unwrap_or_else(|| "-".into()),
+            s.run.duration,
+            s.vehicle.gamma,
+            format!("{:?}", s.vehicle.constraint).to_lowercase(),
+            s.tags.join(",")
+        );
+    }
+    println!("{} spec(s)", specs.len());
+    Ok(0)
+}
+
+/// What `mission run` overrides in every spec.
+pub(crate) struct SpecOverrides {
+    /// `[run] feedback`.
+    pub(crate) feedback: Option<morphwing::mission::spec::FeedbackMode>,
+    /// `[vehicle] aero_profile`.
+    pub(crate) aero_profile: Option<morphwing::aircraft::AeroProfile>,
+}
+
+pub(crate) fn mission_run(
+    paths: &[PathBuf],
+    out: &Path,
+    junit: Option<&Path>,
+    tag: Option<&str>,
+    jobs: Option<usize>,
+    remote: Option<morphwing::mission::remote::RemoteOptions>,
+    overrides: SpecOverrides,
+) -> Result<i32> {
+    let mut specs = load_specs(paths, tag)?;
+    for s in &mut specs {
+        if let Some(f) = overrides.feedback {
+            s.run.feedback = Some(f);
+        }
+        if let Some(p) = overrides.aero_profile {
+            s.vehicle.aero_profile = Some(p);
+        }
+    }
+    if specs.is_empty() {
+        bail!("no mission specs selected");
+    }
+    let threads = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let bar = indicatif::ProgressBar::new(specs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} missions  {elapsed_precise}  {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let wall = Instant::now();
+    let starts = std::sync::Mutex::new(std::collections::HashMap::new());
+    let progress = |r: &morphwing::mission::MissionResult| {
+        bar.inc(1);
+        bar.set_message(r.spec.name.clone());
+        if bar.is_hidden() {
+            println!("{}", morphwing::mission::report::summary_line(r));
+        } else {
+            bar.println(morphwing::mission::report::summary_line(r));
+        }
+        if let Ok(mut m) = starts.lock() {
+            m.insert(r.spec.name.clone(), wall.elapsed().as_secs_f64());
+        }
+    };
+    let results = match &remote {
+        None => morphwing::mission::run_many(&specs, threads, &progress),
+        Some(opts) => specs
+            .iter()
+            .map(|s| {
+                let r = morphwing::mission::remote::run_mission_remote(s, opts);
+                progress(&r);
+                r
+            })
+            .collect(),
+    };
+    bar.finish_and_clear();
+    let total = wall.elapsed().as_secs_f64();
+    // Per-mission wall time is approximated from completion order within the
+    // pool; the headless bench measures single missions precisely.
+    let done = starts.into_inner().unwrap_or_default();
+    let mut with_time = Vec::new();
+    let mut failed = 0;
+    for r in results {
+        let w = done.get(&r.spec.name).copied().unwrap_or(0.0);
+        let dir = out.join(&r.spec.name);
+        morphwing::mission::report::write_outputs(&r, &dir, w)
+            .with_context(|| format!("writing {}", dir.display()))?;
+        if !r.passed() {
+            failed += 1;
+        }
+        with_time.push((r, w));
+    }
+    println!();
+    println!("{}", morphwing::mission::report::TABLE_HEADER);
+    for (r, _) in &with_time {
+        println!("{}", morphwing::mission::report::summary_line(r));
+    }
+    let sim_s: f64 = with_time.iter().map(|(r, _)| r.spec.run.duration).sum();
+    println!(
+        "\n{} mission(s), {} passed, {failed} failed; {sim_s:.0} s simulated in {total:.2} s wall on {threads} thread(s); outputs in {}",
+        with_time.len(),
+        with_time.len() - failed,
+        out.display()
+    );
+    if let Some(j) = junit {
+        if let Some(parent) = j.parent() {
+            std::fs::create_dir_all(parent).ok();
+        }
+        std::fs::write(j, morphwing::mission::report::junit_xml(&with_time))
+            .with_context(|| format!("writing {}", j.display()))?;
+    }
+    Ok(if failed > 0 { 1 } else { 0 })
+}

@@ -1,0 +1,391 @@
+//! `morphwing sim`: a headless flight from a trim.
+
+use crate::*;
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub(crate) enum IntegratorArg {
+    /// Adaptive Dormand–Prince 5(4) (ode45's method).
+    Dopri,
+    /// Fixed-step RK4.
+    Rk4,
+}
+
+/// The air of `sim --wind/--turbulence/--seed/--height`, checked.
+pub(crate) fn sim_wind(a: &SimArgs) -> Result<Option<morphwing::atmosphere::WindSettings>> {
+    use morphwing::atmosphere::{Severity, WindSettings};
+    if a.wind.is_none() && a.turbulence.is_none() {
+        return Ok(None);
+    }
+    let mut w = WindSettings {
+        seed: a.seed,
+        height: a.height,
+        ..WindSettings::default()
+    };
+    if let Some(m) = &a.wind {
+        w.mean = [m[0], m[1], m[2]];
+    }
+    if let Some(t) = &a.turbulence {
+        match (Severity::parse(t), t.parse::<f64>()) {
+            (Some(v), _) => w.turbulence = Some(v),
+            (None, Ok(s)) => w.sigma = Some(s),
+            _ => anyhow::bail!(
+                "--turbulence {t:?}: expected light, moderate, severe or a σ_w in m/s"
+            ),
+        }
+    }
+    if let Err((f, why)) = w.validate() {
+        let flag = match f {
+            "wind.mean" => "--wind",
+            "wind.height" => "--height",
+            _ => "--turbulence",
+        };
+        anyhow::bail!("{flag}: {why}");
+    }
+    Ok(Some(w))
+}
+
+#[derive(Args)]
+pub(crate) struct SimArgs {
+    #[command(flatten)]
+    pub(crate) aircraft: AircraftArg,
+    /// Initial airspeed, m/s.
+    #[arg(long, default_value_t = 25.0)]
+    pub(crate) speed: f64,
+    /// Initial angle of attack (= pitch in level flight), rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) alpha: f64,
+    /// Initial sideslip, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) beta: f64,
+    /// Initial roll, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) roll: f64,
+    /// Initial flight-path angle (climb positive), rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) path: f64,
+    /// Initial body rates p, q, r, rad/s.
+    #[arg(long, num_args = 3, value_names = ["P", "Q", "R"], allow_negative_numbers = true)]
+    pub(crate) rates: Option<Vec<f64>>,
+    /// Steady wind, NED, m/s (the velocity of the air; the flight starts
+    /// moving with it).
+    #[arg(long, num_args = 3, value_names = ["N", "E", "D"], allow_negative_numbers = true)]
+    pub(crate) wind: Option<Vec<f64>>,
+    /// Dryden turbulence (MIL-F-8785C): light, moderate, severe, or a
+    /// vertical intensity σ_w in m/s.
+    #[arg(long, value_name = "LEVEL|SIGMA")]
+    pub(crate) turbulence: Option<String>,
+    /// Seed of the turbulence.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Height above ground at the start, m (the turbulence's scales).
+    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT)]
+    pub(crate) height: f64,
+    /// Duration, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub(crate) duration: f64,
+    /// Do not trim first: start from the given controls (zero by default).
+    #[arg(long)]
+    pub(crate) no_trim: bool,
+    /// Symmetric dihedral of both wings during the trim, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) gamma: f64,
+    /// Thrust, N (overrides the trim value).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) thrust: Option<f64>,
+    /// Elevator, rad (overrides the trim value).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) elevator: Option<f64>,
+    /// Rudder, rad.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) rudder: Option<f64>,
+    /// Symmetric incidence of both wings, rad (overrides the trim value).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) incidence: Option<f64>,
+    /// Left wing [sweep dihedral incidence], rad.
+    #[arg(long, num_args = 3, value_names = ["SWEEP", "DIHEDRAL", "INCIDENCE"], allow_negative_numbers = true)]
+    pub(crate) left: Option<Vec<f64>>,
+    /// Right wing [sweep dihedral incidence], rad.
+    #[arg(long, num_args = 3, value_names = ["SWEEP", "DIHEDRAL", "INCIDENCE"], allow_negative_numbers = true)]
+    pub(crate) right: Option<Vec<f64>>,
+    /// Input schedule (TOML keyframes, smooth interpolation) over these inputs.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) schedule: Option<PathBuf>,
+    /// Integrator.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Dopri)]
+    pub(crate) integrator: IntegratorArg,
+    /// Dormand–Prince relative tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    pub(crate) rtol: f64,
+    /// Dormand–Prince absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    pub(crate) atol: f64,
+    /// RK4 step, s.
+    #[arg(long, default_value_t = 1e-3)]
+    pub(crate) dt: f64,
+    /// Output sample period, s.
+    #[arg(long, default_value_t = 0.02)]
+    pub(crate) sample_dt: f64,
+    /// Output directory (sim.csv, sim.svg, summary.json).
+    #[arg(long, default_value = "out/sim")]
+    pub(crate) out: PathBuf,
+}
+
+pub(crate) fn vec3(v: &Option<Vec<f64>>) -> Option<[f64; 3]> {
+    v.as_ref().map(|v| [v[0], v[1], v[2]])
+}
+
+pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
+    for (name, v) in [
+        ("--speed", a.speed),
+        ("--duration", a.duration),
+        ("--sample-dt", a.sample_dt),
+        ("--dt", a.dt),
+        ("--rtol", a.rtol),
+        ("--atol", a.atol),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a positive number, got {v}");
+        }
+    }
+    if a.rtol >= 0.1 {
+        bail!("--rtol must be below 0.1, got {}", a.rtol);
+    }
+    let rate_vals = a.rates.clone().unwrap_or_default();
+    let control_vals = [a.thrust, a.elevator, a.rudder, a.incidence]
+        .into_iter()
+        .flatten();
+    let wing_vals = a.left.iter().chain(a.right.iter()).flatten().copied();
+    for (name, v) in [
+        ("--alpha", a.alpha),
+        ("--beta", a.beta),
+        ("--roll", a.roll),
+        ("--path", a.path),
+        ("--gamma", a.gamma),
+    ]
+    .into_iter()
+    .chain(rate_vals.into_iter().map(|v| ("--rates", v)))
+    .chain(control_vals.map(|v| ("a control (--thrust/--elevator/--rudder/--incidence)", v)))
+    .chain(wing_vals.map(|v| ("--left/--right", v)))
+    {
+        if !v.is_finite() {
+            bail!("{name} must be a finite number, got {v}");
+        }
+    }
+    let ac = a.aircraft.load()?;
+    let model = Model::new(&ac)?;
+    let rates = vec3(&a.rates).unwrap_or([0.0; 3]);
+    let x0 = State::flight(
+        a.speed,
+        a.alpha,
+        a.beta,
+        a.roll,
+        a.path,
+        Vector3::from(rates),
+    )
+    .to_vec();
+    let mut base = Inputs::default();
+    if !a.no_trim {
+        // The same continuation from level flight as `trim` and
+        // `stability` (Newton from neutral controls found other branches:
+        // at α 0.24 a stalled wing with 43 N of thrust for 12 N).
+        let tp = trim::cold::solve_cold_pitch_plane(
+            &model,
+            a.speed,
+            a.alpha,
+            a.gamma,
+            &trim::cold::ColdSettings::default(),
+        )
+        .with_context(|| {
+            format!(
+                "trimming level flight at {} m/s, α = {} rad (use --no-trim to skip)",
+                a.speed, a.alpha
+            )
+        })?;
+        base = tp.controls.inputs();
+        eprintln!(
+            "trimmed: thrust {:.3} N, elevator {:.4} rad, incidence {:.4} rad (residual {:.1e})",
+            tp.controls.thrust, tp.controls.elevator, tp.controls.incidence_sym, tp.residual_norm
+        );
+    }
+    if let Some(v) = a.thrust {
+        base.thrust = v;
+    }
+    if let Some(v) = a.elevator {
+        base.elevator = v;
+    }
+    if let Some(v) = a.rudder {
+        base.rudder = v;
+    }
+    if let Some(v) = a.incidence {
+        base.left.angles[2] = v;
+        base.right.angles[2] = v;
+    }
+    if let Some(l) = vec3(&a.left) {
+        base.left = WingMorph::fixed(l);
+    }
+    if let Some(r) = vec3(&a.right) {
+        base.right = WingMorph::fixed(r);
+    }
+    let schedule = match &a.schedule {
+        Some(p) => Schedule::from_file(p, base)?,
+        None => Schedule::constant(base),
+    };
+    let integrator = match a.integrator {
+        IntegratorArg::Dopri => Integrator::Dopri {
+            rtol: a.rtol,
+            atol: a.atol,
+        },
+        IntegratorArg::Rk4 => Integrator::Rk4 { dt: a.dt },
+    };
+    let settings = SimSettings {
+        duration: a.duration,
+        sample_dt: a.sample_dt,
+        integrator,
+    };
+    let wind = sim_wind(&a)?;
+    let wall = Instant::now();
+    let res = sim::simulate_in_air(&model, &x0, &schedule, &settings, wind.as_ref());
+    let wall_s = wall.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let names = model.surface_names();
+    let mut csv = sim::csv_header(&names);
+    csv.push('\n');
+    for s in &res.samples {
+        csv.push_str(&sim::csv_row(s));
+        csv.push('\n');
+    }
+    let csv_path = a.out.join("sim.csv");
+    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
+    let svg_path = a.out.join("sim.svg");
+    plot_sim(&svg_path, &res.samples, &names)?;
+    let last = res.samples.last().context("no samples")?;
+    let first = &res.samples[0];
+    let t_end = last.t;
+    let range = |f: &dyn Fn(&sim::Sample) -> f64| {
+        res.samples
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (amin, amax) = range(&|s| s.snap.alpha);
+    let (vmin, vmax) = range(&|s| s.snap.airspeed);
+    let (bmin, bmax) = range(&|s| s.snap.beta);
+    let st0 = State::from_vec(&first.x);
+    let st1 = State::from_vec(&last.x);
+    println!(
+        "morphwing sim: {} over {:.2} s simulated in {:.3} s wall ({:.0}× real time)",
+        match a.integrator {
+            IntegratorArg::Dopri => format!("Dormand–Prince rtol {:e}", a.rtol),
+            IntegratorArg::Rk4 => format!("RK4 dt {} s", a.dt),
+        },
+        t_end,
+        wall_s,
+        t_end / wall_s.max(1e-9)
+    );
+    println!(
+        "  steps {}  rejected {}  rhs evaluations {}",
+        res.stats.steps, res.stats.rejected, res.stats.rhs_evals
+    );
+    println!(
+        "  airspeed   {:7.2} → {:7.2} m/s   (min {:.2}, max {:.2})",
+        first.snap.airspeed, last.snap.airspeed, vmin, vmax
+    );
+    println!(
+        "  alpha      {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
+        first.snap.alpha.to_degrees(),
+        last.snap.alpha.to_degrees(),
+        amin.to_degrees(),
+        amax.to_degrees()
+    );
+    println!(
+        "  beta       {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
+        first.snap.beta.to_degrees(),
+        last.snap.beta.to_degrees(),
+        bmin.to_degrees(),
+        bmax.to_degrees()
+    );
+    println!(
+        "  altitude   {:7.2} → {:7.2} m     distance north {:.1} m, east {:.1} m",
+        -st0.pos_n.z, -st1.pos_n.z, st1.pos_n.x, st1.pos_n.y
+    );
+    let (r, p, y) = last.snap.euler;
+    println!(
+        "  attitude at end: roll {:.2}°, pitch {:.2}°, yaw {:.2}°",
+        r.to_degrees(),
+        p.to_degrees(),
+        y.to_degrees()
+    );
+    println!(
+        "  wrote {} ({} rows) and {}",
+        csv_path.display(),
+        res.samples.len(),
+        svg_path.display()
+    );
+    let summary = serde_json::json!({
+        "duration_s": t_end,
+        "wall_s": wall_s,
+        "realtime_factor": t_end / wall_s.max(1e-9),
+        "steps": res.stats.steps,
+        "rejected": res.stats.rejected,
+        "rhs_evals": res.stats.rhs_evals,
+        "final": { "airspeed_mps": last.snap.airspeed, "alpha_rad": last.snap.alpha, "beta_rad": last.snap.beta, "altitude_m": -st1.pos_n.z },
+        "error": res.error.map(|e| e.to_string()),
+    });
+    std::fs::write(
+        a.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    if let Some(e) = res.error {
+        eprintln!("error: the simulation stopped early: {e} (samples up to then are in the CSV)");
+        return Ok(1);
+    }
+    Ok(0)
+}
+
+pub(crate) fn plot_sim(path: &Path, samples: &[sim::Sample], names: &[String]) -> Result<()> {
+    let t: Vec<f64> = samples.iter().map(|s| s.t).collect();
+    let col = |f: &dyn Fn(&sim::Sample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
+    let deg = |f: &dyn Fn(&sim::Sample) -> f64| {
+        samples
+            .iter()
+            .map(|s| f(s).to_degrees())
+            .collect::<Vec<f64>>()
+    };
+    let s = |n: &str, y: Vec<f64>| Series::new(n, t.clone(), y);
+    let mut tips = Panel::new("Tip effective angle of attack", "t [s]", "deg");
+    for (i, n) in names.iter().enumerate() {
+        tips = tips.with_series(s(n, deg(&|x: &sim::Sample| x.tips[i].0)));
+    }
+    let panels = vec![
+        Panel::new("Airspeed", "t [s]", "m/s")
+            .with_series(s("airspeed", col(&|x| x.snap.airspeed))),
+        Panel::new("Aerodynamic angles", "t [s]", "deg")
+            .with_series(s("alpha", deg(&|x| x.snap.alpha)))
+            .with_series(s("beta", deg(&|x| x.snap.beta))),
+        Panel::new("Attitude (3-2-1)", "t [s]", "deg")
+            .with_series(s("roll", deg(&|x| x.snap.euler.0)))
+            .with_series(s("pitch", deg(&|x| x.snap.euler.1)))
+            .with_series(s("yaw", deg(&|x| x.snap.euler.2))),
+        Panel::new("Altitude", "t [s]", "m").with_series(s("altitude", col(&|x| -x.x[2]))),
+        Panel::new("Body rates", "t [s]", "deg/s")
+            .with_series(s("p", deg(&|x| x.x[10])))
+            .with_series(s("q", deg(&|x| x.x[11])))
+            .with_series(s("r", deg(&|x| x.x[12]))),
+        Panel::new("Controls", "t [s]", "deg / N")
+            .with_series(s("elevator [deg]", deg(&|x| x.u.elevator)))
+            .with_series(s("rudder [deg]", deg(&|x| x.u.rudder)))
+            .with_series(s("thrust [N]", col(&|x| x.u.thrust))),
+        Panel::new("Wing morph", "t [s]", "deg")
+            .with_series(s("left dihedral", deg(&|x| x.u.left.angles[1])))
+            .with_series(s("right dihedral", deg(&|x| x.u.right.angles[1])))
+            .with_series(s("left incidence", deg(&|x| x.u.left.angles[2])))
+            .with_series(s("right incidence", deg(&|x| x.u.right.angles[2])))
+            .with_series(s("left sweep", deg(&|x| x.u.left.angles[0])))
+            .with_series(s("right sweep", deg(&|x| x.u.right.angles[0]))),
+        tips,
+    ];
+    plot::write_panels(path, "morphwing sim", &panels, 2)?;
+    Ok(())
+}

@@ -1,0 +1,363 @@
+//! `morphwing trim-space`: the map, the speed sweep, the pitch plane, the holding map.
+
+use crate::*;
+
+#[derive(Args)]
+pub(crate) struct TrimSpaceArgs {
+    #[command(flatten)]
+    pub(crate) aircraft: AircraftArg,
+    /// Airspeed, m/s.
+    #[arg(long, default_value_t = 25.0)]
+    pub(crate) speed: f64,
+    /// Dihedral constraint Γ, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) gamma: f64,
+    /// Which wing is held at Γ.
+    #[arg(long, value_enum)]
+    pub(crate) constraint: Option<SideArg>,
+    /// Map what is left with a failed wing dihedral, `left_dihedral=RAD` or
+    /// `right_dihedral=RAD` (that wing held at RAD whatever the sideslip,
+    /// the other one morphing): `--constraint left|right --gamma RAD`.
+    #[arg(long, value_name = "CHANNEL=RAD")]
+    pub(crate) fault: Option<String>,
+    /// Single-wing morph DOF.
+    #[arg(long, value_enum)]
+    pub(crate) morph: Option<DofArg>,
+    /// α range, rad.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
+    pub(crate) alpha: Vec<f64>,
+    /// β range, rad.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
+    pub(crate) beta: Vec<f64>,
+    /// Bank, rad: map the coordinated level turns at this roll (turn rate
+    /// g·tan φ / U) instead of straight flight.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) roll: f64,
+    /// Grid points in α.
+    #[arg(long, default_value_t = 49)]
+    pub(crate) n_alpha: usize,
+    /// Grid points in β.
+    #[arg(long, default_value_t = 49)]
+    pub(crate) n_beta: usize,
+    /// Also sweep these airspeeds (comma-separated) and print the extents.
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) speeds: Vec<f64>,
+    /// Add the Dutch-roll damping map over the feasible points.
+    #[arg(long)]
+    pub(crate) stability: bool,
+    /// Add the yaw-perturbation deviation maps (slow: one 15 s run per point).
+    #[arg(long)]
+    pub(crate) deviation: bool,
+    /// Fly a hold of this many seconds at every point of the level-flight
+    /// branch (a step from level trim at 2 s, judged over the second half:
+    /// 0.5° in α and β, 1° in roll, no departure) and write the holding
+    /// map: hold_map.csv, hold_map.svg, hold_map.json with the fraction of
+    /// interior points held.
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) hold: Option<f64>,
+    /// Feedback of the --hold flights: `lqr` (closed loop) or `none` (the
+    /// paper's open loop).
+    #[arg(long, value_parser = ["lqr", "none"], default_value = "lqr")]
+    pub(crate) hold_feedback: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/trim_space")]
+    pub(crate) out: PathBuf,
+    /// Print the extents as JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
+    use morphwing::trim::space::{
+        map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapSettings,
+    };
+    if !(a.speed.is_finite() && a.speed > 0.0) {
+        bail!("--speed must be > 0 m/s, got {}", a.speed);
+    }
+    if a.n_alpha < 2 || a.n_beta < 2 || a.n_alpha * a.n_beta > 1_000_000 {
+        bail!("--n-alpha and --n-beta must be ≥ 2 (and the grid at most 10⁶ points)");
+    }
+    for (name, r) in [("--alpha", &a.alpha), ("--beta", &a.beta)] {
+        if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1] && r[0] > -1.5 && r[1] < 1.5) {
+            bail!(
+                "{name} needs MIN < MAX within ±1.5 rad, got {} {}",
+                r[0],
+                r[1]
+            );
+        }
+    }
+    if !(a.roll.is_finite() && a.roll.abs() < 1.5) {
+        bail!("--roll must be a bank within ±1.5 rad, got {}", a.roll);
+    }
+    let ac = a.aircraft.load()?;
+    let model = Model::new(&ac)?;
+    let mut config = morph_config(a.gamma, a.constraint, a.morph);
+    if let Some(f) = &a.fault {
+        let (ch, v) = f
+            .split_once('=')
+            .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: expected CHANNEL=RAD"))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: {v:?} is not an angle in rad"))?;
+        let (lo, hi) = (ac.wing.limits.dihedral[0], ac.wing.limits.dihedral[1]);
+        if !(lo..=hi).contains(&v) {
+            bail!("--fault {f:?}: {v} rad outside the dihedral limits [{lo}, {hi}]");
+        }
+        if config.dof != MorphDof::Dihedral {
+            bail!("--fault: a failed dihedral is mapped with the dihedral DOF (--morph dihedral)");
+        }
+        config.side = match ch.trim() {
+            "left_dihedral" => ConstraintSide::Left,
+            "right_dihedral" => ConstraintSide::Right,
+            other => bail!(
+                "--fault {other:?}: only left_dihedral or right_dihedral reshape the trim space (other failures are flown through by the feedback)"
+            ),
+        };
+        config.gamma = v;
+    }
+    let mut spec = GridSpec::uniform(
+        (a.alpha[0], a.alpha[1]),
+        a.n_alpha,
+        (a.beta[0], a.beta[1]),
+        a.n_beta,
+        a.speed,
+        config,
+    );
+    spec.roll = a.roll;
+    let settings = MapSettings::default();
+    let total = a.n_alpha * a.n_beta;
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} trim points  {elapsed_precise}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let wall = Instant::now();
+    let map = map_trim_space(&model, &spec, &settings, &|done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let map_s = wall.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    std::fs::write(a.out.join("trim_space.csv"), map.to_csv())?;
+    let plots = map.write_plots(&a.out)?;
+    let ext = map.extents();
+    std::fs::write(
+        a.out.join("extents.json"),
+        serde_json::to_string_pretty(&ext)?,
+    )?;
+    // With a failure: the healthy map beside it (out/healthy), compared.
+    let healthy_json = match &a.fault {
+        None => serde_json::Value::Null,
+        Some(_) => {
+            let mut hs = spec.clone();
+            hs.config = morph_config(a.gamma, a.constraint, a.morph);
+            let h = map_trim_space(&model, &hs, &settings, &|_, _| {})?;
+            let dir = a.out.join("healthy");
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            std::fs::write(dir.join("trim_space.csv"), h.to_csv())?;
+            h.write_plots(&dir)?;
+            let he = h.extents();
+            std::fs::write(dir.join("extents.json"), serde_json::to_string_pretty(&he)?)?;
+            let (hp, fp) = (he.origin_branch.points, ext.origin_branch.points);
+            let change = 100.0 * (fp as f64 / hp.max(1) as f64 - 1.0);
+            if !a.json {
+                println!(
+                    "healthy ({} constraint, Γ = {} rad): {hp} points on the level-flight branch; with {}: {fp} ({change:+.1} %); healthy maps in {}",
+                    hs.config.side.name(),
+                    hs.config.gamma,
+                    a.fault.as_deref().unwrap_or(""),
+                    dir.display()
+                );
+            }
+            serde_json::json!({"config": hs.config, "origin_branch_points": hp, "faulted_origin_branch_points": fp, "change_percent": change})
+        }
+    };
+    let alphas: Vec<f64> =
+        morphwing::trim::space::linspace(a.alpha[0].max(-0.5), a.alpha[1].min(0.8), 131);
+    // The pitch-plane map is of straight flight only.
+    let pitch_plane = if a.roll == 0.0 {
+        map_pitch_plane(&model, a.speed, &alphas, a.gamma, &settings).ok()
+    } else {
+        None
+    };
+    if let Some(pp) = pitch_plane {
+        std::fs::write(a.out.join("pitch_plane.csv"), pp.to_csv())?;
+        pp.write_plot(&a.out.join("pitch_plane.svg"))?;
+        std::fs::write(
+            a.out.join("pitch_plane.json"),
+            serde_json::to_string_pretty(&pp.extents())?,
+        )?;
+    }
+    let mut sweep_json = serde_json::Value::Null;
+    if !a.speeds.is_empty() {
+        let sw = sweep_speeds(&model, &spec, &a.speeds, &settings, &|_, _| {})?;
+        sweep_json = serde_json::to_value(&sw)?;
+        std::fs::write(
+            a.out.join("speed_sweep.json"),
+            serde_json::to_string_pretty(&sw)?,
+        )?;
+    }
+    if a.stability || a.deviation {
+        let sp = a.speed;
+        let pts: Vec<(f64, f64, Option<trim::TrimPoint>)> = map
+            .points
+            .iter()
+            .map(|p| {
+                let tp = p.controls.filter(|_| p.feasible).map(|c| trim::TrimPoint {
+                    target: TrimTarget {
+                        speed: sp,
+                        alpha: p.alpha,
+                        beta: p.beta,
+                        roll: a.roll,
+                    },
+                    controls: c,
+                    residual_norm: p.residual_norm,
+                    iterations: p.iterations,
+                    evaluations: 0,
+                });
+                (p.alpha, p.beta, tp)
+            })
+            .collect();
+        if a.stability {
+            let cells = morphwing::stability::dutch_roll_map(&model, &pts, &|_, _| {});
+            morphwing::stability::write_dutch_roll_csv(&a.out.join("dutch_roll.csv"), &cells)?;
+            morphwing::stability::plot_dutch_roll_map(
+                &a.out.join("dutch_roll.svg"),
+                "Dutch-roll damping over the trim space (Fig. 7A)",
+                &cells,
+            )?;
+        }
+        if a.deviation {
+            let cells =
+                morphwing::stability::deviation_map(&model, &pts, &Default::default(), &|_, _| {});
+            morphwing::stability::write_deviation_csv(&a.out.join("deviation.csv"), &cells)?;
+            morphwing::stability::plot_deviation_maps(
+                &a.out.join("delta_psi.svg"),
+                &a.out.join("delta_phi.svg"),
+                "Yaw-perturbation deviation (Eq. 7, Δψ = 0.05 rad, 15 s)",
+                &cells,
+            )?;
+        }
+    }
+    let mut hold_json = serde_json::Value::Null;
+    if let Some(duration) = a.hold {
+        use morphwing::mission::hold_map::{hold_map, HoldSettings};
+        let mut hs = HoldSettings::new(duration);
+        hs.aircraft = a.aircraft.aircraft.clone();
+        hs.feedback = match a.hold_feedback.as_str() {
+            "none" => morphwing::mission::spec::FeedbackMode::None,
+            _ => morphwing::mission::spec::FeedbackMode::Lqr,
+        };
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} holds  {elapsed_precise}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        let t0 = Instant::now();
+        let hm = hold_map(&map, &hs, &|d, n| {
+            bar.set_length(n as u64);
+            bar.set_position(d as u64)
+        })
+        .map_err(anyhow::Error::msg)?;
+        bar.finish_and_clear();
+        std::fs::write(a.out.join("hold_map.csv"), hm.to_csv())?;
+        std::fs::write(
+            a.out.join("hold_map.json"),
+            serde_json::to_string_pretty(&hm)?,
+        )?;
+        hm.write_plot(
+            &a.out.join("hold_map.svg"),
+            &format!(
+                "Held {} s: {} of {} interior points ({:.1} %), U {} m/s, Γ {} rad, bank {} rad, feedback {}",
+                duration,
+                hm.interior_held,
+                hm.interior,
+                100.0 * hm.interior_fraction,
+                a.speed,
+                a.gamma,
+                a.roll,
+                a.hold_feedback
+            ),
+        )?;
+        if !a.json {
+            println!(
+                "holding map ({} s, feedback {}): {} of {} interior points held ({:.1} %), {} of {} branch points, {} departures; {:.1} s; wrote hold_map.csv, hold_map.svg, hold_map.json",
+                duration,
+                a.hold_feedback,
+                hm.interior_held,
+                hm.interior,
+                100.0 * hm.interior_fraction,
+                hm.held,
+                hm.flown,
+                hm.departures,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        hold_json = serde_json::json!({
+            "interior": hm.interior,
+            "interior_held": hm.interior_held,
+            "interior_fraction": hm.interior_fraction,
+            "flown": hm.flown,
+            "held": hm.held,
+            "departures": hm.departures,
+        });
+    }
+    if a.json {
+        let mut j = serde_json::to_value(&ext)?;
+        j["map_wall_s"] = serde_json::json!(map_s);
+        j["speed_sweep"] = sweep_json;
+        j["hold"] = hold_json;
+        j["healthy"] = healthy_json;
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        let o = &ext.origin_branch;
+        let deg = |v: Option<f64>| {
+            v.map(|x| format!("{:.1}°", x.to_degrees()))
+                .unwrap_or_else(|| "-".into())
+        };
+        let turn = if a.roll == 0.0 {
+            String::new()
+        } else {
+            let t = TrimTarget::level(a.speed, 0.0);
+            let w = TrimTarget { roll: a.roll, ..t }.turn_rate(model.gravity());
+            format!(
+                ", coordinated turns at bank {:.1}° ({:.3} rad/s)",
+                a.roll.to_degrees(),
+                w
+            )
+        };
+        println!(
+            "trim space at {} m/s, Γ = {} rad, {:?} constraint, {:?} control ({}×{} grid){turn}",
+            a.speed, config.gamma, config.side, config.dof, ext.grid.0, ext.grid.1
+        );
+        println!(
+            "  branch of level flight: {} points ({:.1} % of the grid), α at β=0 from {} to {}, |β| at α=0 up to {}, |β| max {}",
+            o.points,
+            100.0 * o.fraction,
+            deg(o.alpha_min_at_beta0),
+            deg(o.alpha_max_at_beta0),
+            deg(o.beta_abs_max_at_alpha0),
+            deg(o.beta_abs_max)
+        );
+        let lims: Vec<String> = o
+            .edge_limits
+            .iter()
+            .map(|c| format!("{} ×{}", c.control, c.count))
+            .collect();
+        println!("  edge bounded by: {}", lims.join(", "));
+        println!(
+            "  all feasible points: {}, trim branches found: {}",
+            ext.all.points, ext.branches
+        );
+        let pp = if a.roll == 0.0 { ", pitch_plane.*" } else { "" };
+        println!("{total} points mapped in {map_s:.3} s; wrote {} (trim_space.csv, extents.json, {} plots{pp})", a.out.display(), plots.len());
+    }
+    Ok(0)
+}
