@@ -1,0 +1,254 @@
+//! A gain design at one trim: at once ([`Design::new`]) or in stages over
+//! guidance ticks ([`DesignJob`]); the weights, the gain.
+
+use super::*;
+
+/// Why a gain design failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// A linearization or discretization produced a non-finite number.
+    #[error("non-finite linearization")]
+    NonFinite,
+    /// The doubling iteration did not converge (the pair is not
+    /// stabilizable, or the weights make it ill-conditioned).
+    #[error("Riccati iteration did not converge (not stabilizable?)")]
+    NoConvergence,
+    /// A matrix to invert was singular.
+    #[error("singular matrix in the Riccati iteration")]
+    Singular,
+    /// The closed loop is not stable (the doubling iteration's `A_k` did
+    /// not vanish; its norm).
+    #[error("closed loop not stable (doubling iterate norm {0:.3e})")]
+    Unstable(f64),
+}
+
+/// A gain design at one trim point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// The continuous model (n states: the 9 core ones and the integrators).
+    pub lin: LinearModel,
+    /// Discrete state matrix of `[x; u_{k−1}; r_{k−1}]`
+    /// ([`discretize_actuated`]).
+    pub ad: DMatrix<f64>,
+    /// Discrete input matrix.
+    pub bd: DMatrix<f64>,
+    /// State weight.
+    pub q: DMatrix<f64>,
+    /// Input weight.
+    pub r: DMatrix<f64>,
+    /// Riccati solution.
+    pub x: DMatrix<f64>,
+    /// Gain (6 × (n + 12)), on `[δx; z; δu_{k−1}; δr_{k−1}]`.
+    pub k: DMatrix<f64>,
+    /// Relative Riccati residual ‖…‖/‖X‖.
+    pub residual: f64,
+    /// Sample time, s.
+    pub dt: f64,
+}
+
+pub(super) fn matrix_json(m: &DMatrix<f64>) -> serde_json::Value {
+    serde_json::Value::Array(
+        (0..m.nrows())
+            .map(|i| serde_json::json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<f64>>()))
+            .collect(),
+    )
+}
+
+impl Design {
+    /// Spectral radius of the closed loop `Ad − Bd K` (an eigenvalue
+    /// computation: the design itself certifies stability by the doubling
+    /// iteration's `A_k → 0`, cheaper than this).
+    pub fn spectral_radius(&self) -> f64 {
+        spectral_radius(&(&self.ad - &self.bd * &self.k))
+    }
+
+    /// The design as JSON: sample time, the discrete model, the weights,
+    /// the Riccati solution, the gain, its residual and spectral radius
+    /// (rows of numbers; for an independent check of the solver).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "dt": self.dt,
+            "inputs": INPUT_NAMES,
+            "spectral_radius": self.spectral_radius(),
+            "riccati_residual": self.residual,
+            "a": matrix_json(&self.lin.a),
+            "b": matrix_json(&self.lin.b),
+            "ad": matrix_json(&self.ad),
+            "bd": matrix_json(&self.bd),
+            "q": matrix_json(&self.q),
+            "r": matrix_json(&self.r),
+            "x": matrix_json(&self.x),
+            "k": matrix_json(&self.k),
+        })
+    }
+
+    /// Design the gains at a trim point for sample time `dt`.
+    pub fn new(
+        model: &Model,
+        point: &TrimPoint,
+        weights: &FeedbackWeights,
+        dt: f64,
+    ) -> Result<Self, DesignError> {
+        let mut job = DesignJob::new(point, weights, dt);
+        loop {
+            if let Some(d) = job.advance(model) {
+                return d;
+            }
+        }
+    }
+}
+
+/// Doubling iterations a [`DesignJob`] runs per guidance tick.
+pub const SDA_STEPS_PER_TICK: usize = 3;
+
+/// A gain design in stages, so that a redesign can be spread over
+/// guidance ticks instead of stalling one ([`FeedbackSettings::spread`]):
+/// the linearization (~60 µs), the discretization and weights (~70 µs),
+/// then [`SDA_STEPS_PER_TICK`] doubling steps a tick (~35 µs each; ~12 to
+/// converge), then the gain. The numbers are those of [`Design::new`],
+/// which runs the same stages at once: bit for bit the same design, and a
+/// deterministic number of ticks later.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignJob {
+    point: TrimPoint,
+    weights: FeedbackWeights,
+    dt: f64,
+    stage: JobStage,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(super) enum JobStage {
+    Start,
+    Linearized(Box<LinearModel>),
+    Riccati(Box<RiccatiStage>),
+    Done,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct RiccatiStage {
+    pub(super) lin: LinearModel,
+    pub(super) ad: DMatrix<f64>,
+    pub(super) bd: DMatrix<f64>,
+    pub(super) q: DMatrix<f64>,
+    pub(super) r: DMatrix<f64>,
+    pub(super) sda: Sda,
+}
+
+impl DesignJob {
+    /// A design of the gains at `point` for sample time `dt`, not started.
+    pub fn new(point: &TrimPoint, weights: &FeedbackWeights, dt: f64) -> Self {
+        Self {
+            point: *point,
+            weights: *weights,
+            dt,
+            stage: JobStage::Start,
+        }
+    }
+
+    /// The trim point designed for.
+    pub fn point(&self) -> &TrimPoint {
+        &self.point
+    }
+
+    /// Run the next stage: `Some` with the design (or why it failed) once
+    /// finished, `None` while stages remain.
+    pub fn advance(&mut self, model: &Model) -> Option<Result<Design, DesignError>> {
+        match std::mem::replace(&mut self.stage, JobStage::Done) {
+            JobStage::Start => {
+                let lin = continuous_model(model, &self.point);
+                if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
+                    .iter()
+                    .all(|m| m.iter().all(|v| v.is_finite()))
+                {
+                    return Some(Err(DesignError::NonFinite));
+                }
+                self.stage = JobStage::Linearized(Box::new(lin));
+                None
+            }
+            JobStage::Linearized(lin) => {
+                let (ad, bd) = discretize_actuated(&lin, self.dt);
+                let (q, r) = weight_matrices(&self.weights, lin.a.nrows(), self.dt);
+                match Sda::new(&ad, &bd, &q, &r) {
+                    Ok(sda) => {
+                        self.stage = JobStage::Riccati(Box::new(RiccatiStage {
+                            lin: *lin,
+                            ad,
+                            bd,
+                            q,
+                            r,
+                            sda,
+                        }));
+                        None
+                    }
+                    Err(e) => Some(Err(e)),
+                }
+            }
+            JobStage::Riccati(mut st) => {
+                for _ in 0..SDA_STEPS_PER_TICK {
+                    match st.sda.step() {
+                        Err(e) => return Some(Err(e)),
+                        Ok(Some(x)) => return Some(finish(*st, x, self.dt)),
+                        Ok(None) => {}
+                    }
+                }
+                self.stage = JobStage::Riccati(st);
+                None
+            }
+            JobStage::Done => Some(Err(DesignError::NoConvergence)),
+        }
+    }
+}
+
+/// `Q` and `R` of the discrete design: Bryson's scales, per tick (the
+/// continuous weights times `dt`); the actuator states carry no weight.
+pub(super) fn weight_matrices(
+    weights: &FeedbackWeights,
+    n0: usize,
+    dt: f64,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut qd = DVector::zeros(n0 + 2 * N_INPUTS);
+    for i in 0..N_CORE {
+        let s = match i / 3 {
+            0 => weights.velocity,
+            1 => weights.rate,
+            _ => weights.attitude,
+        };
+        qd[i] = 1.0 / (s * s);
+    }
+    for (i, kind) in INTEGRATED.iter().enumerate() {
+        qd[N_CORE + i] = 1.0 / integral_scale(weights, *kind).powi(2);
+    }
+    let q = DMatrix::from_diagonal(&(qd * dt));
+    let rd = DVector::from_iterator(
+        N_INPUTS,
+        weights.input_scales().iter().map(|s| dt / (s * s)),
+    );
+    (q, DMatrix::from_diagonal(&rd))
+}
+
+/// The gain from the Riccati solution `x`.
+pub(super) fn finish(st: RiccatiStage, x: DMatrix<f64>, dt: f64) -> Result<Design, DesignError> {
+    let RiccatiStage {
+        lin, ad, bd, q, r, ..
+    } = st;
+    let s = &r + bd.transpose() * &x * &bd;
+    let k = s
+        .lu()
+        .solve(&(bd.transpose() * &x * &ad))
+        .ok_or(DesignError::Singular)?;
+    if !k.iter().all(|v| v.is_finite()) {
+        return Err(DesignError::NonFinite);
+    }
+    let residual = dare_residual(&ad, &bd, &q, &r, &x);
+    Ok(Design {
+        lin,
+        ad,
+        bd,
+        q,
+        r,
+        x,
+        k,
+        residual,
+        dt,
+    })
+}
