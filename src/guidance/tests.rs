@@ -1,0 +1,398 @@
+use super::*;
+use crate::aircraft::Aircraft;
+
+fn model() -> Model {
+    Model::new(&Aircraft::default()).unwrap()
+}
+
+/// From a 30° turn, a wings-level target beyond the sideslip edge: with
+/// `slide` (roll first) the command unwinds the roll and comes to the
+/// same edge point as from level flight (roll 0); without it the straight
+/// way from the turn stops at the edge with roll left over (the paper's
+/// open loop keeps that). And a roll target met at an edge: the roll
+/// still comes, the angles drawn in.
+/// A converged solve whose controls moved more than the continuity bound
+/// allows is a typed branch jump (not "did not converge"), with the
+/// jump and the step; the same step within the bound is a trim.
+#[test]
+fn a_converged_solve_off_the_branch_is_a_branch_jump() {
+    let m = model();
+    let level = TrimTarget {
+        speed: 25.0,
+        alpha: 0.0,
+        beta: 0.0,
+        roll: 0.0,
+    };
+    let mut g = Guidance::new(&m, GuidanceSettings::default(), &level).unwrap();
+    let from = g.last;
+    let to = TrimTarget {
+        alpha: 0.2,
+        ..level
+    };
+    // Bound 0: any control motion beyond 0.02 rad is "another branch".
+    match g.solve_within(&to, &from, 0.0) {
+        Err(TrimError::BranchJump {
+            jump,
+            step,
+            residual_norm,
+            ..
+        }) => {
+            assert!(jump > 0.02 && (step - 0.2).abs() < 1e-12, "{jump} {step}");
+            assert!(residual_norm < 1e-6, "{residual_norm}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let ok = g.solve_within(&to, &from, g.settings.max_jump_ratio);
+    assert!(ok.is_ok(), "{ok:?}");
+    let text = TrimError::BranchJump {
+        jump: 0.5,
+        step: 0.01,
+        iterations: 4,
+        residual_norm: 1e-12,
+    }
+    .to_string();
+    assert!(
+        text.contains("another branch") && text.contains("0.500 rad"),
+        "{text}"
+    );
+}
+
+#[test]
+fn roll_goes_first_and_is_not_left_at_the_edge() {
+    let m = model();
+    let turn = TrimTarget::coordinated_turn(25.0, 0.0, 30f64.to_radians());
+    let want = TrimTarget {
+        speed: 25.0,
+        alpha: 0.0,
+        beta: 1.5,
+        roll: 0.0,
+    };
+    let run = |slide: bool, from: &TrimTarget| {
+        let settings = GuidanceSettings {
+            slide,
+            ..GuidanceSettings::default()
+        };
+        let mut g = Guidance::new(&m, settings, from).unwrap();
+        let mut c = *g.command();
+        // 5 s: the roll unwinds in about 2 s.
+        for _ in 0..250 {
+            c = *g.tick(&want, 0.02).unwrap();
+        }
+        c
+    };
+    let from_level = run(
+        true,
+        &TrimTarget {
+            roll: 0.0,
+            beta: 0.0,
+            ..turn
+        },
+    );
+    assert!(from_level.clamped, "{from_level:?}");
+    assert!(from_level.commanded.roll.abs() < 1e-9, "{from_level:?}");
+    let edge = from_level.commanded.beta;
+    assert!(edge > 0.1 && edge < 1.0, "the sideslip edge at {edge}");
+    let slid = run(true, &turn);
+    assert!(slid.clamped);
+    assert!(
+        slid.commanded.roll.abs() < 1e-3,
+        "roll unwound: {:?}",
+        slid.commanded
+    );
+    assert!(
+        (slid.commanded.beta - edge).abs() < 2e-3,
+        "{:?} vs edge {edge}",
+        slid.commanded
+    );
+    let stuck = run(false, &turn);
+    assert!(
+        stuck.commanded.roll > 0.05,
+        "without slide: {:?}",
+        stuck.commanded
+    );
+    // At the sideslip edge, a roll target beyond it: the roll comes.
+    let settings = GuidanceSettings {
+        slide: true,
+        ..GuidanceSettings::default()
+    };
+    let mut g = Guidance::new(&m, settings, &from_level.commanded).unwrap();
+    let banked = TrimTarget { roll: 0.6, ..want };
+    let mut c = *g.command();
+    for _ in 0..250 {
+        c = *g.tick(&banked, 0.02).unwrap();
+    }
+    assert!(
+        (c.commanded.roll - 0.6).abs() < 1e-3 && c.clamped,
+        "{:?}",
+        c.commanded
+    );
+}
+
+/// A coordinated turn at α ≈ 0 has β ≈ 0 with the sign of rounding:
+/// the active wing must not follow that sign tick by tick (each switch
+/// moves the closed loop's morph input to the other wing). Beyond the
+/// band it still switches with the sign of β.
+#[test]
+fn rounding_sized_sideslip_does_not_switch_the_active_wing() {
+    let m = model();
+    let turn = |alpha: f64| TrimTarget::coordinated_turn(25.0, alpha, 30f64.to_radians());
+    let mut g = Guidance::new(&m, GuidanceSettings::default(), &turn(1e-7)).unwrap();
+    let first = g.command().controls.active;
+    for k in 0..50 {
+        let a = if k % 2 == 0 { -1e-7 } else { 1e-7 };
+        let c = g.tick(&turn(a), 0.02).unwrap();
+        assert!(c.healthy);
+        assert_eq!(
+            c.controls.active, first,
+            "tick {k}: β {:e}",
+            c.commanded.beta
+        );
+    }
+    for beta in [0.05, -0.05] {
+        let t = TrimTarget {
+            speed: 25.0,
+            alpha: 0.0,
+            beta,
+            roll: 0.0,
+        };
+        let mut c = *g.command();
+        for _ in 0..100 {
+            c = *g.tick(&t, 0.02).unwrap();
+        }
+        assert_eq!(c.controls.active, g.settings().morph.active_wing(beta));
+    }
+}
+
+#[test]
+fn holds_and_rejects_non_finite_targets() {
+    let m = model();
+    let t0 = TrimTarget {
+        speed: 25.0,
+        alpha: 0.0,
+        beta: 0.0,
+        roll: 0.0,
+    };
+    let mut g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+    let before = *g.command();
+    let bad = TrimTarget {
+        alpha: f64::NAN,
+        ..t0
+    };
+    let e = g.tick(&bad, 0.02).unwrap_err().to_string();
+    assert!(e.contains("alpha"), "{e}");
+    assert_eq!(*g.command(), before, "a rejected target changes nothing");
+    let c = g
+        .tick(
+            &TrimTarget {
+                alpha: 0.1,
+                beta: 0.05,
+                ..t0
+            },
+            0.2,
+        )
+        .unwrap();
+    assert!(c.healthy && !c.clamped);
+    assert!((c.commanded.alpha - 0.1).abs() < 1e-15);
+}
+
+#[test]
+fn far_targets_are_approached_in_substeps_and_clamped_at_the_edge() {
+    let m = model();
+    let t0 = TrimTarget {
+        speed: 25.0,
+        alpha: 0.0,
+        beta: 0.0,
+        roll: 0.0,
+    };
+    let mut g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+    // 1.2 rad of sideslip is far outside the trim space.
+    let far = TrimTarget { beta: 1.2, ..t0 };
+    let mut last_beta = 0.0;
+    for _ in 0..200 {
+        let c = *g.tick(&far, 0.02).unwrap();
+        assert!(
+            c.commanded.beta >= last_beta - 1e-12,
+            "moves monotonically towards the target"
+        );
+        last_beta = c.commanded.beta;
+    }
+    let c = g.command();
+    assert!(c.clamped, "{c:?}");
+    assert!(c.limiting_control.is_some());
+    assert!(c.commanded.beta > 0.05 && c.commanded.beta < 1.2);
+    // The commanded point is a real trim point.
+    let x = c.commanded.state(&m);
+    let d = m.rhs(&x, &c.controls.inputs());
+    let r = nalgebra::Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12]).norm();
+    assert!(r < 1e-8, "residual {r}");
+}
+
+/// The fold's α at sideslip `beta` (Γ `gamma`, inboard dihedral): where
+/// the straight way up in α at that β stops, open loop (no margin).
+fn fold_at(m: &Model, gamma: f64, beta: f64) -> f64 {
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma,
+            ..MorphConfig::default()
+        },
+        max_substep: 0.01,
+        ..GuidanceSettings::default()
+    };
+    let from = TrimTarget {
+        speed: 25.0,
+        alpha: 0.0,
+        beta,
+        roll: 0.0,
+    };
+    let mut g = Guidance::new(m, settings, &from).unwrap();
+    let up = TrimTarget { alpha: 0.6, ..from };
+    for _ in 0..400 {
+        g.tick(&up, 0.02).unwrap();
+    }
+    let c = g.command();
+    assert!(c.clamped && c.limiting_control == Some(FOLD), "{c:?}");
+    c.commanded.alpha
+}
+
+fn closed_loop_settings(gamma: f64) -> GuidanceSettings {
+    GuidanceSettings {
+        morph: MorphConfig {
+            gamma,
+            ..MorphConfig::default()
+        },
+        edge_margin: 0.06,
+        edge_probe: 0.02,
+        slide: true,
+        ..GuidanceSettings::default()
+    }
+}
+
+/// Beyond the fold (α 0.4, β 0), reached from the corner of the fold
+/// and the sideslip edge: with `slide` the command moves along the edge
+/// to the nearest reachable point (β back to zero, α at the fold, the
+/// margin inside it); the straight way (the paper's open loop) stays in
+/// the corner, where the paper's multiaxis scroll departed.
+#[test]
+fn a_target_beyond_the_fold_is_held_at_the_nearest_edge_point() {
+    let m = model();
+    let corner = TrimTarget {
+        speed: 25.0,
+        alpha: fold_at(&m, 0.3, -0.25) - 0.005,
+        beta: -0.25,
+        roll: 0.0,
+    };
+    let beyond = TrimTarget {
+        alpha: 0.4,
+        beta: 0.0,
+        ..corner
+    };
+    let fly = |settings: GuidanceSettings| {
+        let mut g = Guidance::new(&m, settings, &corner).unwrap();
+        for _ in 0..400 {
+            g.tick(&beyond, 0.02).unwrap();
+        }
+        *g.command()
+    };
+    let slid = fly(closed_loop_settings(0.3));
+    assert!(slid.clamped, "{slid:?}");
+    assert!(
+        slid.commanded.beta.abs() < 0.03,
+        "slid to β ≈ 0: {:?}",
+        slid.commanded
+    );
+    assert!(
+        slid.commanded.alpha > 0.12,
+        "up the fold: {:?}",
+        slid.commanded
+    );
+    let straight = fly(GuidanceSettings {
+        slide: false,
+        ..closed_loop_settings(0.3)
+    });
+    assert!(
+        straight.commanded.beta < -0.15,
+        "the straight way stays in the corner: {:?}",
+        straight.commanded
+    );
+}
+
+/// With `slide` the command moves at most `max_rate`·dt a tick, also
+/// between the held point, the edge and a target that comes back
+/// inside (the rapid scroll at T = 5 s, whose target leaves the trim
+/// space and returns twice a period); and a target just below the fold
+/// in α at a large sideslip, near no edge on the ray from level flight,
+/// is held back in α (the α probe).
+#[test]
+fn the_command_moves_at_the_slew_rate_and_is_held_off_the_fold() {
+    let m = model();
+    let path = TargetPath::Scroll {
+        period: 5.0,
+        alpha_amp: 0.3,
+        beta_amp: 0.4,
+        alpha_cp: 0.0,
+        beta_cp: 0.0,
+    };
+    let at = |t: f64| {
+        let (alpha, beta) = path.at(t);
+        TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta,
+            roll: 0.0,
+        }
+    };
+    let s = closed_loop_settings(0.0);
+    let mut g = Guidance::new(&m, s, &at(0.0)).unwrap();
+    let mut prev = g.command().commanded;
+    let (mut worst, mut clamped) = (0.0f64, 0);
+    for k in 1..=750 {
+        let c = *g.tick(&at(k as f64 * 0.02), 0.02).unwrap();
+        worst = worst.max(distance(&prev, &c.commanded));
+        clamped += usize::from(c.clamped);
+        prev = c.commanded;
+    }
+    assert!(clamped > 100, "the scroll leaves the space: {clamped}");
+    assert!(
+        worst <= s.max_rate * 0.02 + 1e-9,
+        "largest step of the command {worst} rad"
+    );
+    // The first sideslip (Γ 0, towards the rudder edge) where the ray's
+    // probe trims 0.015 rad below the fold (the fold is nearly level in
+    // β there, so the ray's probe rises by less than that): the case the
+    // α probe is for (the rapid scroll's corner).
+    let found = [-0.3, -0.28, -0.26, -0.24, -0.22]
+        .into_iter()
+        .find_map(|beta| {
+            let fold = fold_at(&m, 0.0, beta);
+            let near_fold = TrimTarget {
+                alpha: fold - 0.015,
+                beta,
+                ..at(0.0)
+            };
+            let level = level_of(&near_fold);
+            let d = distance(&level, &near_fold);
+            let on_ray = lerp(&level, &near_fold, (d + s.edge_probe) / d);
+            let open = GuidanceSettings {
+                morph: s.morph,
+                ..GuidanceSettings::default()
+            };
+            let g = Guidance::new(&m, open, &near_fold).ok()?;
+            let c = g.command().controls;
+            crate::trim::trim_two_angle(&m, &on_ray, &s.morph, Some(&c), &s.newton)
+                .ok()
+                .map(|_| (fold, near_fold))
+        });
+    let (fold, near_fold) = found.expect("a point below the fold with the ray's probe inside");
+    let mut g = Guidance::new(&m, s, &near_fold).unwrap();
+    let mut c = *g.command();
+    for _ in 0..100 {
+        c = *g.tick(&near_fold, 0.02).unwrap();
+    }
+    assert!(c.clamped, "{c:?}");
+    assert!(
+        c.commanded.alpha < fold - 0.05,
+        "held the margin below the fold: {:?}",
+        c.commanded
+    );
+    assert!((c.commanded.beta - near_fold.beta).abs() < 1e-9);
+}
