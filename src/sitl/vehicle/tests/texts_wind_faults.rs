@@ -1,0 +1,281 @@
+//! STATUSTEXT chunks, wind parameters, failure injection.
+
+use super::*;
+
+pub(super) fn text_of(m: &STATUSTEXT_DATA) -> String {
+    let b: Vec<u8> = m.text.iter().copied().take_while(|&c| c != 0).collect();
+    String::from_utf8(b).expect("UTF-8")
+}
+
+/// A STATUSTEXT longer than 50 bytes is sent whole: chunks of the same
+/// non-zero id, chunk_seq from 0, the last shorter than 50 bytes (an empty
+/// chunk after a full one), cut at character boundaries; joined they are
+/// the text. A short text is one message with id 0.
+#[test]
+fn long_statustexts_are_chunked_whole() {
+    let sev = MavSeverity::MAV_SEVERITY_WARNING;
+    let short = statustext_chunks(sev, "Mode: OFFBOARD", 0);
+    assert_eq!(short.len(), 1);
+    assert_eq!((short[0].id, short[0].chunk_seq), (0, 0));
+    assert_eq!(text_of(&short[0]), "Mode: OFFBOARD");
+    for text in [
+        "Offboard refused: no attitude setpoints (stream them first)".to_string(),
+        "x".repeat(100),
+        format!("{}° heading, α {}", "é".repeat(30), "β".repeat(40)),
+    ] {
+        let chunks = statustext_chunks(sev, &text, 7);
+        assert!(chunks.len() >= 2, "{text}");
+        let mut joined = String::new();
+        for (i, c) in chunks.iter().enumerate() {
+            assert_eq!((c.id, c.chunk_seq as usize), (7, i));
+            joined += &text_of(c);
+        }
+        assert_eq!(joined, text);
+        let last = chunks.last().map(text_of).unwrap_or_default();
+        assert!(last.len() < STATUSTEXT_LEN, "the last chunk ends the text");
+    }
+    // Through the vehicle: a refusal comes out whole, with its own id.
+    let mut v = vehicle(VehicleConfig::default());
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_DENIED
+    );
+    let mut out = Vec::new();
+    v.drain_statustext(&mut out);
+    let texts: Vec<&STATUSTEXT_DATA> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => Some(t),
+            _ => None,
+        })
+        .collect();
+    let joined: String = texts.iter().map(|t| text_of(t)).collect();
+    assert_eq!(
+        joined,
+        "Offboard refused: no attitude setpoints (stream them first)"
+    );
+    assert!(texts.iter().all(|t| t.id == texts[0].id && t.id != 0));
+}
+
+pub(super) fn param_set(v: &mut Vehicle, name: &str, kind: ParamKind, value: f64) -> f64 {
+    let mut out = Vec::new();
+    v.handle(
+        gcs(),
+        &MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: params::encode(kind, value),
+            target_system: 1,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: match kind {
+                ParamKind::Float => MavParamType::MAV_PARAM_TYPE_REAL32,
+                ParamKind::Int => MavParamType::MAV_PARAM_TYPE_INT32,
+            },
+        }),
+        &mut out,
+    );
+    match out.first() {
+        Some(MavMessage::PARAM_VALUE(p)) => params::decode(kind, p.param_value),
+        other => panic!("PARAM_VALUE expected, got {other:?}"),
+    }
+}
+
+/// `SIM_WIND_*` set in flight: WIND_COV reports the wind at the vehicle,
+/// VFR_HUD's airspeed and ground speed part by it, HOLD flies on through
+/// the air; a NaN or out-of-range wind is refused with the value unchanged.
+#[test]
+fn sim_wind_parameters_move_the_air_and_the_telemetry_shows_it() {
+    let mut v = vehicle(VehicleConfig::default());
+    assert_eq!(param_set(&mut v, "SIM_WIND_E", ParamKind::Float, 6.0), 6.0);
+    assert_eq!(
+        param_set(&mut v, "SIM_WIND_N", ParamKind::Float, f64::NAN),
+        0.0
+    );
+    assert_eq!(param_set(&mut v, "SIM_WIND_N", ParamKind::Float, 80.0), 0.0);
+    run(&mut v, 20.0, None);
+    assert_eq!(v.stats().resets, 0);
+    let (x, u, t) = (*v.state(), *v.flight().commanded(), v.time());
+    let Some(MavMessage::WIND_COV(w)) = v.message(WIND_COV_DATA::ID, t, &x, &u) else {
+        panic!("WIND_COV expected")
+    };
+    assert!(
+        (w.wind_x - 0.0).abs() < 1e-6 && (w.wind_y - 6.0).abs() < 1e-6,
+        "{w:?}"
+    );
+    assert_eq!((w.var_horiz, w.var_vert), (0.0, 0.0));
+    let Some(MavMessage::VFR_HUD(h)) = v.message(VFR_HUD_DATA::ID, t, &x, &u) else {
+        panic!("VFR_HUD expected")
+    };
+    // HOLD flies north through the air at 25 m/s: across a 6 m/s east
+    // wind the ground speed is √(25² + 6²).
+    assert!((h.airspeed - 25.0).abs() < 0.3, "airspeed {}", h.airspeed);
+    let g = (25.0f32 * 25.0 + 36.0).sqrt();
+    assert!(
+        (h.groundspeed - g).abs() < 0.3,
+        "ground speed {} vs {g}",
+        h.groundspeed
+    );
+    // Turbulence on: the reported wind moves, with the model's variances.
+    assert_eq!(param_set(&mut v, "SIM_TURB", ParamKind::Int, 2.0), 2.0);
+    assert_eq!(param_set(&mut v, "SIM_TURB", ParamKind::Int, 7.0), 2.0);
+    let mut ys = Vec::new();
+    let mut out = Vec::new();
+    for _ in 0..(30.0 / v.dt()) as usize {
+        v.tick(&mut out);
+        out.clear();
+        let (x, u, t) = (*v.state(), *v.flight().commanded(), v.time());
+        if let Some(MavMessage::WIND_COV(w)) = v.message(WIND_COV_DATA::ID, t, &x, &u) {
+            assert!(w.var_vert > 0.5 && w.var_horiz > w.var_vert, "{w:?}");
+            ys.push(w.wind_z as f64);
+        }
+    }
+    assert_eq!(v.stats().resets, 0, "departed in moderate turbulence");
+    let mean = ys.iter().sum::<f64>() / ys.len() as f64;
+    let sd = (ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / ys.len() as f64).sqrt();
+    assert!(sd > 0.3, "vertical turbulence sd {sd} m/s");
+}
+
+pub(super) fn inject(v: &mut Vehicle, unit: f32, kind: f32, instance: f32) -> MavResult {
+    cmd(
+        v,
+        MavCmd::MAV_CMD_INJECT_FAILURE,
+        [unit, kind, instance, 0.0, 0.0, 0.0, 0.0],
+    )
+}
+
+/// MAV_CMD_INJECT_FAILURE with what PX4 would refuse: a disabled
+/// injection, an unknown unit or type, a channel that does not exist.
+/// Nothing changes.
+#[test]
+fn bad_failure_injections_are_refused_and_change_nothing() {
+    let mut v = vehicle(VehicleConfig::default());
+    assert_eq!(
+        inject(&mut v, 105.0, 2.0, 1.0),
+        MavResult::MAV_RESULT_UNSUPPORTED
+    );
+    assert_eq!(
+        inject(&mut v, 102.0, 3.0, 1.0),
+        MavResult::MAV_RESULT_UNSUPPORTED
+    );
+    assert_eq!(
+        inject(&mut v, 102.0, 2.0, 12.0),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert_eq!(
+        inject(&mut v, 102.0, f32::NAN, 1.0),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert_eq!(
+        inject(&mut v, 101.0, 2.0, 2.0),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert_eq!(
+        param_set(&mut v, "SYS_FAILURE_EN", ParamKind::Int, 0.0),
+        0.0
+    );
+    assert_eq!(
+        inject(&mut v, 102.0, 2.0, 8.0),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert_eq!(v.failed_channels(), 0);
+    let before = v.command().controls;
+    run(&mut v, 1.0, None);
+    assert_eq!(v.command().controls.config, before.config);
+}
+
+/// The case: a stuck dihedral on the actively morphing wing during
+/// an OFFBOARD hold of a yawed attitude at Γ 0.3. The guidance makes the
+/// other wing the active one (the failed wing held where it stuck), the
+/// hold continues: the vehicle stays in controlled flight, and the target
+/// is held within 1° or clamped at the reduced space's edge with the
+/// reason. Clearing the failure returns to the healthy configuration.
+#[test]
+fn a_stuck_active_wing_dihedral_reconfigures_and_the_hold_continues() {
+    let cfg = VehicleConfig {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Dihedral,
+        },
+        ..VehicleConfig::default()
+    };
+    let mut v = vehicle(cfg);
+    let q = q_euler(0.0, 0.1, 0.08);
+    offboard_at(&mut v, q);
+    run(&mut v, 15.0, Some(q));
+    let c = v.command();
+    let active = c.controls.config.active_wing(c.commanded.beta);
+    let (ch, instance) = match active {
+        crate::dynamics::Side::Left => (4usize, 5.0f32),
+        crate::dynamics::Side::Right => (7, 8.0),
+    };
+    assert_eq!(
+        inject(&mut v, 102.0, 2.0, instance),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(v.failed_channels(), 1 << ch);
+    let cfg = v.command().controls.config;
+    assert!(
+        matches!(cfg.side, ConstraintSide::Left | ConstraintSide::Right),
+        "{cfg:?}"
+    );
+    assert_ne!(cfg.active_wing(0.1), active, "the other wing morphs");
+    let mut out = Vec::new();
+    let (mut worst_pitch, mut worst_yaw) = (0.0f64, 0.0f64);
+    let (pitch0, yaw0) = (0.1, 0.08);
+    for k in 0..(30.0 / v.dt()) as usize {
+        if k % 2 == 0 {
+            setpoint(&mut v, q);
+        }
+        v.tick(&mut out);
+        out.clear();
+        if k as f64 * v.dt() > 20.0 {
+            let (_, p, y) = euler_of(&v);
+            worst_pitch = worst_pitch.max((p - pitch0).abs());
+            worst_yaw = worst_yaw.max(angle_diff(y, yaw0));
+        }
+    }
+    assert_eq!(v.stats().resets, 0, "departed after the failure");
+    let c = v.command();
+    assert!(
+        (worst_pitch.to_degrees() < 1.0 && worst_yaw.to_degrees() < 1.0)
+            || (c.clamped && c.limiting_control.is_some()),
+        "neither held (pitch {:.2}°, yaw {:.2}°) nor clamped with a reason",
+        worst_pitch.to_degrees(),
+        worst_yaw.to_degrees()
+    );
+    // The stuck wing did not move.
+    let flown = v.flight().inputs_at(v.time());
+    let stuck = if ch == 4 {
+        flown.left.angles[1]
+    } else {
+        flown.right.angles[1]
+    };
+    let value = v.flight().faults()[ch].as_ref().map(|f| f.value);
+    assert!(
+        value.is_some_and(|x| (stuck - x).abs() < 1e-9),
+        "{stuck} vs {value:?}"
+    );
+    // A new guidance (a parameter that rebuilds it) keeps the failure's
+    // configuration.
+    assert_eq!(param_set(&mut v, "MW_MAX_RATE", ParamKind::Float, 0.5), 0.5);
+    run(&mut v, 0.2, Some(q));
+    assert_eq!(
+        v.flight().guidance().settings().morph,
+        cfg,
+        "reconfiguration lost"
+    );
+    assert_eq!(v.command().controls.config, cfg, "reconfiguration lost");
+    // Cleared: back to the inboard constraint.
+    assert_eq!(
+        inject(&mut v, 102.0, 0.0, instance),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(v.failed_channels(), 0);
+    assert_eq!(v.command().controls.config.side, ConstraintSide::Inboard);
+    run(&mut v, 5.0, Some(q));
+    assert_eq!(v.stats().resets, 0);
+}
