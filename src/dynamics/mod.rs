@@ -13,6 +13,6 @@ pub use kinematics::{
     SWEEP,
 };
 pub use model::{
-    normalize_quat, AirMotion, FlightSnapshot, Inputs, LoadSwitches, Loads, Model, State, StateVec,
-    StaticMargin, StationFlow, StationSink, N_STATES, OMEGA, POS, QUAT, VEL,
+    normalize_quat, AirMotion, FlightSnapshot, Inputs, LoadSwitches, Loads, Model, ModelRef, State,
+    StateVec, StaticMargin, StationFlow, StationSink, N_STATES, OMEGA, POS, QUAT, VEL,
 };

@@ -63,6 +63,40 @@ pub use state::*;
 use strips::*;
 use surfaces::*;
 
+/// A model the guidance and the flight loop fly: borrowed for a run that
+/// owns its model on the stack (missions, maps, tests), or shared by an
+/// [`Arc`] for one that must own it (the SITL vehicle, which outlives the
+/// function that built it).
+#[derive(Debug, Clone)]
+pub enum ModelRef<'m> {
+    /// Borrowed for `'m`.
+    Borrowed(&'m Model),
+    /// Shared ownership.
+    Shared(Arc<Model>),
+}
+
+impl std::ops::Deref for ModelRef<'_> {
+    type Target = Model;
+    fn deref(&self) -> &Model {
+        match self {
+            ModelRef::Borrowed(m) => m,
+            ModelRef::Shared(m) => m,
+        }
+    }
+}
+
+impl<'m> From<&'m Model> for ModelRef<'m> {
+    fn from(m: &'m Model) -> Self {
+        ModelRef::Borrowed(m)
+    }
+}
+
+impl From<Arc<Model>> for ModelRef<'static> {
+    fn from(m: Arc<Model>) -> Self {
+        ModelRef::Shared(m)
+    }
+}
+
 /// Receives the flow at every aerodynamic station (for diagnostics); the
 /// unit type `()` ignores it and costs nothing.
 pub trait StationSink {

@@ -33,7 +33,9 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::aircraft::{Aircraft, ControlRole};
 use crate::atmosphere::{Atmosphere, WindSettings};
-use crate::dynamics::{normalize_quat, AirMotion, FlightSnapshot, Inputs, Model, StateVec, OMEGA};
+use crate::dynamics::{
+    normalize_quat, AirMotion, FlightSnapshot, Inputs, Model, ModelRef, StateVec, OMEGA,
+};
 use crate::guidance::feedback::{
     to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits,
 };
@@ -220,7 +222,7 @@ pub struct Tick {
 /// The flight loop of one vehicle.
 #[derive(Debug, Clone)]
 pub struct Flight<'m> {
-    model: &'m Model,
+    model: ModelRef<'m>,
     guidance: Guidance<'m>,
     feedback: Option<Feedback>,
     limits: InputLimits,
@@ -248,12 +250,18 @@ pub struct Flight<'m> {
 impl<'m> Flight<'m> {
     /// Start at the guidance's current trim at time `t0` (straight flight
     /// along north at the origin).
-    pub fn new(model: &'m Model, guidance: Guidance<'m>, cfg: FlightConfig, t0: f64) -> Self {
+    pub fn new(
+        model: impl Into<ModelRef<'m>>,
+        guidance: Guidance<'m>,
+        cfg: FlightConfig,
+        t0: f64,
+    ) -> Self {
+        let model = model.into();
         let ac = model.aircraft();
         let (lo, hi) = channel_limits(ac);
         let limits = input_limits(ac, guidance.settings().morph.dof);
         let start = *guidance.command();
-        let x = start.commanded.state(model);
+        let x = start.commanded.state(&model);
         let bank = ActuatorBank::new(cfg.actuator, &start.controls.inputs(), t0, lo, hi);
         let dp = Dopri5::new(DopriSettings {
             h_max: cfg.dt,
@@ -536,7 +544,7 @@ impl<'m> Flight<'m> {
     /// integrator and feedback start over; the air carries on, and the
     /// trim is flown relative to it).
     pub fn restart(&mut self, guidance: Guidance<'m>, t0: f64) {
-        let mut fresh = Self::new(self.model, guidance, self.cfg, t0);
+        let mut fresh = Self::new(self.model.clone(), guidance, self.cfg, t0);
         fresh.atmosphere = self.atmosphere.take();
         fresh.move_with_air();
         // A broken actuator stays broken.
@@ -637,8 +645,8 @@ impl<'m> Flight<'m> {
     }
 
     /// The model.
-    pub fn model(&self) -> &'m Model {
-        self.model
+    pub fn model(&self) -> &Model {
+        &self.model
     }
 
     /// The configuration.
@@ -712,7 +720,7 @@ impl<'m> Flight<'m> {
                 let point = command.point();
                 let x_air = mean.air_relative(&self.x);
                 let x_path = to_path_frame(&x_air, &frame.c_np, &frame.origin);
-                Some(fb.update(self.model, &point, &x_path, &self.limits, dt))
+                Some(fb.update(&self.model, &point, &x_path, &self.limits, dt))
             }
             None => None,
         };
@@ -723,7 +731,7 @@ impl<'m> Flight<'m> {
         }
         self.bank.command(&inputs, t0, dt);
         self.dp.invalidate_derivative();
-        let model = self.model;
+        let model: &Model = &self.model;
         let bank = &self.bank;
         let atm = self.atmosphere.as_ref();
         let mut f = |t: f64, x: &StateVec| match atm {

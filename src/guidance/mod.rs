@@ -31,7 +31,7 @@ use serde::Serialize;
 pub use actuator::{ActuatorBank, ActuatorModel};
 pub use path::{scroll_ramp, TargetPath, Waypoint};
 
-use crate::dynamics::Model;
+use crate::dynamics::{Model, ModelRef};
 use crate::trim::{
     cold::{solve_cold, ColdSettings},
     trim_two_angle_cached, Controls, MorphConfig, MorphDof, NewtonSettings, TrimCache, TrimError,
@@ -187,7 +187,7 @@ fn level_of(t: &TrimTarget) -> TrimTarget {
 /// The onboard guidance.
 #[derive(Debug, Clone)]
 pub struct Guidance<'m> {
-    model: &'m Model,
+    model: ModelRef<'m>,
     settings: GuidanceSettings,
     last: TrimPoint,
     /// The point held inside the edge while clamped (with `edge_margin`).
@@ -266,22 +266,28 @@ pub fn edge_towards(
 impl<'m> Guidance<'m> {
     /// Start trimmed at `initial` (a robust cold solve).
     pub fn new(
-        model: &'m Model,
+        model: impl Into<ModelRef<'m>>,
         settings: GuidanceSettings,
         initial: &TrimTarget,
     ) -> Result<Self, GuidanceError> {
+        let model = model.into();
         initial.validate().map_err(GuidanceError::Rejected)?;
         let cold = ColdSettings {
             newton: settings.newton,
             ..ColdSettings::default()
         };
-        let p = solve_cold(model, initial, &settings.morph, &cold)
+        let p = solve_cold(&model, initial, &settings.morph, &cold)
             .map_err(GuidanceError::NoInitialTrim)?;
         Ok(Self::from_point(model, settings, p))
     }
 
     /// Start at a known trim point.
-    pub fn from_point(model: &'m Model, settings: GuidanceSettings, point: TrimPoint) -> Self {
+    pub fn from_point(
+        model: impl Into<ModelRef<'m>>,
+        settings: GuidanceSettings,
+        point: TrimPoint,
+    ) -> Self {
+        let model = model.into();
         let out = GuidanceCommand {
             controls: point.controls,
             commanded: point.target,
@@ -319,7 +325,7 @@ impl<'m> Guidance<'m> {
             newton: self.settings.newton,
             ..ColdSettings::default()
         };
-        let p = solve_cold(self.model, &self.last.target, &morph, &cold)?;
+        let p = solve_cold(&self.model, &self.last.target, &morph, &cold)?;
         self.settings.morph = morph;
         self.last = p;
         self.out.controls = p.controls;
@@ -374,7 +380,7 @@ impl<'m> Guidance<'m> {
         ratio: f64,
     ) -> Result<TrimPoint, TrimError> {
         let warm = trim_two_angle_cached(
-            self.model,
+            &self.model,
             target,
             &self.settings.morph,
             Some(&from.controls),
@@ -394,7 +400,7 @@ impl<'m> Guidance<'m> {
                     newton: self.settings.newton,
                     ..ColdSettings::default()
                 };
-                solve_cold(self.model, target, &self.settings.morph, &cold)?
+                solve_cold(&self.model, target, &self.settings.morph, &cold)?
             }
             r => r?,
         };

@@ -340,8 +340,8 @@ pub fn connection_help(cfg: &ServeConfig, k: usize, sysid: u8) -> String {
 /// report per vehicle.
 pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
     let model = Model::new(&cfg.aircraft).map_err(|e| format!("aircraft: {e}"))?;
-    // One model shared by every vehicle for the life of the process.
-    let model: &'static Model = Box::leak(Box::new(model));
+    // One model shared by every vehicle of this server.
+    let model = Arc::new(model);
     let tlog = match &cfg.tlog {
         Some(p) => Some(Tlog::create(p).map_err(|e| format!("tlog {}: {e}", p.display()))?),
         None => None,
@@ -358,7 +358,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             system_id: sysid as u8,
             ..cfg.vehicle.clone()
         };
-        let v = Vehicle::new(model, &cfg.aircraft, vcfg)?;
+        let v = Vehicle::new(model.clone(), &cfg.aircraft, vcfg)?;
         let mut links = Vec::new();
         let (tx, rx) = mpsc::channel(RX_QUEUE);
         let flood = Arc::new(std::sync::atomic::AtomicU64::new(0));

@@ -172,7 +172,7 @@ impl Vehicle {
             }
             idx::MAX_RATE | idx::FB_ENABLE => {
                 let g = Guidance::from_point(
-                    self.model,
+                    self.model.clone(),
                     Self::settings(&self.params),
                     self.guidance_point(),
                 );
@@ -584,7 +584,7 @@ impl Vehicle {
 
     /// Restart trimmed at `target` (time and position restart too).
     pub fn reset_to(&mut self, target: &TrimTarget) -> Result<(), String> {
-        let g = Guidance::new(self.model, Self::settings(&self.params), target)
+        let g = Guidance::new(self.model.clone(), Self::settings(&self.params), target)
             .map_err(|e| e.to_string())?;
         let t = self.flight.time();
         self.flight.restart(g, t);

@@ -15,6 +15,7 @@
 //!   exact simulation time from the integrator's dense output.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 use mavlink_core::{MavHeader, Message, MessageData};
 
@@ -291,7 +292,7 @@ pub type Timed = (f64, MavMessage);
 
 /// One vehicle.
 pub struct Vehicle {
-    model: &'static Model,
+    model: Arc<Model>,
     hi: [f64; CHANNELS],
     cfg: VehicleConfig,
     params: Params,
@@ -418,11 +419,7 @@ pub fn target_from_attitude(q: &[f64; 4], path_n: &Vector3<f64>) -> (f64, f64, f
 
 impl Vehicle {
     /// Build a vehicle trimmed at `cfg.initial`.
-    pub fn new(
-        model: &'static Model,
-        aircraft: &Aircraft,
-        cfg: VehicleConfig,
-    ) -> Result<Self, String> {
+    pub fn new(model: Arc<Model>, aircraft: &Aircraft, cfg: VehicleConfig) -> Result<Self, String> {
         let (_, hi) = crate::flight::channel_limits(aircraft);
         let mut params = Params::default();
         params.force(idx::GAMMA, cfg.morph.gamma);
@@ -448,9 +445,9 @@ impl Vehicle {
         params.force(idx::LOCKSTEP, if cfg.lockstep { 1.0 } else { 0.0 });
         params.force(idx::SYS_ID, cfg.system_id as f64);
         let settings = Self::settings(&params);
-        let guidance = Guidance::new(model, settings, &cfg.initial)
+        let guidance = Guidance::new(model.clone(), settings, &cfg.initial)
             .map_err(|e| format!("initial trim at {:?}: {e}", cfg.initial))?;
-        let mut flight = Flight::new(model, guidance, Self::flight_config(&params), 0.0);
+        let mut flight = Flight::new(model.clone(), guidance, Self::flight_config(&params), 0.0);
         flight.start_in_wind(&Self::wind_of(&params));
         let streams = DEFAULT_STREAMS
             .iter()
@@ -461,10 +458,11 @@ impl Vehicle {
                 next: 0.0,
             })
             .collect();
+        let weight = model.mass() * aircraft.gravity;
         let mut v = Self {
             model,
             hi,
-            weight: model.mass() * aircraft.gravity,
+            weight,
             cfg,
             params,
             flight,

@@ -115,7 +115,7 @@ impl Vehicle {
                 beta: 0.0,
                 roll: 0.0,
             };
-            let g = match Guidance::new(self.model, Self::settings(&self.params), &level) {
+            let g = match Guidance::new(self.model.clone(), Self::settings(&self.params), &level) {
                 Ok(g) => g,
                 Err(e) => {
                     self.note(

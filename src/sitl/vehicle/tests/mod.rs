@@ -6,9 +6,9 @@ mod ground;
 mod protocol;
 mod texts_wind_faults;
 
-fn model() -> (&'static Model, Aircraft) {
+fn model() -> (Arc<Model>, Aircraft) {
     let ac = Aircraft::default();
-    let m: &'static Model = Box::leak(Box::new(Model::new(&ac).expect("model")));
+    let m = Arc::new(Model::new(&ac).expect("model"));
     (m, ac)
 }
 
