@@ -198,9 +198,7 @@ fn capacity(n: usize, secs: f64) -> Capacity {
     }
 }
 
-#[path = "../tests/support/udp_client.rs"]
-mod udp_client;
-use udp_client::Client;
+use morphwing::sitl::client::Client;
 
 /// One vehicle in a server thread, a client socket as its link's remote.
 fn with_vehicle<T>(secs: f64, f: impl FnOnce(&mut Client) -> T) -> (T, Vec<VehicleReport>) {
@@ -209,11 +207,11 @@ fn with_vehicle<T>(secs: f64, f: impl FnOnce(&mut Client) -> T) -> (T, Vec<Vehic
     let base = free_port_block(1);
     let cfg = config(1, base, port, secs);
     let server = std::thread::spawn(move || run_server(cfg));
-    let mut c = Client::new(sock, base, Duration::from_millis(20));
+    let mut c = Client::to_port(sock, base, Duration::from_millis(20));
     // Wait for the first heartbeat.
     let t0 = Instant::now();
     'wait: while t0.elapsed() < Duration::from_secs(5) {
-        for (_, m) in c.recv() {
+        for (_, m) in c.recv_datagram() {
             if matches!(m, MavMessage::HEARTBEAT(_)) {
                 break 'wait;
             }
@@ -230,7 +228,7 @@ fn attitude_rates(rates: &[f64], secs: f64) -> Vec<(f64, f64)> {
         rates
             .iter()
             .map(|&hz| {
-                c.command(
+                c.command_long(
                     MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
                     ATTITUDE_DATA::ID as f32,
                     (1e6 / hz) as f32,
@@ -239,7 +237,7 @@ fn attitude_rates(rates: &[f64], secs: f64) -> Vec<(f64, f64)> {
                 // Settle, then count.
                 let settle = Instant::now();
                 while settle.elapsed() < Duration::from_millis(500) {
-                    c.recv();
+                    c.recv_datagram();
                 }
                 // The rate is the least-squares slope of the message count
                 // against arrival time: neither the ±1 message of a window
@@ -249,7 +247,7 @@ fn attitude_rates(rates: &[f64], secs: f64) -> Vec<(f64, f64)> {
                 let mut arrivals = Vec::new();
                 while t0.elapsed() < Duration::from_secs_f64(secs) {
                     let k = c
-                        .recv()
+                        .recv_datagram()
                         .iter()
                         .filter(|(_, m)| matches!(m, MavMessage::ATTITUDE(_)))
                         .count();
@@ -291,8 +289,8 @@ fn latencies(trials: usize) -> (Vec<f64>, Pct, Pct) {
     let secs = trials as f64 * 0.2 + 4.0;
     let out = with_vehicle(secs, |c| {
         c.setpoint(0.0);
-        c.command(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
-        c.command(
+        c.command_long(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
+        c.command_long(
             MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
             MORPHWING_MORPH_STATE_DATA::ID as f32,
             1000.0,
@@ -304,14 +302,14 @@ fn latencies(trials: usize) -> (Vec<f64>, Pct, Pct) {
             let wait = Instant::now();
             let pause = Duration::from_micros(40_000 + (i as u64 * 7919 % 20_000));
             while wait.elapsed() < pause {
-                c.recv();
+                c.recv_datagram();
             }
             let alpha = if i % 2 == 0 { 0.03 } else { 0.0 };
             let sent = Instant::now();
             c.setpoint(alpha);
             let mut got = None;
             while sent.elapsed() < Duration::from_millis(500) && got.is_none() {
-                for (_, m) in c.recv() {
+                for (_, m) in c.recv_datagram() {
                     if let MavMessage::MORPHWING_MORPH_STATE(s) = m {
                         if (s.target_alpha as f64 - alpha).abs() < 1e-4 {
                             got = Some(sent.elapsed().as_secs_f64());

@@ -27,9 +27,7 @@ use std::time::{Duration, Instant};
 
 use morphwing::sitl::dialect::morphwing::*;
 
-#[path = "../tests/support/udp_client.rs"]
-mod udp_client;
-use udp_client::Client;
+use morphwing::sitl::client::Client;
 
 /// Resident set of process `pid`, kB (`None` off Linux or once it exited).
 fn rss_kb(pid: u32) -> Option<f64> {
@@ -111,18 +109,18 @@ fn main() {
         .expect("start morphwing serve");
     let pid = child.id();
     let _server = Server(child);
-    let mut c = Client::new(sock, vehicle_port, Duration::from_millis(5));
+    let mut c = Client::to_port(sock, vehicle_port, Duration::from_millis(5));
     let t0 = Instant::now();
     let mut heard = false;
     while !heard && t0.elapsed() < Duration::from_secs(10) {
         heard = c
-            .recv()
+            .recv_datagram()
             .iter()
             .any(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_)));
     }
     assert!(heard, "no HEARTBEAT from the vehicle within 10 s");
     c.setpoint(0.0);
-    c.command(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
+    c.command_long(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
     println!(
         "soak: {:.2} h simulated at {speedup}x ({wall:.0} s of wall clock), OFFBOARD setpoints at 50 Hz wall, default telemetry",
         hours
@@ -138,14 +136,12 @@ fn main() {
             c.setpoint(alpha);
             next_send += Duration::from_millis(20);
         }
-        for (_, m) in c.recv() {
+        for (_, m) in c.recv_datagram() {
             frames += 1;
             if let MavMessage::ATTITUDE(a) = m {
                 t_sim = t_sim.max(a.time_boot_ms as f64 / 1e3);
             }
         }
-        // The client keeps no history: what is measured is the server.
-        c.datagrams.clear();
         if now >= next_sample {
             match rss_kb(pid) {
                 Some(r) => samples.push((t_sim, r)),

@@ -47,10 +47,11 @@ fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<Vehicl
             .block_on(serve(cfg))
             .expect("server")
     });
-    let mut c = Client::new(sock, local, Duration::from_millis(5));
+    let mut c = Client::to_port(sock, local, Duration::from_millis(5));
+    c.record_datagrams();
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(10) {
-        if c.recv()
+        if c.recv_datagram()
             .iter()
             .any(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_)))
         {
@@ -60,14 +61,11 @@ fn start(speedup: f64, secs: f64) -> (Client, std::thread::JoinHandle<Vec<Vehicl
     (c, server)
 }
 
-mod support {
-    pub mod udp_client;
-}
-use support::udp_client::Client;
+use morphwing::sitl::client::Client;
 
 /// DO_SET_MODE OFFBOARD (PX4 custom main mode 6).
 fn offboard(c: &mut Client) {
-    c.command(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
+    c.command_long(MavCmd::MAV_CMD_DO_SET_MODE, 129.0, 6.0, 0.0);
 }
 
 #[test]
@@ -76,17 +74,17 @@ fn telemetry_is_packed_in_datagrams_of_whole_frames() {
     let t0 = Instant::now();
     let mut frames = 0usize;
     while t0.elapsed() < Duration::from_secs(3) {
-        frames += c.recv().len();
+        frames += c.recv_datagram().len();
     }
     let r = server.join().expect("server thread");
     assert_eq!(c.rx.dropped_total(), 0, "every frame decodes: {:?}", c.rx);
     assert!(
-        c.datagrams
+        c.datagrams()
             .iter()
             .all(|&(n, k)| n <= MAX_DATAGRAM && k >= 1),
         "datagrams over {MAX_DATAGRAM} bytes or without a frame"
     );
-    let multi = c.datagrams.iter().filter(|d| d.1 >= 5).count();
+    let multi = c.datagrams().iter().filter(|d| d.1 >= 5).count();
     assert!(multi > 10, "frames due together share datagrams: {multi}");
     // Nothing lost on loopback, and fewer sends than frames.
     let sent = r[0].frames_sent as usize;
@@ -114,7 +112,7 @@ fn stream_then_stop(
     let mut failsafe = None;
     let mut accepted = false;
     let mut collect = |c: &mut Client, att: &mut Vec<(Instant, f64)>| {
-        for (at, m) in c.recv() {
+        for (at, m) in c.recv_datagram() {
             match m {
                 MavMessage::ATTITUDE(a) => att.push((at, a.time_boot_ms as f64 * 1e-3)),
                 MavMessage::STATUSTEXT(s) => {

@@ -16,12 +16,12 @@
 //! the reduced-frequency spectra is evaluated from it with the local model
 //! (morph rates are not on the wire: wings are taken as momentarily still).
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use mavlink_core::{MavHeader, MessageData};
+use mavlink_core::MessageData;
 
 use super::run::{departure, judge, MissionResult, MissionSample};
 use super::spec::{FeedbackMode, GuidanceMode, MissionSpec};
@@ -30,10 +30,9 @@ use crate::dynamics::frames::{dcm_from_quat, quat_from_euler};
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, WingMorph};
 use crate::guidance::ActuatorModel;
 use crate::sim::tip_flow;
+use crate::sitl::client::Client;
 use crate::sitl::dialect::morphwing::*;
-use crate::sitl::params::{self, ParamKind};
 use crate::sitl::vehicle::{limit_name, START_HEIGHT};
-use crate::sitl::wire::{self, RxStats};
 use crate::trim::{ConstraintSide, MorphDof};
 
 /// Where the vehicle is.
@@ -82,188 +81,6 @@ pub struct RemoteOptions {
     pub timeout: Duration,
 }
 
-struct Client {
-    sock: UdpSocket,
-    peer: Option<SocketAddr>,
-    sysid: u8,
-    seq: u8,
-    rx: RxStats,
-    inbox: VecDeque<(MavHeader, MavMessage)>,
-    timeout: Duration,
-    child: Option<std::process::Child>,
-}
-
-impl Drop for Client {
-    fn drop(&mut self) {
-        if let Some(c) = &mut self.child {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-impl Client {
-    fn send(&mut self, msg: &MavMessage) -> Result<(), String> {
-        let h = MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: self.seq,
-        };
-        self.seq = self.seq.wrapping_add(1);
-        let f = wire::encode(h, msg, None);
-        let Some(p) = self.peer else {
-            return Err("no vehicle address yet".into());
-        };
-        self.sock
-            .send_to(&f, p)
-            .map(|_| ())
-            .map_err(|e| format!("send to {p}: {e}"))
-    }
-
-    /// Next frame from the vehicle, or None at the deadline.
-    fn recv(&mut self, deadline: Instant) -> Option<(MavHeader, MavMessage)> {
-        let mut buf = [0u8; 2048];
-        loop {
-            if let Some(m) = self.inbox.pop_front() {
-                return Some(m);
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                return None;
-            }
-            let _ = self
-                .sock
-                .set_read_timeout(Some((deadline - now).max(Duration::from_millis(1))));
-            let Ok((n, from)) = self.sock.recv_from(&mut buf) else {
-                continue;
-            };
-            let parsed = wire::parse_datagram(&buf[..n], None, &mut self.rx);
-            for f in parsed.frames {
-                if f.header.component_id != 1 {
-                    continue;
-                }
-                if self.peer.is_none() {
-                    self.peer = Some(from);
-                }
-                if self.sysid == 0 {
-                    self.sysid = f.header.system_id as u8;
-                }
-                if f.header.system_id as u8 == self.sysid {
-                    self.inbox.push_back((f.header, f.msg));
-                }
-            }
-        }
-    }
-
-    fn command(
-        &mut self,
-        command: MavCmd,
-        p: [f32; 7],
-        on_msg: &mut dyn FnMut(&MavMessage),
-    ) -> Result<MavResult, String> {
-        self.send_command(command, p)?;
-        self.wait_ack(command, on_msg)
-    }
-
-    /// Send a COMMAND_LONG without waiting for its answer.
-    fn send_command(&mut self, command: MavCmd, p: [f32; 7]) -> Result<(), String> {
-        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command,
-            target_system: self.sysid,
-            target_component: 1,
-            confirmation: 0,
-        });
-        self.send(&msg)
-    }
-
-    /// Wait for the COMMAND_ACK of `command`, passing the other messages on.
-    fn wait_ack(
-        &mut self,
-        command: MavCmd,
-        on_msg: &mut dyn FnMut(&MavMessage),
-    ) -> Result<MavResult, String> {
-        self.wait_ack_data(command, on_msg).map(|a| a.result)
-    }
-
-    /// [`Client::wait_ack`], the whole COMMAND_ACK.
-    fn wait_ack_data(
-        &mut self,
-        command: MavCmd,
-        on_msg: &mut dyn FnMut(&MavMessage),
-    ) -> Result<COMMAND_ACK_DATA, String> {
-        let deadline = Instant::now() + self.timeout;
-        while let Some((_, m)) = self.recv(deadline) {
-            if let MavMessage::COMMAND_ACK(a) = &m {
-                if a.command == command {
-                    return Ok(a.clone());
-                }
-            }
-            on_msg(&m);
-        }
-        Err(format!(
-            "no COMMAND_ACK for {command:?} within {:?}",
-            self.timeout
-        ))
-    }
-
-    fn param_set(&mut self, name: &str, v: f64) -> Result<(), String> {
-        let i = params::find(name).ok_or_else(|| format!("unknown parameter {name}"))?;
-        let kind = params::DEFS[i].kind;
-        self.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
-            param_value: params::encode(kind, v),
-            target_system: self.sysid,
-            target_component: 1,
-            param_id: name.into(),
-            param_type: match kind {
-                ParamKind::Float => MavParamType::MAV_PARAM_TYPE_REAL32,
-                ParamKind::Int => MavParamType::MAV_PARAM_TYPE_INT32,
-            },
-        }))?;
-        let got = self.param_wait(name)?;
-        let want = params::decode(kind, params::encode(kind, v));
-        if (got - want).abs() > 1e-6 * want.abs().max(1.0) {
-            return Err(format!("vehicle refused {name} = {v} (kept {got})"));
-        }
-        Ok(())
-    }
-
-    fn param_get(&mut self, name: &str) -> Result<f64, String> {
-        self.send(&MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
-            param_index: -1,
-            target_system: self.sysid,
-            target_component: 1,
-            param_id: name.into(),
-        }))?;
-        self.param_wait(name)
-    }
-
-    fn param_wait(&mut self, name: &str) -> Result<f64, String> {
-        let deadline = Instant::now() + self.timeout;
-        while let Some((_, m)) = self.recv(deadline) {
-            if let MavMessage::PARAM_VALUE(p) = &m {
-                if p.param_id.to_str().ok() == Some(name) {
-                    let kind = match p.param_type {
-                        MavParamType::MAV_PARAM_TYPE_INT32 => ParamKind::Int,
-                        _ => ParamKind::Float,
-                    };
-                    return Ok(params::decode(kind, p.param_value));
-                }
-            }
-        }
-        Err(format!(
-            "no PARAM_VALUE for {name} within {:?}",
-            self.timeout
-        ))
-    }
-}
-
 /// Connect to the vehicle of `opts`; a spawned one flies `profile`.
 fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String> {
     let (bind, peer, child) = match &opts.via {
@@ -297,16 +114,10 @@ fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String>
         }
     };
     let sock = UdpSocket::bind(bind).map_err(|e| format!("cannot bind UDP {bind}: {e}"))?;
-    let mut c = Client {
-        sock,
-        peer,
-        sysid: 0,
-        seq: 0,
-        rx: RxStats::default(),
-        inbox: VecDeque::new(),
-        timeout: opts.timeout,
-        child,
-    };
+    let mut c = Client::new(sock, peer, opts.timeout);
+    if let Some(child) = child {
+        c.own_process(child);
+    }
     // Announce ourselves (udpout) and wait for the autopilot's heartbeat.
     let deadline = Instant::now() + opts.timeout.max(Duration::from_secs(5));
     let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
@@ -318,14 +129,13 @@ fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String>
         mavlink_version: 3,
     });
     loop {
-        if c.peer.is_some() {
+        if c.peer().is_some() {
             let _ = c.send(&hb);
         }
         let step = (Instant::now() + Duration::from_millis(200)).min(deadline);
         while let Some((h, m)) = c.recv(step) {
             if matches!(m, MavMessage::HEARTBEAT(_)) {
-                c.sysid = h.system_id as u8;
-                c.inbox.clear();
+                c.set_sysid(h.system_id as u8);
                 return Ok(c);
             }
         }
@@ -504,7 +314,7 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
     let mut rows: BTreeMap<u32, Row> = BTreeMap::new();
     let mut sp0 = setpoint(lookahead * dt);
     if let MavMessage::SET_ATTITUDE_TARGET(s) = &mut sp0 {
-        s.target_system = c.sysid;
+        s.target_system = c.sysid();
         s.target_component = 1;
     }
     // The reset to the path's start, the first setpoint and OFFBOARD in one
@@ -578,7 +388,7 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
     let send_at = |c: &mut Client, k: usize| -> Result<(), String> {
         let mut sp = setpoint((k as f64 + lookahead) * dt);
         if let MavMessage::SET_ATTITUDE_TARGET(s) = &mut sp {
-            s.target_system = c.sysid;
+            s.target_system = c.sysid();
             s.target_component = 1;
         }
         c.send(&sp)

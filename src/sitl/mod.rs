@@ -14,6 +14,7 @@
 
 pub use morphwing_dialect as dialect;
 
+pub mod client;
 pub mod params;
 pub mod server;
 pub mod timer;
