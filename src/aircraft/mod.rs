@@ -37,6 +37,8 @@ use std::path::Path;
 
 use crate::aero::FlapConfig;
 
+pub mod geometry;
+
 /// Errors reading or checking an aircraft definition.
 #[derive(Debug, thiserror::Error)]
 pub enum AircraftError {
@@ -557,12 +559,9 @@ impl Aircraft {
     pub fn mass_properties(&self, left: [f64; 3], right: [f64; 3]) -> MassProperties {
         let mut bodies = self.fixed_bodies();
         let wb = self.wing_body();
-        for (side, ang) in [
-            (crate::dynamics::Side::Left, left),
-            (crate::dynamics::Side::Right, right),
-        ] {
-            let r = crate::dynamics::wing_rotation(side, ang);
-            let h = crate::dynamics::hinge_b(self, side);
+        for (side, ang) in [(geometry::Side::Left, left), (geometry::Side::Right, right)] {
+            let r = geometry::wing_rotation(side, ang);
+            let h = geometry::hinge_b(self, side);
             let cg_w = side.mirror(wb.cg);
             bodies.push(BodyInertia {
                 mass: wb.mass,

@@ -91,26 +91,7 @@ pub fn air_angles(v_b: &Vector3<f64>) -> (f64, f64, f64) {
     (alpha, beta, speed)
 }
 
-/// Rotation about x by `a` (active, right-handed).
-#[inline]
-pub fn rot_x(a: f64) -> Matrix3<f64> {
-    let (s, c) = a.sin_cos();
-    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
-}
-
-/// Rotation about y by `a`.
-#[inline]
-pub fn rot_y(a: f64) -> Matrix3<f64> {
-    let (s, c) = a.sin_cos();
-    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
-}
-
-/// Rotation about z by `a`.
-#[inline]
-pub fn rot_z(a: f64) -> Matrix3<f64> {
-    let (s, c) = a.sin_cos();
-    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
-}
+pub use crate::aircraft::geometry::{rot_x, rot_y, rot_z};
 
 #[cfg(test)]
 mod tests {

@@ -11,53 +11,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::frames::{rot_x, rot_y, rot_z};
-use crate::aircraft::{v3, Aircraft, BodyInertia};
-
-/// Index of sweep in a morph-angle triple.
-pub const SWEEP: usize = 0;
-/// Index of dihedral in a morph-angle triple.
-pub const DIHEDRAL: usize = 1;
-/// Index of incidence in a morph-angle triple.
-pub const INCIDENCE: usize = 2;
-
-/// Left or right wing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Side {
-    /// The left (port) wing, span towards −y.
-    Left,
-    /// The right (starboard) wing, span towards +y.
-    Right,
-}
-
-impl Side {
-    /// Mirror a right-wing vector for this side (y → −y on the left).
-    #[inline]
-    pub fn mirror(self, v: Vector3<f64>) -> Vector3<f64> {
-        match self {
-            Side::Right => v,
-            Side::Left => Vector3::new(v.x, -v.y, v.z),
-        }
-    }
-
-    /// Signs of (sweep, dihedral, incidence) in the Z-X-Y rotation.
-    #[inline]
-    fn signs(self) -> [f64; 3] {
-        match self {
-            Side::Right => [1.0, -1.0, 1.0],
-            Side::Left => [-1.0, 1.0, 1.0],
-        }
-    }
-
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
-    }
-}
+pub use crate::aircraft::geometry::{hinge_b, wing_rotation, Side, DIHEDRAL, INCIDENCE, SWEEP};
+use crate::aircraft::BodyInertia;
 
 /// Prescribed morph of one wing: angles `[sweep, dihedral, incidence]` (rad)
 /// and their first and second time derivatives.
@@ -79,17 +34,6 @@ impl WingMorph {
             ..Self::default()
         }
     }
-}
-
-/// Orientation `R_bw` (wing → body) of a wing at the given angles.
-pub fn wing_rotation(side: Side, angles: [f64; 3]) -> Matrix3<f64> {
-    let s = side.signs();
-    rot_z(s[0] * angles[0]) * rot_x(s[1] * angles[1]) * rot_y(s[2] * angles[2])
-}
-
-/// Root hinge position of a wing in body axes.
-pub fn hinge_b(ac: &Aircraft, side: Side) -> Vector3<f64> {
-    side.mirror(v3(ac.wing.hinge))
 }
 
 /// Everything the equations of motion and the aerodynamics need about one
@@ -194,6 +138,7 @@ pub fn wing_kinematics(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::aircraft::Aircraft;
 
     fn body() -> BodyInertia {
         Aircraft::default().wing_body()
