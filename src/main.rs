@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use morphwing::aircraft::Aircraft;
-use morphwing::dynamics::{Inputs, Model, State, WingMorph};
+use morphwing::dynamics::{Inputs, Model, State, WingMorph, OMEGA, POS};
 use morphwing::mission::MissionSpec;
 use morphwing::plot::{self, Panel, Series};
 use morphwing::sim::{self, Integrator, Schedule, SimSettings};

@@ -368,11 +368,11 @@ pub(crate) fn plot_sim(path: &Path, samples: &[sim::Sample], names: &[String]) -
             .with_series(s("roll", deg(&|x| x.snap.euler.0)))
             .with_series(s("pitch", deg(&|x| x.snap.euler.1)))
             .with_series(s("yaw", deg(&|x| x.snap.euler.2))),
-        Panel::new("Altitude", "t [s]", "m").with_series(s("altitude", col(&|x| -x.x[2]))),
+        Panel::new("Altitude", "t [s]", "m").with_series(s("altitude", col(&|x| -x.x[POS + 2]))),
         Panel::new("Body rates", "t [s]", "deg/s")
-            .with_series(s("p", deg(&|x| x.x[10])))
-            .with_series(s("q", deg(&|x| x.x[11])))
-            .with_series(s("r", deg(&|x| x.x[12]))),
+            .with_series(s("p", deg(&|x| x.x[OMEGA])))
+            .with_series(s("q", deg(&|x| x.x[OMEGA + 1])))
+            .with_series(s("r", deg(&|x| x.x[OMEGA + 2]))),
         Panel::new("Controls", "t [s]", "deg / N")
             .with_series(s("elevator [deg]", deg(&|x| x.u.elevator)))
             .with_series(s("rudder [deg]", deg(&|x| x.u.rudder)))

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::run::MissionResult;
 use super::spectra::KAPPA_THRESHOLD;
+use crate::dynamics::POS;
 use crate::plot::{self, Panel, RefLine, Series};
 
 /// Column header of [`summary_line`] rows.
@@ -84,9 +85,9 @@ pub fn timeseries_csv(r: &MissionResult) -> String {
             m.response.1,
             m.response.2,
             m.airspeed,
-            m.x[0],
-            m.x[1],
-            m.x[2],
+            m.x[POS],
+            m.x[POS + 1],
+            m.x[POS + 2],
             u.thrust,
             u.elevator,
             u.rudder,

@@ -683,6 +683,8 @@ pub(crate) mod check {
             roll.cos() * alpha.cos(),
         );
         let x = State::flight(speed, alpha, beta, roll, 0.0, turn * down_b).to_vec();
-        m.rhs(&x, &c.inputs()).fixed_rows::<6>(7).norm()
+        m.rhs(&x, &c.inputs())
+            .fixed_rows::<6>(crate::dynamics::VEL)
+            .norm()
     }
 }

@@ -24,7 +24,7 @@ use super::params::{self, idx, ParamKind, Params};
 use crate::aircraft::Aircraft;
 use crate::dynamics::{
     frames::{dcm_from_quat, euler_321},
-    FlightSnapshot, Inputs, Model, StateVec,
+    FlightSnapshot, Inputs, Model, StateVec, OMEGA, POS, QUAT, VEL,
 };
 use crate::flight::{Command, Flight, FlightConfig, Frame};
 use crate::guidance::feedback::FeedbackSettings;

@@ -106,7 +106,7 @@ impl Vehicle {
         }
         if self.landed {
             let x = *self.flight.state();
-            let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+            let c_nb = dcm_from_quat(&x.fixed_rows::<4>(QUAT).into_owned());
             let fwd = c_nb * Vector3::x();
             let heading = fwd.y.atan2(fwd.x);
             let level = TrimTarget {
@@ -163,7 +163,7 @@ impl Vehicle {
     /// or a crash.
     pub(super) fn ground_contact(&mut self, t: f64) {
         let x = *self.flight.state();
-        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
+        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(QUAT).into_owned());
         let v_n = c_nb * x.fixed_rows::<3>(crate::dynamics::VEL).into_owned();
         let (sink, ground) = (v_n.z, v_n.x.hypot(v_n.y));
         let (roll, pitch, yaw) = euler_321(&c_nb);

@@ -81,14 +81,14 @@ impl Vehicle {
 
     pub(super) fn geo(&self, x: &StateVec) -> (i32, i32, i32, i32) {
         let (lat0, lon0, alt0) = HOME;
-        let lat = lat0 + (x[0] / EARTH_RADIUS).to_degrees();
-        let lon = lon0 + (x[1] / (EARTH_RADIUS * lat0.to_radians().cos())).to_degrees();
-        let alt = alt0 + START_HEIGHT - x[2];
+        let lat = lat0 + (x[POS] / EARTH_RADIUS).to_degrees();
+        let lon = lon0 + (x[POS + 1] / (EARTH_RADIUS * lat0.to_radians().cos())).to_degrees();
+        let alt = alt0 + START_HEIGHT - x[POS + 2];
         (
             (lat * 1e7).round() as i32,
             (lon * 1e7).round() as i32,
             (alt * 1e3).round() as i32,
-            ((START_HEIGHT - x[2]) * 1e3).round() as i32,
+            ((START_HEIGHT - x[POS + 2]) * 1e3).round() as i32,
         )
     }
 
@@ -221,8 +221,8 @@ impl Vehicle {
     pub fn message(&self, id: u32, ts: f64, x: &StateVec, u: &Inputs) -> Option<MavMessage> {
         let ms = (ts * 1e3).round() as u32;
         let us = (ts * 1e6).round() as u64;
-        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(3).into_owned());
-        let v_n = c_nb * x.fixed_rows::<3>(7).into_owned();
+        let c_nb = dcm_from_quat(&x.fixed_rows::<4>(QUAT).into_owned());
+        let v_n = c_nb * x.fixed_rows::<3>(VEL).into_owned();
         let (roll, pitch, yaw) = euler_321(&c_nb);
         let (lat, lon, alt, rel) = self.geo(x);
         let heading = yaw.to_degrees().rem_euclid(360.0);
@@ -233,20 +233,20 @@ impl Vehicle {
                 roll: roll as f32,
                 pitch: pitch as f32,
                 yaw: yaw as f32,
-                rollspeed: x[10] as f32,
-                pitchspeed: x[11] as f32,
-                yawspeed: x[12] as f32,
+                rollspeed: x[OMEGA] as f32,
+                pitchspeed: x[OMEGA + 1] as f32,
+                yawspeed: x[OMEGA + 2] as f32,
             }),
             ATTITUDE_QUATERNION_DATA::ID => {
                 MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
                     time_boot_ms: ms,
-                    q1: x[3] as f32,
-                    q2: x[4] as f32,
-                    q3: x[5] as f32,
-                    q4: x[6] as f32,
-                    rollspeed: x[10] as f32,
-                    pitchspeed: x[11] as f32,
-                    yawspeed: x[12] as f32,
+                    q1: x[QUAT] as f32,
+                    q2: x[QUAT + 1] as f32,
+                    q3: x[QUAT + 2] as f32,
+                    q4: x[QUAT + 3] as f32,
+                    rollspeed: x[OMEGA] as f32,
+                    pitchspeed: x[OMEGA + 1] as f32,
+                    yawspeed: x[OMEGA + 2] as f32,
                     repr_offset_q: [0.0; 4],
                 })
             }
@@ -266,9 +266,9 @@ impl Vehicle {
             LOCAL_POSITION_NED_DATA::ID => {
                 MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
                     time_boot_ms: ms,
-                    x: x[0] as f32,
-                    y: x[1] as f32,
-                    z: (x[2] - START_HEIGHT) as f32,
+                    x: x[POS] as f32,
+                    y: x[POS + 1] as f32,
+                    z: (x[POS + 2] - START_HEIGHT) as f32,
                     vx: v_n.x as f32,
                     vy: v_n.y as f32,
                     vz: v_n.z as f32,
@@ -446,7 +446,7 @@ impl Vehicle {
         else {
             return (0.0, 0.0);
         };
-        let sc = crate::atmosphere::dryden::scales((START_HEIGHT - x[2]).max(0.0), i);
+        let sc = crate::atmosphere::dryden::scales((START_HEIGHT - x[POS + 2]).max(0.0), i);
         (sc.sigma[0].powi(2), sc.sigma[2].powi(2))
     }
 

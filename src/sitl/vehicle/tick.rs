@@ -7,8 +7,8 @@ impl Vehicle {
     /// Unit direction of the flown path (NED).
     pub fn flight_path(&self) -> Vector3<f64> {
         let x = &self.flight.air_state();
-        let v_n =
-            dcm_from_quat(&x.fixed_rows::<4>(3).into_owned()) * x.fixed_rows::<3>(7).into_owned();
+        let v_n = dcm_from_quat(&x.fixed_rows::<4>(QUAT).into_owned())
+            * x.fixed_rows::<3>(VEL).into_owned();
         let n = v_n.norm();
         if n > 1e-6 && n.is_finite() {
             v_n / n
