@@ -10,7 +10,7 @@ use morphwing::dynamics::{Inputs, Model, State, WingMorph, OMEGA, POS};
 use morphwing::mission::MissionSpec;
 use morphwing::plot::{self, Panel, Series};
 use morphwing::sim::{self, Integrator, Schedule, SimSettings};
-use morphwing::trim::{self, ConstraintSide, MorphConfig, MorphDof, TrimError, TrimTarget};
+use morphwing::trim::{self, ConstraintSide, Limit, MorphConfig, MorphDof, TrimError, TrimTarget};
 use nalgebra::Vector3;
 
 mod cli;

@@ -96,7 +96,7 @@ pub(crate) fn config_args(
 pub(crate) fn eprint_edge(
     command: &str,
     edge: &TrimTarget,
-    limiting: &str,
+    limiting: Limit,
     gamma: f64,
     constraint: Option<SideArg>,
     morph: Option<DofArg>,
@@ -117,7 +117,7 @@ pub(crate) fn eprint_edge(
 pub(crate) fn edge_lines(
     command: &str,
     edge: &TrimTarget,
-    limiting: &str,
+    limiting: Limit,
     config: &str,
 ) -> Vec<String> {
     let t = edge;
@@ -154,8 +154,8 @@ pub(crate) fn edge_lines(
 
 /// Why the trim space ends where [`morphwing::guidance::edge_towards`]
 /// stopped.
-pub(crate) fn edge_reason(limiting: &str) -> String {
-    if limiting == morphwing::guidance::FOLD {
+pub(crate) fn edge_reason(limiting: Limit) -> String {
+    if limiting == Limit::Fold {
         "the trim branch folds (no control is at a limit: a lifting surface's \
          lift curve turns over where a tail surface stalls, README \"The paper, side by side\")"
             .to_string()

@@ -183,7 +183,7 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
             } else {
                 eprintln!("error: {e}");
                 if let Some((p, lim)) = &edge {
-                    eprint_edge("trim", &p.target, lim, a.gamma, a.constraint, a.morph);
+                    eprint_edge("trim", &p.target, *lim, a.gamma, a.constraint, a.morph);
                 }
             }
             Ok(match e {

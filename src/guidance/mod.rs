@@ -34,8 +34,8 @@ pub use path::{scroll_ramp, TargetPath, Waypoint};
 use crate::dynamics::{Model, ModelRef};
 use crate::trim::{
     cold::{solve_cold, ColdSettings},
-    trim_two_angle_cached, Controls, MorphConfig, MorphDof, NewtonSettings, TrimCache, TrimError,
-    TrimPoint, TrimTarget,
+    trim_two_angle_cached, Controls, Limit, MorphConfig, MorphDof, NewtonSettings, TrimCache,
+    TrimError, TrimPoint, TrimTarget,
 };
 
 /// Guidance settings, with documented defaults.
@@ -113,7 +113,7 @@ pub enum GuidanceError {
 
 /// The `limiting_control` reported when the continuation meets a fold of the
 /// trim branch rather than a control limit.
-pub const FOLD: &str = "branch_fold";
+pub const FOLD: Limit = Limit::Fold;
 
 /// Continuity bound of the steps from the edge to the held point (0.01
 /// rad each).
@@ -137,7 +137,7 @@ pub struct GuidanceCommand {
     /// The requested target is outside the trim space: holding at its edge.
     pub clamped: bool,
     /// The control that limits, when clamped.
-    pub limiting_control: Option<&'static str>,
+    pub limiting_control: Option<Limit>,
     /// The last solve succeeded.
     pub healthy: bool,
     /// Failed solves so far.
@@ -168,7 +168,7 @@ struct Continuation {
     /// A solve failed on the way.
     failed_any: bool,
     /// The control limit met, if a limit stopped the way.
-    limiting: Option<&'static str>,
+    limiting: Option<Limit>,
     /// Trim solves made.
     solves: u32,
 }
@@ -219,7 +219,7 @@ pub fn edge_towards(
     model: &Model,
     target: &TrimTarget,
     morph: &MorphConfig,
-) -> Result<Option<(TrimPoint, &'static str)>, GuidanceError> {
+) -> Result<Option<(TrimPoint, Limit)>, GuidanceError> {
     target.validate().map_err(GuidanceError::Rejected)?;
     let settings = GuidanceSettings {
         morph: *morph,
@@ -445,7 +445,7 @@ impl<'m> Guidance<'m> {
     fn continue_towards(&mut self, from: TrimPoint, target: &TrimTarget) -> Continuation {
         let mut solves = 0u32;
         let mut base = from;
-        let mut limiting: Option<&'static str> = None;
+        let mut limiting: Option<Limit> = None;
         let mut reached = false;
         let mut failed_any = false;
         let d = distance(&base.target, target).max((base.target.speed - target.speed).abs() / 5.0);

@@ -14,7 +14,7 @@ use crate::guidance::feedback::{FeedbackCounters, FeedbackSettings, N_INPUTS};
 use crate::guidance::{Guidance, GuidanceSettings};
 use crate::integrate::DopriSettings;
 use crate::sim::tip_flow_in;
-use crate::trim::{MorphConfig, NewtonSettings, TrimTarget};
+use crate::trim::{Limit, MorphConfig, NewtonSettings, TrimTarget};
 
 pub use crate::flight::{departure, DEPARTURE_ALPHA, DEPARTURE_RATE};
 
@@ -308,7 +308,7 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             &flight,
             &flight.inputs_at(t1),
             tick.command.clamped,
-            tick.command.limiting_control,
+            tick.command.limiting_control.map(Limit::name),
         );
         samples.push(rec);
         if let Some(why) = tick.departure {

@@ -43,6 +43,7 @@
 //! control.
 
 pub mod cold;
+pub mod limit;
 pub mod newton;
 pub mod space;
 
@@ -52,6 +53,7 @@ use serde::{Deserialize, Serialize};
 use crate::aircraft::ControlRole;
 use crate::dynamics::{Inputs, Model, Side, State, StateVec, WingMorph, DIHEDRAL, SWEEP};
 pub use cold::{solve_cold, solve_cold_pitch_plane, ColdSettings, PathOutcome};
+pub use limit::Limit;
 pub use newton::{Failure, NewtonSettings, Residual, Solution};
 pub use space::{
     map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapPoint, MapSettings, PitchPlaneMap,
@@ -101,8 +103,8 @@ pub enum TrimError {
         "outside the trim space: {limiting_control} at its limit (residual {residual_norm:.3e})"
     )]
     OutsideTrimSpace {
-        /// The control that limits (e.g. `elevator`).
-        limiting_control: &'static str,
+        /// The control that limits (e.g. [`Limit::Elevator`]).
+        limiting_control: Limit,
         /// Residual norm at the best point.
         residual_norm: f64,
         /// Best controls found (at the edge of the trim space).
@@ -424,8 +426,8 @@ impl Residual<3> for PitchPlane<'_> {
     fn bounds(&self) -> (SVector<f64, 3>, SVector<f64, 3>) {
         (self.lo, self.hi)
     }
-    fn names(&self) -> [&'static str; 3] {
-        ["thrust", "elevator", "incidence_sym"]
+    fn names(&self) -> [Limit; 3] {
+        [Limit::Thrust, Limit::Elevator, Limit::IncidenceSym]
     }
 }
 
@@ -462,17 +464,17 @@ impl Residual<6> for TwoAngle<'_> {
     fn bounds(&self) -> (Vector6<f64>, Vector6<f64>) {
         (self.lo, self.hi)
     }
-    fn names(&self) -> [&'static str; 6] {
+    fn names(&self) -> [Limit; 6] {
         let m = match self.config.dof {
-            MorphDof::Dihedral => "dihedral",
-            MorphDof::Sweep => "sweep",
+            MorphDof::Dihedral => Limit::Dihedral,
+            MorphDof::Sweep => Limit::Sweep,
         };
         [
-            "thrust",
-            "elevator",
-            "rudder",
-            "incidence_sym",
-            "incidence_asym",
+            Limit::Thrust,
+            Limit::Elevator,
+            Limit::Rudder,
+            Limit::IncidenceSym,
+            Limit::IncidenceAsym,
             m,
         ]
     }
@@ -480,7 +482,7 @@ impl Residual<6> for TwoAngle<'_> {
 
 fn map_failure<const N: usize>(
     f: Failure<N>,
-    names: [&'static str; N],
+    names: [Limit; N],
     best: impl Fn(&SVector<f64, N>) -> Controls,
 ) -> TrimError {
     match f {

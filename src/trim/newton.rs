@@ -15,7 +15,7 @@ pub trait Residual<const N: usize> {
     /// Lower and upper bounds of the unknowns.
     fn bounds(&self) -> (SVector<f64, N>, SVector<f64, N>);
     /// Names of the unknowns (for reports and errors).
-    fn names(&self) -> [&'static str; N];
+    fn names(&self) -> [super::Limit; N];
 }
 
 /// Solver settings, with documented defaults.
@@ -301,8 +301,8 @@ mod tests {
         fn bounds(&self) -> (Vector2<f64>, Vector2<f64>) {
             (Vector2::new(-10.0, -10.0), Vector2::new(self.hi, 10.0))
         }
-        fn names(&self) -> [&'static str; 2] {
-            ["a", "b"]
+        fn names(&self) -> [crate::trim::Limit; 2] {
+            [crate::trim::Limit::Thrust, crate::trim::Limit::Elevator]
         }
     }
 

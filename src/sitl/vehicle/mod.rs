@@ -30,7 +30,7 @@ use crate::flight::{Command, Flight, FlightConfig, Frame};
 use crate::guidance::feedback::FeedbackSettings;
 use crate::guidance::{actuator::CHANNELS, ActuatorModel, Guidance, GuidanceSettings};
 use crate::integrate::DopriSettings;
-use crate::trim::{ConstraintSide, MorphConfig, MorphDof, NewtonSettings, TrimTarget};
+use crate::trim::{ConstraintSide, Limit, MorphConfig, MorphDof, NewtonSettings, TrimTarget};
 use nalgebra::{Matrix3, Vector3};
 
 /// PX4 main mode AUTO.
@@ -244,46 +244,33 @@ pub const NAMED_VALUES: [&str; 9] = [
     "clamped",
 ];
 
-/// The guidance's limiting-control names and their MORPHWING_LIMIT codes
-/// (one table for the vehicle's encoding and the clients' decoding).
-pub const LIMITS: [(&str, MorphwingLimit); 8] = [
-    ("thrust", MorphwingLimit::MORPHWING_LIMIT_THRUST),
-    ("elevator", MorphwingLimit::MORPHWING_LIMIT_ELEVATOR),
-    ("rudder", MorphwingLimit::MORPHWING_LIMIT_RUDDER),
-    (
-        "incidence_sym",
-        MorphwingLimit::MORPHWING_LIMIT_INCIDENCE_SYM,
-    ),
-    (
-        "incidence_asym",
-        MorphwingLimit::MORPHWING_LIMIT_INCIDENCE_ASYM,
-    ),
-    ("dihedral", MorphwingLimit::MORPHWING_LIMIT_DIHEDRAL),
-    ("sweep", MorphwingLimit::MORPHWING_LIMIT_SWEEP),
-    (
-        crate::guidance::FOLD,
-        MorphwingLimit::MORPHWING_LIMIT_BRANCH_FOLD,
-    ),
-];
-
 /// The MORPHWING_LIMIT code of a limiting control (None: not clamped).
-pub fn limit_code(name: Option<&str>) -> MorphwingLimit {
-    match name {
+pub fn limit_code(limit: Option<Limit>) -> MorphwingLimit {
+    match limit {
         None => MorphwingLimit::MORPHWING_LIMIT_NONE,
-        Some(n) => LIMITS
-            .iter()
-            .find(|(k, _)| *k == n)
-            .map(|(_, c)| *c)
-            .unwrap_or(MorphwingLimit::MORPHWING_LIMIT_OTHER),
+        Some(Limit::Thrust) => MorphwingLimit::MORPHWING_LIMIT_THRUST,
+        Some(Limit::Elevator) => MorphwingLimit::MORPHWING_LIMIT_ELEVATOR,
+        Some(Limit::Rudder) => MorphwingLimit::MORPHWING_LIMIT_RUDDER,
+        Some(Limit::IncidenceSym) => MorphwingLimit::MORPHWING_LIMIT_INCIDENCE_SYM,
+        Some(Limit::IncidenceAsym) => MorphwingLimit::MORPHWING_LIMIT_INCIDENCE_ASYM,
+        Some(Limit::Dihedral) => MorphwingLimit::MORPHWING_LIMIT_DIHEDRAL,
+        Some(Limit::Sweep) => MorphwingLimit::MORPHWING_LIMIT_SWEEP,
+        Some(Limit::Fold) => MorphwingLimit::MORPHWING_LIMIT_BRANCH_FOLD,
     }
 }
 
-/// The limiting control of a MORPHWING_LIMIT code.
+/// The limiting control's name of a MORPHWING_LIMIT code (a client's
+/// decoding): None when not clamped, `other` for a code this vehicle does
+/// not send.
 pub fn limit_name(code: MorphwingLimit) -> Option<&'static str> {
     match code {
         MorphwingLimit::MORPHWING_LIMIT_NONE => None,
-        MorphwingLimit::MORPHWING_LIMIT_OTHER => Some("other"),
-        c => LIMITS.iter().find(|(_, k)| *k == c).map(|(n, _)| *n),
+        c => Some(
+            Limit::ALL
+                .into_iter()
+                .find(|l| limit_code(Some(*l)) == c)
+                .map_or("other", Limit::name),
+        ),
     }
 }
 

@@ -56,7 +56,7 @@ use serde::Serialize;
 
 use super::cold::{continue_pitch_plane, continue_two_angle, extrapolate, level_trim, origin_trim};
 use super::{
-    trim_pitch_plane, trim_two_angle_cached, ColdSettings, Controls, MorphConfig, MorphDof,
+    trim_pitch_plane, trim_two_angle_cached, ColdSettings, Controls, Limit, MorphConfig, MorphDof,
     NewtonSettings, TrimCache, TrimError, TrimPoint, TrimTarget,
 };
 use crate::aircraft::ControlRole;
@@ -211,7 +211,7 @@ pub struct MapPoint {
     /// The trim controls (feasible points only).
     pub controls: Option<Controls>,
     /// The control at its limit (`Limited` points only).
-    pub limiting_control: Option<&'static str>,
+    pub limiting_control: Option<Limit>,
     /// ‖residual‖₂ of the trim (feasible) or of the best point found.
     pub residual_norm: f64,
     /// Newton iterations of the accepted solve (0 when not reported).
@@ -251,7 +251,7 @@ impl MapPoint {
                 ..
             }) => MapPoint {
                 status: PointStatus::Limited,
-                limiting_control: Some(limiting_control),
+                limiting_control: Some(*limiting_control),
                 residual_norm: *residual_norm,
                 ..base
             },
@@ -284,7 +284,7 @@ impl MapPoint {
     /// the control name, `no_trim`, `invalid` or `feasible`.
     pub fn limit_label(&self) -> &'static str {
         match self.status {
-            PointStatus::Limited => self.limiting_control.unwrap_or("limited"),
+            PointStatus::Limited => self.limiting_control.map_or("limited", Limit::name),
             s => s.name(),
         }
     }

@@ -12,7 +12,7 @@ left_dihedral_rad,left_incidence_rad,right_sweep_rad,right_dihedral_rad,right_in
 active_wing,status,branch\n",
         );
         for p in &self.points {
-            let lim = p.limiting_control.unwrap_or("");
+            let lim = p.limiting_control.map_or("", Limit::name);
             s.push_str(&format!(
                 "{},{},{},{},{:e},{},",
                 p.alpha, p.beta, p.feasible, lim, p.residual_norm, p.iterations

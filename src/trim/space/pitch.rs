@@ -14,7 +14,7 @@ pub struct PitchPoint {
     /// Thrust, elevator, symmetric incidence (feasible points only).
     pub controls: Option<Controls>,
     /// The control at its limit (`Limited` points only).
-    pub limiting_control: Option<&'static str>,
+    pub limiting_control: Option<Limit>,
     /// ‖residual‖₂.
     pub residual_norm: f64,
     /// Newton iterations (0 when not reported).
@@ -124,7 +124,10 @@ impl PitchPlaneMap {
             0.0,
         );
         let label = |p: &PitchPoint| match p.status {
-            PointStatus::Limited => p.limiting_control.unwrap_or("limited").to_string(),
+            PointStatus::Limited => p
+                .limiting_control
+                .map_or("limited", Limit::name)
+                .to_string(),
             s => s.name().to_string(),
         };
         let (mut alpha_max, mut alpha_min, mut upper, mut lower) = (None, None, None, None);
@@ -166,7 +169,7 @@ impl PitchPlaneMap {
                 "{},{},{},{:e},{},",
                 p.alpha,
                 p.feasible,
-                p.limiting_control.unwrap_or(""),
+                p.limiting_control.map_or("", Limit::name),
                 p.residual_norm,
                 p.iterations
             ));

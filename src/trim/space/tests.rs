@@ -87,7 +87,7 @@ fn the_map_is_a_bounded_region_around_the_origin() {
         .filter(|p| p.status == PointStatus::Limited)
         .filter(|p| {
             matches!(
-                p.limiting_control,
+                p.limiting_control.map(Limit::name),
                 Some(
                     "thrust"
                         | "elevator"
@@ -205,7 +205,7 @@ fn an_out_of_reach_target_names_the_limiting_control() {
             best,
             ..
         }) => {
-            assert_eq!(limiting_control, "elevator");
+            assert_eq!(limiting_control.name(), "elevator");
             assert!(best.elevator.abs() > 0.86, "{best:?}");
         }
         other => panic!("expected OutsideTrimSpace, got {other:?}"),
@@ -220,21 +220,21 @@ fn an_out_of_reach_target_names_the_limiting_control() {
     match solve_cold(model(), &t, &cfg, &s) {
         Err(TrimError::OutsideTrimSpace {
             limiting_control, ..
-        }) => assert_eq!(limiting_control, "rudder"),
+        }) => assert_eq!(limiting_control.name(), "rudder"),
         other => panic!("expected OutsideTrimSpace, got {other:?}"),
     }
     // The pitch-plane variant says the same at α = −0.5.
     match solve_cold_pitch_plane(model(), 25.0, -0.5, 0.0, &s) {
         Err(TrimError::OutsideTrimSpace {
             limiting_control, ..
-        }) => assert_eq!(limiting_control, "elevator"),
+        }) => assert_eq!(limiting_control.name(), "elevator"),
         other => panic!("expected OutsideTrimSpace, got {other:?}"),
     }
     // And the map agrees at those points.
     let map = base_map();
     let ia = nearest_index(&map.spec.alphas, -0.5);
     let p = map.at(ia, nearest_index(&map.spec.betas, 0.0));
-    assert_eq!(p.limiting_control, Some("elevator"));
+    assert_eq!(p.limiting_control.map(Limit::name), Some("elevator"));
 }
 
 #[test]
