@@ -431,6 +431,32 @@ impl Residual<3> for PitchPlane<'_> {
     }
 }
 
+/// The bounds of the two-angle control set (thrust, elevator, rudder,
+/// symmetric and asymmetric incidence, the active wing's morph DOF), each
+/// with the [`Limit`] it reports: the one source the trim solve, the maps
+/// and their branch labelling use. The asymmetric incidence may take half
+/// the incidence range either way.
+pub fn two_angle_limits(ac: &crate::aircraft::Aircraft, dof: MorphDof) -> [(Limit, f64, f64); 6] {
+    let (el, ru) = (
+        ac.surface_limit(ControlRole::Elevator),
+        ac.surface_limit(ControlRole::Rudder),
+    );
+    let inc = ac.wing.limits.incidence;
+    let half = 0.5 * (inc[1] - inc[0]);
+    let (mname, m) = match dof {
+        MorphDof::Dihedral => (Limit::Dihedral, ac.wing.limits.dihedral),
+        MorphDof::Sweep => (Limit::Sweep, ac.wing.limits.sweep),
+    };
+    [
+        (Limit::Thrust, ac.thrust.limits[0], ac.thrust.limits[1]),
+        (Limit::Elevator, -el, el),
+        (Limit::Rudder, -ru, ru),
+        (Limit::IncidenceSym, inc[0], inc[1]),
+        (Limit::IncidenceAsym, -half, half),
+        (mname, m[0], m[1]),
+    ]
+}
+
 /// The two-angle residual: (v̇, ω̇) in six controls.
 struct TwoAngle<'a> {
     model: &'a Model,
@@ -465,18 +491,7 @@ impl Residual<6> for TwoAngle<'_> {
         (self.lo, self.hi)
     }
     fn names(&self) -> [Limit; 6] {
-        let m = match self.config.dof {
-            MorphDof::Dihedral => Limit::Dihedral,
-            MorphDof::Sweep => Limit::Sweep,
-        };
-        [
-            Limit::Thrust,
-            Limit::Elevator,
-            Limit::Rudder,
-            Limit::IncidenceSym,
-            Limit::IncidenceAsym,
-            m,
-        ]
+        two_angle_limits(self.model.aircraft(), self.config.dof).map(|(l, _, _)| l)
     }
 }
 
@@ -599,15 +614,7 @@ pub fn trim_two_angle_cached(
     cache: &mut TrimCache,
 ) -> Result<TrimPoint, TrimError> {
     target.validate()?;
-    let ac = model.aircraft();
-    let el = control_limit(model, ControlRole::Elevator);
-    let ru = control_limit(model, ControlRole::Rudder);
-    let inc = ac.wing.limits.incidence;
-    let half = 0.5 * (inc[1] - inc[0]);
-    let morph_lim = match config.dof {
-        MorphDof::Dihedral => ac.wing.limits.dihedral,
-        MorphDof::Sweep => ac.wing.limits.sweep,
-    };
+    let lim = two_angle_limits(model.aircraft(), config.dof);
     // A warm start keeps its active wing while |β| < ACTIVE_WING_BAND.
     let active = match guess {
         Some(g) if g.config == *config && target.beta.abs() < ACTIVE_WING_BAND => g.active,
@@ -618,8 +625,8 @@ pub fn trim_two_angle_cached(
         x: target.state(model),
         config: *config,
         active,
-        lo: Vector6::new(ac.thrust.limits[0], -el, -ru, inc[0], -half, morph_lim[0]),
-        hi: Vector6::new(ac.thrust.limits[1], el, ru, inc[1], half, morph_lim[1]),
+        lo: Vector6::from_fn(|i, _| lim[i].1),
+        hi: Vector6::from_fn(|i, _| lim[i].2),
     };
     let neutral = Controls::neutral(*config, target.beta);
     let g = match guess {

@@ -59,7 +59,6 @@ use super::{
     trim_pitch_plane, trim_two_angle_cached, ColdSettings, Controls, Limit, MorphConfig, MorphDof,
     NewtonSettings, TrimCache, TrimError, TrimPoint, TrimTarget,
 };
-use crate::aircraft::ControlRole;
 use crate::dynamics::{Model, Side};
 use crate::plot::{self, Panel, PlotError, RefLine, Series};
 
@@ -309,27 +308,10 @@ pub struct TrimSpaceMap {
     pub branch_stops: Vec<BranchStop>,
 }
 
-/// Limits of the two-angle controls, as [`super::trim_two_angle`] sets them.
+/// Limits of the two-angle controls, named, as [`super::trim_two_angle`]
+/// sets them ([`super::two_angle_limits`]).
 fn control_limits(model: &Model, dof: MorphDof) -> [(&'static str, f64, f64); 6] {
-    let ac = model.aircraft();
-    let (el, ru) = (
-        ac.surface_limit(ControlRole::Elevator),
-        ac.surface_limit(ControlRole::Rudder),
-    );
-    let inc = ac.wing.limits.incidence;
-    let half = 0.5 * (inc[1] - inc[0]);
-    let (mname, m) = match dof {
-        MorphDof::Dihedral => ("dihedral", ac.wing.limits.dihedral),
-        MorphDof::Sweep => ("sweep", ac.wing.limits.sweep),
-    };
-    [
-        ("thrust", ac.thrust.limits[0], ac.thrust.limits[1]),
-        ("elevator", -el, el),
-        ("rudder", -ru, ru),
-        ("incidence_sym", inc[0], inc[1]),
-        ("incidence_asym", -half, half),
-        (mname, m[0], m[1]),
-    ]
+    super::two_angle_limits(model.aircraft(), dof).map(|(l, lo, hi)| (l.name(), lo, hi))
 }
 
 fn control_values(c: &Controls) -> [f64; 6] {
