@@ -153,9 +153,9 @@ fn main() {
         println!(
             "guidance tick + LQR feedback (regain step {regain} rad{}, {} ticks, {designs} designs, {immediate} of them within a tick): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
             if spread {
-                ", design spread over ticks: the default"
+                ", design spread over ticks"
             } else {
-                ", designed at once"
+                ", designed at once (the default)"
             },
             samples.len()
         );
