@@ -138,7 +138,8 @@ fn flush_tiny(x: f64) -> f64 {
 /// Number of actuated channels.
 pub const CHANNELS: usize = 9;
 
-fn to_channels(u: &Inputs) -> [f64; CHANNELS] {
+/// The positions of `u` per channel, in [`CHANNEL_NAMES`] order (thrust in N).
+pub fn to_channels(u: &Inputs) -> [f64; CHANNELS] {
     [
         u.thrust,
         u.elevator,

@@ -94,11 +94,6 @@ impl Client {
         self.child = Some(child);
     }
 
-    /// The process handed to [`Client::own_process`].
-    pub fn process(&self) -> Option<&Child> {
-        self.child.as_ref()
-    }
-
     /// Record each received datagram's size and frame count from now on.
     pub fn record_datagrams(&mut self) {
         self.datagrams.get_or_insert_with(Vec::new);

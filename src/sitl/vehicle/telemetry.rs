@@ -365,17 +365,8 @@ impl Vehicle {
             }
             ACTUATOR_OUTPUT_STATUS_DATA::ID => {
                 let mut a = [0f32; 32];
-                let ch = [
-                    u.thrust / thrust_max,
-                    u.elevator,
-                    u.rudder,
-                    u.left.angles[0],
-                    u.left.angles[1],
-                    u.left.angles[2],
-                    u.right.angles[0],
-                    u.right.angles[1],
-                    u.right.angles[2],
-                ];
+                let mut ch = crate::guidance::actuator::to_channels(u);
+                ch[0] /= thrust_max;
                 for (d, s) in a.iter_mut().zip(ch) {
                     *d = s as f32;
                 }
