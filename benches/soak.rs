@@ -22,7 +22,7 @@
 //! per simulated hour after the first minute.
 
 use std::net::UdpSocket;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use morphwing::sitl::dialect::morphwing::*;
@@ -58,15 +58,6 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
         sxy / sxx
     } else {
         f64::NAN
-    }
-}
-
-struct Server(Child);
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
     }
 }
 
@@ -108,8 +99,9 @@ fn main() {
         .spawn()
         .expect("start morphwing serve");
     let pid = child.id();
-    let _server = Server(child);
     let mut c = Client::to_port(sock, vehicle_port, Duration::from_millis(5));
+    // The server is killed when the client drops.
+    c.own_process(child);
     let t0 = Instant::now();
     let mut heard = false;
     while !heard && t0.elapsed() < Duration::from_secs(10) {
