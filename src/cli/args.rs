@@ -54,59 +54,88 @@ pub(crate) fn solve_point(
     }
 }
 
-pub(crate) fn morph_config(
-    gamma: f64,
-    constraint: Option<SideArg>,
-    morph: Option<DofArg>,
-) -> MorphConfig {
-    MorphConfig {
-        gamma,
-        side: constraint.unwrap_or(SideArg::Inboard).into(),
-        dof: match morph.unwrap_or(DofArg::Dihedral) {
-            DofArg::Dihedral => MorphDof::Dihedral,
-            DofArg::Sweep => MorphDof::Sweep,
-        },
+/// The trim target's options (`trim`, `stability`, `serve`, `sim`).
+#[derive(Args, Clone, Copy)]
+pub(crate) struct TargetArgs {
+    /// Airspeed U, m/s (`serve`, `sim`: the initial trim's).
+    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
+    pub(crate) speed: f64,
+    /// Angle of attack α to the flight path, rad (`serve`: also HOLD's).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) alpha: f64,
+    /// Sideslip β, rad (`trim`: non-zero, or any of --roll, --constraint,
+    /// --morph, selects the two-angle set; `serve`: HOLD returns to zero).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) beta: f64,
+    /// Bank, rad: a non-zero roll is the coordinated level turn at that bank
+    /// (turn rate g·tan φ / U, positive turns right; `serve`: HOLD returns
+    /// to wings level).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) roll: f64,
+}
+
+impl TargetArgs {
+    /// The trim target.
+    pub(crate) fn target(&self) -> TrimTarget {
+        TrimTarget {
+            speed: self.speed,
+            alpha: self.alpha,
+            beta: self.beta,
+            roll: self.roll,
+        }
     }
 }
 
-/// The morph-configuration options as given (for a command line to paste).
-pub(crate) fn config_args(
-    gamma: f64,
-    constraint: Option<SideArg>,
-    morph: Option<DofArg>,
-) -> String {
-    let mut s = String::new();
-    if gamma != 0.0 {
-        s += &format!(" --gamma {gamma}");
+/// The morph configuration's options (`trim`, `stability`, `serve`,
+/// `trim-space`).
+#[derive(Args, Clone, Copy)]
+pub(crate) struct MorphArgs {
+    /// Dihedral constraint Γ, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) gamma: f64,
+    /// Which wing is held at Γ (default inboard).
+    #[arg(long, value_enum)]
+    pub(crate) constraint: Option<SideArg>,
+    /// Single-wing morph DOF (default dihedral).
+    #[arg(long, value_enum)]
+    pub(crate) morph: Option<DofArg>,
+}
+
+impl MorphArgs {
+    /// The morph configuration (inboard and dihedral unless given).
+    pub(crate) fn config(&self) -> MorphConfig {
+        MorphConfig {
+            gamma: self.gamma,
+            side: self.constraint.unwrap_or(SideArg::Inboard).into(),
+            dof: self.morph.unwrap_or(DofArg::Dihedral).into(),
+        }
     }
-    if let Some(c) = constraint {
-        if let Some(v) = c.to_possible_value() {
+
+    /// A constraint side or a morph DOF was named (selects the two-angle
+    /// set in `trim` and `stability`).
+    pub(crate) fn named(&self) -> bool {
+        self.constraint.is_some() || self.morph.is_some()
+    }
+
+    /// The options as given (for a command line to paste).
+    pub(crate) fn args(&self) -> String {
+        let mut s = String::new();
+        if self.gamma != 0.0 {
+            s += &format!(" --gamma {}", self.gamma);
+        }
+        if let Some(v) = self.constraint.and_then(|c| c.to_possible_value()) {
             s += &format!(" --constraint {}", v.get_name());
         }
-    }
-    if let Some(m) = morph {
-        if let Some(v) = m.to_possible_value() {
+        if let Some(v) = self.morph.and_then(|m| m.to_possible_value()) {
             s += &format!(" --morph {}", v.get_name());
         }
+        s
     }
-    s
 }
 
 /// [`edge_lines`] on stderr, with the morph options as given.
-pub(crate) fn eprint_edge(
-    command: &str,
-    edge: &TrimTarget,
-    limiting: Limit,
-    gamma: f64,
-    constraint: Option<SideArg>,
-    morph: Option<DofArg>,
-) {
-    for l in edge_lines(
-        command,
-        edge,
-        limiting,
-        &config_args(gamma, constraint, morph),
-    ) {
+pub(crate) fn eprint_edge(command: &str, edge: &TrimTarget, limiting: Limit, morph: &MorphArgs) {
+    for l in edge_lines(command, edge, limiting, &morph.args()) {
         eprintln!("{l}");
     }
 }

@@ -33,27 +33,11 @@ pub(crate) struct ServeArgs {
     /// Local address to bind.
     #[arg(long, default_value = "0.0.0.0")]
     pub(crate) bind: String,
-    /// Initial airspeed U, m/s.
-    #[arg(long, default_value_t = 25.0)]
-    pub(crate) speed: f64,
-    /// Initial (and HOLD) angle of attack, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) alpha: f64,
-    /// Initial sideslip, rad (HOLD then returns to zero).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) beta: f64,
-    /// Initial roll, rad (HOLD then returns to zero).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) roll: f64,
-    /// Dihedral constraint Γ, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) gamma: f64,
-    /// Constrained wing.
-    #[arg(long, value_enum, default_value_t = SideArg::Inboard)]
-    pub(crate) constraint: SideArg,
-    /// Active morph DOF.
-    #[arg(long, value_enum, default_value_t = DofArg::Dihedral)]
-    pub(crate) morph: DofArg,
+    /// The initial trim (HOLD's α; HOLD returns β and roll to zero).
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    #[command(flatten)]
+    pub(crate) morph: MorphArgs,
     /// Speed-up factor (heartbeats stay at 1 Hz wall clock; the offboard
     /// timeout stays the same in wall-clock time).
     #[arg(long, default_value_t = 1.0)]
@@ -141,15 +125,10 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
             bail!("--duration {d}: must be a positive number of seconds");
         }
     }
-    let initial = TrimTarget {
-        speed: a.speed,
-        alpha: a.alpha,
-        beta: 0.0,
-        roll: 0.0,
-    };
+    let initial = a.target.target();
     initial
         .validate()
-        .context("initial flight condition (--speed, --alpha)")?;
+        .context("initial flight condition (--speed, --alpha, --beta, --roll)")?;
     let mut links = if a.no_default_links {
         vec![]
     } else {
@@ -166,11 +145,7 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
         vehicle: VehicleConfig {
             system_id: a.sysid,
             initial,
-            morph: MorphConfig {
-                gamma: a.gamma,
-                side: a.constraint.into(),
-                dof: a.morph.into(),
-            },
+            morph: a.morph.config(),
             speedup: a.speedup,
             lockstep: a.lockstep,
         },
@@ -191,10 +166,14 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
     }
     if !a.quiet {
         println!(
-            "morphwing serve: {} vehicle(s), trimmed level at U = {} m/s, alpha = {} rad; {}{}{}",
+            "morphwing serve: {} vehicle(s), trimmed at U = {} m/s, alpha = {} rad{}; {}{}{}",
             a.vehicles,
-            a.speed,
-            a.alpha,
+            a.target.speed,
+            a.target.alpha,
+            match (a.target.beta, a.target.roll) {
+                (0.0, 0.0) => " (level)".to_string(),
+                (b, r) => format!(", beta = {b} rad, roll = {r} rad"),
+            },
             if a.lockstep {
                 "lockstep (MAV_CMD_MORPHWING_STEP advances time)".to_string()
             } else {

@@ -1,6 +1,29 @@
 //! `morphwing sim`: a headless flight from a trim.
 
 use crate::*;
+use serde::Serialize;
+
+/// `summary.json` of `morphwing sim`.
+#[derive(Serialize)]
+struct SimSummary {
+    duration_s: f64,
+    wall_s: f64,
+    realtime_factor: f64,
+    steps: usize,
+    rejected: usize,
+    rhs_evals: usize,
+    r#final: FinalJson,
+    error: Option<String>,
+}
+
+/// The state at the end of a `sim` run.
+#[derive(Serialize)]
+struct FinalJson {
+    airspeed_mps: f64,
+    alpha_rad: f64,
+    beta_rad: f64,
+    altitude_m: f64,
+}
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
 pub(crate) enum IntegratorArg {
@@ -323,16 +346,21 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         res.samples.len(),
         svg_path.display()
     );
-    let summary = serde_json::json!({
-        "duration_s": t_end,
-        "wall_s": wall_s,
-        "realtime_factor": t_end / wall_s.max(1e-9),
-        "steps": res.stats.steps,
-        "rejected": res.stats.rejected,
-        "rhs_evals": res.stats.rhs_evals,
-        "final": { "airspeed_mps": last.snap.airspeed, "alpha_rad": last.snap.alpha, "beta_rad": last.snap.beta, "altitude_m": -st1.pos_n.z },
-        "error": res.error.map(|e| e.to_string()),
-    });
+    let summary = SimSummary {
+        duration_s: t_end,
+        wall_s,
+        realtime_factor: t_end / wall_s.max(1e-9),
+        steps: res.stats.steps,
+        rejected: res.stats.rejected,
+        rhs_evals: res.stats.rhs_evals,
+        r#final: FinalJson {
+            airspeed_mps: last.snap.airspeed,
+            alpha_rad: last.snap.alpha,
+            beta_rad: last.snap.beta,
+            altitude_m: -st1.pos_n.z,
+        },
+        error: res.error.as_ref().map(|e| e.to_string()),
+    };
     std::fs::write(
         a.out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?,

@@ -1,6 +1,8 @@
 //! `morphwing stability`: the linearization, the modes and the LQR design at a trim.
 
 use crate::*;
+use morphwing::guidance::feedback::DesignOutcome;
+use serde::Serialize;
 
 #[derive(Args)]
 pub(crate) struct StabilityArgs {
@@ -20,23 +22,26 @@ pub(crate) struct StabilityArgs {
     pub(crate) lqr_rate: f64,
 }
 
+/// `morphwing stability --json`: the report, with the yaw perturbation
+/// and the LQR design when asked for.
+#[derive(Serialize)]
+struct StabilityJson<'a> {
+    #[serde(flatten)]
+    report: &'a morphwing::stability::StabilityReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    yaw_perturbation: Option<&'a morphwing::stability::YawDeviation>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lqr: Option<DesignOutcome>,
+}
+
 pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
     let t = &a.point;
     let ac = t.aircraft.load()?;
     let model = Model::new(&ac)?;
-    let two_angle = !t.pitch_plane
-        && (t.beta != 0.0
-            || t.roll != 0.0
-            || t.constraint.is_some()
-            || t.morph.is_some()
-            || t.gamma != 0.0);
-    let config = morph_config(t.gamma, t.constraint, t.morph);
-    let target = TrimTarget {
-        speed: t.speed,
-        alpha: t.alpha,
-        beta: t.beta,
-        roll: t.roll,
-    };
+    // The same control set and trim as `morphwing trim` with these options.
+    let two_angle = t.two_angle();
+    let config = t.morph.config();
+    let target = t.target.target();
     let point = match solve_point(&model, &target, &config, two_angle) {
         Ok(p) => p,
         Err(e) => {
@@ -45,7 +50,7 @@ pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
                 if let Ok(Some((p, lim))) =
                     morphwing::guidance::edge_towards(&model, &target, &config)
                 {
-                    eprint_edge("stability", &p.target, lim, t.gamma, t.constraint, t.morph);
+                    eprint_edge("stability", &p.target, lim, &t.morph);
                 }
             }
             return Ok(match e {
@@ -69,17 +74,12 @@ pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
         )
     });
     if a.point.json {
-        let mut j = serde_json::to_value(&report)?;
-        if let Some(d) = &dev {
-            j["yaw_perturbation"] = serde_json::to_value(d)?;
-        }
-        if let Some(l) = &lqr {
-            j["lqr"] = match l {
-                Ok(d) => d.to_json(),
-                Err(e) => serde_json::json!({ "error": e.to_string() }),
-            };
-        }
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        let out = StabilityJson {
+            report: &report,
+            yaw_perturbation: dev.as_ref(),
+            lqr: lqr.as_ref().map(DesignOutcome::from),
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!("{report}");
         match &lqr {

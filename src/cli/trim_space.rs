@@ -1,6 +1,7 @@
 //! `morphwing trim-space`: the map, the speed sweep, the pitch plane, the holding map.
 
 use crate::*;
+use serde::Serialize;
 
 #[derive(Args)]
 pub(crate) struct TrimSpaceArgs {
@@ -9,20 +10,13 @@ pub(crate) struct TrimSpaceArgs {
     /// Airspeed, m/s.
     #[arg(long, default_value_t = 25.0)]
     pub(crate) speed: f64,
-    /// Dihedral constraint Γ, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) gamma: f64,
-    /// Which wing is held at Γ.
-    #[arg(long, value_enum)]
-    pub(crate) constraint: Option<SideArg>,
+    #[command(flatten)]
+    pub(crate) morph: MorphArgs,
     /// Map what is left with a failed wing dihedral, `left_dihedral=RAD` or
     /// `right_dihedral=RAD` (that wing held at RAD whatever the sideslip,
     /// the other one morphing): `--constraint left|right --gamma RAD`.
     #[arg(long, value_name = "CHANNEL=RAD")]
     pub(crate) fault: Option<String>,
-    /// Single-wing morph DOF.
-    #[arg(long, value_enum)]
-    pub(crate) morph: Option<DofArg>,
     /// α range, rad.
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
     pub(crate) alpha: Vec<f64>,
@@ -67,6 +61,27 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) json: bool,
 }
 
+/// `morphwing trim-space --json`: the extents with what else was asked for.
+#[derive(Serialize)]
+struct TrimSpaceJson<'a> {
+    #[serde(flatten)]
+    extents: &'a morphwing::trim::space::TrimSpaceExtents,
+    map_wall_s: f64,
+    speed_sweep: Option<morphwing::trim::space::SpeedSweep>,
+    hold: Option<morphwing::mission::hold_map::HoldSummary>,
+    healthy: Option<HealthyComparison>,
+}
+
+/// With `--fault`: the healthy map's level-flight branch against the
+/// faulted one's.
+#[derive(Serialize)]
+struct HealthyComparison {
+    config: MorphConfig,
+    origin_branch_points: usize,
+    faulted_origin_branch_points: usize,
+    change_percent: f64,
+}
+
 pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     use morphwing::trim::space::{
         map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapSettings,
@@ -91,7 +106,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
-    let mut config = morph_config(a.gamma, a.constraint, a.morph);
+    let mut config = a.morph.config();
     if let Some(f) = &a.fault {
         let (ch, v) = f
             .split_once('=')
@@ -151,11 +166,11 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         serde_json::to_string_pretty(&ext)?,
     )?;
     // With a failure: the healthy map beside it (out/healthy), compared.
-    let healthy_json = match &a.fault {
-        None => serde_json::Value::Null,
+    let healthy = match &a.fault {
+        None => None,
         Some(_) => {
             let mut hs = spec.clone();
-            hs.config = morph_config(a.gamma, a.constraint, a.morph);
+            hs.config = a.morph.config();
             let h = map_trim_space(&model, &hs, &settings, &|_, _| {})?;
             let dir = a.out.join("healthy");
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -174,14 +189,19 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                     dir.display()
                 );
             }
-            serde_json::json!({"config": hs.config, "origin_branch_points": hp, "faulted_origin_branch_points": fp, "change_percent": change})
+            Some(HealthyComparison {
+                config: hs.config,
+                origin_branch_points: hp,
+                faulted_origin_branch_points: fp,
+                change_percent: change,
+            })
         }
     };
     let alphas: Vec<f64> =
         morphwing::trim::space::linspace(a.alpha[0].max(-0.5), a.alpha[1].min(0.8), 131);
     // The pitch-plane map is of straight flight only.
     let pitch_plane = if a.roll == 0.0 {
-        map_pitch_plane(&model, a.speed, &alphas, a.gamma, &settings).ok()
+        map_pitch_plane(&model, a.speed, &alphas, a.morph.gamma, &settings).ok()
     } else {
         None
     };
@@ -193,14 +213,14 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             serde_json::to_string_pretty(&pp.extents())?,
         )?;
     }
-    let mut sweep_json = serde_json::Value::Null;
+    let mut speed_sweep = None;
     if !a.speeds.is_empty() {
         let sw = sweep_speeds(&model, &spec, &a.speeds, &settings, &|_, _| {})?;
-        sweep_json = serde_json::to_value(&sw)?;
         std::fs::write(
             a.out.join("speed_sweep.json"),
             serde_json::to_string_pretty(&sw)?,
         )?;
+        speed_sweep = Some(sw);
     }
     if a.stability || a.deviation {
         let sp = a.speed;
@@ -244,7 +264,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             )?;
         }
     }
-    let mut hold_json = serde_json::Value::Null;
+    let mut hold = None;
     if let Some(duration) = a.hold {
         use morphwing::mission::hold_map::{hold_map, HoldSettings};
         let mut hs = HoldSettings::new(duration);
@@ -281,7 +301,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 hm.interior,
                 100.0 * hm.interior_fraction,
                 a.speed,
-                a.gamma,
+                config.gamma,
                 a.roll,
                 a.hold_feedback
             ),
@@ -300,22 +320,17 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 t0.elapsed().as_secs_f64()
             );
         }
-        hold_json = serde_json::json!({
-            "interior": hm.interior,
-            "interior_held": hm.interior_held,
-            "interior_fraction": hm.interior_fraction,
-            "flown": hm.flown,
-            "held": hm.held,
-            "departures": hm.departures,
-        });
+        hold = Some(hm.summary());
     }
     if a.json {
-        let mut j = serde_json::to_value(&ext)?;
-        j["map_wall_s"] = serde_json::json!(map_s);
-        j["speed_sweep"] = sweep_json;
-        j["hold"] = hold_json;
-        j["healthy"] = healthy_json;
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        let out = TrimSpaceJson {
+            extents: &ext,
+            map_wall_s: map_s,
+            speed_sweep,
+            hold,
+            healthy,
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         let o = &ext.origin_branch;
         let deg = |v: Option<f64>| {

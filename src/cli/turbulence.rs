@@ -1,6 +1,41 @@
 //! `morphwing turbulence`: the Dryden generator's records and spectra.
 
 use crate::*;
+use serde::Serialize;
+
+/// `check.json` of `morphwing turbulence`: the record's settings, scales,
+/// sample intensities and the octave-band comparison with the model.
+#[derive(Serialize)]
+struct CheckJson<'a> {
+    level: &'a str,
+    speed_mps: f64,
+    height_m: f64,
+    span_m: f64,
+    duration_s: f64,
+    dt_s: f64,
+    seed: u64,
+    segment: usize,
+    scales: ScalesJson,
+    sample_sigma: [f64; 6],
+    bands: Vec<BandJson>,
+    worst_relative_error: f64,
+    wall_s: f64,
+}
+
+#[derive(Serialize)]
+struct ScalesJson {
+    length_m: [f64; 3],
+    sigma_mps: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct BandJson {
+    component: &'static str,
+    band_start_radps: f64,
+    estimate: f64,
+    model: f64,
+    relative_error: f64,
+}
 
 #[derive(Args)]
 pub(crate) struct TurbulenceArgs {
@@ -144,15 +179,34 @@ pub(crate) fn run_turbulence(a: TurbulenceArgs) -> Result<i32> {
         3,
     )?;
     let worst = c.worst();
-    let check = serde_json::json!({
-        "level": a.level, "speed_mps": a.speed, "height_m": a.height, "span_m": span,
-        "duration_s": a.duration, "dt_s": a.dt, "seed": a.seed, "segment": a.segment,
-        "scales": {"length_m": c.scales.length, "sigma_mps": c.scales.sigma},
-        "sample_sigma": c.sigma,
-        "bands": c.bands.iter().map(|(comp, lo, e, m)| serde_json::json!({"component": comp.name(), "band_start_radps": lo, "estimate": e, "model": m, "relative_error": e / m - 1.0})).collect::<Vec<_>>(),
-        "worst_relative_error": worst,
-        "wall_s": wall_s,
-    });
+    let check = CheckJson {
+        level: &a.level,
+        speed_mps: a.speed,
+        height_m: a.height,
+        span_m: span,
+        duration_s: a.duration,
+        dt_s: a.dt,
+        seed: a.seed,
+        segment: a.segment,
+        scales: ScalesJson {
+            length_m: c.scales.length,
+            sigma_mps: c.scales.sigma,
+        },
+        sample_sigma: c.sigma,
+        bands: c
+            .bands
+            .iter()
+            .map(|&(comp, lo, e, m)| BandJson {
+                component: comp.name(),
+                band_start_radps: lo,
+                estimate: e,
+                model: m,
+                relative_error: e / m - 1.0,
+            })
+            .collect(),
+        worst_relative_error: worst,
+        wall_s,
+    };
     std::fs::write(
         a.out.join("check.json"),
         serde_json::to_string_pretty(&check)?,

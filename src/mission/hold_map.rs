@@ -118,6 +118,37 @@ pub struct HoldMap {
     pub betas: Vec<f64>,
 }
 
+/// The holding map's counts (in `trim-space --hold --json`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HoldSummary {
+    /// Interior points.
+    pub interior: usize,
+    /// Interior points held.
+    pub interior_held: usize,
+    /// `interior_held / interior`.
+    pub interior_fraction: f64,
+    /// Points flown (the level-flight branch).
+    pub flown: usize,
+    /// Points of the branch held.
+    pub held: usize,
+    /// Departures anywhere on the branch.
+    pub departures: usize,
+}
+
+impl HoldMap {
+    /// The counts.
+    pub fn summary(&self) -> HoldSummary {
+        HoldSummary {
+            interior: self.interior,
+            interior_held: self.interior_held,
+            interior_fraction: self.interior_fraction,
+            flown: self.flown,
+            held: self.held,
+            departures: self.departures,
+        }
+    }
+}
+
 fn spec_for(
     map: &TrimSpaceMap,
     s: &HoldSettings,

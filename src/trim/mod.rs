@@ -45,6 +45,7 @@
 pub mod cold;
 pub mod limit;
 pub mod newton;
+pub mod report;
 pub mod space;
 
 use nalgebra::{SVector, Vector3, Vector6};

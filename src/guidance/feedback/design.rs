@@ -46,12 +46,67 @@ pub struct Design {
     pub dt: f64,
 }
 
-pub(super) fn matrix_json(m: &DMatrix<f64>) -> serde_json::Value {
-    serde_json::Value::Array(
-        (0..m.nrows())
-            .map(|i| serde_json::json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<f64>>()))
-            .collect(),
-    )
+/// Rows of a matrix.
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+/// A design for a report (`morphwing stability --lqr --json`): sample
+/// time, the discrete model, the weights, the Riccati solution, the gain,
+/// its residual and spectral radius, matrices as rows of numbers (for an
+/// independent check of the solver).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignReport {
+    /// Sample time, s.
+    pub dt: f64,
+    /// The inputs, in the order of the gain's rows.
+    pub inputs: [&'static str; N_INPUTS],
+    /// Spectral radius of the closed loop.
+    pub spectral_radius: f64,
+    /// Relative Riccati residual.
+    pub riccati_residual: f64,
+    /// Continuous state matrix.
+    pub a: Vec<Vec<f64>>,
+    /// Continuous input matrix.
+    pub b: Vec<Vec<f64>>,
+    /// Discrete state matrix.
+    pub ad: Vec<Vec<f64>>,
+    /// Discrete input matrix.
+    pub bd: Vec<Vec<f64>>,
+    /// State weight.
+    pub q: Vec<Vec<f64>>,
+    /// Input weight.
+    pub r: Vec<Vec<f64>>,
+    /// Riccati solution.
+    pub x: Vec<Vec<f64>>,
+    /// Gain.
+    pub k: Vec<Vec<f64>>,
+}
+
+/// A design, or why there is none, for a report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum DesignOutcome {
+    /// The design.
+    Design(Box<DesignReport>),
+    /// Why it failed.
+    Failed {
+        /// The error.
+        error: String,
+    },
+}
+
+impl From<&Result<Design, DesignError>> for DesignOutcome {
+    fn from(r: &Result<Design, DesignError>) -> Self {
+        match r {
+            Ok(d) => Self::Design(Box::new(d.report())),
+            Err(e) => Self::Failed {
+                error: e.to_string(),
+            },
+        }
+    }
 }
 
 impl Design {
@@ -62,24 +117,22 @@ impl Design {
         spectral_radius(&(&self.ad - &self.bd * &self.k))
     }
 
-    /// The design as JSON: sample time, the discrete model, the weights,
-    /// the Riccati solution, the gain, its residual and spectral radius
-    /// (rows of numbers; for an independent check of the solver).
-    pub fn to_json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "dt": self.dt,
-            "inputs": INPUT_NAMES,
-            "spectral_radius": self.spectral_radius(),
-            "riccati_residual": self.residual,
-            "a": matrix_json(&self.lin.a),
-            "b": matrix_json(&self.lin.b),
-            "ad": matrix_json(&self.ad),
-            "bd": matrix_json(&self.bd),
-            "q": matrix_json(&self.q),
-            "r": matrix_json(&self.r),
-            "x": matrix_json(&self.x),
-            "k": matrix_json(&self.k),
-        })
+    /// The design for a report ([`DesignReport`]).
+    pub fn report(&self) -> DesignReport {
+        DesignReport {
+            dt: self.dt,
+            inputs: INPUT_NAMES,
+            spectral_radius: self.spectral_radius(),
+            riccati_residual: self.residual,
+            a: rows(&self.lin.a),
+            b: rows(&self.lin.b),
+            ad: rows(&self.ad),
+            bd: rows(&self.bd),
+            q: rows(&self.q),
+            r: rows(&self.r),
+            x: rows(&self.x),
+            k: rows(&self.k),
+        }
     }
 
     /// Design the gains at a trim point for sample time `dt`.

@@ -62,7 +62,7 @@ pub const HANDLE_SLIP_MIN: f64 = 0.0005;
 /// `COM_OF_LOSS_T` of wall clock without a setpoint the vehicle fails safe
 /// (HOLD) and flies on at speed. The allowance is [`GUARD_FACTOR`] of the
 /// stream's mean interval in either clock (K x the wall-clock one, or the
-/// one in simulation time; [`cadence`]), and at least [`GUARD_MIN`] of wall
+/// one in simulation time; `pacing::cadence`), and at least [`GUARD_MIN`] of wall
 /// clock and [`GUARD_MIN_FLIGHT`] of flight. A client descheduled for g ms
 /// would otherwise leave the vehicle flying K g ms on a stale target at
 /// --speedup K (2.5 s of flight for a 50 ms stall at 50×), as if its pilot
@@ -282,10 +282,12 @@ pub struct VehicleReport {
     pub setpoint_effect_latency: (f64, f64, f64, usize),
 }
 
+mod pacing;
 mod runner;
 mod stats;
 mod tlog;
 
+use pacing::{Pacer, Round};
 use runner::*;
 pub use stats::*;
 pub use tlog::*;
@@ -427,16 +429,9 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             datagrams_sent: 0,
             queue: VecDeque::new(),
             max_lag: 0.0,
-            slips: 0,
-            slipped: 0.0,
-            guard_holds: 0,
-            guard_held: 0.0,
-            last_setpoint: None,
-            last_setpoint_sim: 0.0,
-            setpoint_interval: 0.0,
-            setpoint_interval_sim: 0.0,
             seen: Vec::new(),
-            clock: None,
+            start: Instant::now(),
+            pacer: None,
             pending_setpoint: None,
             latencies: Histogram::default(),
             effect_latencies: Histogram::default(),
@@ -516,7 +511,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{cadence, connection_help, ServeConfig};
+    use super::{connection_help, ServeConfig};
 
     /// The connection strings follow the links: the instance offsets the
     /// API port, `--gcs` moves the ground-station one (QGroundControl is
@@ -555,34 +550,5 @@ mod tests {
             h.contains("udpin://0.0.0.0:14540") && h.contains("QGroundControl"),
             "{h}"
         );
-    }
-
-    #[test]
-    fn a_stall_moves_the_stream_cadence_by_at_most_ten_percent() {
-        let mut m = cadence(0.0, 0.001);
-        assert_eq!(m, 0.001, "the first gap seeds the mean");
-        for _ in 0..50 {
-            m = cadence(m, 0.001);
-        }
-        let stalled = cadence(m, 0.050);
-        assert!(stalled <= 1.1 * m + 1e-12, "{m} -> {stalled}");
-        assert!(stalled > m);
-    }
-
-    #[test]
-    fn a_new_cadence_is_learnt_within_a_few_dozen_setpoints() {
-        // A 1 kHz stream (a script at 20 Hz of flight, 50x) becomes MAVSDK's
-        // 20 Hz of wall clock, and back.
-        let mut m: f64 = 0.001;
-        let mut n = 0;
-        while (m - 0.05).abs() > 0.005 {
-            m = cadence(m, 0.05);
-            n += 1;
-            assert!(n < 80, "not learnt after {n} setpoints: {m}");
-        }
-        for _ in 0..60 {
-            m = cadence(m, 0.001);
-        }
-        assert!((m - 0.001).abs() < 0.0002, "{m}");
     }
 }

@@ -24,24 +24,12 @@ pub(super) struct Runner {
     pub(super) datagrams_sent: u64,
     pub(super) queue: VecDeque<(f64, Vec<u8>)>,
     pub(super) max_lag: f64,
-    pub(super) slips: u64,
-    pub(super) slipped: f64,
-    pub(super) guard_holds: u64,
-    pub(super) guard_held: f64,
-    /// Arrival of the last SET_ATTITUDE_TARGET, the simulation time it met,
-    /// and the running mean of the stream's wall-clock interval (stall
-    /// guard).
-    pub(super) last_setpoint: Option<Instant>,
-    pub(super) last_setpoint_sim: f64,
-    pub(super) setpoint_interval: f64,
-    /// The stream's interval in simulation time (a client that clocks its
-    /// setpoints by the telemetry's time).
-    pub(super) setpoint_interval_sim: f64,
     pub(super) seen: Vec<String>,
-    /// The wall-clock instant of simulation time 0 and the speed-up (paced
-    /// runs only; the pacing schedule, moved by `delay_schedule`): maps the
+    /// The wall-clock origin the pacer's times are seconds since.
+    pub(super) start: Instant,
+    /// The pacing schedule (paced runs only, not lockstep): maps the
     /// arrival of a datagram to the simulation time it stands for.
-    pub(super) clock: Option<(Instant, f64)>,
+    pub(super) pacer: Option<Pacer>,
     /// Arrival of the oldest setpoint not yet acted on.
     pub(super) pending_setpoint: Option<Instant>,
     /// Arrival-to-tick latencies, s.
@@ -86,13 +74,9 @@ impl Runner {
         }
     }
 
-    /// Delay the pacing schedule by `secs` of wall clock (a slip or a
-    /// stall-guard hold): the simulation time of every later instant drops
-    /// by `secs` × speed-up.
-    fn delay_schedule(&mut self, secs: f64) {
-        if let Some((w0, _)) = &mut self.clock {
-            *w0 += Duration::from_secs_f64(secs.max(0.0));
-        }
+    /// Seconds of wall clock since `start` at `t`.
+    fn wall(&self, t: Instant) -> f64 {
+        t.saturating_duration_since(self.start).as_secs_f64()
     }
 
     async fn send_raw(&mut self, frame: &[u8]) {
@@ -169,12 +153,8 @@ impl Runner {
     }
 
     async fn on_datagram(&mut self, link: usize, from: SocketAddr, data: &[u8]) {
-        if let Some((wall0, speedup)) = self.clock {
-            let sched = Instant::now()
-                .saturating_duration_since(wall0)
-                .as_secs_f64()
-                * speedup;
-            self.v.set_receive_time(sched);
+        if let Some(p) = &self.pacer {
+            self.v.set_receive_time(p.sim_at(self.wall(Instant::now())));
         }
         let parsed = wire::parse_datagram(data, self.signing.as_ref(), &mut self.rx);
         if parsed.frames.is_empty() && parsed.unknown_commands.is_empty() {
@@ -242,14 +222,10 @@ impl Runner {
                 if self.pending_setpoint.is_none() {
                     self.pending_setpoint = Some(now);
                 }
-                if let Some(last) = self.last_setpoint {
-                    let gap = now.duration_since(last).as_secs_f64();
-                    self.setpoint_interval = cadence(self.setpoint_interval, gap);
-                    let gap_sim = self.v.time() - self.last_setpoint_sim;
-                    self.setpoint_interval_sim = cadence(self.setpoint_interval_sim, gap_sim);
+                let (wall, sim) = (self.wall(now), self.v.time());
+                if let Some(p) = &mut self.pacer {
+                    p.on_setpoint(wall, sim);
                 }
-                self.last_setpoint = Some(now);
-                self.last_setpoint_sim = self.v.time();
             }
             let mut out = Vec::new();
             self.v.set_link_errors(self.link_errors());
@@ -257,15 +233,12 @@ impl Runner {
             self.v.handle(f.header, &f.msg, &mut out);
             // A command that re-trims (MORPHWING_RESET, a parameter that
             // moves the trim) can take milliseconds of wall clock, tens of
-            // ticks at --speedup 50: the schedule waits for it, as it slips
-            // on a stall (MAX_CATCHUP), rather than flying that time on
-            // before the commands queued behind it (the OFFBOARD a mission
-            // runner sends with its reset) are read.
+            // ticks at --speedup 50: the schedule waits for it
+            // (`Pacer::handled`) before the commands queued behind it (the
+            // OFFBOARD a mission runner sends with its reset) are read.
             let took = began.elapsed().as_secs_f64();
-            if let (true, Some((_, speedup))) = (took > HANDLE_SLIP_MIN, self.clock) {
-                self.delay_schedule(took);
-                self.slips += 1;
-                self.slipped += took * speedup;
+            if let Some(p) = &mut self.pacer {
+                p.handled(took);
             }
             self.send_all(out).await;
             self.flush_statustext().await;
@@ -295,6 +268,7 @@ impl Runner {
     }
 
     fn report(&self, wall: f64) -> VehicleReport {
+        let pacing = self.pacer.as_ref().map(Pacer::counters).unwrap_or_default();
         let s = self.v.stats();
         VehicleReport {
             system_id: self.v.system_id(),
@@ -306,10 +280,10 @@ impl Runner {
                 0.0
             },
             max_lag: self.max_lag,
-            slips: self.slips,
-            slipped: self.slipped,
-            guard_holds: self.guard_holds,
-            guard_held: self.guard_held,
+            slips: pacing.slips,
+            slipped: pacing.slipped,
+            guard_holds: pacing.guard_holds,
+            guard_held: pacing.guard_held,
             ticks: s.ticks,
             frames_sent: self.sent,
             datagrams_sent: self.datagrams_sent,
@@ -346,21 +320,6 @@ impl Runner {
     }
 }
 
-/// The running mean of a setpoint stream's interval after a new `gap`
-/// (either clock): a stall, a gap far beyond the mean, moves it by at most
-/// 10 %, so the stall guard's allowance does not balloon just after a
-/// stall, when the next one is most likely (this VM's pauses come in
-/// clusters); a real change of cadence is learnt within a few dozen
-/// setpoints. The first gap (`mean` 0) seeds it.
-pub(super) fn cadence(mean: f64, gap: f64) -> f64 {
-    let gap = gap.clamp(0.0, 1.0);
-    if mean > 0.0 {
-        0.9 * mean + 0.1 * gap.min(2.0 * mean)
-    } else {
-        gap.max(1e-4)
-    }
-}
-
 pub(super) async fn run_vehicle(
     mut r: Runner,
     mut rx: mpsc::Receiver<(usize, SocketAddr, Vec<u8>)>,
@@ -369,21 +328,19 @@ pub(super) async fn run_vehicle(
     let speedup = r.v.config().speedup;
     let lockstep = r.v.config().lockstep;
     let start = Instant::now();
+    r.start = start;
     if !lockstep {
-        r.clock = Some((start, speedup));
+        r.pacer = Some(Pacer::new(speedup, 0.0));
     }
-    // The wall-clock instant of simulation time 0 (later after each slip or
-    // hold: `Runner::delay_schedule`).
-    let epoch = |r: &Runner| r.clock.map_or(start, |(w0, _)| w0);
-    let wall_of = |w0: Instant, t: f64| w0 + Duration::from_secs_f64((t / speedup).max(0.0));
-    let sim_at = |w0: Instant, w: Instant| w.saturating_duration_since(w0).as_secs_f64() * speedup;
+    // The wall-clock instant of simulation time `t` (the pacer's schedule).
+    let wall_of = |r: &Runner, t: f64| {
+        let w = r.pacer.as_ref().map_or(0.0, |p| p.wall_of(t));
+        start + Duration::from_secs_f64(w.max(0.0))
+    };
     let mut next_hb = start;
     // At speed-up a tick is 20 ms / K of wall clock: wake with sub-ms
     // precision (`timer`), not on tokio's 1 ms wheel.
     let sleeper = Sleeper::new(!lockstep && speedup > 1.0);
-    // While the stall guard holds: since when, and when it gives up (wall
-    // clock).
-    let mut held: Option<(Instant, Instant)> = None;
     loop {
         let now = Instant::now();
         if now >= next_hb {
@@ -401,67 +358,22 @@ pub(super) async fn run_vehicle(
             while let Ok((l, from, d)) = rx.try_recv() {
                 r.on_datagram(l, from, &d).await;
             }
-            let now = Instant::now();
-            let mut target = sim_at(epoch(&r), now);
-            // Stall guard: hold while the setpoint stream is late. Lateness
-            // is counted in simulation time flown since the last setpoint
-            // (K x the wall-clock allowance): a vehicle catching up after
-            // its own stall flies faster than K, and must not outrun the
-            // stream either.
-            let was_held = held.take().map(|(since, _)| since);
-            if speedup > 1.0 && r.v.mode() == Mode::Offboard {
-                if let Some(last) = r.last_setpoint {
-                    let wait = (GUARD_FACTOR * r.setpoint_interval).max(GUARD_MIN);
-                    let until = last + Duration::from_secs_f64(r.v.offboard_loss_time().max(wait));
-                    // The allowance is the stream's cadence in either clock
-                    // (a wall-clocked client, as MAVSDK's 20 Hz, or one
-                    // counting simulation time from the telemetry), and at
-                    // least GUARD_MIN_FLIGHT.
-                    let allow = (wait * speedup)
-                        .max(GUARD_FACTOR * r.setpoint_interval_sim)
-                        .max(GUARD_MIN_FLIGHT);
-                    let pin = r.last_setpoint_sim + allow;
-                    if now >= until {
-                        // COM_OF_LOSS_T of wall clock without a setpoint.
-                        r.v.offboard_failsafe();
-                        r.flush_statustext().await;
-                    } else if target > pin {
-                        let since = was_held.unwrap_or_else(|| {
-                            r.guard_holds += 1;
-                            tracing::debug!(
-                                sim = r.v.time(),
-                                last_setpoint_sim = r.last_setpoint_sim,
-                                allow,
-                                "stall guard holds"
-                            );
-                            now
-                        });
-                        held = Some((since, until));
-                        // Held, the simulation creeps on in real time (as
-                        // the same stall would fly at --speedup 1): a client
-                        // that waits for telemetry beyond the pin before it
-                        // sends gets it, rather than a deadlock until the
-                        // failsafe. The schedule moves so that `now` maps to
-                        // the crept pin.
-                        let pin = pin + now.saturating_duration_since(since).as_secs_f64();
-                        if target > pin {
-                            let hold = (target - pin) / speedup;
-                            r.delay_schedule(hold);
-                            r.guard_held += hold;
-                            target = pin;
-                        }
-                    }
-                }
-            }
-            let behind = target - r.v.time();
-            let catchup = MAX_CATCHUP.max(MAX_CATCHUP_WALL * speedup);
-            if behind > catchup {
-                let slip = behind - catchup;
-                r.delay_schedule(slip / speedup);
-                r.slips += 1;
-                tracing::debug!(sim = r.v.time(), slip, "schedule slips");
-                r.slipped += slip;
-                target -= slip;
+            let wall = r.wall(Instant::now());
+            let (sim, offboard) = (r.v.time(), r.v.mode() == Mode::Offboard);
+            let loss = r.v.offboard_loss_time();
+            // The stall guard and the catch-up bound (`Pacer::round`).
+            let round = r.pacer.as_mut().map_or(
+                Round {
+                    target: sim,
+                    failsafe: false,
+                },
+                |p| p.round(wall, sim, offboard, loss),
+            );
+            let target = round.target;
+            if round.failsafe {
+                // COM_OF_LOSS_T of wall clock without a setpoint.
+                r.v.offboard_failsafe();
+                r.flush_statustext().await;
             }
             let mut n = 0;
             r.refresh_kernel_drops(KERNEL_DROPS_AGE);
@@ -471,8 +383,9 @@ pub(super) async fn run_vehicle(
                 r.lateness.record(late);
                 if let Some(a) = r.pending_setpoint.take() {
                     r.latencies.record(a.elapsed().as_secs_f64());
+                    let met = r.pacer.as_ref().map_or(0.0, |p| p.sim_at(r.wall(a)));
                     r.effect_latencies
-                        .record(((r.v.time() - sim_at(epoch(&r), a)) / speedup).max(0.0));
+                        .record(((r.v.time() - met) / speedup).max(0.0));
                 }
                 let mut timed = Vec::new();
                 r.v.set_link_errors(r.link_errors());
@@ -493,8 +406,9 @@ pub(super) async fn run_vehicle(
         }
         let mut wake = next_hb;
         if !lockstep {
-            wake = wake.min(wall_of(epoch(&r), r.v.time()));
-            if let Some((_, until)) = held {
+            wake = wake.min(wall_of(&r, r.v.time()));
+            let held = r.pacer.as_ref().and_then(Pacer::held_until);
+            if let Some(until) = held.map(|u| start + Duration::from_secs_f64(u.max(0.0))) {
                 // Held: poll each ms (a setpoint wakes it at once).
                 wake = wake
                     .max(Instant::now() + Duration::from_millis(1))
@@ -502,7 +416,7 @@ pub(super) async fn run_vehicle(
                     .min(next_hb);
             }
             if let Some((t, _)) = r.queue.front() {
-                wake = wake.min(wall_of(epoch(&r), *t));
+                wake = wake.min(wall_of(&r, *t));
             }
         }
         tokio::select! {
