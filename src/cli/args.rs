@@ -69,7 +69,7 @@ pub(crate) struct TargetArgs {
     pub(crate) beta: f64,
     /// Bank, rad: a non-zero roll is the coordinated level turn at that bank
     /// (turn rate g·tan φ / U, positive turns right; `serve`: HOLD returns
-    /// to wings level).
+    /// to wings level; `sim`: the initial bank of the state, not trimmed).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) roll: f64,
 }

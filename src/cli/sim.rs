@@ -71,18 +71,10 @@ pub(crate) fn sim_wind(a: &SimArgs) -> Result<Option<morphwing::atmosphere::Wind
 pub(crate) struct SimArgs {
     #[command(flatten)]
     pub(crate) aircraft: AircraftArg,
-    /// Initial airspeed, m/s.
-    #[arg(long, default_value_t = 25.0)]
-    pub(crate) speed: f64,
-    /// Initial angle of attack (= pitch in level flight), rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) alpha: f64,
-    /// Initial sideslip, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) beta: f64,
-    /// Initial roll, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) roll: f64,
+    /// The initial flight condition (the pitch-plane trim at its speed
+    /// and α unless --no-trim; β and roll only rotate the state).
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
     /// Initial flight-path angle (climb positive), rad.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) path: f64,
@@ -159,7 +151,7 @@ pub(crate) fn vec3(v: &Option<Vec<f64>>) -> Option<[f64; 3]> {
 
 pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     for (name, v) in [
-        ("--speed", a.speed),
+        ("--speed", a.target.speed),
         ("--duration", a.duration),
         ("--sample-dt", a.sample_dt),
         ("--dt", a.dt),
@@ -179,9 +171,9 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         .flatten();
     let wing_vals = a.left.iter().chain(a.right.iter()).flatten().copied();
     for (name, v) in [
-        ("--alpha", a.alpha),
-        ("--beta", a.beta),
-        ("--roll", a.roll),
+        ("--alpha", a.target.alpha),
+        ("--beta", a.target.beta),
+        ("--roll", a.target.roll),
         ("--path", a.path),
         ("--gamma", a.gamma),
     ]
@@ -198,10 +190,10 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     let model = Model::new(&ac)?;
     let rates = vec3(&a.rates).unwrap_or([0.0; 3]);
     let x0 = State::flight(
-        a.speed,
-        a.alpha,
-        a.beta,
-        a.roll,
+        a.target.speed,
+        a.target.alpha,
+        a.target.beta,
+        a.target.roll,
         a.path,
         Vector3::from(rates),
     )
@@ -213,15 +205,15 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         // at α 0.24 a stalled wing with 43 N of thrust for 12 N).
         let tp = trim::cold::solve_cold_pitch_plane(
             &model,
-            a.speed,
-            a.alpha,
+            a.target.speed,
+            a.target.alpha,
             a.gamma,
             &trim::cold::ColdSettings::default(),
         )
         .with_context(|| {
             format!(
                 "trimming level flight at {} m/s, α = {} rad (use --no-trim to skip)",
-                a.speed, a.alpha
+                a.target.speed, a.target.alpha
             )
         })?;
         base = tp.controls.inputs();

@@ -202,17 +202,7 @@ fn collect(rows: &mut BTreeMap<u32, Row>, m: &MavMessage) {
 
 /// Fly `spec` against a vehicle over MAVLink and judge it.
 pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionResult {
-    let fail = |e: String| MissionResult {
-        spec: spec.clone(),
-        samples: vec![],
-        surfaces: vec![],
-        metrics: None,
-        spectra: vec![],
-        checks: vec![],
-        error: Some(e),
-        weight_n: 0.0,
-        feedback: Default::default(),
-    };
+    let fail = |e: String| MissionResult::failed(spec, e, 0.0);
     match fly(spec, opts) {
         Ok(r) => r,
         Err(e) => fail(format!("over MAVLink ({:?}): {e}", opts.via)),

@@ -64,10 +64,12 @@ pub fn report_json(r: &MissionResult, wall_s: f64) -> serde_json::Value {
 /// The CSV time series.
 pub fn timeseries_csv(r: &MissionResult) -> String {
     let mut s = String::from(
-        "t_s,alpha_tg_rad,beta_tg_rad,roll_tg_rad,alpha_rad,beta_rad,roll_rad,airspeed_mps,x_n_m,y_e_m,z_d_m,\
-         thrust_n,elevator_rad,rudder_rad,left_sweep_rad,left_dihedral_rad,left_incidence_rad,\
-         right_sweep_rad,right_dihedral_rad,right_incidence_rad,clamped,limiting_control",
+        "t_s,alpha_tg_rad,beta_tg_rad,roll_tg_rad,alpha_rad,beta_rad,roll_rad,airspeed_mps,x_n_m,y_e_m,z_d_m,",
     );
+    for (i, n) in crate::guidance::actuator::CHANNEL_NAMES.iter().enumerate() {
+        let _ = write!(s, "{n}_{},", if i == 0 { "n" } else { "rad" });
+    }
+    s.push_str("clamped,limiting_control");
     for n in &r.surfaces {
         let _ = write!(s, ",tip_alpha_{n}_rad,tip_speed_{n}_mps");
     }
@@ -76,7 +78,7 @@ pub fn timeseries_csv(r: &MissionResult) -> String {
         let u = &m.u;
         let _ = write!(
             s,
-            "{:.4},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.5},{:.4},{:.4},{:.4},{:.5},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{},{}",
+            "{:.4},{:.7},{:.7},{:.7},{:.7},{:.7},{:.7},{:.5},{:.4},{:.4},{:.4},",
             m.t,
             m.target.0,
             m.target.1,
@@ -88,18 +90,13 @@ pub fn timeseries_csv(r: &MissionResult) -> String {
             m.x[POS],
             m.x[POS + 1],
             m.x[POS + 2],
-            u.thrust,
-            u.elevator,
-            u.rudder,
-            u.left.angles[0],
-            u.left.angles[1],
-            u.left.angles[2],
-            u.right.angles[0],
-            u.right.angles[1],
-            u.right.angles[2],
-            m.clamped as u8,
-            m.limiting.unwrap_or("")
         );
+        // The nine actuator channels (thrust in N to 5 decimals, angles in
+        // rad to 7).
+        for (i, v) in crate::guidance::actuator::to_channels(u).iter().enumerate() {
+            let _ = write!(s, "{v:.*},", if i == 0 { 5 } else { 7 });
+        }
+        let _ = write!(s, "{},{}", m.clamped as u8, m.limiting.unwrap_or(""));
         for (a, v) in &m.tips {
             let _ = write!(s, ",{a:.7},{v:.5}");
         }

@@ -168,19 +168,26 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
     }
 }
 
+impl MissionResult {
+    /// A mission that could not be flown (or not to its end), and why.
+    pub fn failed(spec: &MissionSpec, error: String, weight_n: f64) -> Self {
+        Self {
+            spec: spec.clone(),
+            samples: vec![],
+            surfaces: vec![],
+            metrics: None,
+            spectra: vec![],
+            checks: vec![],
+            error: Some(error),
+            weight_n,
+            feedback: FeedbackReport::default(),
+        }
+    }
+}
+
 /// Run one mission headless.
 pub fn run_mission(spec: &MissionSpec) -> MissionResult {
-    let fail = |e: String, weight_n: f64| MissionResult {
-        spec: spec.clone(),
-        samples: vec![],
-        surfaces: vec![],
-        metrics: None,
-        spectra: vec![],
-        checks: vec![],
-        error: Some(e),
-        weight_n,
-        feedback: FeedbackReport::default(),
-    };
+    let fail = |e: String, weight_n: f64| MissionResult::failed(spec, e, weight_n);
     let mut ac = match spec.aircraft_path() {
         Some(p) => match Aircraft::from_file(&p) {
             Ok(a) => a,

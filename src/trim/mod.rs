@@ -342,6 +342,20 @@ impl Controls {
         }
     }
 
+    /// The six two-angle controls `[thrust, elevator, rudder,
+    /// incidence_sym, incidence_asym, morph]` (the order of
+    /// [`two_angle_limits`] and of the feedback's inputs).
+    pub fn values(&self) -> [f64; 6] {
+        [
+            self.thrust,
+            self.elevator,
+            self.rudder,
+            self.incidence_sym,
+            self.incidence_asym,
+            self.morph,
+        ]
+    }
+
     /// Wing angles `[sweep, dihedral, incidence]` of (left, right).
     pub fn wing_angles(&self) -> ([f64; 3], [f64; 3]) {
         let g = self.config.gamma;

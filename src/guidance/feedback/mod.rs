@@ -265,16 +265,9 @@ impl Default for FeedbackSettings {
     }
 }
 
-/// The six inputs of a control set.
+/// The six inputs of a control set ([`Controls::values`]).
 pub fn input_vector(c: &Controls) -> [f64; N_INPUTS] {
-    [
-        c.thrust,
-        c.elevator,
-        c.rudder,
-        c.incidence_sym,
-        c.incidence_asym,
-        c.morph,
-    ]
+    c.values()
 }
 
 /// A control set with the six inputs replaced.

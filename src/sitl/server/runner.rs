@@ -205,14 +205,7 @@ impl Runner {
                             MavResult::MAV_RESULT_DENIED
                         }
                     };
-                    let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-                        command: c.command,
-                        result,
-                        progress: 0,
-                        result_param2: 0,
-                        target_system: f.header.system_id as u8,
-                        target_component: f.header.component_id,
-                    });
+                    let ack = crate::sitl::vehicle::ack(c.command, result, 0, &f.header);
                     self.send(&ack).await;
                     continue;
                 }

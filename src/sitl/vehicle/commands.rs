@@ -3,6 +3,18 @@
 
 use super::*;
 
+/// The COMMAND_ACK of `command` to the sender `from`.
+pub(crate) fn ack(command: MavCmd, result: MavResult, param2: i32, from: &MavHeader) -> MavMessage {
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command,
+        result,
+        progress: 0,
+        result_param2: param2,
+        target_system: from.system_id as u8,
+        target_component: from.component_id,
+    })
+}
+
 impl Vehicle {
     pub(super) fn addressed_to_me(&self, msg: &MavMessage) -> bool {
         let sys_ok = msg
@@ -22,14 +34,7 @@ impl Vehicle {
             MavMessage::COMMAND_LONG(c) => {
                 self.stats.commands += 1;
                 let (result, param2) = self.run_command(c, out);
-                out.push(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-                    command: c.command,
-                    result,
-                    progress: 0,
-                    result_param2: param2,
-                    target_system: from.system_id as u8,
-                    target_component: from.component_id,
-                }));
+                out.push(ack(c.command, result, param2, &from));
             }
             MavMessage::COMMAND_INT(c) => {
                 self.stats.commands += 1;
@@ -47,14 +52,7 @@ impl Vehicle {
                     confirmation: 0,
                 };
                 let (result, param2) = self.run_command(&long, out);
-                out.push(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-                    command: c.command,
-                    result,
-                    progress: 0,
-                    result_param2: param2,
-                    target_system: from.system_id as u8,
-                    target_component: from.component_id,
-                }));
+                out.push(ack(c.command, result, param2, &from));
             }
             MavMessage::SET_ATTITUDE_TARGET(s) => self.attitude_target(s),
             MavMessage::PARAM_REQUEST_LIST(_) => {

@@ -705,6 +705,7 @@ impl Vehicle {
 }
 
 mod commands;
+pub(crate) use commands::ack;
 mod modes;
 mod telemetry;
 mod tick;

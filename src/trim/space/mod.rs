@@ -315,14 +315,7 @@ fn control_limits(model: &Model, dof: MorphDof) -> [(&'static str, f64, f64); 6]
 }
 
 fn control_values(c: &Controls) -> [f64; 6] {
-    [
-        c.thrust,
-        c.elevator,
-        c.rudder,
-        c.incidence_sym,
-        c.incidence_asym,
-        c.morph,
-    ]
+    c.values()
 }
 
 fn sorted_axis(v: &[f64], field: &'static str) -> Result<Vec<f64>, TrimError> {

@@ -20,22 +20,11 @@ active_wing,status,branch\n",
             match &p.controls {
                 Some(c) => {
                     let (l, r) = c.wing_angles();
-                    s.push_str(&format!(
-                        "{},{},{},{},{},{},{},{},{},{},{},{},{},",
-                        c.thrust,
-                        c.elevator,
-                        c.rudder,
-                        c.incidence_sym,
-                        c.incidence_asym,
-                        c.morph,
-                        l[0],
-                        l[1],
-                        l[2],
-                        r[0],
-                        r[1],
-                        r[2],
-                        c.active.name()
-                    ));
+                    for v in c.values().iter().chain(&l).chain(&r) {
+                        s.push_str(&format!("{v},"));
+                    }
+                    s.push_str(c.active.name());
+                    s.push(',');
                 }
                 None => s.push_str(",,,,,,,,,,,,,"),
             }

@@ -144,13 +144,7 @@ pub(super) fn column_sweep(
             } else {
                 ctx.probe(a, 0.0, &last_ok.controls, &mut c2)
             };
-            match r {
-                Ok(t) => {
-                    res = Some(t);
-                    cache = c2;
-                }
-                Err(e) => note(&mut err, e),
-            }
+            keep(r, c2, &mut res, &mut cache, &mut err);
         }
         if res.is_none() && last_was_ok {
             if let Some(t) = ctx.bridge(&last_ok, a, 0.0) {
@@ -266,13 +260,8 @@ pub(super) fn quadrant_sweep(
             };
             if let Some(g) = pred {
                 let mut c = cache.clone();
-                match ctx.solve(a, b, &g, &mut c) {
-                    Ok(t) => {
-                        res = Some(t);
-                        cache = c;
-                    }
-                    Err(e) => note(&mut err, e),
-                }
+                let r = ctx.solve(a, b, &g, &mut c);
+                keep(r, c, &mut res, &mut cache, &mut err);
                 tried |= FROM_BETA_IN;
                 if below_c.is_some() {
                     tried |= FROM_ALPHA_IN;
@@ -282,13 +271,8 @@ pub(super) fn quadrant_sweep(
             if res.is_none() {
                 if let Some(l) = left {
                     let mut c = cache.clone();
-                    match ctx.solve(a, b, &l, &mut c) {
-                        Ok(t) => {
-                            res = Some(t);
-                            cache = c;
-                        }
-                        Err(e) => note(&mut err, e),
-                    }
+                    let r = ctx.solve(a, b, &l, &mut c);
+                    keep(r, c, &mut res, &mut cache, &mut err);
                     tried |= FROM_BETA_IN;
                 }
             }
@@ -296,13 +280,8 @@ pub(super) fn quadrant_sweep(
             if res.is_none() {
                 if let Some(bc) = below_c {
                     let mut c = TrimCache::default();
-                    match ctx.solve(a, b, &bc, &mut c) {
-                        Ok(t) => {
-                            res = Some(t);
-                            cache = c;
-                        }
-                        Err(e) => note(&mut err, e),
-                    }
+                    let r = ctx.solve(a, b, &bc, &mut c);
+                    keep(r, c, &mut res, &mut cache, &mut err);
                     tried |= FROM_ALPHA_IN;
                 }
             }
@@ -322,13 +301,8 @@ pub(super) fn quadrant_sweep(
                 if let Some(f) = last_ok_in_row.or(last_any) {
                     let g = switch_side(&f.controls, active);
                     let mut c = TrimCache::default();
-                    match ctx.probe(a, b, &g, &mut c) {
-                        Ok(t) => {
-                            res = Some(t);
-                            cache = c;
-                        }
-                        Err(e) => note(&mut err, e),
-                    }
+                    let r = ctx.probe(a, b, &g, &mut c);
+                    keep(r, c, &mut res, &mut cache, &mut err);
                 }
             }
             let entry = match res {
@@ -351,6 +325,24 @@ pub(super) fn quadrant_sweep(
         out.push(row);
     }
     out
+}
+
+/// One attempt's outcome: a trim is kept with the cache it was solved
+/// with; an error is noted.
+fn keep(
+    r: Result<TrimPoint, TrimError>,
+    c: TrimCache,
+    res: &mut Option<TrimPoint>,
+    cache: &mut TrimCache,
+    err: &mut Option<TrimError>,
+) {
+    match r {
+        Ok(t) => {
+            *res = Some(t);
+            *cache = c;
+        }
+        Err(e) => note(err, e),
+    }
 }
 
 /// Repair one β half in place: `half[ia][j]` (j = 0 nearest β = 0), with
