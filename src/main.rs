@@ -186,6 +186,8 @@ fn run(cli: Cli) -> Result<i32> {
             via_timeout,
             feedback,
             aero_profile,
+            stall_protect,
+            spread_design,
         }) => {
             let remote = match via {
                 Some(v) => {
@@ -215,6 +217,8 @@ fn run(cli: Cli) -> Result<i32> {
                 SpecOverrides {
                     feedback,
                     aero_profile,
+                    stall_protect,
+                    spread_design,
                 },
             )
         }

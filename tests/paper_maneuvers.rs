@@ -35,6 +35,10 @@ fn paper_specs() -> Vec<MissionSpec> {
 }
 
 fn judge(label: &str, results: &[MissionResult]) -> Vec<String> {
+    judge_roll(label, results, 10.0)
+}
+
+fn judge_roll(label: &str, results: &[MissionResult], roll_max_deg: f64) -> Vec<String> {
     let mut bad = Vec::new();
     for r in results {
         let name = format!("{label} {}", r.spec.name);
@@ -62,7 +66,7 @@ fn judge(label: &str, results: &[MissionResult]) -> Vec<String> {
         if last < r.spec.run.duration - 0.05 {
             bad.push(format!("{name}: stopped at {last:.2} s"));
         }
-        if m.roll_abs_max.to_degrees() > 10.0 {
+        if m.roll_abs_max.to_degrees() > roll_max_deg {
             bad.push(format!("{name}: roll {:.1}°", m.roll_abs_max.to_degrees()));
         }
         if a_max.to_degrees() > 21.0 || b_max.to_degrees() > 24.0 {
@@ -95,6 +99,36 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
             .collect();
         let results = run_many(&specs, 2, &|_| {});
         bad.extend(judge(label, &results));
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// With the feedback's stall protection (`[run] stall_protect = 0.17`) and
+/// the gain redesigns spread over ticks, the twenty run to the end with the
+/// wings level within 4° (measured 2.5°; without the protection the spread
+/// design rolls the rapid scroll at T = 5 s, Γ 0.3 outboard, to 13°: the
+/// feedback's incidence share stalls a wing at the clamp).
+#[test]
+fn with_the_stall_protection_the_spread_design_keeps_the_wings_level() {
+    let mut bad = Vec::new();
+    for (label, mode) in [
+        ("precomputed+lqr+protect", None),
+        ("guidance+lqr+protect", Some(GuidanceMode::Guidance)),
+    ] {
+        let specs: Vec<MissionSpec> = paper_specs()
+            .into_iter()
+            .map(|mut s| {
+                s.run.feedback = Some(FeedbackMode::Lqr);
+                s.run.stall_protect = Some(0.17);
+                s.run.spread_design = Some(true);
+                if let Some(m) = mode {
+                    s.run.mode = m;
+                }
+                s
+            })
+            .collect();
+        let results = run_many(&specs, 2, &|_| {});
+        bad.extend(judge_roll(label, &results, 4.0));
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

@@ -42,6 +42,14 @@ pub(crate) enum MissionCmd {
         /// aero_profile`, else its aircraft file's): physical, paper or fused.
         #[arg(long, value_name = "PROFILE")]
         aero_profile: Option<morphwing::aircraft::AeroProfile>,
+        /// Override every spec's `[run] stall_protect`: the feedback does
+        /// not push a wing's station angle of attack past RAD (e.g. 0.17).
+        #[arg(long, value_name = "RAD")]
+        stall_protect: Option<f64>,
+        /// Override every spec's `[run] spread_design`: spread gain
+        /// redesigns over guidance ticks.
+        #[arg(long)]
+        spread_design: bool,
     },
     /// List mission specs with their path and criteria.
     #[command(after_help = EX_MISSION_LIST, verbatim_doc_comment)]
@@ -120,6 +128,10 @@ pub(crate) struct SpecOverrides {
     pub(crate) feedback: Option<morphwing::mission::spec::FeedbackMode>,
     /// `[vehicle] aero_profile`.
     pub(crate) aero_profile: Option<morphwing::aircraft::AeroProfile>,
+    /// `[run] stall_protect`.
+    pub(crate) stall_protect: Option<f64>,
+    /// `[run] spread_design = true`.
+    pub(crate) spread_design: bool,
 }
 
 pub(crate) fn mission_run(
@@ -138,6 +150,17 @@ pub(crate) fn mission_run(
         }
         if let Some(p) = overrides.aero_profile {
             s.vehicle.aero_profile = Some(p);
+        }
+        if let Some(a) = overrides.stall_protect {
+            s.run.stall_protect = Some(a);
+        }
+        if overrides.spread_design {
+            s.run.spread_design = Some(true);
+        }
+    }
+    if let Some(a) = overrides.stall_protect {
+        if !(a.is_finite() && (0.05..=1.0).contains(&a)) {
+            bail!("--stall-protect {a}: must be in [0.05, 1] rad");
         }
     }
     if specs.is_empty() {

@@ -355,10 +355,15 @@ pub fn flight_config(spec: &MissionSpec) -> FlightConfig {
         },
         actuator: spec.run.actuator,
         feedback: match spec.run.feedback() {
-            FeedbackMode::Lqr => Some(FeedbackSettings {
-                weights: spec.run.weights,
-                ..FeedbackSettings::default()
-            }),
+            FeedbackMode::Lqr => {
+                let d = FeedbackSettings::default();
+                Some(FeedbackSettings {
+                    weights: spec.run.weights,
+                    stall_protect: spec.run.stall_protect.unwrap_or(d.stall_protect),
+                    spread: spec.run.spread_design.unwrap_or(d.spread),
+                    ..d
+                })
+            }
             FeedbackMode::None => None,
         },
     }

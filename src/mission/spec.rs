@@ -146,6 +146,16 @@ pub struct RunSpec {
     /// Bryson scales of the LQR (`[run.weights]`; every field optional).
     #[serde(default)]
     pub weights: crate::guidance::feedback::FeedbackWeights,
+    /// The feedback's stall protection, rad of wing station angle of
+    /// attack ([`crate::guidance::feedback::FeedbackSettings::stall_protect`]).
+    /// Default off.
+    #[serde(default)]
+    pub stall_protect: Option<f64>,
+    /// Spread gain redesigns over guidance ticks
+    /// ([`crate::guidance::feedback::FeedbackSettings::spread`]). Default
+    /// false (designed at once).
+    #[serde(default)]
+    pub spread_design: Option<bool>,
 }
 
 impl RunSpec {
@@ -381,6 +391,14 @@ impl MissionSpec {
                 ));
             }
         }
+        if let Some(a) = r.stall_protect {
+            if !(a.is_finite() && (0.05..=1.0).contains(&a)) {
+                return Err(bad(
+                    "run.stall_protect",
+                    format!("{a} must be in [0.05, 1] rad"),
+                ));
+            }
+        }
         if let Some(m) = r.max_rate {
             if !(m.is_finite() && (0.01..=10.0).contains(&m)) {
                 return Err(bad(
@@ -570,6 +588,30 @@ beta_rms_max = 0.05
         .unwrap_err()
         .to_string();
         assert!(e.contains("run.duration"), "{e}");
+        for bad in ["nan", "0.0", "2.0"] {
+            let e = MissionSpec::from_toml_str(
+                &GOOD.replace(
+                    "duration = 20.0",
+                    &format!("duration = 20.0\nstall_protect = {bad}"),
+                ),
+                "bad.toml",
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("run.stall_protect"), "{e}");
+        }
+        let ok = MissionSpec::from_toml_str(
+            &GOOD.replace(
+                "duration = 20.0",
+                "duration = 20.0\nstall_protect = 0.17\nspread_design = true",
+            ),
+            "ok.toml",
+        )
+        .unwrap();
+        assert_eq!(
+            (ok.run.stall_protect, ok.run.spread_design),
+            (Some(0.17), Some(true))
+        );
         let e = MissionSpec::from_toml_str(
             &GOOD.replace(
                 "beta_rms_max = 0.05",

@@ -42,10 +42,31 @@
 //!   limit (conditional integration, the anti-windup), and every integrator
 //!   is bounded. Near the trim-space edge the
 //!   feedback has only the authority the trim leaves, by construction.
+//! - Stall protection ([`FeedbackSettings::stall_protect`], off by
+//!   default; `[run] stall_protect`, `mission run --stall-protect`): the
+//!   feedback's shares of the inputs that turn a wing (its incidence, and
+//!   the morph DOF on the wing it moves: in sideslip dihedral turns the
+//!   stations too) are scaled back, per wing, where they would push the
+//!   wing's largest station angle of attack past the protection angle,
+//!   evaluated on the flown state with the commanded controls (two
+//!   right-hand sides per tick). Past the section's lift maximum the lift
+//!   gain of those inputs turns over and the linear law, designed on the
+//!   attached-flow slope, pushes deeper: at the clamp of the rapid scrolls
+//!   a wing was driven to 30° of station α, and the roll that followed is
+//!   chaotic in the controller's settings (4.6° to 88° over the regain
+//!   steps tried). At 0.17 rad it is ≤ 2.6° over the same settings, and the
+//!   holding maps lose fewer points, but the moderate-turbulence hold
+//!   departs (at that trim the wings sit 3° below the angle and the
+//!   protection takes the roll authority the gusts need), and at 0.19 to
+//!   0.26 rad the paper maneuvers roll to 23°–180°: not a default yet
+//!   (README, "Closed loop").
 //! - Scheduling: gains are recomputed when the commanded trim moved more than
 //!   [`FeedbackSettings::regain_step`] (0.02 rad in α, β, roll) since the last
 //!   design, or the active wing or the reference changed kind; in between the
-//!   last gains are used (measured in `benches/missions.rs`).
+//!   last gains are used. A redesign is spread over ~6 ticks
+//!   ([`FeedbackSettings::spread`]) while the last gains fly on, unless the
+//!   trim outruns it ([`FeedbackSettings::urgent_step`]); measured in
+//!   `benches/missions.rs`.
 //! - A design that fails (no stabilizing Riccati solution, a non-finite
 //!   matrix) is reported and the loop falls back to the open-loop trim for
 //!   that tick: never a NaN command.
@@ -215,19 +236,20 @@ pub struct FeedbackSettings {
     /// Spread a redesign over guidance ticks ([`DesignJob`]): the last
     /// gains fly on until the new ones, designed for the commanded trim
     /// where the redesign started, are ready ~6 ticks (0.12 s at 50 Hz)
-    /// later, so that no tick carries a whole design (~0.55 ms; guidance
-    /// tick p99 ~0.16 ms instead of ~0.55 ms, `benches/missions.rs`). The
+    /// later, so that no tick carries a whole design (~0.58 ms; guidance
+    /// tick p99 ~0.16 ms instead of ~0.57 ms, `benches/missions.rs`). The
     /// first design, one after the active wing changed, and one the trim
     /// outran ([`FeedbackSettings::urgent_step`]) are computed at once.
-    /// Default false: with it none of the 20 paper maneuvers departs, but
-    /// the rapid scroll at T = 5 s, Γ 0.3 outboard, rolls to 13° and the
-    /// multiaxis scroll at T = 10 s to 11° (4.6° and 3.8° designed at
-    /// once; `tests/paper_maneuvers.rs` allows 10°). That roll is not a
-    /// smooth function of the gains' staleness: designed at once with a
-    /// regain step of 0.01, 0.015, 0.025 or 0.03 rad instead of 0.02 the
-    /// same scrolls roll to 44°, 25°, 15° and 88° (README). (Designing for
-    /// where the trim was predicted to be when ready, extrapolated over the
-    /// job's ticks, made 7 of the 20 depart: at the trim-space edge the
+    /// Default false: without the stall protection the rapid scroll at
+    /// T = 5 s, Γ 0.3 outboard, rolls to 13° with it (4.6° designed at
+    /// once; `tests/paper_maneuvers.rs` allows 10°). That roll is chaotic
+    /// in the controller's settings, not a measure of staleness: designed
+    /// at once with a regain step of 0.01 rad it is 44°; the feedback had
+    /// stalled a wing by its incidence share. With the stall protection at
+    /// 0.17 rad the paper maneuvers fly the same spread as at once (largest
+    /// roll over the 40 runs 2.5° against 2.6°, none departs). (Designing
+    /// for where the trim was predicted to be when ready, extrapolated over
+    /// the job's ticks, made 7 of the 20 depart: at the trim-space edge the
     /// extrapolated trim is past the clamp, next to the fold.)
     pub spread: bool,
     /// With `spread`, a redesign is computed at once instead when the gains
@@ -246,6 +268,13 @@ pub struct FeedbackSettings {
     /// can settle on another trim branch with the same target: every
     /// output exact, but e.g. 24 N of thrust for 11.)
     pub integral_authority: [f64; N_INPUTS],
+    /// Stall protection, rad: the feedback does not push a wing's station
+    /// angle of attack past this (its incidence and morph shares on that
+    /// wing are scaled back; the trim's own inputs are not). ∞ = off, the
+    /// default. 0.17 rad (9.7°) is just below the NACA 0012 section's lift
+    /// maximum at 10° (Sheldahl–Klimas Re 3.6e5), where the lift gain of
+    /// those inputs turns over; measured with it in the module doc.
+    pub stall_protect: f64,
 }
 
 impl Default for FeedbackSettings {
@@ -261,6 +290,7 @@ impl Default for FeedbackSettings {
             integral_authority: [f64::INFINITY; N_INPUTS],
             spread: false,
             urgent_step: 0.04,
+            stall_protect: f64::INFINITY,
         }
     }
 }
@@ -307,6 +337,9 @@ pub struct FeedbackCounters {
     pub saturated_ticks: u64,
     /// Ticks with an integrated error at its bound.
     pub integrator_limited_ticks: u64,
+    /// Ticks whose wing shares the stall protection cut
+    /// ([`FeedbackSettings::stall_protect`]).
+    pub stall_protected_ticks: u64,
 }
 
 /// The feedback's output of one tick.
@@ -655,6 +688,11 @@ impl Feedback {
         u[3] = u[3].clamp(ilo, ihi);
         let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
         u[4] = u[4].clamp(-room, room);
+        if s.stall_protect.is_finite()
+            && protect_wings(s.stall_protect, model, x_path, &trim, &u0, &mut u)
+        {
+            self.counters.stall_protected_ticks += 1;
+        }
         // Which way each channel is held at a limit (+1 above, −1 below).
         let held: [f64; N_INPUTS] = std::array::from_fn(|j| {
             let d = raw[j] - u[j];
@@ -699,6 +737,78 @@ impl Feedback {
             design_failed,
         }
     }
+}
+
+/// Stall protection ([`FeedbackSettings::stall_protect`]): the
+/// feedback's shares of the inputs that turn a wing (its incidence, `i_left
+/// = i_s + i_a`, `i_right = i_s − i_a`, and the morph DOF on the wing it
+/// moves, `trim.active`) are scaled back, per wing, where with the
+/// commanded controls at the flown state the wing's largest station angle
+/// of attack is past the protection angle and further past it than with
+/// the trim's own wing inputs: by the factor that brings it back to the
+/// angle (the station angles are near linear in those shares over a tick's
+/// command), all of the shares where the trim's wing inputs alone are past
+/// it. A share that draws the wing back out of the stall is left alone,
+/// and the trim's own inputs are never cut. True if a share was cut.
+fn protect_wings(
+    a_p: f64,
+    model: &Model,
+    x_path: &StateVec,
+    trim: &Controls,
+    u0: &[f64; N_INPUTS],
+    u: &mut [f64; N_INPUTS],
+) -> bool {
+    use crate::dynamics::Side;
+    // [wing] → (largest, smallest) station α with the inputs `v`.
+    let peaks = |v: &[f64; N_INPUTS]| {
+        let mut p = [(f64::NEG_INFINITY, f64::INFINITY); 2];
+        for f in model.station_flow(x_path, &with_inputs(trim, v).inputs()) {
+            if f.surface < 2 {
+                let q = &mut p[f.surface];
+                *q = (q.0.max(f.alpha), q.1.min(f.alpha));
+            }
+        }
+        p
+    };
+    let mut bare = *u;
+    bare[3..6].copy_from_slice(&u0[3..6]);
+    let (with, without) = (peaks(u), peaks(&bare));
+    // The factor on each wing's shares.
+    let scale: [f64; 2] = std::array::from_fn(|w| {
+        let ((hi1, lo1), (hi0, lo0)) = (with[w], without[w]);
+        let up = if hi1 > a_p && hi1 > hi0 {
+            ((a_p - hi0) / (hi1 - hi0)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let down = if lo1 < -a_p && lo1 < lo0 {
+            ((-a_p - lo0) / (lo1 - lo0)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let k = up.min(down);
+        if k.is_finite() {
+            k
+        } else {
+            1.0
+        }
+    });
+    if scale == [1.0; 2] {
+        return false;
+    }
+    let trim_i = [u0[3] + u0[4], u0[3] - u0[4]];
+    let i: [f64; 2] = std::array::from_fn(|w| {
+        let cmd = if w == 0 { u[3] + u[4] } else { u[3] - u[4] };
+        trim_i[w] + scale[w] * (cmd - trim_i[w])
+    });
+    u[3] = 0.5 * (i[0] + i[1]);
+    u[4] = 0.5 * (i[0] - i[1]);
+    let m = match trim.active {
+        Side::Left => 0,
+        Side::Right => 1,
+    };
+    u[5] = u0[5] + scale[m] * (u[5] - u0[5]);
+    true
 }
 
 /// The state `x` (NED) expressed in a path frame: rotated by `c_np`ᵀ

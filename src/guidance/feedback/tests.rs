@@ -358,3 +358,96 @@ fn the_feedback_keeps_its_wing_through_the_inboard_outboard_switch() {
         assert_eq!(fb.feedback_point(&p), p, "{config:?}");
     }
 }
+
+/// The stall protection cuts a wing's incidence share back to where the
+/// wing's largest station angle of attack is at the protection angle, only
+/// on a wing the share pushes past it, and never the trim's own incidence.
+#[test]
+fn the_stall_protection_cuts_only_a_share_that_stalls_a_wing() {
+    let m = model();
+    let t0 = TrimTarget {
+        speed: 25.0,
+        alpha: 0.1,
+        beta: 0.0,
+        roll: 0.0,
+    };
+    let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+    let trim = g.command().controls;
+    let x = g.command().point().state(&m);
+    let u0 = input_vector(&trim);
+    let peaks = |u: &[f64; N_INPUTS]| {
+        let mut p = [(f64::NEG_INFINITY, f64::INFINITY); 2];
+        for f in m.station_flow(&x, &with_inputs(&trim, u).inputs()) {
+            if f.surface < 2 {
+                let q = &mut p[f.surface];
+                *q = (q.0.max(f.alpha), q.1.min(f.alpha));
+            }
+        }
+        p
+    };
+    let a_p = 0.17;
+    assert!(peaks(&u0)[0].0 < a_p, "the trim's wings are attached");
+    // +0.2 rad on both wings: past the protection, cut back to it.
+    let mut u = u0;
+    u[3] += 0.2;
+    assert!(
+        peaks(&u)[0].0 > a_p + 0.05,
+        "unprotected, the share stalls the wings"
+    );
+    assert!(protect_wings(a_p, &m, &x, &trim, &u0, &mut u));
+    for (w, (hi, _)) in peaks(&u).iter().enumerate() {
+        assert!((hi - a_p).abs() < 0.01, "wing {w}: peak α {hi}");
+    }
+    assert!(
+        u[3] > u0[3] + 0.05,
+        "only what is past the protection is cut"
+    );
+    // Asymmetric: the left wing pushed up is cut, the right one pushed
+    // down (away from the stall) is left alone.
+    let mut u = u0;
+    u[4] += 0.2;
+    let right_before = u[3] - u[4];
+    assert!(protect_wings(a_p, &m, &x, &trim, &u0, &mut u));
+    assert!((peaks(&u)[0].0 - a_p).abs() < 0.01);
+    assert!(
+        (u[3] - u[4] - right_before).abs() < 1e-12,
+        "right wing untouched"
+    );
+    // A share away from the stall, or none, is never cut, even where the
+    // trim itself is past the protection angle.
+    let mut u = u0;
+    u[3] -= 0.2;
+    assert!(!protect_wings(a_p, &m, &x, &trim, &u0, &mut u));
+    let mut u = u0;
+    assert!(!protect_wings(0.01, &m, &x, &trim, &u0, &mut u));
+    assert_eq!(u, u0);
+    // In sideslip the morph DOF (dihedral) turns the active wing's stations
+    // too: a share that stalls it is cut back like an incidence share.
+    let t1 = TrimTarget { beta: -0.3, ..t0 };
+    let g = Guidance::new(&m, GuidanceSettings::default(), &t1).unwrap();
+    let trim = g.command().controls;
+    let x = g.command().point().state(&m);
+    let u0 = input_vector(&trim);
+    let w = match trim.active {
+        crate::dynamics::Side::Left => 0,
+        crate::dynamics::Side::Right => 1,
+    };
+    let peak = |u: &[f64; N_INPUTS]| {
+        m.station_flow(&x, &with_inputs(&trim, u).inputs())
+            .iter()
+            .filter(|f| f.surface == w)
+            .fold(f64::NEG_INFINITY, |p, f| p.max(f.alpha))
+    };
+    let pushed = [0.5, -0.5]
+        .into_iter()
+        .map(|d| {
+            let mut u = u0;
+            u[5] += d;
+            u
+        })
+        .find(|u| peak(u) > a_p + 0.02);
+    let mut u = pushed.expect("a morph share that stalls the active wing");
+    assert!(protect_wings(a_p, &m, &x, &trim, &u0, &mut u));
+    assert!((peak(&u) - a_p).abs() < 0.01, "peak α {}", peak(&u));
+    assert!((u[5] - u0[5]).abs() > 0.01, "only what is past it is cut");
+}
