@@ -34,10 +34,6 @@ fn paper_specs() -> Vec<MissionSpec> {
     specs
 }
 
-fn judge(label: &str, results: &[MissionResult]) -> Vec<String> {
-    judge_roll(label, results, 10.0)
-}
-
 fn judge_roll(label: &str, results: &[MissionResult], roll_max_deg: f64) -> Vec<String> {
     let mut bad = Vec::new();
     for r in results {
@@ -80,8 +76,10 @@ fn judge_roll(label: &str, results: &[MissionResult], roll_max_deg: f64) -> Vec<
     bad
 }
 
-#[test]
-fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
+/// The twenty flown closed loop, as written (the precomputed feed-forward)
+/// and with the onboard guidance, each spec changed by `set` first; what
+/// [`judge_roll`] finds wrong.
+fn fly_both(tag: &str, set: &dyn Fn(&mut MissionSpec), roll_max_deg: f64) -> Vec<String> {
     let mut bad = Vec::new();
     for (label, mode) in [
         ("precomputed+lqr", None),
@@ -94,12 +92,19 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
                 if let Some(m) = mode {
                     s.run.mode = m;
                 }
+                set(&mut s);
                 s
             })
             .collect();
         let results = run_many(&specs, 2, &|_| {});
-        bad.extend(judge(label, &results));
+        bad.extend(judge_roll(&format!("{label}{tag}"), &results, roll_max_deg));
     }
+    bad
+}
+
+#[test]
+fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
+    let bad = fly_both("", &|_| {}, 10.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
@@ -110,25 +115,10 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
 /// feedback's incidence share stalls a wing at the clamp).
 #[test]
 fn with_the_stall_protection_the_spread_design_keeps_the_wings_level() {
-    let mut bad = Vec::new();
-    for (label, mode) in [
-        ("precomputed+lqr+protect", None),
-        ("guidance+lqr+protect", Some(GuidanceMode::Guidance)),
-    ] {
-        let specs: Vec<MissionSpec> = paper_specs()
-            .into_iter()
-            .map(|mut s| {
-                s.run.feedback = Some(FeedbackMode::Lqr);
-                s.run.stall_protect = Some(0.17);
-                s.run.spread_design = Some(true);
-                if let Some(m) = mode {
-                    s.run.mode = m;
-                }
-                s
-            })
-            .collect();
-        let results = run_many(&specs, 2, &|_| {});
-        bad.extend(judge_roll(label, &results, 4.0));
-    }
+    let protect = |s: &mut MissionSpec| {
+        s.run.stall_protect = Some(0.17);
+        s.run.spread_design = Some(true);
+    };
+    let bad = fly_both("+protect", &protect, 4.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
