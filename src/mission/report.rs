@@ -4,6 +4,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use serde::Serialize;
+
 use super::run::MissionResult;
 use super::spectra::KAPPA_THRESHOLD;
 use crate::dynamics::POS;
@@ -38,27 +40,54 @@ pub fn summary_line(r: &MissionResult) -> String {
     }
 }
 
-/// The JSON report.
-pub fn report_json(r: &MissionResult, wall_s: f64) -> serde_json::Value {
-    serde_json::json!({
-        "name": r.spec.name,
-        "description": r.spec.description,
-        "source": r.spec.source.as_ref().map(|p| p.display().to_string()),
-        "passed": r.passed(),
-        "reason": r.reason(),
-        "error": r.error,
-        "duration_s": r.spec.run.duration,
-        "wall_s": wall_s,
-        "realtime_factor": if wall_s > 0.0 { r.spec.run.duration / wall_s } else { 0.0 },
-        "vehicle": r.spec.vehicle,
-        "path": r.spec.path,
-        "run": r.spec.run,
-        "criteria": r.spec.criteria,
-        "metrics": r.metrics,
-        "checks": r.checks,
-        "spectra": r.spectra,
-        "kappa_threshold": KAPPA_THRESHOLD,
-    })
+/// `report.json`: the spec as flown, the verdict, the metrics, the checks
+/// and the spectra.
+#[derive(Serialize)]
+pub struct MissionReport<'a> {
+    name: &'a str,
+    description: &'a str,
+    source: Option<String>,
+    passed: bool,
+    reason: String,
+    error: &'a Option<String>,
+    duration_s: f64,
+    wall_s: f64,
+    realtime_factor: f64,
+    vehicle: &'a super::spec::VehicleSpec,
+    path: &'a crate::guidance::path::TargetPath,
+    run: &'a super::spec::RunSpec,
+    criteria: &'a super::spec::Criteria,
+    metrics: &'a Option<super::run::Metrics>,
+    checks: &'a [super::run::Check],
+    spectra: &'a [super::spectra::SurfaceSpectrum],
+    kappa_threshold: f64,
+}
+
+/// The JSON report of a mission flown in `wall_s` of wall clock.
+pub fn report_json(r: &MissionResult, wall_s: f64) -> MissionReport<'_> {
+    MissionReport {
+        name: &r.spec.name,
+        description: &r.spec.description,
+        source: r.spec.source.as_ref().map(|p| p.display().to_string()),
+        passed: r.passed(),
+        reason: r.reason(),
+        error: &r.error,
+        duration_s: r.spec.run.duration,
+        wall_s,
+        realtime_factor: if wall_s > 0.0 {
+            r.spec.run.duration / wall_s
+        } else {
+            0.0
+        },
+        vehicle: &r.spec.vehicle,
+        path: &r.spec.path,
+        run: &r.spec.run,
+        criteria: &r.spec.criteria,
+        metrics: &r.metrics,
+        checks: &r.checks,
+        spectra: &r.spectra,
+        kappa_threshold: KAPPA_THRESHOLD,
+    }
 }
 
 /// The CSV time series.
