@@ -53,6 +53,13 @@ pub(crate) struct TrimSpaceArgs {
     /// paper's open loop).
     #[arg(long, value_parser = ["lqr", "none"], default_value = "lqr")]
     pub(crate) hold_feedback: String,
+    /// The --hold flights' stall protection, rad (`[run] stall_protect`).
+    #[arg(long, value_name = "RAD")]
+    pub(crate) hold_stall_protect: Option<f64>,
+    /// The --hold flights spread their gain redesigns over ticks (`[run]
+    /// spread_design`).
+    #[arg(long)]
+    pub(crate) hold_spread_design: bool,
     /// Output directory.
     #[arg(long, default_value = "out/trim_space")]
     pub(crate) out: PathBuf,
@@ -82,6 +89,16 @@ struct HealthyComparison {
     change_percent: f64,
 }
 
+/// `--hold-stall-protect`, checked (the spec's range: [0.05, 1] rad).
+fn hs_protect_checked(v: Option<f64>) -> Result<Option<f64>> {
+    match v {
+        Some(a) if !(a.is_finite() && (0.05..=1.0).contains(&a)) => {
+            bail!("--hold-stall-protect {a}: must be in [0.05, 1] rad")
+        }
+        v => Ok(v),
+    }
+}
+
 pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     use morphwing::trim::space::{
         map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapSettings,
@@ -101,6 +118,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             );
         }
     }
+    hs_protect_checked(a.hold_stall_protect)?;
     if !(a.roll.is_finite() && a.roll.abs() < 1.5) {
         bail!("--roll must be a bank within ±1.5 rad, got {}", a.roll);
     }
@@ -268,6 +286,8 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     if let Some(duration) = a.hold {
         use morphwing::mission::hold_map::{hold_map, HoldSettings};
         let mut hs = HoldSettings::new(duration);
+        hs.stall_protect = hs_protect_checked(a.hold_stall_protect)?;
+        hs.spread_design = a.hold_spread_design;
         hs.aircraft = a.aircraft.aircraft.clone();
         hs.feedback = match a.hold_feedback.as_str() {
             "none" => morphwing::mission::spec::FeedbackMode::None,

@@ -40,6 +40,11 @@ pub struct HoldSettings {
     pub aircraft: Option<std::path::PathBuf>,
     /// Worker threads.
     pub threads: usize,
+    /// The feedback's stall protection, rad (`[run] stall_protect`; None:
+    /// the default, off).
+    pub stall_protect: Option<f64>,
+    /// Spread gain redesigns over ticks (`[run] spread_design`).
+    pub spread_design: bool,
 }
 
 impl HoldSettings {
@@ -56,6 +61,8 @@ impl HoldSettings {
             threads: std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1),
+            stall_protect: None,
+            spread_design: false,
         }
     }
 }
@@ -168,7 +175,7 @@ fn spec_for(
          [vehicle]\n{aircraft}speed = {speed:?}\ngamma = {gamma:?}\nroll = {roll:?}\n\
          constraint = \"{side}\"\nmorph = \"{dof}\"\n\
          [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-         [run]\nduration = {dur:?}\nmode = \"guidance\"\nfeedback = \"{fb}\"\n\
+         [run]\nduration = {dur:?}\nmode = \"guidance\"\nfeedback = \"{fb}\"\n{extra}\
          [criteria]\nwindow = [{w0:?}, {dur:?}]\n\
          alpha_err_max = {tol:?}\nbeta_err_max = {tol:?}\nroll_err_max = {rtol:?}\n",
         speed = map.spec.speed,
@@ -187,6 +194,16 @@ fn spec_for(
         w0 = s.window_start,
         tol = s.angle_tol,
         rtol = s.roll_tol,
+        extra = {
+            let mut e = String::new();
+            if let Some(a) = s.stall_protect {
+                e += &format!("stall_protect = {a:?}\n");
+            }
+            if s.spread_design {
+                e += "spread_design = true\n";
+            }
+            e
+        },
     );
     MissionSpec::from_toml_str(&text, "(holding map)").map_err(|e| e.to_string())
 }
