@@ -119,6 +119,23 @@ pub const FOLD: Limit = Limit::Fold;
 /// rad each).
 const HELD_JUMP_RATIO: f64 = 25.0;
 
+/// Sweep (rad) below which a trim counts as at zero sweep, where the sign
+/// of the sweep is chosen ([`Guidance::choose_sweep_side`]).
+const SWEEP_SIDE_CHOICE: f64 = 0.05;
+
+/// How far from level flight (rad) the two sweep branches are compared
+/// ([`Guidance::choose_sweep_side`]).
+const SWEEP_SIDE_REACH: f64 = 0.35;
+
+/// The continuation step of that comparison, rad.
+const SWEEP_SIDE_STEP: f64 = 0.02;
+
+/// How much further (rad, summed over the two probes) the other sweep
+/// branch must reach to be taken: switching branches moves the sweep by a
+/// finite step at once (seen: a switch for 0.005 rad of reach, onto a
+/// trim at −0.008 sweep, departed at 25 m/s Γ 0.3 outboard).
+const SWEEP_SIDE_GAIN: f64 = 0.05;
+
 /// The roll moves along an edge at this fraction of `max_rate`: along an
 /// edge the trim is steepest (the rudder at its limit at a sideslip edge).
 const SLIDE_RATE: f64 = 0.25;
@@ -519,6 +536,83 @@ impl<'m> Guidance<'m> {
         }
     }
 
+    /// Sweep is a quadratic effector about zero: a trim leaving zero sweep
+    /// can take either sign, and the two branches reach different parts of
+    /// the trim space (at 50 m/s, Γ 0.3 inboard, the sideslip trims at α
+    /// −0.15…−0.25 are on positive sweep only; the negative branch meets the
+    /// sweep limit before them). When the commanded trim leaves zero sweep,
+    /// a trim of the other sign at the same target is solved too (from a
+    /// guess of the same size, at least 0.3 rad), both are continued in
+    /// small steps along the ray from level flight through the requested
+    /// target and along β outwards at its α, each out to
+    /// [`SWEEP_SIDE_REACH`], and the other is taken only when it gets
+    /// [`SWEEP_SIDE_GAIN`] further in sum (the way a step or a setpoint is
+    /// going) at a finite sweep of its own; otherwise the continuation's
+    /// trim is kept. The solves it took.
+    fn choose_sweep_side(&mut self, base: &mut TrimPoint, requested: &TrimTarget) -> u32 {
+        let level = level_of(requested);
+        let d = distance(&level, requested);
+        if d < 1e-6 {
+            return 0;
+        }
+        let far = lerp(&level, requested, SWEEP_SIDE_REACH / d);
+        let p = *base;
+        let other = Controls {
+            morph: -p.controls.morph.signum() * p.controls.morph.abs().max(0.3),
+            ..p.controls
+        };
+        let Ok(q) = trim_two_angle_cached(
+            &self.model,
+            &p.target,
+            &self.settings.morph,
+            Some(&other),
+            &self.settings.newton,
+            &mut self.cache,
+        ) else {
+            return 1;
+        };
+        // Another branch: the other sign, at a finite sweep (a solve that
+        // lands back near zero is the same branch).
+        if q.controls.morph * p.controls.morph >= 0.0
+            || q.controls.morph.abs() < SWEEP_SIDE_CHOICE
+            || q.controls.active != p.controls.active
+        {
+            return 1;
+        }
+        // The other probe: along β outwards at the target's α (the
+        // sideslip a branch can still trim; the small-sweep branch folds).
+        let wide = TrimTarget {
+            beta: requested.beta.signum() * SWEEP_SIDE_REACH,
+            ..*requested
+        };
+        let gap = |c: &Continuation, to: &TrimTarget| {
+            if c.reached {
+                0.0
+            } else {
+                distance(&c.base.target, to)
+            }
+        };
+        // In small steps, so that neither continuation steps over onto the
+        // other branch.
+        let saved = self.settings;
+        self.settings.max_substep = SWEEP_SIDE_STEP;
+        self.settings.max_substeps = (SWEEP_SIDE_REACH / SWEEP_SIDE_STEP).ceil() as usize + 1;
+        let mut solves = 1;
+        let mut total = [0.0; 2];
+        for (i, from) in [p, q].into_iter().enumerate() {
+            for to in [far, wide] {
+                let c = self.continue_towards(from, &to);
+                solves += c.solves;
+                total[i] += gap(&c, &to);
+            }
+        }
+        self.settings = saved;
+        if total[1] < total[0] - SWEEP_SIDE_GAIN {
+            *base = q;
+        }
+        solves
+    }
+
     /// One guidance tick of `dt` seconds towards `target`.
     pub fn tick(
         &mut self,
@@ -570,6 +664,13 @@ impl<'m> Guidance<'m> {
         };
         let target = &limited;
         let mut run = self.continue_towards(self.last, target);
+        if self.settings.slide
+            && self.settings.morph.dof == MorphDof::Sweep
+            && self.last.controls.morph.abs() < SWEEP_SIDE_CHOICE
+            && run.base.controls.morph.abs() >= SWEEP_SIDE_CHOICE
+        {
+            run.solves += self.choose_sweep_side(&mut run.base, &requested);
+        }
         // At the edge with the roll not yet where it is wanted, the roll
         // keeps its priority: it moves on (at SLIDE_RATE of the slew rate)
         // with the angles as they are or, where that leaves the trim space,

@@ -1,5 +1,6 @@
 use super::*;
 use crate::aircraft::Aircraft;
+use crate::trim::ConstraintSide;
 
 fn model() -> Model {
     Model::new(&Aircraft::default()).unwrap()
@@ -395,4 +396,44 @@ fn the_command_moves_at_the_slew_rate_and_is_held_off_the_fold() {
         c.commanded
     );
     assert!((c.commanded.beta - near_fold.beta).abs() < 1e-9);
+}
+
+/// Sweep as the morph DOF at 50 m/s, Γ 0.3 inboard: from level flight the
+/// continuation leaves zero sweep on the small negative branch, which
+/// folds before (α, β) = (−0.125, 0.05) (the guidance held such targets
+/// back at the sweep limit); the branch choice takes the positive one,
+/// on which the target trims, and the command reaches it unclamped.
+#[test]
+fn leaving_zero_sweep_takes_the_branch_that_reaches_the_target() {
+    let m = model();
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Sweep,
+        },
+        ..closed_loop_settings(0.3)
+    };
+    let mut g = Guidance::new(&m, settings, &TrimTarget::level(50.0, 0.0)).unwrap();
+    let goal = TrimTarget {
+        alpha: -0.125,
+        beta: 0.05,
+        ..TrimTarget::level(50.0, 0.0)
+    };
+    let dt = 0.02;
+    // The holding map's step: a 1 s ramp, then held.
+    for k in 1..=100 {
+        let s = (k as f64 * dt).min(1.0);
+        let t = TrimTarget {
+            alpha: s * goal.alpha,
+            beta: s * goal.beta,
+            ..goal
+        };
+        g.tick(&t, dt).unwrap();
+    }
+    let c = *g.command();
+    assert!(!c.clamped, "{:?}", c.limiting_control);
+    assert!((c.commanded.alpha - goal.alpha).abs() < 1e-9);
+    assert!((c.commanded.beta - goal.beta).abs() < 1e-9);
+    assert!(c.controls.morph > 0.3, "sweep {}", c.controls.morph);
 }
