@@ -592,8 +592,9 @@ impl<'m> Guidance<'m> {
                 distance(&c.base.target, to)
             }
         };
-        // In small steps, so that neither continuation steps over onto the
-        // other branch.
+        // In small steps: a 0.05-rad step hops onto the other branch within
+        // the continuity bound (near zero sweep even these can; keeping each
+        // probe on its sign was tried, README "The holding map").
         let saved = self.settings;
         self.settings.max_substep = SWEEP_SIDE_STEP;
         self.settings.max_substeps = (SWEEP_SIDE_REACH / SWEEP_SIDE_STEP).ceil() as usize + 1;
