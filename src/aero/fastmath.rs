@@ -81,16 +81,7 @@ mod tests {
     use super::*;
     use std::f64::consts::TAU;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn next_f64(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::aero::test_rng::Lcg;
 
     /// The documented error bound (2e-15 rad) against the C library over
     /// the whole circle, at many scales, and exact oddness.

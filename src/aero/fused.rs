@@ -53,6 +53,7 @@
 
 use std::f64::consts::PI;
 
+use super::csv;
 use super::error::AeroError;
 use super::flap::{chord_rotation, FlapModel};
 use super::section::{wrap_pi, Column, SectionCoeffs, SectionTable};
@@ -135,62 +136,31 @@ impl XfoilPolars {
     /// [`NEAR_ZERO_DEG`] of α = 0. Every problem names `name`, the line, the
     /// column and the value.
     pub fn from_csv_str(name: &str, text: &str) -> Result<Self, AeroError> {
-        let err = |line: usize, problem: String| AeroError::Csv {
-            table: name.to_string(),
-            line,
-            problem,
-        };
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let err = |line: usize, problem: String| csv::error(name, line, problem);
         let (mut chord_ratio, mut reynolds) = (None, None);
-        let mut header_seen = false;
-        let mut deltas: Vec<f64> = Vec::new();
-        let mut polars: Vec<Vec<XfoilPoint>> = Vec::new();
-        let mut last_line = 0;
-        for (k, raw) in text.lines().enumerate() {
-            let line = k + 1;
-            last_line = line;
-            let s = raw.trim();
-            if s.is_empty() {
-                continue;
-            }
-            if let Some(c) = s.strip_prefix('#') {
-                let c = c.trim();
-                for (key, slot) in [
-                    ("chord_ratio:", &mut chord_ratio),
-                    ("reynolds:", &mut reynolds),
-                ] {
-                    if let Some(v) = c.strip_prefix(key) {
-                        let v = v.trim();
-                        match v.parse::<f64>() {
-                            Ok(x) if x.is_finite() && x > 0.0 => *slot = Some(x),
-                            _ => {
-                                return Err(err(
-                                    line,
-                                    format!("`{key}` `{v}` is not a positive number"),
-                                ))
-                            }
+        let (rows, _) = csv::read(name, text, &HEADER, |line, c| {
+            for (key, slot) in [
+                ("chord_ratio:", &mut chord_ratio),
+                ("reynolds:", &mut reynolds),
+            ] {
+                if let Some(v) = c.strip_prefix(key) {
+                    let v = v.trim();
+                    match v.parse::<f64>() {
+                        Ok(x) if x.is_finite() && x > 0.0 => *slot = Some(x),
+                        _ => {
+                            return Err(err(
+                                line,
+                                format!("`{key}` `{v}` is not a positive number"),
+                            ))
                         }
                     }
                 }
-                continue;
             }
-            let fields: Vec<&str> = s.split(',').map(str::trim).collect();
-            if !header_seen {
-                if fields != HEADER {
-                    return Err(err(
-                        line,
-                        format!("expected the header `{}`, found `{s}`", HEADER.join(",")),
-                    ));
-                }
-                header_seen = true;
-                continue;
-            }
-            if fields.len() != HEADER.len() {
-                return Err(err(
-                    line,
-                    format!("expected 5 comma-separated fields, found {}", fields.len()),
-                ));
-            }
+            Ok(())
+        })?;
+        let mut deltas: Vec<f64> = Vec::new();
+        let mut polars: Vec<Vec<XfoilPoint>> = Vec::new();
+        for (line, fields) in rows {
             let mut v = [0.0; 5];
             for (j, f) in fields.iter().enumerate() {
                 v[j] = match f.parse::<f64>() {
@@ -247,12 +217,6 @@ impl XfoilPolars {
             table: name.to_string(),
             problem,
         };
-        if !header_seen {
-            return Err(err(
-                last_line.max(1),
-                format!("no header `{}`", HEADER.join(",")),
-            ));
-        }
         let chord_ratio =
             chord_ratio.ok_or_else(|| table_err("no `# chord_ratio:` line".into()))?;
         let reynolds = reynolds.ok_or_else(|| table_err("no `# reynolds:` line".into()))?;

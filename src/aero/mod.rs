@@ -36,6 +36,7 @@
 //!   the large-deflection effectiveness; Selig, AIAA 2010-7635, for the
 //!   full-envelope approach.
 
+mod csv;
 mod error;
 pub mod fastmath;
 pub mod flap;
@@ -50,3 +51,21 @@ pub use section::{
     wrap_pi, Breakpoint, Column, SectionCoeffs, SectionColumns, SectionTable, SheldahlKlimasRe,
     TABLE_NAMES,
 };
+
+/// Tiny deterministic generator for the random-angle tests.
+#[cfg(test)]
+pub(crate) mod test_rng {
+    /// A 64-bit linear congruential generator (Knuth's MMIX constants).
+    pub(crate) struct Lcg(pub(crate) u64);
+
+    impl Lcg {
+        /// The next value, uniform in [0, 1) with 53 bits.
+        pub(crate) fn next_f64(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}

@@ -66,6 +66,7 @@
 
 use std::f64::consts::{PI, TAU};
 
+use super::csv;
 use super::error::AeroError;
 
 /// Section coefficients at one angle of attack.
@@ -230,43 +231,14 @@ impl SectionColumns {
     /// `#` are skipped; a UTF-8 byte-order mark and `\r\n` endings are
     /// accepted. Every problem is reported with `name` and the line number.
     pub fn from_csv_str(name: &str, text: &str) -> Result<Self, AeroError> {
-        let err = |line: usize, problem: String| AeroError::Csv {
-            table: name.to_string(),
-            line,
-            problem,
-        };
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let err = |line: usize, problem: String| csv::error(name, line, problem);
+        let (rows, last_line) = csv::read(name, text, &HEADER, |_, _| Ok(()))?;
         let mut out = SectionColumns {
             name: name.to_string(),
             ..Default::default()
         };
-        let mut header_seen = false;
         let mut prev_alpha: Option<f64> = None;
-        let mut last_line = 0;
-        for (k, raw) in text.lines().enumerate() {
-            let line = k + 1;
-            last_line = line;
-            let s = raw.trim();
-            if s.is_empty() || s.starts_with('#') {
-                continue;
-            }
-            let fields: Vec<&str> = s.split(',').map(str::trim).collect();
-            if !header_seen {
-                if fields != HEADER {
-                    return Err(err(
-                        line,
-                        format!("expected the header `alpha_deg,cl,cd,cm`, found `{s}`"),
-                    ));
-                }
-                header_seen = true;
-                continue;
-            }
-            if fields.len() != 4 {
-                return Err(err(
-                    line,
-                    format!("expected 4 comma-separated fields, found {}", fields.len()),
-                ));
-            }
+        for (line, fields) in rows {
             let number = |field: &str, what: &str| -> Result<f64, AeroError> {
                 let v: f64 = field
                     .parse()
@@ -305,12 +277,6 @@ impl SectionColumns {
                     col.points.push((alpha, number(f, COLUMN_NAMES[j])?));
                 }
             }
-        }
-        if !header_seen {
-            return Err(err(
-                last_line.max(1),
-                "no header `alpha_deg,cl,cd,cm` (empty text)".into(),
-            ));
         }
         if prev_alpha.is_none() {
             return Err(err(last_line, "no data rows after the header".into()));

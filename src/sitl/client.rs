@@ -209,19 +209,7 @@ impl Client {
 
     /// Send a COMMAND_LONG without waiting for its answer.
     pub fn send_command(&mut self, command: MavCmd, p: [f32; 7]) -> Result<(), String> {
-        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command,
-            target_system: self.sysid,
-            target_component: 1,
-            confirmation: 0,
-        });
+        let msg = command_long(self.sysid, 1, command, p);
         self.send(&msg)
     }
 
@@ -326,4 +314,27 @@ impl Client {
             self.timeout
         ))
     }
+}
+
+/// A COMMAND_LONG of `command` with parameters `p` (param1–7) to the
+/// component `(target_system, target_component)`, first transmission.
+pub fn command_long(
+    target_system: u8,
+    target_component: u8,
+    command: MavCmd,
+    p: [f32; 7],
+) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        param4: p[3],
+        param5: p[4],
+        param6: p[5],
+        param7: p[6],
+        command,
+        target_system,
+        target_component,
+        confirmation: 0,
+    })
 }

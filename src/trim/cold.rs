@@ -31,8 +31,8 @@
 //! space (the halved steps at the edge).
 
 use super::{
-    trim_pitch_plane, trim_two_angle, Controls, MorphConfig, MorphDof, NewtonSettings, TrimError,
-    TrimPoint, TrimTarget,
+    trim_pitch_plane, trim_two_angle, Control, Controls, MorphConfig, MorphDof, NewtonSettings,
+    TrimError, TrimPoint, TrimTarget,
 };
 use crate::dynamics::Model;
 
@@ -127,16 +127,7 @@ fn lerp(a: &TrimTarget, b: &TrimTarget, s: f64) -> TrimTarget {
 /// Linear extrapolation `a + t (a − b)` of the continuous controls (same
 /// active wing and configuration as `a`).
 pub(crate) fn extrapolate(a: &Controls, b: &Controls, t: f64) -> Controls {
-    let e = |x: f64, y: f64| x + t * (x - y);
-    Controls {
-        thrust: e(a.thrust, b.thrust),
-        elevator: e(a.elevator, b.elevator),
-        rudder: e(a.rudder, b.rudder),
-        incidence_sym: e(a.incidence_sym, b.incidence_sym),
-        incidence_asym: e(a.incidence_asym, b.incidence_asym),
-        morph: e(a.morph, b.morph),
-        ..*a
-    }
+    a.with_values(&Control::ALL.map(|c| a.get(c) + t * (a.get(c) - b.get(c))))
 }
 
 /// A generic one-parameter continuation: `solve(s, guess)` trims the point
@@ -144,7 +135,7 @@ pub(crate) fn extrapolate(a: &Controls, b: &Controls, t: f64) -> Controls {
 /// secant guess. Returns (last accepted point, fraction, stop error, steps,
 /// iterations, evaluations).
 fn follow(
-    start: TrimPoint,
+    from: &TrimPoint,
     n_min_steps: f64,
     settings: &ColdSettings,
     solve: impl Fn(f64, &Controls) -> Result<TrimPoint, TrimError>,
@@ -153,9 +144,15 @@ fn follow(
     let ds_max = 1.0 / n_min_steps.max(1.0);
     let mut s = 0.0;
     let mut ds = ds_max;
-    let mut cur = start;
+    // The path's counts start at zero: the start point's own solve is not
+    // part of the path.
+    let mut cur = TrimPoint {
+        iterations: 0,
+        evaluations: 0,
+        ..*from
+    };
     let mut prev: Option<(f64, Controls)> = None;
-    let (mut steps, mut iterations, mut evaluations) = (0, start.iterations, start.evaluations);
+    let (mut steps, mut iterations, mut evaluations) = (0, 0, 0);
     // The smallest step: near a fold of the trim branch (e.g. the tail
     // stall) the accepted steps would otherwise shrink without end.
     let ds_min = ds_max * 0.5f64.powi(settings.max_halvings.min(60) as i32);
@@ -297,13 +294,8 @@ pub fn continue_two_angle(
         .max((to.beta - a.beta).abs())
         .max((to.roll - a.roll).abs());
     let n = (ang / settings.max_step).max((to.speed - a.speed).abs() / settings.max_speed_step);
-    let start = TrimPoint {
-        iterations: 0,
-        evaluations: 0,
-        ..*from
-    };
     Ok(follow(
-        start,
+        from,
         n.ceil(),
         settings,
         |s, g| trim_two_angle(model, &lerp(&a, to, s), config, Some(g), &settings.newton),
@@ -391,13 +383,8 @@ pub fn continue_pitch_plane(
     check_settings(settings)?;
     let gamma = from.controls.config.gamma;
     let n = ((alpha - a.alpha).abs() / settings.max_step).ceil();
-    let start = TrimPoint {
-        iterations: 0,
-        evaluations: 0,
-        ..*from
-    };
     Ok(follow(
-        start,
+        from,
         n,
         settings,
         |s, g| {

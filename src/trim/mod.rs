@@ -54,7 +54,7 @@ use serde::{Deserialize, Serialize};
 use crate::aircraft::ControlRole;
 use crate::dynamics::{Inputs, Model, Side, State, StateVec, WingMorph, DIHEDRAL, SWEEP};
 pub use cold::{solve_cold, solve_cold_pitch_plane, ColdSettings, PathOutcome};
-pub use limit::Limit;
+pub use limit::{Control, Limit};
 pub use newton::{Failure, NewtonSettings, Residual, Solution};
 pub use space::{
     map_pitch_plane, map_trim_space, sweep_speeds, GridSpec, MapPoint, MapSettings, PitchPlaneMap,
@@ -342,18 +342,44 @@ impl Controls {
         }
     }
 
-    /// The six two-angle controls `[thrust, elevator, rudder,
-    /// incidence_sym, incidence_asym, morph]` (the order of
+    /// The value of one of the six two-angle controls.
+    pub fn get(&self, c: Control) -> f64 {
+        match c {
+            Control::Thrust => self.thrust,
+            Control::Elevator => self.elevator,
+            Control::Rudder => self.rudder,
+            Control::IncidenceSym => self.incidence_sym,
+            Control::IncidenceAsym => self.incidence_asym,
+            Control::Morph => self.morph,
+        }
+    }
+
+    /// The value of one of the six two-angle controls, to set.
+    pub fn get_mut(&mut self, c: Control) -> &mut f64 {
+        match c {
+            Control::Thrust => &mut self.thrust,
+            Control::Elevator => &mut self.elevator,
+            Control::Rudder => &mut self.rudder,
+            Control::IncidenceSym => &mut self.incidence_sym,
+            Control::IncidenceAsym => &mut self.incidence_asym,
+            Control::Morph => &mut self.morph,
+        }
+    }
+
+    /// The six two-angle controls in [`Control::ALL`] order (the order of
     /// [`two_angle_limits`] and of the feedback's inputs).
     pub fn values(&self) -> [f64; 6] {
-        [
-            self.thrust,
-            self.elevator,
-            self.rudder,
-            self.incidence_sym,
-            self.incidence_asym,
-            self.morph,
-        ]
+        Control::ALL.map(|c| self.get(c))
+    }
+
+    /// This control set with the six two-angle controls replaced by `v`
+    /// ([`Control::ALL`] order); the active wing and the configuration kept.
+    pub fn with_values(&self, v: &[f64; 6]) -> Controls {
+        let mut out = *self;
+        for c in Control::ALL {
+            *out.get_mut(c) = v[c.index()];
+        }
+        out
     }
 
     /// Wing angles `[sweep, dihedral, incidence]` of (left, right).
@@ -452,24 +478,31 @@ impl Residual<3> for PitchPlane<'_> {
 /// and their branch labelling use. The asymmetric incidence may take half
 /// the incidence range either way.
 pub fn two_angle_limits(ac: &crate::aircraft::Aircraft, dof: MorphDof) -> [(Limit, f64, f64); 6] {
-    let (el, ru) = (
-        ac.surface_limit(ControlRole::Elevator),
-        ac.surface_limit(ControlRole::Rudder),
-    );
     let inc = ac.wing.limits.incidence;
     let half = 0.5 * (inc[1] - inc[0]);
-    let (mname, m) = match dof {
-        MorphDof::Dihedral => (Limit::Dihedral, ac.wing.limits.dihedral),
-        MorphDof::Sweep => (Limit::Sweep, ac.wing.limits.sweep),
-    };
-    [
-        (Limit::Thrust, ac.thrust.limits[0], ac.thrust.limits[1]),
-        (Limit::Elevator, -el, el),
-        (Limit::Rudder, -ru, ru),
-        (Limit::IncidenceSym, inc[0], inc[1]),
-        (Limit::IncidenceAsym, -half, half),
-        (mname, m[0], m[1]),
-    ]
+    Control::ALL.map(|c| {
+        let (lo, hi) = match c {
+            Control::Thrust => (ac.thrust.limits[0], ac.thrust.limits[1]),
+            Control::Elevator => {
+                let el = ac.surface_limit(ControlRole::Elevator);
+                (-el, el)
+            }
+            Control::Rudder => {
+                let ru = ac.surface_limit(ControlRole::Rudder);
+                (-ru, ru)
+            }
+            Control::IncidenceSym => (inc[0], inc[1]),
+            Control::IncidenceAsym => (-half, half),
+            Control::Morph => {
+                let m = match dof {
+                    MorphDof::Dihedral => ac.wing.limits.dihedral,
+                    MorphDof::Sweep => ac.wing.limits.sweep,
+                };
+                (m[0], m[1])
+            }
+        };
+        (c.limit(dof), lo, hi)
+    })
 }
 
 /// The two-angle residual: (v̇, ω̇) in six controls.
@@ -484,16 +517,9 @@ struct TwoAngle<'a> {
 
 impl TwoAngle<'_> {
     fn controls(&self, c: &Vector6<f64>) -> Controls {
-        Controls {
-            thrust: c[0],
-            elevator: c[1],
-            rudder: c[2],
-            incidence_sym: c[3],
-            incidence_asym: c[4],
-            morph: c[5],
-            active: self.active,
-            config: self.config,
-        }
+        let mut out = Controls::neutral(self.config, 0.0);
+        out.active = self.active;
+        out.with_values(&[c[0], c[1], c[2], c[3], c[4], c[5]])
     }
 }
 

@@ -1,17 +1,7 @@
 use super::*;
 use approx::assert_relative_eq;
 
-/// Tiny deterministic generator for the random-angle tests.
-struct Lcg(u64);
-impl Lcg {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use crate::aero::test_rng::Lcg;
 
 /// Degrees to the stored breakpoint angle (±180° are exactly ±π).
 fn rad(a: f64) -> f64 {

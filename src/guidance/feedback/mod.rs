@@ -78,19 +78,13 @@ use crate::dynamics::DIHEDRAL;
 use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
 use crate::stability::linearize::{error_rate, local, retract};
 use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT};
-use crate::trim::{ConstraintSide, Controls, MorphDof, TrimPoint, TrimTarget};
+use crate::trim::{ConstraintSide, Control, Controls, MorphDof, TrimPoint, TrimTarget};
 
 /// Number of feedback inputs.
 pub const N_INPUTS: usize = 6;
-/// The feedback inputs, in the order of `K`'s rows.
-pub const INPUT_NAMES: [&str; N_INPUTS] = [
-    "thrust",
-    "elevator",
-    "rudder",
-    "incidence_sym",
-    "incidence_asym",
-    "morph",
-];
+/// The feedback inputs' names, in the order of `K`'s rows (the two-angle
+/// controls, [`Control::ALL`]).
+pub const INPUT_NAMES: [&str; N_INPUTS] = Control::NAMES;
 /// Core error states `[δv_b, δω_b, δθ]`.
 const N_CORE: usize = 9;
 /// Largest number of integrated errors.
@@ -292,24 +286,6 @@ impl Default for FeedbackSettings {
             urgent_step: 0.04,
             stall_protect: f64::INFINITY,
         }
-    }
-}
-
-/// The six inputs of a control set ([`Controls::values`]).
-pub fn input_vector(c: &Controls) -> [f64; N_INPUTS] {
-    c.values()
-}
-
-/// A control set with the six inputs replaced.
-pub fn with_inputs(c: &Controls, u: &[f64; N_INPUTS]) -> Controls {
-    Controls {
-        thrust: u[0],
-        elevator: u[1],
-        rudder: u[2],
-        incidence_sym: u[3],
-        incidence_asym: u[4],
-        morph: u[5],
-        ..*c
     }
 }
 
@@ -606,7 +582,7 @@ impl Feedback {
             }
         }
         let trim = point.controls;
-        let u0 = input_vector(&trim);
+        let u0 = trim.values();
         let Some((d, _, _)) = &self.design else {
             return self.open_loop(trim, design_failed);
         };
@@ -730,7 +706,7 @@ impl Feedback {
         let rate = std::array::from_fn(|i| (delta[i] - prev[i]) / dt);
         self.u_prev = Some((delta, rate));
         FeedbackOutput {
-            controls: with_inputs(&trim, &u),
+            controls: trim.with_values(&u),
             delta,
             saturated,
             active: true,

@@ -31,7 +31,7 @@ pub(super) fn moving_inputs(
 ) -> Inputs {
     let mut inp = c.inputs();
     let base = c.inputs();
-    let u0 = input_vector(c);
+    let u0 = c.values();
     for j in 0..N_INPUTS {
         if rate[j] == 0.0 && accel[j] == 0.0 {
             continue;
@@ -40,7 +40,7 @@ pub(super) fn moving_inputs(
         // the input's direction in the nine channels.
         let mut u = u0;
         u[j] += 1.0;
-        let e = with_inputs(c, &u).inputs();
+        let e = c.with_values(&u).inputs();
         for k in 0..3 {
             let dl = e.left.angles[k] - base.left.angles[k];
             let dr = e.right.angles[k] - base.right.angles[k];
@@ -93,7 +93,7 @@ pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
     }
     // B, B1, B2: central differences of the error rate over the inputs,
     // their rates and their accelerations.
-    let u0 = input_vector(&point.controls);
+    let u0 = point.controls.values();
     let column = |inp_of: &dyn Fn(f64) -> Inputs, h: f64, out: &mut DMatrix<f64>, j: usize| {
         let rate = |s: f64| {
             let inp = inp_of(s);
@@ -119,7 +119,7 @@ pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
             &|s| {
                 let mut u = u0;
                 u[j] += s;
-                with_inputs(&point.controls, &u).inputs()
+                point.controls.with_values(&u).inputs()
             },
             h,
             &mut b,

@@ -26,7 +26,7 @@ pub(super) fn protect_wings(
     // [wing] → (largest, smallest) station α with the inputs `v`.
     let peaks = |v: &[f64; N_INPUTS]| {
         let mut p = [(f64::NEG_INFINITY, f64::INFINITY); 2];
-        for f in model.station_flow(x_path, &with_inputs(trim, v).inputs()) {
+        for f in model.station_flow(x_path, &trim.with_values(v).inputs()) {
             if f.surface < 2 {
                 let q = &mut p[f.surface];
                 *q = (q.0.max(f.alpha), q.1.min(f.alpha));

@@ -39,10 +39,10 @@ fn discrete_model_predicts_one_tick_of_the_nonlinear_flight() {
             };
             let mut f = Flight::new(&m, g.clone(), cfg, 0.0);
             let mut cmd = c;
-            let mut u = input_vector(&c.controls);
+            let mut u = c.controls.values();
             let h = if j == 0 { 0.1 } else { 1e-3 };
             u[j] += h;
-            cmd.controls = with_inputs(&c.controls, &u);
+            cmd.controls = c.controls.with_values(&u);
             f.tick(
                 Command::Feedforward(&cmd),
                 &Frame::default(),
@@ -164,7 +164,7 @@ fn a_non_finite_state_falls_back_to_the_trim() {
     assert!(!out.active);
     assert_eq!(out.controls, point.controls);
     assert_eq!(fb.counters().open_loop_ticks, 1);
-    assert!(input_vector(&out.controls).iter().all(|v| v.is_finite()));
+    assert!(out.controls.values().iter().all(|v| v.is_finite()));
 }
 
 /// A design spread over ticks is the design computed at once, bit for bit,
@@ -374,10 +374,10 @@ fn the_stall_protection_cuts_only_a_share_that_stalls_a_wing() {
     let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
     let trim = g.command().controls;
     let x = g.command().point().state(&m);
-    let u0 = input_vector(&trim);
+    let u0 = trim.values();
     let peaks = |u: &[f64; N_INPUTS]| {
         let mut p = [(f64::NEG_INFINITY, f64::INFINITY); 2];
-        for f in m.station_flow(&x, &with_inputs(&trim, u).inputs()) {
+        for f in m.station_flow(&x, &trim.with_values(u).inputs()) {
             if f.surface < 2 {
                 let q = &mut p[f.surface];
                 *q = (q.0.max(f.alpha), q.1.min(f.alpha));
@@ -427,13 +427,13 @@ fn the_stall_protection_cuts_only_a_share_that_stalls_a_wing() {
     let g = Guidance::new(&m, GuidanceSettings::default(), &t1).unwrap();
     let trim = g.command().controls;
     let x = g.command().point().state(&m);
-    let u0 = input_vector(&trim);
+    let u0 = trim.values();
     let w = match trim.active {
         crate::dynamics::Side::Left => 0,
         crate::dynamics::Side::Right => 1,
     };
     let peak = |u: &[f64; N_INPUTS]| {
-        m.station_flow(&x, &with_inputs(&trim, u).inputs())
+        m.station_flow(&x, &trim.with_values(u).inputs())
             .iter()
             .filter(|f| f.surface == w)
             .fold(f64::NEG_INFINITY, |p, f| p.max(f.alpha))

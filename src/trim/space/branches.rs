@@ -11,7 +11,7 @@ pub(super) fn control_distance(
     limits: &[(&'static str, f64, f64); 6],
 ) -> f64 {
     let b = switch_side(b, a.active);
-    let (va, vb) = (control_values(a), control_values(&b));
+    let (va, vb) = (a.values(), b.values());
     (0..6)
         .map(|k| (va[k] - vb[k]).abs() / (limits[k].2 - limits[k].1).max(1e-12))
         .fold(0.0, f64::max)

@@ -349,7 +349,7 @@ impl TrimSpaceMap {
         let Some(c) = p.controls else {
             return "none";
         };
-        let v = control_values(&c);
+        let v = c.values();
         let mut best = ("none", f64::INFINITY);
         for (k, &(name, lo, hi)) in self.limits.iter().enumerate() {
             let span = (hi - lo).max(1e-12);

@@ -314,10 +314,6 @@ fn control_limits(model: &Model, dof: MorphDof) -> [(&'static str, f64, f64); 6]
     super::two_angle_limits(model.aircraft(), dof).map(|(l, lo, hi)| (l.name(), lo, hi))
 }
 
-fn control_values(c: &Controls) -> [f64; 6] {
-    c.values()
-}
-
 fn sorted_axis(v: &[f64], field: &'static str) -> Result<Vec<f64>, TrimError> {
     let mut out = v.to_vec();
     if let Some(&bad) = out.iter().find(|x| !x.is_finite()) {

@@ -1,6 +1,7 @@
 //! A map as CSV and as plots.
 
 use super::*;
+use crate::trim::Control;
 
 impl TrimSpaceMap {
     /// Every point as CSV (header line first).
@@ -68,33 +69,31 @@ active_wing,status,branch\n",
             MorphDof::Dihedral => "active-wing dihedral",
             MorphDof::Sweep => "active-wing sweep",
         };
-        type Field = fn(&Controls) -> f64;
-        let fields: [(&str, &str, &str, Field); 6] = [
-            ("elevator", "elevator", "elevator (deg)", |c| {
-                c.elevator.to_degrees()
-            }),
-            ("rudder", "rudder", "rudder (deg)", |c| {
-                c.rudder.to_degrees()
-            }),
-            ("morph", morph, "morph angle (deg)", |c| {
-                c.morph.to_degrees()
-            }),
-            ("thrust", "thrust", "thrust (N)", |c| c.thrust),
+        // One heat map per two-angle control: (control, what, colour bar).
+        let fields: [(Control, &str, &str); 6] = [
+            (Control::Elevator, "elevator", "elevator (deg)"),
+            (Control::Rudder, "rudder", "rudder (deg)"),
+            (Control::Morph, morph, "morph angle (deg)"),
+            (Control::Thrust, "thrust", "thrust (N)"),
             (
-                "incidence_asym",
+                Control::IncidenceAsym,
                 "asymmetric incidence",
                 "asymmetric incidence (deg)",
-                |c| c.incidence_asym.to_degrees(),
             ),
             (
-                "incidence_sym",
+                Control::IncidenceSym,
                 "symmetric incidence",
                 "symmetric incidence (deg)",
-                |c| c.incidence_sym.to_degrees(),
             ),
         ];
         let mut written = Vec::new();
-        for (file, what, bar, f) in fields {
+        for (control, what, bar) in fields {
+            // Thrust is shown in N, the angles in degrees.
+            let f = |c: &Controls| match control {
+                Control::Thrust => c.thrust,
+                _ => c.get(control).to_degrees(),
+            };
+            let file = control.name();
             let values: Vec<Vec<Option<f64>>> = (0..na)
                 .map(|ia| {
                     (0..nb)

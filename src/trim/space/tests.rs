@@ -31,7 +31,7 @@ fn residual(m: &Model, speed: f64, alpha: f64, beta: f64, roll: f64, c: &Control
 }
 
 fn within_limits(map: &TrimSpaceMap, c: &Controls) -> bool {
-    control_values(c)
+    c.values()
         .iter()
         .zip(&map.limits)
         .all(|(v, (_, lo, hi))| *v >= lo - 1e-12 && *v <= hi + 1e-12)
@@ -181,9 +181,10 @@ fn continuation_and_cold_solves_agree_inside_the_space() {
         let cold = solve_cold(model(), &t, &cfg, &s).unwrap();
         let (c, m) = (cold.controls, p.controls.unwrap());
         assert_eq!(c.active, m.active);
-        let d = control_values(&c)
+        let d = c
+            .values()
             .iter()
-            .zip(control_values(&m))
+            .zip(m.values())
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
         assert!(d < 1e-6, "({a}, {b}): {c:?} vs {m:?}");

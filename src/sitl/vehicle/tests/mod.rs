@@ -29,19 +29,7 @@ fn cmd(v: &mut Vehicle, command: MavCmd, p: [f32; 7]) -> MavResult {
     let mut out = Vec::new();
     v.handle(
         gcs(),
-        &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command,
-            target_system: 1,
-            target_component: 0,
-            confirmation: 0,
-        }),
+        &crate::sitl::client::command_long(1, 0, command, p),
         &mut out,
     );
     out.iter()

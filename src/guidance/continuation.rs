@@ -1,0 +1,284 @@
+//! The guidance's trim continuation: one warm-started solve with a
+//! continuity bound ([`Guidance::solve_within`]), the continuation towards
+//! a target in bounded sub-steps that stops at a control limit or the
+//! branch fold ([`Guidance::continue_towards`]), and the choice of the
+//! sweep branch where a trim leaves zero sweep
+//! ([`Guidance::choose_sweep_side`]).
+
+use super::*;
+
+/// Sweep (rad) below which a trim counts as at zero sweep, where the sign
+/// of the sweep is chosen ([`Guidance::choose_sweep_side`]).
+pub(super) const SWEEP_SIDE_CHOICE: f64 = 0.05;
+
+/// How far from level flight (rad) the two sweep branches are compared
+/// ([`Guidance::choose_sweep_side`]).
+const SWEEP_SIDE_REACH: f64 = 0.35;
+
+/// The continuation step of that comparison, rad.
+const SWEEP_SIDE_STEP: f64 = 0.02;
+
+/// How much further (rad, summed over the two probes) the other sweep
+/// branch must reach to be taken: switching branches moves the sweep by a
+/// finite step at once (seen: a switch for 0.005 rad of reach, onto a
+/// trim at −0.008 sweep, departed at 25 m/s Γ 0.3 outboard).
+const SWEEP_SIDE_GAIN: f64 = 0.05;
+
+/// The outcome of one continuation ([`Guidance::continue_towards`]).
+pub(super) struct Continuation {
+    /// The last trim reached.
+    pub(super) base: TrimPoint,
+    /// The target itself was reached.
+    pub(super) reached: bool,
+    /// A solve failed on the way.
+    pub(super) failed_any: bool,
+    /// The control limit met, if a limit stopped the way.
+    pub(super) limiting: Option<Limit>,
+    /// Trim solves made.
+    pub(super) solves: u32,
+}
+
+impl Guidance<'_> {
+    pub(super) fn solve(
+        &mut self,
+        target: &TrimTarget,
+        from: &TrimPoint,
+    ) -> Result<TrimPoint, TrimError> {
+        self.solve_within(target, from, self.settings.max_jump_ratio)
+    }
+
+    /// [`Self::solve`] with a given continuity bound: a converged solution
+    /// whose controls moved more than `ratio` per radian of target motion
+    /// (plus 0.02 rad) counts as another branch.
+    pub(super) fn solve_within(
+        &mut self,
+        target: &TrimTarget,
+        from: &TrimPoint,
+        ratio: f64,
+    ) -> Result<TrimPoint, TrimError> {
+        let warm = trim_two_angle_cached(
+            &self.model,
+            target,
+            &self.settings.morph,
+            Some(&from.controls),
+            &self.settings.newton,
+            &mut self.cache,
+        );
+        // Sweep is a quadratic yaw effector about zero sweep: from a trim at
+        // (near) zero sweep the warm Newton meets a singular Jacobian. The
+        // cold solve starts off that point and keeps the least sweep
+        // (trim::cold); it is tried there only, as it costs several solves.
+        let p = match warm {
+            Err(TrimError::NoConvergence { .. })
+                if self.settings.morph.dof == MorphDof::Sweep
+                    && from.controls.morph.abs() < 0.05 =>
+            {
+                let cold = ColdSettings {
+                    newton: self.settings.newton,
+                    ..ColdSettings::default()
+                };
+                solve_cold(&self.model, target, &self.settings.morph, &cold)?
+            }
+            r => r?,
+        };
+        // Continuity: a converged solution whose controls jumped is on
+        // another branch (the continuation stepped over a fold).
+        let (a, b) = (&from.controls, &p.controls);
+        let (al, ar) = a.wing_angles();
+        let (bl, br) = b.wing_angles();
+        let mut jump = (a.elevator - b.elevator)
+            .abs()
+            .max((a.rudder - b.rudder).abs());
+        // Sweep acts through its square (a quadratic effector about zero),
+        // so near zero it grows like the root of β: compared as s·|s|, the
+        // quantity that moves smoothly.
+        let sweep_like = |x: f64, i: usize| {
+            if i == 0 && self.settings.morph.dof == MorphDof::Sweep {
+                x * x.abs()
+            } else {
+                x
+            }
+        };
+        for i in 0..3 {
+            jump = jump
+                .max((sweep_like(al[i], i) - sweep_like(bl[i], i)).abs())
+                .max((sweep_like(ar[i], i) - sweep_like(br[i], i)).abs());
+        }
+        let step = distance(&from.target, &p.target).max(1e-3);
+        if a.active == b.active && jump > ratio * step + 0.02 {
+            return Err(TrimError::BranchJump {
+                jump,
+                step,
+                iterations: p.iterations,
+                residual_norm: p.residual_norm,
+            });
+        }
+        Ok(p)
+    }
+
+    /// Natural continuation from `from` towards `target` in sub-steps of at
+    /// most `max_substep` (at most `max_substeps`), bisecting towards the
+    /// edge at the first failure.
+    pub(super) fn continue_towards(
+        &mut self,
+        from: TrimPoint,
+        target: &TrimTarget,
+    ) -> Continuation {
+        let mut solves = 0u32;
+        let mut base = from;
+        let mut limiting: Option<Limit> = None;
+        let mut reached = false;
+        let mut failed_any = false;
+        let d = distance(&base.target, target).max((base.target.speed - target.speed).abs() / 5.0);
+        let n =
+            ((d / self.settings.max_substep).ceil() as usize).clamp(1, self.settings.max_substeps);
+        let start = base.target;
+        let step_len = if d > 0.0 {
+            (self.settings.max_substep / d).min(1.0)
+        } else {
+            1.0
+        };
+        for k in 1..=n {
+            let s = if k == n && (k as f64) * step_len >= 1.0 - 1e-12 {
+                1.0
+            } else {
+                (k as f64 * step_len).min(1.0)
+            };
+            let goal = if s >= 1.0 {
+                *target
+            } else {
+                lerp(&start, target, s)
+            };
+            solves += 1;
+            match self.solve(&goal, &base) {
+                Ok(p) => {
+                    base = p;
+                    if s >= 1.0 {
+                        reached = true;
+                        break;
+                    }
+                }
+                Err(e) => {
+                    failed_any = true;
+                    if let TrimError::OutsideTrimSpace {
+                        limiting_control, ..
+                    } = e
+                    {
+                        limiting = Some(limiting_control);
+                    }
+                    // Bisect between the last feasible point and the failure.
+                    let (mut lo, mut hi) = (base.target, goal);
+                    for _ in 0..self.settings.bisections {
+                        let mid = lerp(&lo, &hi, 0.5);
+                        solves += 1;
+                        match self.solve(&mid, &base) {
+                            Ok(p) => {
+                                base = p;
+                                lo = mid;
+                            }
+                            Err(e) => {
+                                if let TrimError::OutsideTrimSpace {
+                                    limiting_control, ..
+                                } = e
+                                {
+                                    limiting = Some(limiting_control);
+                                }
+                                hi = mid;
+                            }
+                        }
+                    }
+                    break;
+                }
+            }
+        }
+        Continuation {
+            base,
+            reached,
+            failed_any,
+            limiting,
+            solves,
+        }
+    }
+
+    /// Sweep is a quadratic effector about zero: a trim leaving zero sweep
+    /// can take either sign, and the two branches reach different parts of
+    /// the trim space (at 50 m/s, Γ 0.3 inboard, the sideslip trims at α
+    /// −0.15…−0.25 are on positive sweep only; the negative branch meets the
+    /// sweep limit before them). When the commanded trim leaves zero sweep,
+    /// a trim of the other sign at the same target is solved too (from a
+    /// guess of the same size, at least 0.3 rad), both are continued in
+    /// small steps along the ray from level flight through the requested
+    /// target and along β outwards at its α, each out to
+    /// [`SWEEP_SIDE_REACH`], and the other is taken only when it gets
+    /// [`SWEEP_SIDE_GAIN`] further in sum (the way a step or a setpoint is
+    /// going) at a finite sweep of its own; otherwise the continuation's
+    /// trim is kept. The solves it took.
+    pub(super) fn choose_sweep_side(
+        &mut self,
+        base: &mut TrimPoint,
+        requested: &TrimTarget,
+    ) -> u32 {
+        let level = level_of(requested);
+        let d = distance(&level, requested);
+        if d < 1e-6 {
+            return 0;
+        }
+        let far = lerp(&level, requested, SWEEP_SIDE_REACH / d);
+        let p = *base;
+        let other = Controls {
+            morph: -p.controls.morph.signum() * p.controls.morph.abs().max(0.3),
+            ..p.controls
+        };
+        let Ok(q) = trim_two_angle_cached(
+            &self.model,
+            &p.target,
+            &self.settings.morph,
+            Some(&other),
+            &self.settings.newton,
+            &mut self.cache,
+        ) else {
+            return 1;
+        };
+        // Another branch: the other sign, at a finite sweep (a solve that
+        // lands back near zero is the same branch).
+        if q.controls.morph * p.controls.morph >= 0.0
+            || q.controls.morph.abs() < SWEEP_SIDE_CHOICE
+            || q.controls.active != p.controls.active
+        {
+            return 1;
+        }
+        // The other probe: along β outwards at the target's α (the
+        // sideslip a branch can still trim; the small-sweep branch folds).
+        let wide = TrimTarget {
+            beta: requested.beta.signum() * SWEEP_SIDE_REACH,
+            ..*requested
+        };
+        let gap = |c: &Continuation, to: &TrimTarget| {
+            if c.reached {
+                0.0
+            } else {
+                distance(&c.base.target, to)
+            }
+        };
+        // In small steps: a 0.05-rad step hops onto the other branch within
+        // the continuity bound (near zero sweep even these can; keeping each
+        // probe on its sign was tried, README "The holding map").
+        let saved = self.settings;
+        self.settings.max_substep = SWEEP_SIDE_STEP;
+        self.settings.max_substeps = (SWEEP_SIDE_REACH / SWEEP_SIDE_STEP).ceil() as usize + 1;
+        let mut solves = 1;
+        let mut total = [0.0; 2];
+        for (i, from) in [p, q].into_iter().enumerate() {
+            for to in [far, wide] {
+                let c = self.continue_towards(from, &to);
+                solves += c.solves;
+                total[i] += gap(&c, &to);
+            }
+        }
+        self.settings = saved;
+        if total[1] < total[0] - SWEEP_SIDE_GAIN {
+            *base = q;
+        }
+        solves
+    }
+}
