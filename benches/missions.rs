@@ -96,7 +96,8 @@ fn main() {
     // (Flight, LQR on), and a mirror guidance + feedback is timed on the
     // flown states, once redesigning the gains when the commanded trim
     // moved more than 0.02 rad (the default) or 0.005 rad, and at every
-    // tick.
+    // tick; spread over ticks (the default) or designed at once; with the
+    // default stall protection (0.17 rad).
     let mut fb_json = Vec::new();
     for (regain, spread) in [(0.02, false), (0.02, true), (0.005, false), (0.0, false)] {
         let fs = FeedbackSettings {
@@ -152,10 +153,10 @@ fn main() {
         );
         println!(
             "guidance tick + LQR feedback (regain step {regain} rad{}, {} ticks, {designs} designs, {immediate} of them within a tick): p50 {q50:.1} µs, p99 {q99:.1} µs, max {qmax:.1} µs",
-            if spread {
-                ", design spread over ticks"
-            } else {
-                ", designed at once (the default)"
+            match (spread, regain == 0.02) {
+                (true, true) => ", design spread over ticks (the default)",
+                (true, false) => ", design spread over ticks",
+                (false, _) => ", designed at once",
             },
             samples.len()
         );

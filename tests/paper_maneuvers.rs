@@ -102,23 +102,26 @@ fn fly_both(tag: &str, set: &dyn Fn(&mut MissionSpec), roll_max_deg: f64) -> Vec
     bad
 }
 
+/// With the defaults (the feedback's stall protection at 0.17 rad and the
+/// gain redesigns spread over ticks) the twenty run to the end with the
+/// wings level within 4° (measured 2.5°).
 #[test]
 fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
-    let bad = fly_both("", &|_| {}, 10.0);
+    let bad = fly_both("", &|_| {}, 4.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
-/// With the feedback's stall protection (`[run] stall_protect = 0.17`) and
-/// the gain redesigns spread over ticks, the twenty run to the end with the
-/// wings level within 4° (measured 2.5°; without the protection the spread
-/// design rolls the rapid scroll at T = 5 s, Γ 0.3 outboard, to 13°: the
-/// feedback's incidence share stalls a wing at the clamp).
+/// Without the stall protection, designed at once (the defaults before
+/// session 16), the twenty run to the end with the wings level within 10°
+/// (measured 4.6°; spread without the protection the rapid scroll at
+/// T = 5 s, Γ 0.3 outboard, rolls to 13°: the feedback's incidence share
+/// stalls a wing at the clamp).
 #[test]
-fn with_the_stall_protection_the_spread_design_keeps_the_wings_level() {
-    let protect = |s: &mut MissionSpec| {
-        s.run.stall_protect = Some(0.17);
-        s.run.spread_design = Some(true);
+fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end() {
+    let unprotected = |s: &mut MissionSpec| {
+        s.run.stall_protect = Some(f64::INFINITY);
+        s.run.spread_design = Some(false);
     };
-    let bad = fly_both("+protect", &protect, 4.0);
+    let bad = fly_both("-protect", &unprotected, 10.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

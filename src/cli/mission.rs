@@ -43,13 +43,15 @@ pub(crate) enum MissionCmd {
         #[arg(long, value_name = "PROFILE")]
         aero_profile: Option<morphwing::aircraft::AeroProfile>,
         /// Override every spec's `[run] stall_protect`: the feedback does
-        /// not push a wing's station angle of attack past RAD (e.g. 0.17).
+        /// not push a wing's station angle of attack past RAD (default
+        /// 0.17; `inf` turns the protection off).
         #[arg(long, value_name = "RAD")]
         stall_protect: Option<f64>,
         /// Override every spec's `[run] spread_design`: spread gain
-        /// redesigns over guidance ticks.
-        #[arg(long)]
-        spread_design: bool,
+        /// redesigns over guidance ticks (the default; `--spread-design
+        /// false` designs at once).
+        #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+        spread_design: Option<bool>,
     },
     /// List mission specs with their path and criteria.
     #[command(after_help = EX_MISSION_LIST, verbatim_doc_comment)]
@@ -130,8 +132,8 @@ pub(crate) struct SpecOverrides {
     pub(crate) aero_profile: Option<morphwing::aircraft::AeroProfile>,
     /// `[run] stall_protect`.
     pub(crate) stall_protect: Option<f64>,
-    /// `[run] spread_design = true`.
-    pub(crate) spread_design: bool,
+    /// `[run] spread_design`.
+    pub(crate) spread_design: Option<bool>,
 }
 
 pub(crate) fn mission_run(
@@ -154,14 +156,13 @@ pub(crate) fn mission_run(
         if let Some(a) = overrides.stall_protect {
             s.run.stall_protect = Some(a);
         }
-        if overrides.spread_design {
-            s.run.spread_design = Some(true);
+        if let Some(b) = overrides.spread_design {
+            s.run.spread_design = Some(b);
         }
     }
     if let Some(a) = overrides.stall_protect {
-        if !(a.is_finite() && (0.05..=1.0).contains(&a)) {
-            bail!("--stall-protect {a}: must be in [0.05, 1] rad");
-        }
+        morphwing::guidance::feedback::check_stall_protect(a)
+            .map_err(|p| anyhow::anyhow!("--stall-protect {p}"))?;
     }
     if specs.is_empty() {
         bail!("no mission specs selected");

@@ -53,13 +53,14 @@ pub(crate) struct TrimSpaceArgs {
     /// paper's open loop).
     #[arg(long, value_parser = ["lqr", "none"], default_value = "lqr")]
     pub(crate) hold_feedback: String,
-    /// The --hold flights' stall protection, rad (`[run] stall_protect`).
+    /// The --hold flights' stall protection, rad (`[run] stall_protect`;
+    /// default 0.17, `inf` off).
     #[arg(long, value_name = "RAD")]
     pub(crate) hold_stall_protect: Option<f64>,
     /// The --hold flights spread their gain redesigns over ticks (`[run]
-    /// spread_design`).
-    #[arg(long)]
-    pub(crate) hold_spread_design: bool,
+    /// spread_design`; the default, `false` designs at once).
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub(crate) hold_spread_design: Option<bool>,
     /// Output directory.
     #[arg(long, default_value = "out/trim_space")]
     pub(crate) out: PathBuf,
@@ -89,14 +90,13 @@ struct HealthyComparison {
     change_percent: f64,
 }
 
-/// `--hold-stall-protect`, checked (the spec's range: [0.05, 1] rad).
+/// `--hold-stall-protect`, checked (the spec's range).
 fn hs_protect_checked(v: Option<f64>) -> Result<Option<f64>> {
-    match v {
-        Some(a) if !(a.is_finite() && (0.05..=1.0).contains(&a)) => {
-            bail!("--hold-stall-protect {a}: must be in [0.05, 1] rad")
-        }
-        v => Ok(v),
+    if let Some(a) = v {
+        morphwing::guidance::feedback::check_stall_protect(a)
+            .map_err(|p| anyhow::anyhow!("--hold-stall-protect {p}"))?;
     }
+    Ok(v)
 }
 
 pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {

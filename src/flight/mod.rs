@@ -720,7 +720,19 @@ impl<'m> Flight<'m> {
                 let point = command.point();
                 let x_air = mean.air_relative(&self.x);
                 let x_path = to_path_frame(&x_air, &frame.c_np, &frame.origin);
-                Some(fb.update(&self.model, &point, &x_path, &self.limits, dt))
+                // The wings' flow for the stall protection: relative to
+                // all of the air (what the stations see), not the mean.
+                let all = self.atmosphere.as_ref().map(|a| a.at(t0));
+                let x_stall = match all {
+                    Some(air) if !air.is_still() => {
+                        let mut xs = air.air_relative(&self.x);
+                        let w = xs.fixed_rows::<3>(OMEGA) - air.rot_b;
+                        xs.fixed_rows_mut::<3>(OMEGA).copy_from(&w);
+                        xs
+                    }
+                    _ => x_path,
+                };
+                Some(fb.update_in_air(&self.model, &point, &x_path, &x_stall, &self.limits, dt))
             }
             None => None,
         };

@@ -41,10 +41,11 @@ pub struct HoldSettings {
     /// Worker threads.
     pub threads: usize,
     /// The feedback's stall protection, rad (`[run] stall_protect`; None:
-    /// the default, off).
+    /// the default).
     pub stall_protect: Option<f64>,
-    /// Spread gain redesigns over ticks (`[run] spread_design`).
-    pub spread_design: bool,
+    /// Spread gain redesigns over ticks (`[run] spread_design`; None: the
+    /// default).
+    pub spread_design: Option<bool>,
 }
 
 impl HoldSettings {
@@ -62,7 +63,7 @@ impl HoldSettings {
                 .map(|n| n.get())
                 .unwrap_or(1),
             stall_protect: None,
-            spread_design: false,
+            spread_design: None,
         }
     }
 }
@@ -199,8 +200,8 @@ fn spec_for(
             if let Some(a) = s.stall_protect {
                 e += &format!("stall_protect = {a:?}\n");
             }
-            if s.spread_design {
-                e += "spread_design = true\n";
+            if let Some(b) = s.spread_design {
+                e += &format!("spread_design = {b}\n");
             }
             e
         },

@@ -148,12 +148,12 @@ pub struct RunSpec {
     pub weights: crate::guidance::feedback::FeedbackWeights,
     /// The feedback's stall protection, rad of wing station angle of
     /// attack ([`crate::guidance::feedback::FeedbackSettings::stall_protect`]).
-    /// Default off.
+    /// Default 0.17; `inf` turns it off.
     #[serde(default)]
     pub stall_protect: Option<f64>,
     /// Spread gain redesigns over guidance ticks
     /// ([`crate::guidance::feedback::FeedbackSettings::spread`]). Default
-    /// false (designed at once).
+    /// true; false designs at once.
     #[serde(default)]
     pub spread_design: Option<bool>,
 }
@@ -392,12 +392,8 @@ impl MissionSpec {
             }
         }
         if let Some(a) = r.stall_protect {
-            if !(a.is_finite() && (0.05..=1.0).contains(&a)) {
-                return Err(bad(
-                    "run.stall_protect",
-                    format!("{a} must be in [0.05, 1] rad"),
-                ));
-            }
+            crate::guidance::feedback::check_stall_protect(a)
+                .map_err(|p| bad("run.stall_protect", p))?;
         }
         if let Some(m) = r.max_rate {
             if !(m.is_finite() && (0.01..=10.0).contains(&m)) {
@@ -588,7 +584,7 @@ beta_rms_max = 0.05
         .unwrap_err()
         .to_string();
         assert!(e.contains("run.duration"), "{e}");
-        for bad in ["nan", "0.0", "2.0"] {
+        for bad in ["nan", "0.0", "2.0", "-inf"] {
             let e = MissionSpec::from_toml_str(
                 &GOOD.replace(
                     "duration = 20.0",
@@ -611,6 +607,20 @@ beta_rms_max = 0.05
         assert_eq!(
             (ok.run.stall_protect, ok.run.spread_design),
             (Some(0.17), Some(true))
+        );
+        // `inf` turns the protection off; `spread_design = false` designs
+        // at once.
+        let off = MissionSpec::from_toml_str(
+            &GOOD.replace(
+                "duration = 20.0",
+                "duration = 20.0\nstall_protect = inf\nspread_design = false",
+            ),
+            "off.toml",
+        )
+        .unwrap();
+        assert_eq!(
+            (off.run.stall_protect, off.run.spread_design),
+            (Some(f64::INFINITY), Some(false))
         );
         let e = MissionSpec::from_toml_str(
             &GOOD.replace(

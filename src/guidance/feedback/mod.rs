@@ -42,31 +42,32 @@
 //!   limit (conditional integration, the anti-windup), and every integrator
 //!   is bounded. Near the trim-space edge the
 //!   feedback has only the authority the trim leaves, by construction.
-//! - Stall protection ([`FeedbackSettings::stall_protect`], off by
-//!   default; `[run] stall_protect`, `mission run --stall-protect`): the
-//!   feedback's shares of the inputs that turn a wing (its incidence, and
-//!   the morph DOF on the wing it moves: in sideslip dihedral turns the
-//!   stations too) are scaled back, per wing, where they would push the
-//!   wing's largest station angle of attack past the protection angle,
-//!   evaluated on the flown state with the commanded controls (two
-//!   right-hand sides per tick). Past the section's lift maximum the lift
-//!   gain of those inputs turns over and the linear law, designed on the
-//!   attached-flow slope, pushes deeper: at the clamp of the rapid scrolls
-//!   a wing was driven to 30° of station α, and the roll that followed is
-//!   chaotic in the controller's settings (4.6° to 88° over the regain
-//!   steps tried). At 0.17 rad it is ≤ 2.6° over the same settings, and the
-//!   holding maps lose fewer points, but the moderate-turbulence hold
-//!   departs (at that trim the wings sit 3° below the angle and the
-//!   protection takes the roll authority the gusts need), and at 0.19 to
-//!   0.26 rad the paper maneuvers roll to 23°–180°: not a default yet
-//!   (README, "Closed loop").
+//! - Stall protection ([`FeedbackSettings::stall_protect`], 0.17 rad by
+//!   default; `[run] stall_protect`, `mission run --stall-protect`, `inf`
+//!   turns it off): the feedback's shares of the inputs that turn a wing
+//!   (its incidence, and the morph DOF on the wing it moves: in sideslip
+//!   dihedral turns the stations too) are scaled back, per wing, where they
+//!   would push the wing's largest station angle of attack past the
+//!   protection angle, evaluated on the flown state with the commanded
+//!   controls (two right-hand sides per tick), in the flow the wing meets
+//!   (relative to all of the air: gusts and turbulence included). Past the
+//!   section's lift maximum the lift gain of those inputs turns over and
+//!   the linear law, designed on the attached-flow slope, pushes deeper: at
+//!   the clamp of the rapid scrolls a wing was driven to 30° of station α,
+//!   and the roll that followed is chaotic in the controller's settings
+//!   (4.6° to 88° over the regain steps tried). At 0.17 rad it is ≤ 2.6°
+//!   over the same settings, and the holding maps lose fewer points. (Judged
+//!   against the mean air instead, the protection took the roll authority
+//!   of a wing the gusts had not pushed near the stall, and the
+//!   moderate-turbulence hold departed.) At 0.19 to 0.26 rad the paper
+//!   maneuvers roll to 23°–180° (README, "Closed loop").
 //! - Scheduling: gains are recomputed when the commanded trim moved more than
 //!   [`FeedbackSettings::regain_step`] (0.02 rad in α, β, roll) since the last
 //!   design, or the active wing or the reference changed kind; in between the
 //!   last gains are used. A redesign is spread over ~6 ticks
-//!   ([`FeedbackSettings::spread`]) while the last gains fly on, unless the
-//!   trim outruns it ([`FeedbackSettings::urgent_step`]); measured in
-//!   `benches/missions.rs`.
+//!   ([`FeedbackSettings::spread`], the default) while the last gains fly
+//!   on, unless the trim outruns it ([`FeedbackSettings::urgent_step`]);
+//!   measured in `benches/missions.rs`.
 //! - A design that fails (no stabilizing Riccati solution, a non-finite
 //!   matrix) is reported and the loop falls back to the open-loop trim for
 //!   that tick: never a NaN command.
@@ -79,6 +80,20 @@ use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
 use crate::stability::linearize::{error_rate, local, retract};
 use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT};
 use crate::trim::{ConstraintSide, Control, Controls, MorphDof, TrimPoint, TrimTarget};
+
+/// The default stall protection, rad of wing station angle of attack
+/// ([`FeedbackSettings::stall_protect`]).
+pub const DEFAULT_STALL_PROTECT: f64 = 0.17;
+
+/// Check a stall protection angle: finite within [0.05, 1] rad, or +∞
+/// (off). The problem, worded, when not.
+pub fn check_stall_protect(a: f64) -> Result<(), String> {
+    if a == f64::INFINITY || (a.is_finite() && (0.05..=1.0).contains(&a)) {
+        Ok(())
+    } else {
+        Err(format!("{a} must be in [0.05, 1] rad, or inf (off)"))
+    }
+}
 
 /// Number of feedback inputs.
 pub const N_INPUTS: usize = 6;
@@ -234,9 +249,9 @@ pub struct FeedbackSettings {
     /// tick p99 ~0.16 ms instead of ~0.57 ms, `benches/missions.rs`). The
     /// first design, one after the active wing changed, and one the trim
     /// outran ([`FeedbackSettings::urgent_step`]) are computed at once.
-    /// Default false: without the stall protection the rapid scroll at
-    /// T = 5 s, Γ 0.3 outboard, rolls to 13° with it (4.6° designed at
-    /// once; `tests/paper_maneuvers.rs` allows 10°). That roll is chaotic
+    /// Default true (with the stall protection on, the default). Without
+    /// the stall protection the rapid scroll at T = 5 s, Γ 0.3 outboard,
+    /// rolls to 13° spread (4.6° designed at once); that roll is chaotic
     /// in the controller's settings, not a measure of staleness: designed
     /// at once with a regain step of 0.01 rad it is 44°; the feedback had
     /// stalled a wing by its incidence share. With the stall protection at
@@ -264,10 +279,13 @@ pub struct FeedbackSettings {
     pub integral_authority: [f64; N_INPUTS],
     /// Stall protection, rad: the feedback does not push a wing's station
     /// angle of attack past this (its incidence and morph shares on that
-    /// wing are scaled back; the trim's own inputs are not). ∞ = off, the
-    /// default. 0.17 rad (9.7°) is just below the NACA 0012 section's lift
-    /// maximum at 10° (Sheldahl–Klimas Re 3.6e5), where the lift gain of
-    /// those inputs turns over; measured with it in the module doc.
+    /// wing are scaled back; the trim's own inputs are not). The station
+    /// angles are those of the flow the wing meets: relative to all of the
+    /// air, gusts and turbulence included ([`Feedback::update_in_air`]).
+    /// Default [`DEFAULT_STALL_PROTECT`], ∞ = off. 0.17 rad (9.7°) is just
+    /// below the NACA 0012 section's lift maximum at 10° (Sheldahl–Klimas
+    /// Re 3.6e5), where the lift gain of those inputs turns over; measured
+    /// with it in the module doc.
     pub stall_protect: f64,
 }
 
@@ -282,9 +300,9 @@ impl Default for FeedbackSettings {
             rate_clip: 2.0,
             authority: [f64::INFINITY, f64::INFINITY, f64::INFINITY, 0.2, 0.25, 0.5],
             integral_authority: [f64::INFINITY; N_INPUTS],
-            spread: false,
+            spread: true,
             urgent_step: 0.04,
-            stall_protect: f64::INFINITY,
+            stall_protect: DEFAULT_STALL_PROTECT,
         }
     }
 }
@@ -534,6 +552,23 @@ impl Feedback {
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
+        self.update_in_air(model, point, x_path, x_path, limits, dt)
+    }
+
+    /// [`Feedback::update`] where the wings' station flow differs from the
+    /// one of `x_path` (gusts, turbulence): `x_stall`'s body velocity and
+    /// rates are the ones relative to all of the air at the tick's start,
+    /// the flow the stall protection checks; `x_path` stays the
+    /// guidance's air data (relative to the steady wind), as in `update`.
+    pub fn update_in_air(
+        &mut self,
+        model: &Model,
+        point: &TrimPoint,
+        x_path: &StateVec,
+        x_stall: &StateVec,
+        limits: &InputLimits,
+        dt: f64,
+    ) -> FeedbackOutput {
         let relabelled = self.feedback_point(point);
         let point = &relabelled;
         let mut design_failed = false;
@@ -665,9 +700,14 @@ impl Feedback {
         let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
         u[4] = u[4].clamp(-room, room);
         if s.stall_protect.is_finite()
-            && protect_wings(s.stall_protect, model, x_path, &trim, &u0, &mut u)
+            && protect_wings(s.stall_protect, model, x_stall, &trim, &u0, &mut u)
         {
             self.counters.stall_protected_ticks += 1;
+            // The limiter may take a wing's incidence off the trim's:
+            // each wing within its stops again.
+            u[3] = u[3].clamp(ilo, ihi);
+            let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
+            u[4] = u[4].clamp(-room, room);
         }
         // Which way each channel is held at a limit (+1 above, −1 below).
         let held: [f64; N_INPUTS] = std::array::from_fn(|j| {

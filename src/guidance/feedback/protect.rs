@@ -12,8 +12,10 @@ use super::*;
 /// the trim's own wing inputs: by the factor that brings it back to the
 /// angle (the station angles are near linear in those shares over a tick's
 /// command), all of the shares where the trim's wing inputs alone are past
-/// it. A share that draws the wing back out of the stall is left alone,
-/// and the trim's own inputs are never cut. True if a share was cut.
+/// it, and then the wing's incidence is also taken below the trim's until
+/// the wing is back at the angle (an angle-of-attack limiter). A share that
+/// draws the wing back out of the stall is left alone. True if the wing
+/// inputs were changed.
 pub(super) fn protect_wings(
     a_p: f64,
     model: &Model,
@@ -57,14 +59,46 @@ pub(super) fn protect_wings(
             1.0
         }
     });
-    if scale == [1.0; 2] {
+    // An angle-of-attack limiter: where the trim's own wing inputs are
+    // past the angle at the flown state (a gust, a disturbed flight), the
+    // wing's incidence is taken below the trim's by what brings its peak
+    // back to the angle, by the slope from a probe 0.05 rad lower (at most
+    // 0.2 rad; above −angle the same the other way).
+    let mut lower = [0.0; 2];
+    for w in 0..2 {
+        let ((hi1, lo1), (hi0, lo0)) = (with[w], without[w]);
+        let past = if hi1 > a_p && hi0 > a_p {
+            hi0 - a_p
+        } else if lo1 < -a_p && lo0 < -a_p {
+            lo0 + a_p
+        } else {
+            continue;
+        };
+        const PROBE: f64 = 0.05;
+        let mut v = bare;
+        v[3] -= 0.5 * PROBE;
+        v[4] += if w == 0 { -0.5 * PROBE } else { 0.5 * PROBE };
+        let p = peaks(&v)[w];
+        let slope = if past > 0.0 {
+            (hi0 - p.0) / PROBE
+        } else {
+            (lo0 - p.1) / PROBE
+        };
+        // A wing whose peak hardly moves with its incidence (deep in the
+        // stall, or its peak elsewhere) is left to the shares' cut.
+        if slope > 0.2 {
+            lower[w] = (past / slope).clamp(-0.2, 0.2);
+        }
+    }
+    if scale == [1.0; 2] && lower == [0.0; 2] {
         return false;
     }
     let trim_i = [u0[3] + u0[4], u0[3] - u0[4]];
-    let i: [f64; 2] = std::array::from_fn(|w| {
+    let d: [f64; 2] = std::array::from_fn(|w| {
         let cmd = if w == 0 { u[3] + u[4] } else { u[3] - u[4] };
-        trim_i[w] + scale[w] * (cmd - trim_i[w])
+        cmd - trim_i[w]
     });
+    let i: [f64; 2] = std::array::from_fn(|w| trim_i[w] + scale[w] * d[w] - lower[w]);
     u[3] = 0.5 * (i[0] + i[1]);
     u[4] = 0.5 * (i[0] - i[1]);
     let m = match trim.active {

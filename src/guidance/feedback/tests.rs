@@ -361,7 +361,8 @@ fn the_feedback_keeps_its_wing_through_the_inboard_outboard_switch() {
 
 /// The stall protection cuts a wing's incidence share back to where the
 /// wing's largest station angle of attack is at the protection angle, only
-/// on a wing the share pushes past it, and never the trim's own incidence.
+/// on a wing the share pushes past it; where the trim's own incidence is
+/// past it, the limiter lowers the incidence to the angle.
 #[test]
 fn the_stall_protection_cuts_only_a_share_that_stalls_a_wing() {
     let m = model();
@@ -413,14 +414,25 @@ fn the_stall_protection_cuts_only_a_share_that_stalls_a_wing() {
         (u[3] - u[4] - right_before).abs() < 1e-12,
         "right wing untouched"
     );
-    // A share away from the stall, or none, is never cut, even where the
-    // trim itself is past the protection angle.
+    // A share away from the stall, or none, is never cut.
     let mut u = u0;
     u[3] -= 0.2;
     assert!(!protect_wings(a_p, &m, &x, &trim, &u0, &mut u));
     let mut u = u0;
-    assert!(!protect_wings(0.01, &m, &x, &trim, &u0, &mut u));
+    assert!(!protect_wings(a_p, &m, &x, &trim, &u0, &mut u));
     assert_eq!(u, u0);
+    // Where the trim's own wing inputs are past the angle at the flown
+    // state (here an angle of 0.05 rad, below where the trim's wings sit),
+    // the limiter takes both wings' incidence below the trim's until their
+    // peaks are back at it.
+    let low = 0.05;
+    assert!(peaks(&u0).iter().all(|(hi, _)| *hi > low + 0.03));
+    let mut u = u0;
+    assert!(protect_wings(low, &m, &x, &trim, &u0, &mut u));
+    for (w, (hi, _)) in peaks(&u).iter().enumerate() {
+        assert!((hi - low).abs() < 0.01, "wing {w}: peak α {hi}");
+    }
+    assert!(u[3] < u0[3] - 0.02, "the incidence is lowered");
     // In sideslip the morph DOF (dihedral) turns the active wing's stations
     // too: a share that stalls it is cut back like an incidence share.
     let t1 = TrimTarget { beta: -0.3, ..t0 };
