@@ -272,3 +272,26 @@ fn a_banked_mission_is_a_coordinated_level_turn() {
         "the open loop held the turn too"
     );
 }
+
+/// Next to the tail-stall fold at 50 m/s, outboard dihedral, the probe
+/// along β meets the fold and its solve converges on one tick and not on
+/// the next; keeping the probed edge (`[run] edge_keep_ticks`, 3 by
+/// default with feedback) holds the step exactly. Let go at once
+/// (`edge_keep_ticks = 0`) the command switches between two trims 0.27 rad
+/// of dihedral apart every tick and the aircraft departs at 2.9 s (checked
+/// by hand, session 16).
+#[test]
+fn a_step_next_to_the_fold_is_held_with_the_probed_edge_kept() {
+    for (gamma, beta) in [(0.0, 0.025), (0.3, -0.025)] {
+        let text = format!(
+            "name = \"fold-step\"\n[vehicle]\nspeed = 50.0\ngamma = {gamma:?}\n\
+             constraint = \"outboard\"\n[path]\nkind = \"step\"\nalpha1 = 0.3\n\
+             beta1 = {beta:?}\nat = 2.0\nramp = 1.0\n[run]\nduration = 60.0\n\
+             mode = \"guidance\"\n[criteria]\nwindow = [30.0, 60.0]\n\
+             alpha_err_max = 0.0087\nbeta_err_max = 0.0087\nroll_err_max = 0.0175\n"
+        );
+        let s = MissionSpec::from_toml_str(&text, "fold-step.toml").expect("spec");
+        let r = run_mission(&s);
+        assert!(r.passed(), "Γ {gamma}, β {beta}: {}", r.reason());
+    }
+}

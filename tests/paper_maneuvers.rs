@@ -111,16 +111,19 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
-/// Without the stall protection, designed at once (the defaults before
-/// session 16), the twenty run to the end with the wings level within 10°
-/// (measured 4.6°; spread without the protection the rapid scroll at
-/// T = 5 s, Γ 0.3 outboard, rolls to 13°: the feedback's incidence share
-/// stalls a wing at the clamp).
+/// Without the stall protection, designed at once, a probed edge let go at
+/// once (the defaults before session 16), the twenty run to the end with
+/// the wings level within 10° (measured 4.6°). The roll at the clamp of the
+/// rapid scrolls is chaotic without the protection: spread, the rapid
+/// scroll at T = 5 s, Γ 0.3 outboard, rolls to 13°, and with the probed
+/// edge kept 3 ticks to 42° (the feedback's incidence share stalls a wing
+/// at the clamp).
 #[test]
 fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end() {
     let unprotected = |s: &mut MissionSpec| {
         s.run.stall_protect = Some(f64::INFINITY);
         s.run.spread_design = Some(false);
+        s.run.edge_keep_ticks = Some(0);
     };
     let bad = fly_both("-protect", &unprotected, 10.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));

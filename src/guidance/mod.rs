@@ -76,6 +76,15 @@ pub struct GuidanceSettings {
     /// the edge at speed. Default 0; the closed loop uses 0.02 (less than
     /// the 0.025-rad step of the default trim-space grid).
     pub edge_probe: f64,
+    /// After a probe met the edge, the probed edge is kept (at the same
+    /// offset from the reached point) until the probes have passed this
+    /// many ticks in a row (0: let go at once). Near a fold the probe's
+    /// solve can converge on one tick and fail on the next; the held point
+    /// then comes and goes tick by tick, and where the trim is steep the
+    /// command switching between the two trims departs (seen at 50 m/s
+    /// outboard dihedral, (0.3, ±0.025): the morph moves 0.27 rad between
+    /// them). Default 0; the closed loop uses 3.
+    pub edge_keep_ticks: u32,
     /// Unwind turns first: out of a turn into a wings-level target the
     /// roll moves before the angles, and at the edge a roll not yet reached
     /// still moves on with the angles drawn in as needed (see
@@ -97,6 +106,7 @@ impl Default for GuidanceSettings {
             max_jump_ratio: 6.0,
             edge_margin: 0.0,
             edge_probe: 0.0,
+            edge_keep_ticks: 0,
             slide: false,
         }
     }
@@ -180,6 +190,11 @@ pub struct Guidance<'m> {
     last: TrimPoint,
     /// The point held inside the edge while clamped (with `edge_margin`).
     held: Option<TrimPoint>,
+    /// A probed edge kept while the probes pass again
+    /// ([`GuidanceSettings::edge_keep_ticks`]):
+    /// the held target's offset from the reached point, the limit, and the
+    /// ticks the probes have passed since.
+    sticky: Option<(TrimTarget, Limit, u32)>,
     out: GuidanceCommand,
     cache: TrimCache,
 }
@@ -291,6 +306,7 @@ impl<'m> Guidance<'m> {
             settings,
             last: point,
             held: None,
+            sticky: None,
             out,
             cache: Default::default(),
         }
@@ -549,6 +565,7 @@ impl<'m> Guidance<'m> {
             let d = distance(&level, &p.target);
             if self.out.clamped {
                 edge = Some((p, along_ray(&p.target)));
+                self.sticky = None;
             } else if d > 1e-6 {
                 // Probes: on the ray from level flight, then along α and
                 // along β outwards (a target near the fold in α at a large
@@ -610,9 +627,43 @@ impl<'m> Guidance<'m> {
                         },
                     };
                     edge = Some((p, held));
+                    if self.settings.edge_keep_ticks > 0 {
+                        let off = TrimTarget {
+                            speed: 0.0,
+                            alpha: held.alpha - p.target.alpha,
+                            beta: held.beta - p.target.beta,
+                            roll: held.roll - p.target.roll,
+                        };
+                        self.sticky = Some((off, lim, 0));
+                    }
                     break;
                 }
+                if edge.is_none() {
+                    // The probes passed: a probed edge is kept, at the same
+                    // offset from the reached point, until they have passed
+                    // `edge_keep_ticks` ticks in a row.
+                    if let Some((off, lim, n)) = self.sticky {
+                        if n + 1 < self.settings.edge_keep_ticks {
+                            self.sticky = Some((off, lim, n + 1));
+                            self.out.clamped = true;
+                            self.out.limiting_control = Some(lim);
+                            let held = TrimTarget {
+                                alpha: p.target.alpha + off.alpha,
+                                beta: p.target.beta + off.beta,
+                                roll: p.target.roll + off.roll,
+                                ..p.target
+                            };
+                            edge = Some((p, held));
+                        } else {
+                            self.sticky = None;
+                        }
+                    }
+                }
+            } else {
+                self.sticky = None;
             }
+        } else {
+            self.sticky = None;
         }
         if let Some((start, held)) = edge {
             // Warm from the last held point when it is near; otherwise by

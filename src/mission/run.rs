@@ -159,6 +159,13 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
             FeedbackMode::Lqr => EDGE_PROBE,
             FeedbackMode::None => 0.0,
         },
+        edge_keep_ticks: spec
+            .run
+            .edge_keep_ticks
+            .unwrap_or(match spec.run.feedback() {
+                FeedbackMode::Lqr => EDGE_KEEP_TICKS,
+                FeedbackMode::None => 0,
+            }),
         slide: spec.run.feedback() == FeedbackMode::Lqr,
         max_rate: spec
             .run
@@ -337,6 +344,9 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
 /// How far (rad) beyond a reached target the closed loop's guidance looks
 /// for the trim-space edge.
 pub const EDGE_PROBE: f64 = 0.02;
+
+/// The closed loop's [`GuidanceSettings::edge_keep_ticks`].
+pub const EDGE_KEEP_TICKS: u32 = 3;
 
 /// The margin (rad) the closed loop holds inside the trim-space edge.
 pub const EDGE_MARGIN: f64 = 0.06;

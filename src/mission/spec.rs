@@ -139,6 +139,11 @@ pub struct RunSpec {
     /// for the loop), 0 without (the paper's open loop holds at the edge).
     #[serde(default)]
     pub edge_margin: Option<f64>,
+    /// Ticks a probed edge is kept while the probes pass again
+    /// ([`crate::guidance::GuidanceSettings::edge_keep_ticks`]). Default 3
+    /// with feedback, 0 without.
+    #[serde(default)]
+    pub edge_keep_ticks: Option<u32>,
     /// Largest slew rate of the commanded trim target, rad/s (the
     /// guidance's `max_rate`). Default 1.
     #[serde(default)]
@@ -383,6 +388,14 @@ impl MissionSpec {
         }
         r.actuator.validate().map_err(|p| bad("run.actuator", p))?;
         r.weights.validate().map_err(|p| bad("run.weights", p))?;
+        if let Some(n) = r.edge_keep_ticks {
+            if n > 50 {
+                return Err(bad(
+                    "run.edge_keep_ticks",
+                    format!("{n} must be in 0..=50 ticks"),
+                ));
+            }
+        }
         if let Some(m) = r.edge_margin {
             if !(m.is_finite() && (0.0..=0.5).contains(&m)) {
                 return Err(bad(

@@ -492,6 +492,11 @@ impl Vehicle {
             } else {
                 0.0
             },
+            edge_keep_ticks: if Self::feedback_on(p) {
+                crate::mission::run::EDGE_KEEP_TICKS
+            } else {
+                0
+            },
             slide: Self::feedback_on(p),
             ..GuidanceSettings::default()
         }
