@@ -279,7 +279,9 @@ pub struct FeedbackSettings {
     pub integral_authority: [f64; N_INPUTS],
     /// Stall protection, rad: the feedback does not push a wing's station
     /// angle of attack past this (its incidence and morph shares on that
-    /// wing are scaled back; the trim's own inputs are not). The station
+    /// wing are scaled back; where the trim's own wing inputs are past it
+    /// at the flown state, an angle-of-attack limiter lowers that wing's
+    /// incidence below the trim's, `protect_wings`). The station
     /// angles are those of the flow the wing meets: relative to all of the
     /// air, gusts and turbulence included ([`Feedback::update_in_air`]).
     /// Default [`DEFAULT_STALL_PROTECT`], ∞ = off. 0.17 rad (9.7°) is just
@@ -696,18 +698,19 @@ impl Feedback {
         // asymmetric part giving way first (roll authority is the smaller
         // need when a wing is at its stop).
         let [ilo, ihi] = limits.incidence;
-        u[3] = u[3].clamp(ilo, ihi);
-        let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
-        u[4] = u[4].clamp(-room, room);
+        let within_stops = |u: &mut [f64; N_INPUTS]| {
+            u[3] = u[3].clamp(ilo, ihi);
+            let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
+            u[4] = u[4].clamp(-room, room);
+        };
+        within_stops(&mut u);
         if s.stall_protect.is_finite()
             && protect_wings(s.stall_protect, model, x_stall, &trim, &u0, &mut u)
         {
             self.counters.stall_protected_ticks += 1;
             // The limiter may take a wing's incidence off the trim's:
             // each wing within its stops again.
-            u[3] = u[3].clamp(ilo, ihi);
-            let room = (ihi - u[3]).min(u[3] - ilo).max(0.0);
-            u[4] = u[4].clamp(-room, room);
+            within_stops(&mut u);
         }
         // Which way each channel is held at a limit (+1 above, −1 below).
         let held: [f64; N_INPUTS] = std::array::from_fn(|j| {
