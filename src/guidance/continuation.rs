@@ -3,7 +3,8 @@
 //! a target in bounded sub-steps that stops at a control limit or the
 //! branch fold ([`Guidance::continue_towards`]), and the choice of the
 //! sweep branch where a trim leaves zero sweep
-//! ([`Guidance::choose_sweep_side`]).
+//! ([`Guidance::choose_sweep_side`]) and again where the sweep limit
+//! clamps it ([`Guidance::switch_sweep_side`]).
 
 use super::*;
 
@@ -280,5 +281,51 @@ impl Guidance<'_> {
             *base = q;
         }
         solves
+    }
+
+    /// Clamped by the sweep limit, the other sign of sweep may trim the
+    /// target: the branch chosen on leaving zero sweep (from targets near
+    /// level flight, where both signs reach equally far) is not always the
+    /// one that reaches it. The other sign is found half-way along the ray
+    /// from level flight to `target` (a trim of the other sign from a guess
+    /// of the same size, at least 0.3 rad) and continued from there to
+    /// `target`; when that gets there, at a finite sweep of its own on the
+    /// same active wing, it replaces the clamped continuation. (Solved at
+    /// `target` directly, from the clamped trim's controls, the same guess
+    /// converged on a trim with the wing stalled and departed.)
+    pub(super) fn switch_sweep_side(&mut self, run: &mut Continuation, target: &TrimTarget) {
+        let p = run.base;
+        let other = Controls {
+            morph: -p.controls.morph.signum() * p.controls.morph.abs().max(0.3),
+            ..p.controls
+        };
+        let half = lerp(&level_of(target), target, 0.5);
+        run.solves += 1;
+        let Ok(q) = trim_two_angle_cached(
+            &self.model,
+            &half,
+            &self.settings.morph,
+            Some(&other),
+            &self.settings.newton,
+            &mut self.cache,
+        ) else {
+            return;
+        };
+        let other_side = |c: &Controls| {
+            c.morph * p.controls.morph < 0.0
+                && c.morph.abs() >= SWEEP_SIDE_CHOICE
+                && c.active == p.controls.active
+        };
+        if !other_side(&q.controls) {
+            return;
+        }
+        let c = self.continue_towards(q, target);
+        run.solves += c.solves;
+        if c.reached && other_side(&c.base.controls) {
+            *run = Continuation {
+                solves: run.solves,
+                ..c
+            };
+        }
     }
 }

@@ -135,6 +135,10 @@ const HELD_JUMP_RATIO: f64 = 25.0;
 /// edge the trim is steepest (the rudder at its limit at a sideslip edge).
 const SLIDE_RATE: f64 = 0.25;
 
+/// Ticks between tries of the other sign of sweep while the sweep limit
+/// clamps the target.
+const SWEEP_RETRY_TICKS: u32 = 25;
+
 /// The guidance output of one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GuidanceCommand {
@@ -195,6 +199,9 @@ pub struct Guidance<'m> {
     /// the held target's offset from the reached point, the limit, and the
     /// ticks the probes have passed since.
     sticky: Option<(TrimTarget, Limit, u32)>,
+    /// Ticks until the other sign of sweep is tried again while clamped by
+    /// the sweep limit ([`Self::switch_sweep_side`]).
+    sweep_retry: u32,
     out: GuidanceCommand,
     cache: TrimCache,
 }
@@ -307,6 +314,7 @@ impl<'m> Guidance<'m> {
             last: point,
             held: None,
             sticky: None,
+            sweep_retry: 0,
             out,
             cache: Default::default(),
         }
@@ -427,6 +435,18 @@ impl<'m> Guidance<'m> {
             && run.base.controls.morph.abs() >= SWEEP_SIDE_CHOICE
         {
             run.solves += self.choose_sweep_side(&mut run.base, &requested);
+        }
+        if self.settings.slide
+            && self.settings.morph.dof == MorphDof::Sweep
+            && !run.reached
+            && run.limiting == Some(Limit::Sweep)
+        {
+            if self.sweep_retry == 0 {
+                self.switch_sweep_side(&mut run, target);
+                self.sweep_retry = SWEEP_RETRY_TICKS;
+            } else {
+                self.sweep_retry -= 1;
+            }
         }
         // At the edge with the roll not yet where it is wanted, the roll
         // keeps its priority: it moves on (at SLIDE_RATE of the slew rate)

@@ -437,3 +437,51 @@ fn leaving_zero_sweep_takes_the_branch_that_reaches_the_target() {
     assert!((c.commanded.beta - goal.beta).abs() < 1e-9);
     assert!(c.controls.morph > 0.3, "sweep {}", c.controls.morph);
 }
+
+/// The branch chosen on leaving zero sweep is chosen from targets near
+/// level flight, where the two signs reach equally far: the ramp to
+/// (−0.2, 0.025) at 50 m/s, Γ 0.3 inboard, leaves zero sweep on the
+/// negative branch and meets the sweep limit at α ≈ −0.12. Clamped by the
+/// sweep limit, the guidance tries the other sign (continued from half-way
+/// along the ray from level flight) and, since that branch reaches the
+/// target, commands it unclamped on positive sweep.
+#[test]
+fn a_target_clamped_by_the_sweep_limit_is_reached_on_the_other_sign() {
+    let m = model();
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Sweep,
+        },
+        ..closed_loop_settings(0.3)
+    };
+    let mut g = Guidance::new(&m, settings, &TrimTarget::level(50.0, 0.0)).unwrap();
+    let goal = TrimTarget {
+        alpha: -0.2,
+        beta: 0.025,
+        ..TrimTarget::level(50.0, 0.0)
+    };
+    let dt = 0.02;
+    let mut clamped_by_sweep = 0;
+    for k in 1..=100 {
+        let s = (k as f64 * dt).min(1.0);
+        let t = TrimTarget {
+            alpha: s * goal.alpha,
+            beta: s * goal.beta,
+            ..goal
+        };
+        let c = g.tick(&t, dt).unwrap();
+        if c.limiting_control == Some(Limit::Sweep) {
+            clamped_by_sweep += 1;
+        }
+    }
+    // The negative branch was met (the case this handles) ...
+    assert!(clamped_by_sweep > 0);
+    // ... and left for the positive one, which holds the target.
+    let c = *g.command();
+    assert!(!c.clamped, "{:?}", c.limiting_control);
+    assert!((c.commanded.alpha - goal.alpha).abs() < 1e-9);
+    assert!((c.commanded.beta - goal.beta).abs() < 1e-9);
+    assert!(c.controls.morph > 0.3, "sweep {}", c.controls.morph);
+}
