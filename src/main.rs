@@ -188,6 +188,7 @@ fn run(cli: Cli) -> Result<i32> {
             aero_profile,
             stall_protect,
             spread_design,
+            gust_feedforward,
         }) => {
             let remote = match via {
                 Some(v) => {
@@ -219,6 +220,7 @@ fn run(cli: Cli) -> Result<i32> {
                     aero_profile,
                     stall_protect,
                     spread_design,
+                    gust_feedforward,
                 },
             )
         }

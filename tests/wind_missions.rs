@@ -75,6 +75,38 @@ fn turbulence_and_a_gust_are_flown_without_departing() {
     assert_eq!(xa, xb);
 }
 
+/// RMS of the α and β errors from `from` on.
+fn rms_errors(r: &MissionResult, from: f64) -> (f64, f64) {
+    let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+    for s in r.samples.iter().filter(|s| s.t >= from) {
+        a += (s.response.0 - s.target.0).powi(2);
+        b += (s.response.1 - s.target.1).powi(2);
+        n += 1;
+    }
+    ((a / n as f64).sqrt(), (b / n as f64).sqrt())
+}
+
+/// The light-turbulence target, 0.2° RMS in α and β over a 60 s
+/// hold at (0.1, 0.1), Γ 0.3 inboard, 25 m/s, is met with the gust
+/// feed-forward (the default), and not by the feedback alone.
+#[test]
+fn the_gust_feedforward_holds_light_turbulence_within_a_fifth_of_a_degree() {
+    let extra = "[wind]\nturbulence = \"light\"\nseed = 1";
+    let on = run_mission(&spec(extra, 60.0));
+    let mut alone = spec(extra, 60.0);
+    alone.run.gust_feedforward = Some(false);
+    let off = run_mission(&alone);
+    assert!(on.error.is_none() && off.error.is_none());
+    let tol = 0.2f64.to_radians();
+    let (a_on, b_on) = rms_errors(&on, 5.0);
+    let (a_off, b_off) = rms_errors(&off, 5.0);
+    assert!(a_on < tol && b_on < tol, "with: α {a_on}, β {b_on} rad");
+    assert!(
+        a_off > tol && b_off > tol,
+        "without: α {a_off}, β {b_off} rad"
+    );
+}
+
 #[test]
 fn bad_wind_fields_are_named() {
     for (extra, word) in [

@@ -52,6 +52,12 @@ pub(crate) enum MissionCmd {
         /// false` designs at once).
         #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
         spread_design: Option<bool>,
+        /// Override every spec's `[run] gust_feedforward`: the feedback
+        /// shifts its inputs to cancel the gust it meets, from air data
+        /// (the default; `--gust-feedforward false` leaves gusts to the
+        /// feedback alone).
+        #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+        gust_feedforward: Option<bool>,
     },
     /// List mission specs with their path and criteria.
     #[command(after_help = EX_MISSION_LIST, verbatim_doc_comment)]
@@ -134,6 +140,8 @@ pub(crate) struct SpecOverrides {
     pub(crate) stall_protect: Option<f64>,
     /// `[run] spread_design`.
     pub(crate) spread_design: Option<bool>,
+    /// `[run] gust_feedforward`.
+    pub(crate) gust_feedforward: Option<bool>,
 }
 
 pub(crate) fn mission_run(
@@ -158,6 +166,9 @@ pub(crate) fn mission_run(
         }
         if let Some(b) = overrides.spread_design {
             s.run.spread_design = Some(b);
+        }
+        if let Some(b) = overrides.gust_feedforward {
+            s.run.gust_feedforward = Some(b);
         }
     }
     if let Some(a) = overrides.stall_protect {

@@ -371,6 +371,7 @@ pub fn flight_config(spec: &MissionSpec) -> FlightConfig {
                     weights: spec.run.weights,
                     stall_protect: spec.run.stall_protect.unwrap_or(d.stall_protect),
                     spread: spec.run.spread_design.unwrap_or(d.spread),
+                    gust_feedforward: spec.run.gust_feedforward.unwrap_or(d.gust_feedforward),
                     ..d
                 })
             }

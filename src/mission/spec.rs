@@ -161,6 +161,11 @@ pub struct RunSpec {
     /// true; false designs at once.
     #[serde(default)]
     pub spread_design: Option<bool>,
+    /// Gust feed-forward from air data
+    /// ([`crate::guidance::feedback::FeedbackSettings::gust_feedforward`]).
+    /// Default true; false leaves gusts to the feedback alone.
+    #[serde(default)]
+    pub gust_feedforward: Option<bool>,
 }
 
 impl RunSpec {
@@ -626,15 +631,27 @@ beta_rms_max = 0.05
         let off = MissionSpec::from_toml_str(
             &GOOD.replace(
                 "duration = 20.0",
-                "duration = 20.0\nstall_protect = inf\nspread_design = false",
+                "duration = 20.0\nstall_protect = inf\nspread_design = false\ngust_feedforward = false",
             ),
             "off.toml",
         )
         .unwrap();
         assert_eq!(
-            (off.run.stall_protect, off.run.spread_design),
-            (Some(f64::INFINITY), Some(false))
+            (
+                off.run.stall_protect,
+                off.run.spread_design,
+                off.run.gust_feedforward
+            ),
+            (Some(f64::INFINITY), Some(false), Some(false))
         );
+        // A non-boolean is named.
+        let e = MissionSpec::from_toml_str(
+            &GOOD.replace("duration = 20.0", "duration = 20.0\ngust_feedforward = 1"),
+            "bad.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("gust_feedforward"), "{e}");
         let e = MissionSpec::from_toml_str(
             &GOOD.replace(
                 "beta_rms_max = 0.05",

@@ -56,10 +56,11 @@ pub mod idx {
     pub const TURB_SIGMA: usize = 20;
     pub const TURB_SEED: usize = 21;
     pub const FAILURE_EN: usize = 22;
+    pub const FB_GUST: usize = 23;
 }
 
 /// All parameters.
-pub const DEFS: [ParamDef; 23] = [
+pub const DEFS: [ParamDef; 24] = [
     ParamDef {
         name: "MW_GAMMA",
         kind: ParamKind::Float,
@@ -266,6 +267,15 @@ pub const DEFS: [ParamDef; 23] = [
         max: 1.0,
         writable: true,
         doc: "1: MAV_CMD_INJECT_FAILURE accepted (PX4's name; PX4 defaults to 0, a simulator to 1)",
+    },
+    ParamDef {
+        name: "MW_FB_GUST",
+        kind: ParamKind::Int,
+        default: 1.0,
+        min: 0.0,
+        max: 1.0,
+        writable: true,
+        doc: "1: the feedback's gust feed-forward from air data (inputs shifted to cancel the gust met); 0: gusts left to the feedback alone",
     },
 ];
 

@@ -305,3 +305,32 @@ pub(super) fn finish(st: RiccatiStage, x: DMatrix<f64>, dt: f64) -> Result<Desig
         dt,
     })
 }
+
+/// Regularisation of the gust feed-forward's least squares, relative to
+/// the design's input weight.
+const GUST_FF_REGULARISATION: f64 = 1e-2;
+
+/// The gust feed-forward `F` (6 × [`N_GUST`]): `δu* = F g` is the input
+/// shift at which a gust `g` (the air's body-axis velocity and rotation)
+/// leaves the trim's forces and moments as they were, to first order:
+/// `B_v δu* + E_v g ≈ 0` over the velocity and rate rows (`v`), by least
+/// squares weighted as the design's state weight, regularised by a small
+/// share of its input weight (an input the rows barely see stays put):
+/// `F = −(B_vᵀ W B_v + ρ R)⁻¹ B_vᵀ W E_v`. The loop then regulates about the
+/// shifted equilibrium, and the aircraft keeps its attitude to the mean
+/// air while the stations see the gust (what gust alleviation from air
+/// data does).
+/// `b` is the design's input matrix, `e` the air-motion matrix
+/// ([`gust_model`]); `None` where the system is singular or not finite.
+pub fn gust_feedforward(d: &Design, e: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let (q, r) = (&d.q, &d.r);
+    let rows = 6;
+    let bv = d.lin.b.rows(0, rows).into_owned();
+    let ev = e.rows(0, rows).into_owned();
+    let w = DMatrix::from_diagonal(&q.diagonal().rows(0, rows).into_owned());
+    let lhs = bv.transpose() * &w * &bv + r * GUST_FF_REGULARISATION;
+    let rhs = -(bv.transpose() * &w * ev);
+    lhs.lu()
+        .solve(&rhs)
+        .filter(|f| f.iter().all(|v| v.is_finite()))
+}

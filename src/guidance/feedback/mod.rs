@@ -76,7 +76,9 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::DIHEDRAL;
-use crate::dynamics::{FlightSnapshot, Inputs, Model, StateVec, POS};
+use crate::dynamics::{
+    frames::dcm_from_quat, AirMotion, FlightSnapshot, Inputs, Model, StateVec, POS, QUAT,
+};
 use crate::stability::linearize::{error_rate, local, retract};
 use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT};
 use crate::trim::{ConstraintSide, Control, Controls, MorphDof, TrimPoint, TrimTarget};
@@ -102,6 +104,9 @@ pub const N_INPUTS: usize = 6;
 pub const INPUT_NAMES: [&str; N_INPUTS] = Control::NAMES;
 /// Core error states `[δv_b, δω_b, δθ]`.
 const N_CORE: usize = 9;
+/// Air-motion components of the gust feed-forward: the air's velocity in
+/// body axes and its rotation ([`LinearModel::e`]).
+pub const N_GUST: usize = 6;
 /// Largest number of integrated errors.
 const N_INT: usize = 6;
 
@@ -289,6 +294,15 @@ pub struct FeedbackSettings {
     /// Re 3.6e5), where the lift gain of those inputs turns over; measured
     /// with it in the module doc.
     pub stall_protect: f64,
+    /// Gust feed-forward from air data: the inputs shift by
+    /// [`Design::ff`] times the gust the aircraft meets (its body-axis
+    /// velocity relative to the mean air, and the air's rotation), so that
+    /// the loop regulates about the equilibrium in the gust rather than
+    /// waiting for the aircraft to respond to it. It assumes the gust is
+    /// measured (air data against inertial data, here perfect). In still
+    /// air there is nothing to shift: the flight is bit for bit the one
+    /// without. Default true.
+    pub gust_feedforward: bool,
 }
 
 impl Default for FeedbackSettings {
@@ -305,6 +319,7 @@ impl Default for FeedbackSettings {
             spread: true,
             urgent_step: 0.04,
             stall_protect: DEFAULT_STALL_PROTECT,
+            gust_feedforward: true,
         }
     }
 }
@@ -379,6 +394,23 @@ pub struct Feedback {
     /// kept through an inboard/outboard switch while the feedback still
     /// holds it off its trim (see [`Feedback::feedback_point`]).
     wing: Option<crate::dynamics::Side>,
+    /// The gust feed-forward of the gains in use ([`gust_feedforward`]),
+    /// computed on the first tick in moving air after each design; `None`
+    /// inside when it could not be computed (the gust is then left to the
+    /// feedback).
+    gust_ff: Option<Option<DMatrix<f64>>>,
+}
+
+/// The air the aircraft meets beyond the mean air, at a tick's start
+/// ([`Feedback::update_in_air`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GustAir {
+    /// The state with its body velocity and rates relative to all of the
+    /// air: the flow the stall protection checks.
+    pub x_stall: StateVec,
+    /// The gust for the feed-forward: the air's velocity relative to the
+    /// mean air in body axes, and its rotation ([`N_GUST`]).
+    pub gust: [f64; N_GUST],
 }
 
 /// The feedback keeps its morph input on the wing it was moving, after the
@@ -414,6 +446,7 @@ impl Feedback {
             counters: FeedbackCounters::default(),
             last_error: None,
             wing: None,
+            gust_ff: None,
         }
     }
 
@@ -544,6 +577,13 @@ impl Feedback {
         }
     }
 
+    /// Turn the gust feed-forward on or off
+    /// ([`FeedbackSettings::gust_feedforward`]); gains, integrators and
+    /// counters are kept.
+    pub fn set_gust_feedforward(&mut self, on: bool) {
+        self.settings.gust_feedforward = on;
+    }
+
     /// One tick: the closed-loop controls for the flown state `x_path`
     /// (expressed in the path frame of the commanded trim `point`).
     pub fn update(
@@ -554,23 +594,27 @@ impl Feedback {
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
-        self.update_in_air(model, point, x_path, x_path, limits, dt)
+        let air = GustAir {
+            x_stall: *x_path,
+            gust: [0.0; N_GUST],
+        };
+        self.update_in_air(model, point, x_path, &air, limits, dt)
     }
 
     /// [`Feedback::update`] where the wings' station flow differs from the
-    /// one of `x_path` (gusts, turbulence): `x_stall`'s body velocity and
-    /// rates are the ones relative to all of the air at the tick's start,
-    /// the flow the stall protection checks; `x_path` stays the
-    /// guidance's air data (relative to the steady wind), as in `update`.
+    /// one of `x_path` (gusts, turbulence, [`GustAir`]); `x_path` stays
+    /// the guidance's air data (relative to the steady wind), as in
+    /// `update`.
     pub fn update_in_air(
         &mut self,
         model: &Model,
         point: &TrimPoint,
         x_path: &StateVec,
-        x_stall: &StateVec,
+        air: &GustAir,
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
+        let (x_stall, gust) = (&air.x_stall, &air.gust);
         let relabelled = self.feedback_point(point);
         let point = &relabelled;
         let mut design_failed = false;
@@ -608,6 +652,7 @@ impl Feedback {
             match r {
                 Ok(d) => {
                     self.design = Some((d, target, side));
+                    self.gust_ff = None;
                     self.last_error = None;
                 }
                 Err(e) => {
@@ -657,8 +702,26 @@ impl Feedback {
             e[n_x + i] = self.z[i];
         }
         let (prev, prev_rate) = self.u_prev.unwrap_or(([0.0; N_INPUTS], [0.0; N_INPUTS]));
+        // The gust's equilibrium shift: the loop regulates about it (the
+        // actuator states measured from it too, so the gain does not undo
+        // it).
+        let moving = gust.iter().any(|g| *g != 0.0) && gust.iter().all(|g| g.is_finite());
+        let ff = if s.gust_feedforward && moving {
+            self.gust_ff
+                .get_or_insert_with(|| gust_feedforward(d, &gust_model(model, point)))
+                .as_ref()
+        } else {
+            None
+        };
+        let shift: [f64; N_INPUTS] = match ff {
+            Some(f) => std::array::from_fn(|j| {
+                let v: f64 = (0..N_GUST).map(|k| f[(j, k)] * gust[k]).sum();
+                v.clamp(-s.authority[j], s.authority[j])
+            }),
+            None => [0.0; N_INPUTS],
+        };
         for i in 0..N_INPUTS {
-            e[n_x + n_int + i] = prev[i];
+            e[n_x + n_int + i] = prev[i] - shift[i];
             e[n_x + n_int + N_INPUTS + i] = prev_rate[i];
         }
         if !e.iter().all(|v| v.is_finite()) {
@@ -685,7 +748,9 @@ impl Feedback {
             }
         });
         let du: [f64; N_INPUTS] = std::array::from_fn(|j| {
-            du_rest[j] + du_int[j].clamp(-s.integral_authority[j], s.integral_authority[j])
+            shift[j]
+                + du_rest[j]
+                + du_int[j].clamp(-s.integral_authority[j], s.integral_authority[j])
         });
         let mut u: [f64; N_INPUTS] =
             std::array::from_fn(|i| u0[i] + du[i].clamp(-s.authority[i], s.authority[i]));

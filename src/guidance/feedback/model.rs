@@ -149,6 +149,50 @@ pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
     LinearModel { a, b, b1, b2 }
 }
 
+/// The air-motion matrix `E` at a trim point (rows the error states of
+/// [`LinearModel`], [`N_GUST`] columns): the error rate's response to the
+/// air's velocity in body axes (m/s, the direction it moves) and to its
+/// rotation `(p_g, q_g, r_g)` (rad/s), as the stations see them
+/// ([`Model::rhs_air`]), by the central differences of `B`. Computed only
+/// when the air moves ([`FeedbackSettings::gust_feedforward`]): still-air
+/// designs do not pay for it.
+pub fn gust_model(model: &Model, point: &TrimPoint) -> DMatrix<f64> {
+    let x_tr = point.state(model);
+    let inputs = point.controls.inputs();
+    let n = N_CORE + N_INT;
+    let c_nb = dcm_from_quat(&x_tr.fixed_rows::<4>(QUAT).into_owned());
+    let mut e = DMatrix::zeros(n, N_GUST);
+    for j in 0..N_GUST {
+        let h = if j < 3 {
+            1e-4 * point.target.speed.max(1.0)
+        } else {
+            1e-5
+        };
+        let rate = |s: f64| {
+            let mut unit = Vector3::zeros();
+            unit[j % 3] = s;
+            let air = if j < 3 {
+                AirMotion {
+                    wind_n: c_nb * unit,
+                    rot_b: Vector3::zeros(),
+                }
+            } else {
+                AirMotion {
+                    wind_n: Vector3::zeros(),
+                    rot_b: unit,
+                }
+            };
+            let g = |x: &StateVec| model.rhs_air(x, &inputs, &air);
+            error_rate(&g, &x_tr, &ErrVec::zeros())
+        };
+        let (p, m) = (rate(h), rate(-h));
+        for i in 0..N_CORE {
+            e[(i, j)] = (p[i] - m[i]) / (2.0 * h);
+        }
+    }
+    e
+}
+
 pub(super) fn steps_of(s: &JacobianSteps, j: usize) -> f64 {
     match j / 3 {
         0 => s.vel,

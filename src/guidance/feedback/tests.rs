@@ -463,3 +463,43 @@ fn the_stall_protection_cuts_only_a_share_that_stalls_a_wing() {
     assert!((peak(&u) - a_p).abs() < 0.01, "peak α {}", peak(&u));
     assert!((u[5] - u0[5]).abs() > 0.01, "only what is past it is cut");
 }
+
+/// The air-motion matrix against the state matrix: a uniform gust `g` is
+/// the aircraft moving at `−g` through still air as far as the
+/// aerodynamics goes, and in straight flight (no body rates, so no
+/// `ω × v` term) nothing else in the velocity and rate rows depends on
+/// the velocity, so `E`'s velocity columns are `−A`'s there. And the gust
+/// feed-forward cancels what it can: `B_v F + E_v` is small against `E_v`.
+#[test]
+fn the_gust_matrix_is_minus_the_velocity_columns_and_the_feedforward_cancels_it() {
+    let m = model();
+    for (alpha, beta) in [(0.0, 0.0), (0.1, 0.1), (0.15, -0.2)] {
+        let t0 = TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta,
+            roll: 0.0,
+        };
+        let g = Guidance::new(&m, GuidanceSettings::default(), &t0).unwrap();
+        let point = g.command().point();
+        let lin = continuous_model(&m, &point);
+        let gm = gust_model(&m, &point);
+        for i in 0..6 {
+            for j in 0..3 {
+                let (e, a) = (gm[(i, j)], lin.a[(i, j)]);
+                assert!(
+                    (e + a).abs() <= 1e-4 * a.abs().max(1.0),
+                    "({alpha}, {beta}) row {i} col {j}: E {e} against −A {}",
+                    -a
+                );
+            }
+        }
+        let d = Design::new(&m, &point, &FeedbackWeights::default(), 0.02).unwrap();
+        let bv = lin.b.rows(0, 6).into_owned();
+        let ev = gm.rows(0, 6).into_owned();
+        let ff = gust_feedforward(&d, &gm).unwrap();
+        let left = &bv * &ff + &ev;
+        let ratio = left.norm() / ev.norm();
+        assert!(ratio < 0.1, "({alpha}, {beta}): ‖B F + E‖/‖E‖ = {ratio}");
+    }
+}

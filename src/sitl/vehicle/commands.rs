@@ -168,6 +168,10 @@ impl Vehicle {
                     ));
                 }
             }
+            idx::FB_GUST => {
+                self.flight
+                    .set_gust_feedforward(self.params.get(idx::FB_GUST) >= 0.5);
+            }
             idx::MAX_RATE | idx::FB_ENABLE => {
                 let g = Guidance::from_point(
                     self.model.clone(),

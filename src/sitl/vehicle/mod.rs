@@ -536,7 +536,10 @@ impl Vehicle {
             dt,
             dopri: Self::dopri_settings(p),
             actuator: ActuatorModel::Perfect,
-            feedback: Self::feedback_on(p).then(FeedbackSettings::default),
+            feedback: Self::feedback_on(p).then(|| FeedbackSettings {
+                gust_feedforward: p.get(idx::FB_GUST) >= 0.5,
+                ..FeedbackSettings::default()
+            }),
         }
     }
 

@@ -136,6 +136,20 @@ fn sim_wind_parameters_move_the_air_and_the_telemetry_shows_it() {
     let mean = ys.iter().sum::<f64>() / ys.len() as f64;
     let sd = (ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / ys.len() as f64).sqrt();
     assert!(sd > 0.3, "vertical turbulence sd {sd} m/s");
+    // The gust feed-forward is a parameter, on by default: off and on
+    // again in flight, the loop kept (no reset); out of range refused.
+    let on = |v: &Vehicle| v.flight().config().feedback.map(|f| f.gust_feedforward);
+    assert_eq!(on(&v), Some(true));
+    assert_eq!(param_set(&mut v, "MW_FB_GUST", ParamKind::Int, 0.0), 0.0);
+    assert_eq!(on(&v), Some(false));
+    assert_eq!(param_set(&mut v, "MW_FB_GUST", ParamKind::Int, 2.0), 0.0);
+    for _ in 0..(2.0 / v.dt()) as usize {
+        v.tick(&mut out);
+        out.clear();
+    }
+    assert_eq!(param_set(&mut v, "MW_FB_GUST", ParamKind::Int, 1.0), 1.0);
+    assert_eq!(on(&v), Some(true));
+    assert_eq!(v.stats().resets, 0);
 }
 
 pub(super) fn inject(v: &mut Vehicle, unit: f32, kind: f32, instance: f32) -> MavResult {
