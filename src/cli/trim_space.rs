@@ -61,6 +61,16 @@ pub(crate) struct TrimSpaceArgs {
     /// spread_design`; the default, `false` designs at once).
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub(crate) hold_spread_design: Option<bool>,
+    /// The --hold flights fail the active wing's morph channel (the map's
+    /// DOF on the wing that moves at each point's trim) stuck at this time,
+    /// s: the map of what the reconfiguration holds (a point not held but
+    /// clamped at the reduced edge with the reason counts apart).
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) hold_stuck_morph: Option<f64>,
+    /// The --hold flights' α and β tolerance, rad (default 0.5° =
+    /// 0.00873).
+    #[arg(long, value_name = "RAD")]
+    pub(crate) hold_angle_tol: Option<f64>,
     /// Output directory.
     #[arg(long, default_value = "out/trim_space")]
     pub(crate) out: PathBuf,
@@ -288,6 +298,18 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         let mut hs = HoldSettings::new(duration);
         hs.stall_protect = hs_protect_checked(a.hold_stall_protect)?;
         hs.spread_design = a.hold_spread_design;
+        if let Some(t) = a.hold_stuck_morph {
+            if !(t.is_finite() && t >= 0.0 && t < duration) {
+                bail!("--hold-stuck-morph {t}: must be a time in [0, {duration}) s");
+            }
+            hs.stuck_morph_at = Some(t);
+        }
+        if let Some(t) = a.hold_angle_tol {
+            if !(t.is_finite() && t > 0.0 && t <= 0.5) {
+                bail!("--hold-angle-tol {t}: must be in (0, 0.5] rad");
+            }
+            hs.angle_tol = t;
+        }
         hs.aircraft = a.aircraft.aircraft.clone();
         hs.feedback = match a.hold_feedback.as_str() {
             "none" => morphwing::mission::spec::FeedbackMode::None,
@@ -328,14 +350,20 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         )?;
         if !a.json {
             println!(
-                "holding map ({} s, feedback {}): {} of {} interior points held ({:.1} %), {} of {} branch points, {} departures; {:.1} s; wrote hold_map.csv, hold_map.svg, hold_map.json",
+                "holding map ({} s, feedback {}{}): {} of {} interior points held ({:.1} %), {} clamped at the edge with the reason; {} of {} branch points held, {} clamped, {} departures; {:.1} s; wrote hold_map.csv, hold_map.svg, hold_map.json",
                 duration,
                 a.hold_feedback,
+                match hs.stuck_morph_at {
+                    Some(t) => format!(", active-wing morph stuck at {t} s"),
+                    None => String::new(),
+                },
                 hm.interior_held,
                 hm.interior,
                 100.0 * hm.interior_fraction,
+                hm.interior_clamped,
                 hm.held,
                 hm.flown,
+                hm.clamped,
                 hm.departures,
                 t0.elapsed().as_secs_f64()
             );

@@ -46,6 +46,11 @@ pub struct HoldSettings {
     /// Spread gain redesigns over ticks (`[run] spread_design`; None: the
     /// default).
     pub spread_design: Option<bool>,
+    /// Fail the active wing's morph channel (the map's DOF on the wing that
+    /// moves at the point's trim) stuck at this time, s (a `[[fault]]` of
+    /// kind `stuck`): the map of what the reconfiguration holds. None: no
+    /// fault.
+    pub stuck_morph_at: Option<f64>,
 }
 
 impl HoldSettings {
@@ -64,6 +69,7 @@ impl HoldSettings {
                 .unwrap_or(1),
             stall_protect: None,
             spread_design: None,
+            stuck_morph_at: None,
         }
     }
 }
@@ -89,7 +95,15 @@ pub struct HoldCell {
     pub roll_err_max: f64,
     /// Fraction of ticks with the target clamped at the trim-space edge.
     pub clamped_fraction: f64,
+    /// Not held, but clamped at the (reduced) trim-space edge with the
+    /// limiting control reported for at least [`CLAMPED_HOLD`] of the
+    /// flight, without a departure: a target outside what is left.
+    pub clamped: bool,
 }
+
+/// Share of a flight's ticks a target not held must be clamped to count as
+/// clamped at the edge ([`HoldCell::clamped`]).
+pub const CLAMPED_HOLD: f64 = 0.5;
 
 /// The holding map.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -116,6 +130,12 @@ pub struct HoldMap {
     pub held: usize,
     /// Departures anywhere on the branch.
     pub departures: usize,
+    /// Points not held but clamped at the edge ([`HoldCell::clamped`]).
+    pub clamped: usize,
+    /// Of these, interior points.
+    pub interior_clamped: usize,
+    /// The failed channel's stuck time, s ([`HoldSettings::stuck_morph_at`]).
+    pub stuck_morph_at: Option<f64>,
     /// Every flown point.
     pub cells: Vec<HoldCell>,
     /// The grid axes (for the plot).
@@ -141,6 +161,10 @@ pub struct HoldSummary {
     pub held: usize,
     /// Departures anywhere on the branch.
     pub departures: usize,
+    /// Points not held but clamped at the edge.
+    pub clamped: usize,
+    /// Of these, interior points.
+    pub interior_clamped: usize,
 }
 
 impl HoldMap {
@@ -153,6 +177,8 @@ impl HoldMap {
             flown: self.flown,
             held: self.held,
             departures: self.departures,
+            clamped: self.clamped,
+            interior_clamped: self.interior_clamped,
         }
     }
 }
@@ -162,6 +188,7 @@ fn spec_for(
     s: &HoldSettings,
     alpha: f64,
     beta: f64,
+    active: Option<crate::dynamics::Side>,
 ) -> Result<MissionSpec, String> {
     let c = map.spec.config;
     let aircraft = match &s.aircraft {
@@ -206,6 +233,20 @@ fn spec_for(
             e
         },
     );
+    let text = match (s.stuck_morph_at, active) {
+        (Some(at), Some(side)) => format!(
+            "{text}[[fault]]\nat = {at:?}\nchannel = \"{side}_{dof}\"\nkind = \"stuck\"\n",
+            side = match side {
+                crate::dynamics::Side::Left => "left",
+                crate::dynamics::Side::Right => "right",
+            },
+            dof = match c.dof {
+                MorphDof::Dihedral => "dihedral",
+                MorphDof::Sweep => "sweep",
+            },
+        ),
+        _ => text,
+    };
     MissionSpec::from_toml_str(&text, "(holding map)").map_err(|e| e.to_string())
 }
 
@@ -249,12 +290,17 @@ pub fn hold_map(
                 && on_branch(ia + 1, ib)
                 && on_branch(ia, ib - 1)
                 && on_branch(ia, ib + 1);
-            flown.push((alpha, beta, interior));
+            let active = map
+                .points
+                .get(ia * nb + ib)
+                .and_then(|p| p.controls)
+                .map(|c| c.active);
+            flown.push((alpha, beta, interior, active));
         }
     }
     let specs: Vec<MissionSpec> = flown
         .iter()
-        .map(|&(a, b, _)| spec_for(map, settings, a, b))
+        .map(|&(a, b, _, side)| spec_for(map, settings, a, b, side))
         .collect::<Result<_, _>>()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = specs.len();
@@ -265,18 +311,21 @@ pub fn hold_map(
     let cells: Vec<HoldCell> = flown
         .iter()
         .zip(&results)
-        .map(|(&(alpha, beta, interior), r)| {
+        .map(|(&(alpha, beta, interior, _), r)| {
             let m = r.metrics.as_ref();
+            let held = r.passed();
+            let clamped_fraction = m.map_or(f64::NAN, |m| m.clamped_fraction);
             HoldCell {
                 alpha,
                 beta,
                 interior,
-                held: r.passed(),
+                held,
+                clamped: !held && r.error.is_none() && clamped_fraction >= CLAMPED_HOLD,
                 error: r.error.clone(),
                 alpha_err_max: m.map_or(f64::NAN, |m| m.alpha.max),
                 beta_err_max: m.map_or(f64::NAN, |m| m.beta.max),
                 roll_err_max: m.map_or(f64::NAN, |m| m.roll.max),
-                clamped_fraction: m.map_or(f64::NAN, |m| m.clamped_fraction),
+                clamped_fraction,
             }
         })
         .collect();
@@ -297,6 +346,9 @@ pub fn hold_map(
             0.0
         },
         held: cells.iter().filter(|c| c.held).count(),
+        clamped: cells.iter().filter(|c| c.clamped).count(),
+        interior_clamped: cells.iter().filter(|c| c.interior && c.clamped).count(),
+        stuck_morph_at: settings.stuck_morph_at,
         departures: cells
             .iter()
             .filter(|c| c.error.as_deref().is_some_and(|e| e.contains("departed")))
@@ -311,15 +363,16 @@ impl HoldMap {
     /// CSV: one row per flown point (angles in rad).
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "alpha_rad,beta_rad,interior,held,alpha_err_max_rad,beta_err_max_rad,roll_err_max_rad,clamped_fraction,error\n",
+            "alpha_rad,beta_rad,interior,held,clamped,alpha_err_max_rad,beta_err_max_rad,roll_err_max_rad,clamped_fraction,error\n",
         );
         for c in &self.cells {
             s += &format!(
-                "{:.6},{:.6},{},{},{:.6e},{:.6e},{:.6e},{:.4},{}\n",
+                "{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{}\n",
                 c.alpha,
                 c.beta,
                 u8::from(c.interior),
                 u8::from(c.held),
+                u8::from(c.clamped),
                 c.alpha_err_max,
                 c.beta_err_max,
                 c.roll_err_max,
