@@ -398,13 +398,11 @@ fn the_command_moves_at_the_slew_rate_and_is_held_off_the_fold() {
     assert!((c.commanded.beta - near_fold.beta).abs() < 1e-9);
 }
 
-/// Sweep as the morph DOF at 50 m/s, Γ 0.3 inboard: from level flight the
-/// continuation leaves zero sweep on the small negative branch, which
-/// folds before (α, β) = (−0.125, 0.05) (the guidance held such targets
-/// back at the sweep limit); the branch choice takes the positive one,
-/// on which the target trims, and the command reaches it unclamped.
-#[test]
-fn leaving_zero_sweep_takes_the_branch_that_reaches_the_target() {
+/// The holding map's step at 50 m/s, Γ 0.3 inboard, sweep as the morph
+/// DOF: from level flight a 1 s ramp to `goal` (α, β), then held, 100
+/// ticks of 20 ms. The last command and the ticks clamped by the sweep
+/// limit.
+fn sweep_step_at_50(alpha: f64, beta: f64) -> (GuidanceCommand, usize) {
     let m = model();
     let settings = GuidanceSettings {
         morph: MorphConfig {
@@ -415,26 +413,34 @@ fn leaving_zero_sweep_takes_the_branch_that_reaches_the_target() {
         ..closed_loop_settings(0.3)
     };
     let mut g = Guidance::new(&m, settings, &TrimTarget::level(50.0, 0.0)).unwrap();
-    let goal = TrimTarget {
-        alpha: -0.125,
-        beta: 0.05,
-        ..TrimTarget::level(50.0, 0.0)
-    };
     let dt = 0.02;
-    // The holding map's step: a 1 s ramp, then held.
+    let mut clamped_by_sweep = 0;
     for k in 1..=100 {
         let s = (k as f64 * dt).min(1.0);
         let t = TrimTarget {
-            alpha: s * goal.alpha,
-            beta: s * goal.beta,
-            ..goal
+            alpha: s * alpha,
+            beta: s * beta,
+            ..TrimTarget::level(50.0, 0.0)
         };
-        g.tick(&t, dt).unwrap();
+        let c = g.tick(&t, dt).unwrap();
+        if c.limiting_control == Some(Limit::Sweep) {
+            clamped_by_sweep += 1;
+        }
     }
-    let c = *g.command();
+    (*g.command(), clamped_by_sweep)
+}
+
+/// Sweep as the morph DOF at 50 m/s, Γ 0.3 inboard: from level flight the
+/// continuation leaves zero sweep on the small negative branch, which
+/// folds before (α, β) = (−0.125, 0.05) (the guidance held such targets
+/// back at the sweep limit); the branch choice takes the positive one,
+/// on which the target trims, and the command reaches it unclamped.
+#[test]
+fn leaving_zero_sweep_takes_the_branch_that_reaches_the_target() {
+    let (c, _) = sweep_step_at_50(-0.125, 0.05);
     assert!(!c.clamped, "{:?}", c.limiting_control);
-    assert!((c.commanded.alpha - goal.alpha).abs() < 1e-9);
-    assert!((c.commanded.beta - goal.beta).abs() < 1e-9);
+    assert!((c.commanded.alpha + 0.125).abs() < 1e-9);
+    assert!((c.commanded.beta - 0.05).abs() < 1e-9);
     assert!(c.controls.morph > 0.3, "sweep {}", c.controls.morph);
 }
 
@@ -447,41 +453,12 @@ fn leaving_zero_sweep_takes_the_branch_that_reaches_the_target() {
 /// target, commands it unclamped on positive sweep.
 #[test]
 fn a_target_clamped_by_the_sweep_limit_is_reached_on_the_other_sign() {
-    let m = model();
-    let settings = GuidanceSettings {
-        morph: MorphConfig {
-            gamma: 0.3,
-            side: ConstraintSide::Inboard,
-            dof: MorphDof::Sweep,
-        },
-        ..closed_loop_settings(0.3)
-    };
-    let mut g = Guidance::new(&m, settings, &TrimTarget::level(50.0, 0.0)).unwrap();
-    let goal = TrimTarget {
-        alpha: -0.2,
-        beta: 0.025,
-        ..TrimTarget::level(50.0, 0.0)
-    };
-    let dt = 0.02;
-    let mut clamped_by_sweep = 0;
-    for k in 1..=100 {
-        let s = (k as f64 * dt).min(1.0);
-        let t = TrimTarget {
-            alpha: s * goal.alpha,
-            beta: s * goal.beta,
-            ..goal
-        };
-        let c = g.tick(&t, dt).unwrap();
-        if c.limiting_control == Some(Limit::Sweep) {
-            clamped_by_sweep += 1;
-        }
-    }
+    let (c, clamped_by_sweep) = sweep_step_at_50(-0.2, 0.025);
     // The negative branch was met (the case this handles) ...
     assert!(clamped_by_sweep > 0);
     // ... and left for the positive one, which holds the target.
-    let c = *g.command();
     assert!(!c.clamped, "{:?}", c.limiting_control);
-    assert!((c.commanded.alpha - goal.alpha).abs() < 1e-9);
-    assert!((c.commanded.beta - goal.beta).abs() < 1e-9);
+    assert!((c.commanded.alpha + 0.2).abs() < 1e-9);
+    assert!((c.commanded.beta - 0.025).abs() < 1e-9);
     assert!(c.controls.morph > 0.3, "sweep {}", c.controls.morph);
 }
