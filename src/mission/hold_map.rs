@@ -392,6 +392,7 @@ impl HoldMap {
             "departed",
             "held (edge)",
             "not held (edge)",
+            "clamped at the edge, with the reason",
         ];
         let xs: Vec<f64> = self.betas.iter().map(|b| b.to_degrees()).collect();
         let ys: Vec<f64> = self.alphas.iter().map(|a| a.to_degrees()).collect();
@@ -403,6 +404,7 @@ impl HoldMap {
                 let departed = c.error.as_deref().is_some_and(|e| e.contains("departed"));
                 cats[ia][ib] = Some(match (departed, c.interior, c.held) {
                     (true, _, _) => 2,
+                    _ if c.clamped => 5,
                     (false, true, true) => 0,
                     (false, true, false) => 1,
                     (false, false, true) => 3,
