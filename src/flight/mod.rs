@@ -34,11 +34,10 @@ use nalgebra::{Matrix3, Vector3};
 use crate::aircraft::{Aircraft, ControlRole};
 use crate::atmosphere::{Atmosphere, WindSettings};
 use crate::dynamics::{
-    frames::dcm_from_quat, normalize_quat, AirMotion, FlightSnapshot, Inputs, Model, ModelRef,
-    StateVec, OMEGA, QUAT,
+    normalize_quat, AirMotion, FlightSnapshot, Inputs, Model, ModelRef, StateVec, OMEGA,
 };
 use crate::guidance::feedback::{
-    to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, GustAir, InputLimits,
+    to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits,
 };
 use crate::guidance::{
     actuator::{ChannelFault, FailureKind, CHANNELS, CHANNEL_NAMES},
@@ -742,19 +741,7 @@ impl<'m> Flight<'m> {
                     }
                     _ => x_path,
                 };
-                // The gust the aircraft meets, for the feed-forward: the
-                // air's velocity relative to the mean air in body axes,
-                // and its rotation.
-                let gust = match all {
-                    Some(air) if !air.is_still() => {
-                        let c_nb = dcm_from_quat(&self.x.fixed_rows::<4>(QUAT).into_owned());
-                        let g = c_nb.transpose() * (air.wind_n - mean.wind_n);
-                        [g.x, g.y, g.z, air.rot_b.x, air.rot_b.y, air.rot_b.z]
-                    }
-                    _ => [0.0; 6],
-                };
-                let air = GustAir { x_stall, gust };
-                Some(fb.update_in_air(&self.model, &point, &x_path, &air, &self.limits, dt))
+                Some(fb.update_in_air(&self.model, &point, &x_path, &x_stall, &self.limits, dt))
             }
             None => None,
         };

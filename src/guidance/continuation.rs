@@ -226,28 +226,9 @@ impl Guidance<'_> {
         }
         let far = lerp(&level, requested, SWEEP_SIDE_REACH / d);
         let p = *base;
-        let other = Controls {
-            morph: -p.controls.morph.signum() * p.controls.morph.abs().max(0.3),
-            ..p.controls
-        };
-        let Ok(q) = trim_two_angle_cached(
-            &self.model,
-            &p.target,
-            &self.settings.morph,
-            Some(&other),
-            &self.settings.newton,
-            &mut self.cache,
-        ) else {
+        let Some(q) = self.other_sign_trim(&p, &p.target) else {
             return 1;
         };
-        // Another branch: the other sign, at a finite sweep (a solve that
-        // lands back near zero is the same branch).
-        if q.controls.morph * p.controls.morph >= 0.0
-            || q.controls.morph.abs() < SWEEP_SIDE_CHOICE
-            || q.controls.active != p.controls.active
-        {
-            return 1;
-        }
         // The other probe: along β outwards at the target's α (the
         // sideslip a branch can still trim; the small-sweep branch folds).
         let wide = TrimTarget {
@@ -295,37 +276,45 @@ impl Guidance<'_> {
     /// converged on a trim with the wing stalled and departed.)
     pub(super) fn switch_sweep_side(&mut self, run: &mut Continuation, target: &TrimTarget) {
         let p = run.base;
-        let other = Controls {
-            morph: -p.controls.morph.signum() * p.controls.morph.abs().max(0.3),
-            ..p.controls
-        };
         let half = lerp(&level_of(target), target, 0.5);
         run.solves += 1;
-        let Ok(q) = trim_two_angle_cached(
-            &self.model,
-            &half,
-            &self.settings.morph,
-            Some(&other),
-            &self.settings.newton,
-            &mut self.cache,
-        ) else {
+        let Some(q) = self.other_sign_trim(&p, &half) else {
             return;
         };
-        let other_side = |c: &Controls| {
-            c.morph * p.controls.morph < 0.0
-                && c.morph.abs() >= SWEEP_SIDE_CHOICE
-                && c.active == p.controls.active
-        };
-        if !other_side(&q.controls) {
-            return;
-        }
         let c = self.continue_towards(q, target);
         run.solves += c.solves;
-        if c.reached && other_side(&c.base.controls) {
+        if c.reached && other_sign(&p.controls, &c.base.controls) {
             *run = Continuation {
                 solves: run.solves,
                 ..c
             };
         }
     }
+
+    /// The trim at `at` on the other sign of sweep from `p`'s: solved from
+    /// `p`'s controls with the sweep mirrored (at least 0.3 rad), kept when
+    /// it lands on the other sign at a finite sweep on the same active wing
+    /// (a solve that lands back near zero is the same branch).
+    fn other_sign_trim(&mut self, p: &TrimPoint, at: &TrimTarget) -> Option<TrimPoint> {
+        let guess = Controls {
+            morph: -p.controls.morph.signum() * p.controls.morph.abs().max(0.3),
+            ..p.controls
+        };
+        trim_two_angle_cached(
+            &self.model,
+            at,
+            &self.settings.morph,
+            Some(&guess),
+            &self.settings.newton,
+            &mut self.cache,
+        )
+        .ok()
+        .filter(|q| other_sign(&p.controls, &q.controls))
+    }
+}
+
+/// `q` is on the other sign of sweep from `p`, at a finite sweep, on the
+/// same active wing.
+fn other_sign(p: &Controls, q: &Controls) -> bool {
+    q.morph * p.morph < 0.0 && q.morph.abs() >= SWEEP_SIDE_CHOICE && q.active == p.active
 }

@@ -319,9 +319,9 @@ const GUST_FF_REGULARISATION: f64 = 1e-2;
 /// `F = −(B_vᵀ W B_v + ρ R)⁻¹ B_vᵀ W E_v`. The loop then regulates about the
 /// shifted equilibrium, and the aircraft keeps its attitude to the mean
 /// air while the stations see the gust (what gust alleviation from air
-/// data does).
-/// `b` is the design's input matrix, `e` the air-motion matrix
-/// ([`gust_model`]); `None` where the system is singular or not finite.
+/// data does). `B`, `W` and `R` are the design `d`'s, `e` the air-motion
+/// matrix ([`gust_model`]); `None` where the system is singular or the
+/// result not finite.
 pub fn gust_feedforward(d: &Design, e: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let (q, r) = (&d.q, &d.r);
     let rows = 6;

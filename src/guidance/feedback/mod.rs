@@ -77,7 +77,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::DIHEDRAL;
 use crate::dynamics::{
-    frames::dcm_from_quat, AirMotion, FlightSnapshot, Inputs, Model, StateVec, POS, QUAT,
+    frames::dcm_from_quat, AirMotion, FlightSnapshot, Inputs, Model, StateVec, OMEGA, POS, QUAT,
+    VEL,
 };
 use crate::stability::linearize::{error_rate, local, retract};
 use crate::stability::{eigen, jacobian, ErrVec, JacobianSteps, E_ATT};
@@ -105,7 +106,7 @@ pub const INPUT_NAMES: [&str; N_INPUTS] = Control::NAMES;
 /// Core error states `[δv_b, δω_b, δθ]`.
 const N_CORE: usize = 9;
 /// Air-motion components of the gust feed-forward: the air's velocity in
-/// body axes and its rotation ([`LinearModel::e`]).
+/// body axes and its rotation ([`gust_model`]).
 pub const N_GUST: usize = 6;
 /// Largest number of integrated errors.
 const N_INT: usize = 6;
@@ -295,7 +296,7 @@ pub struct FeedbackSettings {
     /// with it in the module doc.
     pub stall_protect: f64,
     /// Gust feed-forward from air data: the inputs shift by
-    /// [`Design::ff`] times the gust the aircraft meets (its body-axis
+    /// [`gust_feedforward`]'s `F` times the gust the aircraft meets (its body-axis
     /// velocity relative to the mean air, and the air's rotation), so that
     /// the loop regulates about the equilibrium in the gust rather than
     /// waiting for the aircraft to respond to it. It assumes the gust is
@@ -399,18 +400,6 @@ pub struct Feedback {
     /// inside when it could not be computed (the gust is then left to the
     /// feedback).
     gust_ff: Option<Option<DMatrix<f64>>>,
-}
-
-/// The air the aircraft meets beyond the mean air, at a tick's start
-/// ([`Feedback::update_in_air`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GustAir {
-    /// The state with its body velocity and rates relative to all of the
-    /// air: the flow the stall protection checks.
-    pub x_stall: StateVec,
-    /// The gust for the feed-forward: the air's velocity relative to the
-    /// mean air in body axes, and its rotation ([`N_GUST`]).
-    pub gust: [f64; N_GUST],
 }
 
 /// The feedback keeps its morph input on the wing it was moving, after the
@@ -594,27 +583,25 @@ impl Feedback {
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
-        let air = GustAir {
-            x_stall: *x_path,
-            gust: [0.0; N_GUST],
-        };
-        self.update_in_air(model, point, x_path, &air, limits, dt)
+        self.update_in_air(model, point, x_path, x_path, limits, dt)
     }
 
     /// [`Feedback::update`] where the wings' station flow differs from the
-    /// one of `x_path` (gusts, turbulence, [`GustAir`]); `x_path` stays
-    /// the guidance's air data (relative to the steady wind), as in
-    /// `update`.
+    /// one of `x_path` (gusts, turbulence): `x_stall`'s body velocity and
+    /// rates are the ones relative to all of the air at the tick's start,
+    /// the flow the stall protection checks; `x_path` stays the
+    /// guidance's air data (relative to the steady wind), as in `update`.
+    /// Their difference is the gust the feed-forward cancels
+    /// ([`FeedbackSettings::gust_feedforward`]).
     pub fn update_in_air(
         &mut self,
         model: &Model,
         point: &TrimPoint,
         x_path: &StateVec,
-        air: &GustAir,
+        x_stall: &StateVec,
         limits: &InputLimits,
         dt: f64,
     ) -> FeedbackOutput {
-        let (x_stall, gust) = (&air.x_stall, &air.gust);
         let relabelled = self.feedback_point(point);
         let point = &relabelled;
         let mut design_failed = false;
@@ -705,6 +692,12 @@ impl Feedback {
         // The gust's equilibrium shift: the loop regulates about it (the
         // actuator states measured from it too, so the gain does not undo
         // it).
+        // The gust in body axes: the air's velocity relative to the mean
+        // air, and its rotation (body axes are the same in the path frame).
+        let gust: [f64; N_GUST] = std::array::from_fn(|k| {
+            let i = if k < 3 { VEL + k } else { OMEGA + k - 3 };
+            x_path[i] - x_stall[i]
+        });
         let moving = gust.iter().any(|g| *g != 0.0) && gust.iter().all(|g| g.is_finite());
         let ff = if s.gust_feedforward && moving {
             self.gust_ff
