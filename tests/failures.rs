@@ -14,41 +14,71 @@ fn spec(alpha: f64, beta: f64, fault: &str) -> MissionSpec {
     specs::hold_spec(alpha, beta, 30.0, fault)
 }
 
+/// A step from level flight at 2 s to (α, β) (the holding map's flight):
+/// at the failure the feedback still has a share in the stuck wing's
+/// angle, so the wing is frozen off the target's trim.
+fn step_spec(alpha: f64, beta: f64, fault: &str) -> MissionSpec {
+    let text = format!(
+        "name = \"step-test\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\n\
+         [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
+         [run]\nduration = 30.0\nmode = \"guidance\"\n{fault}\n"
+    );
+    match MissionSpec::from_toml_str(&text, "step-test.toml") {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
 #[test]
 fn a_stuck_active_wing_dihedral_is_held_or_clamped_never_a_departure() {
     let (mut held, mut clamped) = (0, 0);
-    for alpha in [0.0, 0.1, 0.2] {
-        for beta in [-0.2, -0.1, 0.1, 0.2] {
-            // β ≥ 0: the right wing is inboard and constrained, the left
-            // one morphs; β < 0 the other way round.
-            let wing = if beta >= 0.0 { "left" } else { "right" };
-            let fault =
-                format!("[[fault]]\nat = 5.0\nchannel = \"{wing}_dihedral\"\nkind = \"stuck\"");
-            let r = run_mission(&spec(alpha, beta, &fault));
-            assert!(r.error.is_none(), "({alpha}, {beta}): {:?}", r.error);
-            let last: Vec<_> = r.samples.iter().filter(|s| s.t >= 25.0).collect();
-            let err = last
-                .iter()
-                .map(|s| {
-                    (s.response.0 - s.target.0)
-                        .abs()
-                        .max((s.response.1 - s.target.1).abs())
-                })
-                .fold(0.0f64, f64::max);
-            let end = last.last().expect("samples");
-            if err.to_degrees() < 1.0 {
-                held += 1;
-            } else {
-                assert!(
-                    end.clamped && end.limiting.is_some(),
-                    "({alpha}, {beta}): error {:.2}° and not clamped",
-                    err.to_degrees()
-                );
-                clamped += 1;
-            }
+    // Held trims near level flight; and steps to large sideslip (|β|
+    // 0.275–0.3), failed 2 s after the step while the feedback still has a
+    // share in the wing's angle, where the reconfiguration's cold solve
+    // from level flight ended on another branch of the reduced trim space
+    // and the jump departed.
+    let points = [0.0, 0.1, 0.2]
+        .into_iter()
+        .flat_map(|a| [-0.2, -0.1, 0.1, 0.2].map(|b| (a, b, false)))
+        .chain(
+            [(0.05, 0.275), (-0.1, 0.3), (0.15, 0.3)]
+                .into_iter()
+                .flat_map(|(a, b)| [(a, -b, true), (a, b, true)]),
+        );
+    let n = points.clone().count();
+    for (alpha, beta, step) in points {
+        // β ≥ 0: the right wing is inboard and constrained, the left
+        // one morphs; β < 0 the other way round.
+        let wing = if beta >= 0.0 { "left" } else { "right" };
+        let fault = format!("[[fault]]\nat = 5.0\nchannel = \"{wing}_dihedral\"\nkind = \"stuck\"");
+        let r = run_mission(&if step {
+            step_spec(alpha, beta, &fault)
+        } else {
+            spec(alpha, beta, &fault)
+        });
+        assert!(r.error.is_none(), "({alpha}, {beta}): {:?}", r.error);
+        let last: Vec<_> = r.samples.iter().filter(|s| s.t >= 25.0).collect();
+        let err = last
+            .iter()
+            .map(|s| {
+                (s.response.0 - s.target.0)
+                    .abs()
+                    .max((s.response.1 - s.target.1).abs())
+            })
+            .fold(0.0f64, f64::max);
+        let end = last.last().expect("samples");
+        if err.to_degrees() < 1.0 {
+            held += 1;
+        } else {
+            assert!(
+                end.clamped && end.limiting.is_some(),
+                "({alpha}, {beta}): error {:.2}° and not clamped",
+                err.to_degrees()
+            );
+            clamped += 1;
         }
     }
-    eprintln!("stuck active-wing dihedral: {held} held, {clamped} clamped of 12");
+    eprintln!("stuck active-wing dihedral: {held} held, {clamped} clamped of {n}");
 }
 
 #[test]

@@ -35,8 +35,8 @@ pub use path::{scroll_ramp, TargetPath, Waypoint};
 use crate::dynamics::{Model, ModelRef};
 use crate::trim::{
     cold::{solve_cold, ColdSettings},
-    trim_two_angle_cached, Controls, Limit, MorphConfig, MorphDof, NewtonSettings, TrimCache,
-    TrimError, TrimPoint, TrimTarget,
+    trim_two_angle, trim_two_angle_cached, Controls, Limit, MorphConfig, MorphDof, NewtonSettings,
+    TrimCache, TrimError, TrimPoint, TrimTarget,
 };
 use continuation::{Continuation, SWEEP_SIDE_CHOICE};
 
@@ -351,6 +351,37 @@ impl<'m> Guidance<'m> {
     /// target and hold at the new edge.
     pub fn set_morph_towards(&mut self, morph: MorphConfig) -> Result<(), TrimError> {
         let t = self.last.target;
+        // First the trim next to the flown one: Newton from the current
+        // controls carried over to the new configuration. A wing frozen
+        // where the trim has it leaves the flown trim a trim of the new
+        // configuration, which this finds at once; the cold solve's
+        // continuation from level flight can end on another branch (at
+        // 25 m/s, (0.05, 0.275), left dihedral stuck at 0.729: right 0.48,
+        // thrust 26 N where the flown trim has 0.30 and 13 N) and the jump
+        // rolls the aircraft off.
+        // At the flown point, not the continuation's: at an edge the
+        // command is held inside it, and the new configuration's edge lies
+        // elsewhere (solved at the continuation's target, the command
+        // jumped 0.05 rad in β in one tick at the rudder-limited edge and
+        // departed). The next ticks continue from here at the slew rate.
+        let flown = self.out.commanded;
+        let guess = self.out.controls.carried_to(morph, flown.beta);
+        if let Ok(p) = trim_two_angle(
+            &self.model,
+            &flown,
+            &morph,
+            Some(&guess),
+            &self.settings.newton,
+        ) {
+            self.settings.morph = morph;
+            self.last = p;
+            self.held = None;
+            self.sticky = None;
+            self.out.controls = p.controls;
+            self.out.commanded = p.target;
+            self.cache = Default::default();
+            return Ok(());
+        }
         let first = match self.set_morph(morph) {
             Ok(()) => return Ok(()),
             Err(e) => e,

@@ -1,5 +1,6 @@
 use super::*;
 use crate::aircraft::Aircraft;
+use crate::dynamics::DIHEDRAL;
 use crate::trim::ConstraintSide;
 
 fn model() -> Model {
@@ -461,4 +462,79 @@ fn a_target_clamped_by_the_sweep_limit_is_reached_on_the_other_sign() {
     assert!((c.commanded.alpha + 0.2).abs() < 1e-9);
     assert!((c.commanded.beta - 0.025).abs() < 1e-9);
     assert!(c.controls.morph > 0.3, "sweep {}", c.controls.morph);
+}
+
+/// A failed wing frozen near where the flown trim has it (its angle is
+/// the trim's plus the feedback's share) has a trim of the new
+/// configuration next to the flown one (the wing held at its angle, the
+/// other one morphing): the reconfiguration takes it, the controls move
+/// little; frozen exactly at the trim's angle, the flown trim itself. At
+/// (0.05, 0.275), 25 m/s, Γ 0.3 inboard, with the left dihedral stuck
+/// 0.01 rad off the trim's (as measured in that flight), the cold solve
+/// from level flight ends on another branch (right dihedral 0.48, thrust
+/// twice the flown trim's), and that jump rolled the aircraft off in 0.4 s.
+#[test]
+fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
+    let m = model();
+    let level = TrimTarget {
+        speed: 25.0,
+        alpha: 0.0,
+        beta: 0.0,
+        roll: 0.0,
+    };
+    let target = TrimTarget {
+        alpha: 0.05,
+        beta: 0.275,
+        ..level
+    };
+    let mut g = Guidance::new(&m, closed_loop_settings(0.3), &level).unwrap();
+    for _ in 0..300 {
+        g.tick(&target, 0.02).unwrap();
+    }
+    let flown = *g.command();
+    assert!(!flown.clamped, "{flown:?}");
+    assert_eq!(flown.controls.active, crate::dynamics::Side::Left);
+    let (left, right) = flown.controls.wing_angles();
+    let frozen_at = |offset: f64| MorphConfig {
+        gamma: left[DIHEDRAL] + offset,
+        side: ConstraintSide::Left,
+        dof: MorphDof::Dihedral,
+    };
+    let reconfigured = |offset: f64| {
+        let mut h = g.clone();
+        h.set_morph_towards(frozen_at(offset)).unwrap();
+        *h.command()
+    };
+    let moved = |c: &GuidanceCommand| {
+        let (l, r) = c.controls.wing_angles();
+        let wings = l
+            .iter()
+            .chain(r.iter())
+            .zip(left.iter().chain(right.iter()))
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        (wings, (c.controls.thrust - flown.controls.thrust).abs())
+    };
+    let exact = reconfigured(0.0);
+    assert_eq!(exact.controls.config, frozen_at(0.0));
+    assert_eq!(exact.controls.active, crate::dynamics::Side::Right);
+    assert_eq!(exact.commanded, flown.commanded);
+    let (w, t) = moved(&exact);
+    assert!(w < 1e-6 && t < 1e-6, "{w} {t}: {exact:?}");
+    let off = reconfigured(0.01);
+    let (w, t) = moved(&off);
+    assert!(w < 0.05 && t < 1.0, "{w} {t}: {off:?}");
+    // The cold solve (the reconfiguration before) lands elsewhere: the
+    // test sees the difference.
+    let cold = solve_cold(
+        &m,
+        &flown.commanded,
+        &frozen_at(0.01),
+        &ColdSettings::default(),
+    )
+    .unwrap();
+    assert!(
+        (cold.controls.thrust - flown.controls.thrust).abs() > 5.0,
+        "{cold:?}"
+    );
 }

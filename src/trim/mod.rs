@@ -398,6 +398,27 @@ impl Controls {
         (l, r)
     }
 
+    /// These controls as a warm start in another morph configuration at
+    /// sideslip `beta`: the same surfaces, thrust and incidences, and the
+    /// new active wing's morph DOF where that wing has it now.
+    pub fn carried_to(&self, config: MorphConfig, beta: f64) -> Controls {
+        let (l, r) = self.wing_angles();
+        let active = config.active_wing(beta);
+        let idx = match config.dof {
+            MorphDof::Dihedral => DIHEDRAL,
+            MorphDof::Sweep => SWEEP,
+        };
+        Controls {
+            morph: match active {
+                Side::Left => l[idx],
+                Side::Right => r[idx],
+            },
+            active,
+            config,
+            ..*self
+        }
+    }
+
     /// The model inputs (static wings).
     pub fn inputs(&self) -> Inputs {
         let (l, r) = self.wing_angles();
