@@ -17,9 +17,9 @@ fn spec(alpha: f64, beta: f64, fault: &str) -> MissionSpec {
 /// A step from level flight at 2 s to (α, β) (the holding map's flight):
 /// at the failure the feedback still has a share in the stuck wing's
 /// angle, so the wing is frozen off the target's trim.
-fn step_spec(alpha: f64, beta: f64, fault: &str) -> MissionSpec {
+fn step_spec(speed: f64, alpha: f64, beta: f64, fault: &str) -> MissionSpec {
     let text = format!(
-        "name = \"step-test\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\n\
+        "name = \"step-test\"\n[vehicle]\nspeed = {speed:?}\ngamma = 0.3\nconstraint = \"inboard\"\n\
          [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
          [run]\nduration = 30.0\nmode = \"guidance\"\n{fault}\n"
     );
@@ -36,14 +36,22 @@ fn a_stuck_active_wing_dihedral_is_held_or_clamped_never_a_departure() {
     // 0.275–0.3), failed 2 s after the step while the feedback still has a
     // share in the wing's angle, where the reconfiguration's cold solve
     // from level flight ended on another branch of the reduced trim space
-    // and the jump departed.
+    // and the jump departed; and at 50 m/s to the fold at α 0.35, where the
+    // wing sticks at its limit beyond the held trim's angle and the command
+    // jumped to a held point the reduced space reaches only 0.6 rad of
+    // morph away.
     let points = [0.0, 0.1, 0.2]
         .into_iter()
-        .flat_map(|a| [-0.2, -0.1, 0.1, 0.2].map(|b| (a, b, false)))
+        .flat_map(|a| [-0.2, -0.1, 0.1, 0.2].map(|b| (a, b, None)))
         .chain(
-            [(0.05, 0.275), (-0.1, 0.3), (0.15, 0.3)]
-                .into_iter()
-                .flat_map(|(a, b)| [(a, -b, true), (a, b, true)]),
+            [
+                (25.0, 0.05, 0.275),
+                (25.0, -0.1, 0.3),
+                (25.0, 0.15, 0.3),
+                (50.0, 0.35, 0.075),
+            ]
+            .into_iter()
+            .flat_map(|(u, a, b)| [(a, -b, Some(u)), (a, b, Some(u))]),
         );
     let n = points.clone().count();
     for (alpha, beta, step) in points {
@@ -51,10 +59,9 @@ fn a_stuck_active_wing_dihedral_is_held_or_clamped_never_a_departure() {
         // one morphs; β < 0 the other way round.
         let wing = if beta >= 0.0 { "left" } else { "right" };
         let fault = format!("[[fault]]\nat = 5.0\nchannel = \"{wing}_dihedral\"\nkind = \"stuck\"");
-        let r = run_mission(&if step {
-            step_spec(alpha, beta, &fault)
-        } else {
-            spec(alpha, beta, &fault)
+        let r = run_mission(&match step {
+            Some(speed) => step_spec(speed, alpha, beta, &fault),
+            None => spec(alpha, beta, &fault),
         });
         assert!(r.error.is_none(), "({alpha}, {beta}): {:?}", r.error);
         let last: Vec<_> = r.samples.iter().filter(|s| s.t >= 25.0).collect();

@@ -755,9 +755,19 @@ impl<'m> Guidance<'m> {
             if d > reach + 1e-9 {
                 let goal = lerp(&before.target, &out.target, reach / d);
                 self.out.solves += 1;
-                if let Ok(p) = self.solve_within(&goal, &before, HELD_JUMP_RATIO) {
-                    out = p;
-                }
+                // With dihedral, a step that does not solve leaves the
+                // command where it was: jumping to the far point instead
+                // departed at 50 m/s on a reconfigured wing frozen at its
+                // limit past the fold (the held point needed the other wing
+                // 0.6 rad away). With sweep the far point may be the other
+                // sign's branch, taken on purpose (choose_sweep_side,
+                // switch_sweep_side); staying lost those points (25 m/s
+                // Γ 0 inboard sweep 116 -> 115 of 122 held).
+                out = match self.solve_within(&goal, &before, HELD_JUMP_RATIO) {
+                    Ok(p) => p,
+                    Err(_) if self.settings.morph.dof == MorphDof::Dihedral => before,
+                    Err(_) => out,
+                };
             }
         }
         self.out.controls = out.controls;
