@@ -476,16 +476,10 @@ fn a_target_clamped_by_the_sweep_limit_is_reached_on_the_other_sign() {
 #[test]
 fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
     let m = model();
-    let level = TrimTarget {
-        speed: 25.0,
-        alpha: 0.0,
-        beta: 0.0,
-        roll: 0.0,
-    };
+    let level = TrimTarget::level(25.0, 0.0);
     let target = TrimTarget {
-        alpha: 0.05,
         beta: 0.275,
-        ..level
+        ..TrimTarget::level(25.0, 0.05)
     };
     let mut g = Guidance::new(&m, closed_loop_settings(0.3), &level).unwrap();
     for _ in 0..300 {
