@@ -88,6 +88,68 @@ fn a_stuck_active_wing_dihedral_is_held_or_clamped_never_a_departure() {
     eprintln!("stuck active-wing dihedral: {held} held, {clamped} clamped of {n}");
 }
 
+/// A slow active-wing dihedral (a tenth of its rate) is a constraint too:
+/// failed in level flight at 1 s, before a step at 2 s to (0.1, ±0.2),
+/// that wing stays at its angle when it failed (the guidance commands
+/// it there) and the other wing does the morphing; the target is held
+/// within 1°. Flown through without the reconfiguration, the slow wing
+/// would move to the trim's angle (0.3 → 0.6 rad and more) at 0.3 rad/s.
+#[test]
+fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
+    use morphwing::dynamics::DIHEDRAL;
+    for beta in [-0.2, 0.2] {
+        let wing = if beta >= 0.0 { "left" } else { "right" };
+        let fault = format!("[[fault]]\nat = 1.0\nchannel = \"{wing}_dihedral\"\nkind = \"slow\"");
+        let r = run_mission(&step_spec(25.0, 0.1, beta, &fault));
+        assert!(r.error.is_none(), "{beta}: {:?}", r.error);
+        let angle = |s: &morphwing::mission::run::MissionSample| {
+            let (slow, other) = if beta >= 0.0 {
+                (&s.u.left, &s.u.right)
+            } else {
+                (&s.u.right, &s.u.left)
+            };
+            (slow.angles[DIHEDRAL], other.angles[DIHEDRAL])
+        };
+        let at_failure = r
+            .samples
+            .iter()
+            .find(|s| s.t >= 1.0)
+            .map(|s| angle(s).0)
+            .expect("samples");
+        let (mut slow_moved, mut other_moved) = (0.0f64, 0.0f64);
+        for s in &r.samples {
+            let (a, b) = angle(s);
+            if s.t >= 1.0 {
+                slow_moved = slow_moved.max((a - at_failure).abs());
+            }
+            other_moved = other_moved.max((b - 0.3).abs());
+        }
+        assert!(
+            slow_moved < 1e-3,
+            "{beta}: the slow wing moved {slow_moved} rad"
+        );
+        assert!(
+            other_moved > 0.05,
+            "{beta}: the other wing moved {other_moved} rad only"
+        );
+        let err = r
+            .samples
+            .iter()
+            .filter(|s| s.t >= 25.0)
+            .map(|s| {
+                (s.response.0 - s.target.0)
+                    .abs()
+                    .max((s.response.1 - s.target.1).abs())
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            err.to_degrees() < 1.0,
+            "{beta}: error {:.2}°",
+            err.to_degrees()
+        );
+    }
+}
+
 #[test]
 fn bad_faults_are_named() {
     for (fault, word) in [

@@ -288,8 +288,8 @@ impl<'m> Flight<'m> {
     }
 
     /// Fail actuator channel `ch` ([`CHANNEL_NAMES`]) as `kind` now. A
-    /// frozen dihedral of one wing (off, stuck, hard-over) with the
-    /// dihedral DOF reconfigures the guidance: that wing becomes the
+    /// frozen (off, stuck, hard-over) or slow dihedral of one wing with
+    /// the dihedral DOF reconfigures the guidance: that wing becomes the
     /// constrained one at its frozen angle and the other wing morphs, the
     /// trim is re-solved and the feedback's gains redesigned on it. Returns
     /// what happened, for the operator.
@@ -328,10 +328,14 @@ impl<'m> Flight<'m> {
         use crate::dynamics::Side;
         use crate::trim::{ConstraintSide, MorphDof};
         let healthy = self.healthy_morph.unwrap_or(self.guidance.settings().morph);
+        // A slow channel becomes a constraint too, at its angle when it
+        // failed (what it commands from then on, so it stays there): the
+        // other wing morphs at the full rate instead of the trim waiting
+        // on a tenth of it.
         let frozen = |ch: usize| {
             self.bank.faults()[ch]
                 .as_ref()
-                .filter(|f| f.kind.frozen())
+                .filter(|f| f.kind.frozen() || f.kind == FailureKind::Slow)
                 .map(|f| f.value)
         };
         let (left, right) = (frozen(4), frozen(7));
