@@ -358,8 +358,7 @@ impl<'m> Guidance<'m> {
         // continuation from level flight can end on another branch (at
         // 25 m/s, (0.05, 0.275), left dihedral stuck at 0.729: right 0.48,
         // thrust 26 N where the flown trim has 0.30 and 13 N) and the jump
-        // rolls the aircraft off.
-        // At the flown point, not the continuation's: at an edge the
+        // rolls the aircraft off. At the flown point, not the continuation's: at an edge the
         // command is held inside it, and the new configuration's edge lies
         // elsewhere (solved at the continuation's target, the command
         // jumped 0.05 rad in β in one tick at the rudder-limited edge and
@@ -379,7 +378,6 @@ impl<'m> Guidance<'m> {
             self.sticky = None;
             self.out.controls = p.controls;
             self.out.commanded = p.target;
-            self.cache = Default::default();
             return Ok(());
         }
         let first = match self.set_morph(morph) {

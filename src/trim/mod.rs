@@ -223,6 +223,16 @@ pub enum MorphDof {
     Sweep,
 }
 
+impl MorphDof {
+    /// The DOF's index in a wing's `[sweep, dihedral, incidence]` angles.
+    pub fn angle_index(self) -> usize {
+        match self {
+            MorphDof::Dihedral => DIHEDRAL,
+            MorphDof::Sweep => SWEEP,
+        }
+    }
+}
+
 /// Which wing is held at the constraint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -387,10 +397,7 @@ impl Controls {
         let g = self.config.gamma;
         let mut l = [0.0, g, self.incidence_sym + self.incidence_asym];
         let mut r = [0.0, g, self.incidence_sym - self.incidence_asym];
-        let idx = match self.config.dof {
-            MorphDof::Dihedral => DIHEDRAL,
-            MorphDof::Sweep => SWEEP,
-        };
+        let idx = self.config.dof.angle_index();
         match self.active {
             Side::Left => l[idx] = self.morph,
             Side::Right => r[idx] = self.morph,
@@ -404,10 +411,7 @@ impl Controls {
     pub fn carried_to(&self, config: MorphConfig, beta: f64) -> Controls {
         let (l, r) = self.wing_angles();
         let active = config.active_wing(beta);
-        let idx = match config.dof {
-            MorphDof::Dihedral => DIHEDRAL,
-            MorphDof::Sweep => SWEEP,
-        };
+        let idx = config.dof.angle_index();
         Controls {
             morph: match active {
                 Side::Left => l[idx],
