@@ -25,6 +25,26 @@ const SWEEP_SIDE_STEP: f64 = 0.02;
 /// trim at −0.008 sweep, departed at 25 m/s Γ 0.3 outboard).
 const SWEEP_SIDE_GAIN: f64 = 0.05;
 
+/// A way round a fold of the sweep branch: the command goes to level
+/// flight, along the symmetric plane to the target's α, and out in β to
+/// the target ([`Guidance::plan_detour`]). The waypoints follow the target
+/// (a ramped step moves it while the way is flown).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Detour {
+    /// The next waypoint (0: level flight, 1: β = 0 at the target's α,
+    /// 2: the target).
+    pub(super) next: usize,
+    /// The sign of the target's sideslip it was planned for.
+    pub(super) sign: f64,
+    /// The waypoint aimed at last tick.
+    pub(super) aimed: TrimTarget,
+}
+
+/// The waypoints of a [`Detour`] to `to`.
+fn detour_via(to: &TrimTarget) -> [TrimTarget; 2] {
+    [level_of(to), TrimTarget { beta: 0.0, ..*to }]
+}
+
 /// The outcome of one continuation ([`Guidance::continue_towards`]).
 pub(super) struct Continuation {
     /// The last trim reached.
@@ -289,6 +309,75 @@ impl Guidance<'_> {
                 ..c
             };
         }
+    }
+
+    /// The target the command aims at this tick: `target`, or on a way
+    /// round a fold ([`Self::plan_detour`]) its next waypoint not yet
+    /// reached. A target that turns, or whose sideslip changes sign or
+    /// vanishes, drops the way.
+    pub(super) fn detour_aim(&mut self, target: &TrimTarget) -> TrimTarget {
+        let Some(d) = &mut self.detour else {
+            return *target;
+        };
+        if target.roll != 0.0 || target.beta * d.sign <= 0.0 {
+            self.detour = None;
+            return *target;
+        }
+        if d.next < 2 && distance(&self.last.target, &d.aimed) < 1e-9 {
+            d.next += 1;
+        }
+        if d.next >= 2 {
+            self.detour = None;
+            return *target;
+        }
+        d.aimed = detour_via(target)[d.next];
+        d.aimed
+    }
+
+    /// Sweep trims reached along different paths lie on different
+    /// branches: the straight way from level flight to (0.1, 0.025) at
+    /// 50 m/s, Γ 0 inboard, leaves zero sweep on a positive sweep whose
+    /// branch folds at α 0.037 (sweep 0.42), while out in β from the
+    /// symmetric trim at α 0.1 (the trim-space map's way, row by row from
+    /// β = 0) the sweep grows smoothly to −0.52. Stopped by a fold, a
+    /// wings-level target off the symmetric plane is tried that way from
+    /// `p`, the trim the continuation reached: back to β = 0 at its α, along
+    /// β = 0 (symmetric trims at zero sweep, where both signs meet) to the
+    /// target's α, and out in β, each leg in 0.02-rad steps. When all three
+    /// reach their ends the way is flown (at the slew rate, one leg after
+    /// the other, the waypoints following the target); otherwise `None`.
+    /// The solves it took.
+    pub(super) fn plan_detour(&mut self, p: &TrimPoint, to: &TrimTarget) -> (Option<Detour>, u32) {
+        if to.beta == 0.0 || to.roll != 0.0 || p.target.roll != 0.0 {
+            return (None, 0);
+        }
+        let via = detour_via(to);
+        let saved = self.settings;
+        self.settings.max_substep = SWEEP_SIDE_STEP;
+        self.settings.max_substeps = 1000;
+        // Out of zero sweep the sweep grows like the root of β (the sweep
+        // moves 0.29 rad in the first 0.01 of β at 50 m/s, Γ 0): the
+        // looser continuity bound of the held point's steps, as in flight.
+        self.settings.max_jump_ratio = HELD_JUMP_RATIO;
+        let mut from = *p;
+        let mut solves = 0;
+        let mut ok = true;
+        for leg in [via[0], via[1], *to] {
+            let c = self.continue_towards(from, &leg);
+            solves += c.solves;
+            if !c.reached {
+                ok = false;
+                break;
+            }
+            from = c.base;
+        }
+        self.settings = saved;
+        let d = ok.then_some(Detour {
+            next: 0,
+            sign: to.beta.signum(),
+            aimed: via[0],
+        });
+        (d, solves)
     }
 
     /// The trim at `at` on the other sign of sweep from `p`'s: solved from

@@ -38,7 +38,7 @@ use crate::trim::{
     trim_two_angle, trim_two_angle_cached, Controls, Limit, MorphConfig, MorphDof, NewtonSettings,
     TrimCache, TrimError, TrimPoint, TrimTarget,
 };
-use continuation::{Continuation, SWEEP_SIDE_CHOICE};
+use continuation::{Continuation, Detour, SWEEP_SIDE_CHOICE};
 
 /// Guidance settings, with documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,6 +135,10 @@ const HELD_JUMP_RATIO: f64 = 25.0;
 /// edge the trim is steepest (the rudder at its limit at a sideslip edge).
 const SLIDE_RATE: f64 = 0.25;
 
+/// The fraction of the rudder's limit past which an edge probe's trim
+/// counts as the rudder's edge ([`Guidance::probe_solve`]).
+const RUDDER_AUTHORITY: f64 = 0.95;
+
 /// Ticks between tries of the other sign of sweep while the sweep limit
 /// clamps the target.
 const SWEEP_RETRY_TICKS: u32 = 25;
@@ -202,6 +206,11 @@ pub struct Guidance<'m> {
     /// Ticks until the other sign of sweep is tried again while clamped by
     /// the sweep limit ([`Self::switch_sweep_side`]).
     sweep_retry: u32,
+    /// The way round a fold of the sweep branch being flown
+    /// ([`Self::plan_detour`]).
+    detour: Option<Detour>,
+    /// Ticks until a way round the fold is looked for again.
+    detour_retry: u32,
     out: GuidanceCommand,
     cache: TrimCache,
 }
@@ -315,6 +324,8 @@ impl<'m> Guidance<'m> {
             held: None,
             sticky: None,
             sweep_retry: 0,
+            detour: None,
+            detour_retry: 0,
             out,
             cache: Default::default(),
         }
@@ -340,6 +351,7 @@ impl<'m> Guidance<'m> {
         let p = solve_cold(&self.model, &self.last.target, &morph, &cold)?;
         self.settings.morph = morph;
         self.last = p;
+        self.detour = None;
         self.out.controls = p.controls;
         Ok(())
     }
@@ -376,6 +388,7 @@ impl<'m> Guidance<'m> {
             self.last = p;
             self.held = None;
             self.sticky = None;
+            self.detour = None;
             self.out.controls = p.controls;
             self.out.commanded = p.target;
             return Ok(());
@@ -407,6 +420,34 @@ impl<'m> Guidance<'m> {
         Err(first)
     }
 
+    /// An edge probe's solve ([`Self::tick`]): the trim at `t` from `from`,
+    /// or what bounds it there, a control limit or the fold ([`FOLD`]). A
+    /// trim with the rudder past [`RUDDER_AUTHORITY`] of its limit counts
+    /// as the rudder's edge: the feedback has next to nothing left there
+    /// in one direction, and the fin's effectiveness falls away (at 25 m/s,
+    /// Γ 0.3 inboard, α −0.175, the trim rudder goes from 0.64 to 0.85 rad
+    /// between β 0.325 and 0.345); the step's overshoot past such a target
+    /// stalled the fin and the Dutch roll departed.
+    fn probe_solve(&mut self, t: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, Limit> {
+        match self.solve_within(t, from, HELD_JUMP_RATIO) {
+            Ok(q) => {
+                let limit = self
+                    .model
+                    .aircraft()
+                    .surface_limit(crate::aircraft::ControlRole::Rudder);
+                if q.controls.rudder.abs() > RUDDER_AUTHORITY * limit {
+                    Err(Limit::Rudder)
+                } else {
+                    Ok(q)
+                }
+            }
+            Err(TrimError::OutsideTrimSpace {
+                limiting_control, ..
+            }) => Err(limiting_control),
+            Err(_) => Err(FOLD),
+        }
+    }
+
     /// One guidance tick of `dt` seconds towards `target`.
     pub fn tick(
         &mut self,
@@ -416,7 +457,8 @@ impl<'m> Guidance<'m> {
         target.validate().map_err(GuidanceError::Rejected)?;
         let before = self.out.point();
         self.out.requested = *target;
-        let requested = *target;
+        // On a way round a fold the command aims at its next waypoint.
+        let requested = self.detour_aim(target);
         // Slew limit: the commanded target moves at most max_rate·dt.
         let reach = self.settings.max_rate * dt.max(0.0);
         let dist = distance(&self.last.target, &requested);
@@ -457,7 +499,14 @@ impl<'m> Guidance<'m> {
             requested
         };
         let target = &limited;
+        let saved_ratio = self.settings.max_jump_ratio;
+        if self.detour.is_some() {
+            // The way round a fold is flown with the bound it was planned
+            // with (Self::plan_detour).
+            self.settings.max_jump_ratio = HELD_JUMP_RATIO;
+        }
         let mut run = self.continue_towards(self.last, target);
+        self.settings.max_jump_ratio = saved_ratio;
         if self.settings.slide
             && self.settings.morph.dof == MorphDof::Sweep
             && self.last.controls.morph.abs() < SWEEP_SIDE_CHOICE
@@ -475,6 +524,32 @@ impl<'m> Guidance<'m> {
                 self.sweep_retry = SWEEP_RETRY_TICKS;
             } else {
                 self.sweep_retry -= 1;
+            }
+        }
+        if self.detour.is_some() && !run.reached && run.failed_any {
+            // A leg that does not get through drops the way.
+            self.detour = None;
+        }
+        if self.settings.slide
+            && self.settings.morph.dof == MorphDof::Sweep
+            && !run.reached
+            && run.failed_any
+            && run.limiting.is_none()
+            && self.detour.is_none()
+        {
+            if self.detour_retry == 0 {
+                self.detour_retry = SWEEP_RETRY_TICKS;
+                // From the point flown (held inside the edge): next to
+                // the fold the trim is steep and the way back from the
+                // continuation's last point does not solve.
+                let (d, n) = self.plan_detour(&before, &requested);
+                run.solves += n;
+                if d.is_some() {
+                    self.detour = d;
+                    run.base = before;
+                }
+            } else {
+                self.detour_retry -= 1;
             }
         }
         // At the edge with the roll not yet where it is wanted, the roll
@@ -634,28 +709,19 @@ impl<'m> Guidance<'m> {
                 };
                 for (k, probe) in [probe_ray, probe_a, probe_b].into_iter().enumerate() {
                     self.out.solves += 1;
-                    let Err(e) = self.solve_within(&probe, &p, HELD_JUMP_RATIO) else {
+                    let Err(mut lim) = self.probe_solve(&probe, &p) else {
                         continue;
                     };
                     // Bisect for the edge between the target and the probe.
-                    let mut lim = match e {
-                        TrimError::OutsideTrimSpace {
-                            limiting_control, ..
-                        } => limiting_control,
-                        _ => FOLD,
-                    };
                     let (mut lo, mut hi) = (p, probe);
                     for _ in 0..3 {
                         let mid = lerp(&lo.target, &hi, 0.5);
                         self.out.solves += 1;
-                        match self.solve_within(&mid, &lo, HELD_JUMP_RATIO) {
+                        match self.probe_solve(&mid, &lo) {
                             Ok(q) => lo = q,
-                            Err(e) => {
-                                if let TrimError::OutsideTrimSpace {
-                                    limiting_control, ..
-                                } = e
-                                {
-                                    lim = limiting_control;
+                            Err(l) => {
+                                if l != FOLD {
+                                    lim = l;
                                 }
                                 hi = mid;
                             }
@@ -742,7 +808,22 @@ impl<'m> Guidance<'m> {
         } else {
             self.held = None;
         }
-        let mut out = self.held.unwrap_or(self.last);
+        // With sweep, at an edge whose held point does not solve, the
+        // command stays where it is (a trim, flown) rather than going to
+        // the edge itself: at 25 m/s, Γ 0 outboard sweep, (0.05, 0.05) lies
+        // on a fold past a hole in the trim space, and the command went
+        // there in one 0.58-rad sweep step (the slew-limited step below
+        // jumps with sweep) and departed. With dihedral that step does
+        // not jump, and going on from the held point there reaches targets
+        // next to a fold (50 m/s, Γ 0 outboard, (0.3, ±0.025): held at β 0
+        // when the command stayed).
+        let edge_unsolved =
+            self.settings.morph.dof == MorphDof::Sweep && edge.is_some() && self.held.is_none();
+        let mut out = match self.held {
+            Some(h) => h,
+            None if edge_unsolved => before,
+            None => self.last,
+        };
         // The command itself moves at most at the slew rate: between the
         // held point, the edge and a target that comes back inside, the
         // command would otherwise jump (0.04 rad in a tick, seen where a

@@ -404,31 +404,67 @@ fn the_command_moves_at_the_slew_rate_and_is_held_off_the_fold() {
 /// ticks of 20 ms. The last command and the ticks clamped by the sweep
 /// limit.
 fn sweep_step_at_50(alpha: f64, beta: f64) -> (GuidanceCommand, usize) {
+    let (c, by_sweep, _) = sweep_step(50.0, 0.3, ConstraintSide::Inboard, alpha, beta);
+    (c, by_sweep)
+}
+
+/// [`sweep_step_at_50`] at speed `u`, Γ `gamma` and constraint `side`;
+/// also the ticks clamped by a fold.
+fn sweep_step(
+    u: f64,
+    gamma: f64,
+    side: ConstraintSide,
+    alpha: f64,
+    beta: f64,
+) -> (GuidanceCommand, usize, usize) {
     let m = model();
     let settings = GuidanceSettings {
         morph: MorphConfig {
-            gamma: 0.3,
-            side: ConstraintSide::Inboard,
+            gamma,
+            side,
             dof: MorphDof::Sweep,
         },
-        ..closed_loop_settings(0.3)
+        ..closed_loop_settings(gamma)
     };
-    let mut g = Guidance::new(&m, settings, &TrimTarget::level(50.0, 0.0)).unwrap();
+    let mut g = Guidance::new(&m, settings, &TrimTarget::level(u, 0.0)).unwrap();
     let dt = 0.02;
     let mut clamped_by_sweep = 0;
+    let mut clamped_by_fold = 0;
     for k in 1..=100 {
         let s = (k as f64 * dt).min(1.0);
         let t = TrimTarget {
             alpha: s * alpha,
             beta: s * beta,
-            ..TrimTarget::level(50.0, 0.0)
+            ..TrimTarget::level(u, 0.0)
         };
         let c = g.tick(&t, dt).unwrap();
         if c.limiting_control == Some(Limit::Sweep) {
             clamped_by_sweep += 1;
         }
+        if c.limiting_control == Some(FOLD) {
+            clamped_by_fold += 1;
+        }
     }
-    (*g.command(), clamped_by_sweep)
+    (*g.command(), clamped_by_sweep, clamped_by_fold)
+}
+
+/// Sweep trims reached along different paths lie on different branches:
+/// at 50 m/s, Γ 0 inboard, the ramp from level flight to (0.1, 0.025)
+/// leaves zero sweep on a positive sweep whose branch folds at α ≈ 0.037
+/// (sweep 0.42); the target trims at sweep −0.52, reached out in β from
+/// the symmetric trim at α 0.1. Stopped by the fold, the guidance flies
+/// that way round (level flight, along β = 0, out in β) and commands the
+/// target unclamped (it was held at the fold, near level flight).
+#[test]
+fn a_sweep_target_past_a_fold_of_the_ray_is_reached_round_it() {
+    let (c, _, by_fold) = sweep_step(50.0, 0.0, ConstraintSide::Inboard, 0.1, 0.025);
+    // The fold was met (the case this handles) ...
+    assert!(by_fold > 0);
+    // ... and the target reached on the other sign of sweep.
+    assert!(!c.clamped, "{:?}", c.limiting_control);
+    assert!((c.commanded.alpha - 0.1).abs() < 1e-9);
+    assert!((c.commanded.beta - 0.025).abs() < 1e-9);
+    assert!(c.controls.morph < -0.4, "sweep {}", c.controls.morph);
 }
 
 /// Sweep as the morph DOF at 50 m/s, Γ 0.3 inboard: from level flight the
@@ -531,4 +567,67 @@ fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
         (cold.controls.thrust - flown.controls.thrust).abs() > 5.0,
         "{cold:?}"
     );
+}
+
+/// At the rudder-limited rim the trim rudder is steep (at 25 m/s, Γ 0.3
+/// inboard, α −0.175: 0.64 rad at β 0.325, 0.85 at β 0.345, limit 0.87),
+/// and a target there left the feedback nothing in one direction: the
+/// step's overshoot stalled the fin and the Dutch roll departed. An edge
+/// probe whose trim has the rudder past 95 % of its limit is the
+/// rudder's edge: the target is clamped by the rudder and held the margin
+/// inside, where the trim rudder leaves authority.
+#[test]
+fn a_target_at_the_rudder_limited_rim_is_held_inside_it() {
+    let m = model();
+    let target = TrimTarget {
+        beta: 0.325,
+        ..TrimTarget::level(25.0, -0.175)
+    };
+    let mut g =
+        Guidance::new(&m, closed_loop_settings(0.3), &TrimTarget::level(25.0, 0.0)).unwrap();
+    for _ in 0..300 {
+        g.tick(&target, 0.02).unwrap();
+    }
+    let c = *g.command();
+    // The target itself trims ...
+    let at = crate::trim::trim_two_angle(
+        &m,
+        &target,
+        &g.settings().morph,
+        Some(&c.controls),
+        &g.settings().newton,
+    )
+    .unwrap();
+    let limit = m
+        .aircraft()
+        .surface_limit(crate::aircraft::ControlRole::Rudder);
+    assert!(at.controls.rudder.abs() < RUDDER_AUTHORITY * limit);
+    // ... but lies within a probe of the rim: held inside, by the rudder.
+    assert!(c.clamped, "{c:?}");
+    assert_eq!(c.limiting_control, Some(Limit::Rudder));
+    assert!(c.commanded.beta < 0.3, "{:?}", c.commanded);
+    assert!(
+        c.controls.rudder.abs() < 0.6,
+        "rudder {}",
+        c.controls.rudder
+    );
+}
+
+/// At 25 m/s, Γ 0 outboard sweep, (0.05, 0.05) trims on a fold of the
+/// branch (sweep 0.58) past a hole in the trim space ((0.025, 0.025) does
+/// not trim): the continuation gets there, but the held point inside the
+/// edge does not solve. The command then stays where it is (level flight
+/// here, clamped by the fold) instead of commanding the fold itself, which
+/// it did by a 0.58-rad sweep step in one tick, and the flight departed.
+#[test]
+fn an_edge_whose_held_point_does_not_solve_keeps_the_command() {
+    let (c, _, by_fold) = sweep_step(25.0, 0.0, ConstraintSide::Outboard, 0.05, 0.05);
+    assert!(by_fold > 0);
+    assert!(c.clamped && c.limiting_control == Some(FOLD), "{c:?}");
+    assert!(
+        c.commanded.alpha.abs() < 1e-9 && c.commanded.beta.abs() < 1e-9,
+        "{:?}",
+        c.commanded
+    );
+    assert!(c.controls.morph.abs() < 0.05, "sweep {}", c.controls.morph);
 }
