@@ -112,7 +112,8 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
 }
 
 /// Without the stall protection, designed at once, a probed edge let go at
-/// once (the defaults before session 16), the twenty run to the end with
+/// once, the rudder's edge at the limit itself (the defaults before
+/// session 16), the twenty run to the end with
 /// the wings level within 10° (measured 4.6°). The roll at the clamp of the
 /// rapid scrolls is chaotic without the protection: spread, the rapid
 /// scroll at T = 5 s, Γ 0.3 outboard, rolls to 13°, and with the probed
@@ -124,6 +125,9 @@ fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end
         s.run.stall_protect = Some(f64::INFINITY);
         s.run.spread_design = Some(false);
         s.run.edge_keep_ticks = Some(0);
+        // The rudder's edge (session 19) is a default of the protected
+        // loop too: without it, as before.
+        s.run.rudder_edge = Some(1.0);
     };
     let bad = fly_both("-protect", &unprotected, 10.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));

@@ -85,6 +85,11 @@ pub struct GuidanceSettings {
     /// outboard dihedral, (0.3, ±0.025): the morph moves 0.27 rad between
     /// them). Default 0; the closed loop uses 3.
     pub edge_keep_ticks: u32,
+    /// The fraction of the rudder's limit past which an edge probe's trim
+    /// counts as the rudder's edge ([`Guidance::probe_solve`]): near its
+    /// limit the rudder leaves the feedback next to nothing in one
+    /// direction. Default 1 (the limit itself); the closed loop uses 0.95.
+    pub rudder_edge: f64,
     /// Unwind turns first: out of a turn into a wings-level target the
     /// roll moves before the angles, and at the edge a roll not yet reached
     /// still moves on with the angles drawn in as needed (see
@@ -107,6 +112,7 @@ impl Default for GuidanceSettings {
             edge_margin: 0.0,
             edge_probe: 0.0,
             edge_keep_ticks: 0,
+            rudder_edge: 1.0,
             slide: false,
         }
     }
@@ -134,10 +140,6 @@ const HELD_JUMP_RATIO: f64 = 25.0;
 /// The roll moves along an edge at this fraction of `max_rate`: along an
 /// edge the trim is steepest (the rudder at its limit at a sideslip edge).
 const SLIDE_RATE: f64 = 0.25;
-
-/// The fraction of the rudder's limit past which an edge probe's trim
-/// counts as the rudder's edge ([`Guidance::probe_solve`]).
-const RUDDER_AUTHORITY: f64 = 0.95;
 
 /// Ticks between tries of the other sign of sweep while the sweep limit
 /// clamps the target.
@@ -422,8 +424,8 @@ impl<'m> Guidance<'m> {
 
     /// An edge probe's solve ([`Self::tick`]): the trim at `t` from `from`,
     /// or what bounds it there, a control limit or the fold ([`FOLD`]). A
-    /// trim with the rudder past [`RUDDER_AUTHORITY`] of its limit counts
-    /// as the rudder's edge: the feedback has next to nothing left there
+    /// trim with the rudder past [`GuidanceSettings::rudder_edge`] of its
+    /// limit counts as the rudder's edge: the feedback has next to nothing left there
     /// in one direction, and the fin's effectiveness falls away (at 25 m/s,
     /// Γ 0.3 inboard, α −0.175, the trim rudder goes from 0.64 to 0.85 rad
     /// between β 0.325 and 0.345); the step's overshoot past such a target
@@ -435,7 +437,7 @@ impl<'m> Guidance<'m> {
                     .model
                     .aircraft()
                     .surface_limit(crate::aircraft::ControlRole::Rudder);
-                if q.controls.rudder.abs() > RUDDER_AUTHORITY * limit {
+                if q.controls.rudder.abs() > self.settings.rudder_edge * limit {
                     Err(Limit::Rudder)
                 } else {
                     Ok(q)

@@ -264,6 +264,7 @@ fn closed_loop_settings(gamma: f64) -> GuidanceSettings {
         },
         edge_margin: 0.06,
         edge_probe: 0.02,
+        rudder_edge: crate::mission::run::RUDDER_EDGE,
         slide: true,
         ..GuidanceSettings::default()
     }
@@ -601,7 +602,7 @@ fn a_target_at_the_rudder_limited_rim_is_held_inside_it() {
     let limit = m
         .aircraft()
         .surface_limit(crate::aircraft::ControlRole::Rudder);
-    assert!(at.controls.rudder.abs() < RUDDER_AUTHORITY * limit);
+    assert!(at.controls.rudder.abs() < g.settings().rudder_edge * limit);
     // ... but lies within a probe of the rim: held inside, by the rudder.
     assert!(c.clamped, "{c:?}");
     assert_eq!(c.limiting_control, Some(Limit::Rudder));

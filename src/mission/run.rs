@@ -166,6 +166,10 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
                 FeedbackMode::Lqr => EDGE_KEEP_TICKS,
                 FeedbackMode::None => 0,
             }),
+        rudder_edge: spec.run.rudder_edge.unwrap_or(match spec.run.feedback() {
+            FeedbackMode::Lqr => RUDDER_EDGE,
+            FeedbackMode::None => 1.0,
+        }),
         slide: spec.run.feedback() == FeedbackMode::Lqr,
         max_rate: spec
             .run
@@ -347,6 +351,9 @@ pub const EDGE_PROBE: f64 = 0.02;
 
 /// The closed loop's [`GuidanceSettings::edge_keep_ticks`].
 pub const EDGE_KEEP_TICKS: u32 = 3;
+
+/// The closed loop's [`GuidanceSettings::rudder_edge`].
+pub const RUDDER_EDGE: f64 = 0.95;
 
 /// The margin (rad) the closed loop holds inside the trim-space edge.
 pub const EDGE_MARGIN: f64 = 0.06;

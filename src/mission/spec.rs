@@ -144,6 +144,12 @@ pub struct RunSpec {
     /// with feedback, 0 without.
     #[serde(default)]
     pub edge_keep_ticks: Option<u32>,
+    /// The fraction of the rudder's limit past which an edge probe's trim
+    /// counts as the rudder's edge
+    /// ([`crate::guidance::GuidanceSettings::rudder_edge`]), in (0, 1].
+    /// Default 0.95 with feedback, 1 (the limit itself) without.
+    #[serde(default)]
+    pub rudder_edge: Option<f64>,
     /// Largest slew rate of the commanded trim target, rad/s (the
     /// guidance's `max_rate`). Default 1.
     #[serde(default)]
@@ -401,6 +407,14 @@ impl MissionSpec {
                 ));
             }
         }
+        if let Some(f) = r.rudder_edge {
+            if !(f.is_finite() && f > 0.0 && f <= 1.0) {
+                return Err(bad(
+                    "run.rudder_edge",
+                    format!("{f} must be a fraction of the rudder's limit in (0, 1]"),
+                ));
+            }
+        }
         if let Some(m) = r.edge_margin {
             if !(m.is_finite() && (0.0..=0.5).contains(&m)) {
                 return Err(bad(
@@ -613,6 +627,21 @@ beta_rms_max = 0.05
             .unwrap_err()
             .to_string();
             assert!(e.contains("run.stall_protect"), "{e}");
+        }
+        for bad in ["nan", "0.0", "1.5", "-0.9"] {
+            let e = MissionSpec::from_toml_str(
+                &GOOD.replace(
+                    "duration = 20.0",
+                    &format!("duration = 20.0\nrudder_edge = {bad}"),
+                ),
+                "bad.toml",
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains("bad.toml") && e.contains("run.rudder_edge"),
+                "{e}"
+            );
         }
         let ok = MissionSpec::from_toml_str(
             &GOOD.replace(

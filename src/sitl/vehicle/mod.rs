@@ -497,6 +497,11 @@ impl Vehicle {
             } else {
                 0
             },
+            rudder_edge: if Self::feedback_on(p) {
+                crate::mission::run::RUDDER_EDGE
+            } else {
+                1.0
+            },
             slide: Self::feedback_on(p),
             ..GuidanceSettings::default()
         }
