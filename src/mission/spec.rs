@@ -616,32 +616,25 @@ beta_rms_max = 0.05
         .unwrap_err()
         .to_string();
         assert!(e.contains("run.duration"), "{e}");
-        for bad in ["nan", "0.0", "2.0", "-inf"] {
-            let e = MissionSpec::from_toml_str(
-                &GOOD.replace(
-                    "duration = 20.0",
-                    &format!("duration = 20.0\nstall_protect = {bad}"),
-                ),
-                "bad.toml",
-            )
-            .unwrap_err()
-            .to_string();
-            assert!(e.contains("run.stall_protect"), "{e}");
-        }
-        for bad in ["nan", "0.0", "1.5", "-0.9"] {
-            let e = MissionSpec::from_toml_str(
-                &GOOD.replace(
-                    "duration = 20.0",
-                    &format!("duration = 20.0\nrudder_edge = {bad}"),
-                ),
-                "bad.toml",
-            )
-            .unwrap_err()
-            .to_string();
-            assert!(
-                e.contains("bad.toml") && e.contains("run.rudder_edge"),
-                "{e}"
-            );
+        for (field, bads) in [
+            ("stall_protect", ["nan", "0.0", "2.0", "-inf"]),
+            ("rudder_edge", ["nan", "0.0", "1.5", "-0.9"]),
+        ] {
+            for bad in bads {
+                let e = MissionSpec::from_toml_str(
+                    &GOOD.replace(
+                        "duration = 20.0",
+                        &format!("duration = 20.0\n{field} = {bad}"),
+                    ),
+                    "bad.toml",
+                )
+                .unwrap_err()
+                .to_string();
+                assert!(
+                    e.contains("bad.toml") && e.contains(&format!("run.{field}")),
+                    "{e}"
+                );
+            }
         }
         let ok = MissionSpec::from_toml_str(
             &GOOD.replace(
