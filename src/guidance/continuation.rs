@@ -31,8 +31,9 @@ const SWEEP_SIDE_GAIN: f64 = 0.05;
 /// (a ramped step moves it while the way is flown).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Detour {
-    /// The next waypoint (0: level flight, 1: β = 0 at the target's α,
-    /// 2: the target).
+    /// The next waypoint of [`detour_via`] (0: level flight, 1: β = 0 at
+    /// the target's α); past the last the way ends and the target is aimed
+    /// at.
     pub(super) next: usize,
     /// The sign of the target's sideslip it was planned for.
     pub(super) sign: f64,
@@ -341,9 +342,9 @@ impl Guidance<'_> {
     /// symmetric trim at α 0.1 (the trim-space map's way, row by row from
     /// β = 0) the sweep grows smoothly to −0.52. Stopped by a fold, a
     /// wings-level target off the symmetric plane is tried that way from
-    /// `p`, the trim the continuation reached: back to β = 0 at its α, along
-    /// β = 0 (symmetric trims at zero sweep, where both signs meet) to the
-    /// target's α, and out in β, each leg in 0.02-rad steps. When all three
+    /// `p`, the point flown: back to level flight, along β = 0 (symmetric
+    /// trims at zero sweep, where both signs meet) to the target's α, and
+    /// out in β, each leg in 0.02-rad steps. When all three
     /// reach their ends the way is flown (at the slew rate, one leg after
     /// the other, the waypoints following the target); otherwise `None`.
     /// The solves it took.

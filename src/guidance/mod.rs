@@ -86,7 +86,7 @@ pub struct GuidanceSettings {
     /// them). Default 0; the closed loop uses 3.
     pub edge_keep_ticks: u32,
     /// The fraction of the rudder's limit past which an edge probe's trim
-    /// counts as the rudder's edge ([`Guidance::probe_solve`]): near its
+    /// counts as the rudder's edge (the probes of [`Guidance::tick`]): near its
     /// limit the rudder leaves the feedback next to nothing in one
     /// direction. Default 1 (the limit itself); the closed loop uses 0.95.
     pub rudder_edge: f64,
@@ -425,8 +425,9 @@ impl<'m> Guidance<'m> {
     /// An edge probe's solve ([`Self::tick`]): the trim at `t` from `from`,
     /// or what bounds it there, a control limit or the fold ([`FOLD`]). A
     /// trim with the rudder past [`GuidanceSettings::rudder_edge`] of its
-    /// limit counts as the rudder's edge: the feedback has next to nothing left there
-    /// in one direction, and the fin's effectiveness falls away (at 25 m/s,
+    /// limit counts as the rudder's edge: the feedback has next to nothing
+    /// left there in one direction, and the fin's effectiveness falls away
+    /// (at 25 m/s,
     /// Γ 0.3 inboard, α −0.175, the trim rudder goes from 0.64 to 0.85 rad
     /// between β 0.325 and 0.345); the step's overshoot past such a target
     /// stalled the fin and the Dutch roll departed.
