@@ -104,7 +104,7 @@ fn fly_both(tag: &str, set: &dyn Fn(&mut MissionSpec), roll_max_deg: f64) -> Vec
 
 /// With the defaults (the feedback's stall protection at 0.17 rad and the
 /// gain redesigns spread over ticks) the twenty run to the end with the
-/// wings level within 4° (measured 2.5°).
+/// wings level within 4° (measured 2.1°).
 #[test]
 fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
     let bad = fly_both("", &|_| {}, 4.0);
@@ -128,6 +128,10 @@ fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end
         // The rudder's edge (session 19) is a default of the protected
         // loop too: without it, as before.
         s.run.rudder_edge = Some(1.0);
+        // So are braking at the edge and the command's acceleration limit
+        // (session 20).
+        s.run.edge_brake = Some(0.0);
+        s.run.max_accel = Some(0.0);
     };
     let bad = fly_both("-protect", &unprotected, 10.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));

@@ -90,6 +90,26 @@ pub struct GuidanceSettings {
     /// limit the rudder leaves the feedback next to nothing in one
     /// direction. Default 1 (the limit itself); the closed loop uses 0.95.
     pub rudder_edge: f64,
+    /// Braking time towards the edge, s (0: no braking). Each tick the way
+    /// ahead of the command (`edge_probe`, what it moves in `edge_brake` at
+    /// its present speed, and one tick's slew) is probed, and where that
+    /// meets the edge at a distance δ the command moves at most at
+    /// (δ − `edge_probe`) / `edge_brake`, and not slower than
+    /// [`BRAKE_FLOOR_RATE`]: it comes to the edge slowing down instead of
+    /// at the target's speed. Flown at the speed of a 1-s step (0.38 rad/s
+    /// at (−0.15, 0.35), 25 m/s, Γ 0.3 inboard) into the rudder's edge, the
+    /// held point came 0.06 rad behind the command at once, the sideslip
+    /// overshot to 0.43, the fin stalled and the bank wandered to 80°.
+    /// Default 0; the closed loop uses 0.3.
+    pub edge_brake: f64,
+    /// Largest growth of the command's speed, rad/s² (0: unlimited): the
+    /// command's speed in (α, β, roll) grows by at most `max_accel`·dt per
+    /// tick, so that a command held back (at an edge, by braking, by the
+    /// slew rate) does not catch up in a leap. Seen in 30° turns at
+    /// Γ 0.3, (0.125, 0.325): the command leapt back towards the edge after
+    /// a probe let go and the flight departed. Default 0; the closed loop
+    /// uses 2.
+    pub max_accel: f64,
     /// Unwind turns first: out of a turn into a wings-level target the
     /// roll moves before the angles, and at the edge a roll not yet reached
     /// still moves on with the angles drawn in as needed (see
@@ -113,6 +133,8 @@ impl Default for GuidanceSettings {
             edge_probe: 0.0,
             edge_keep_ticks: 0,
             rudder_edge: 1.0,
+            edge_brake: 0.0,
+            max_accel: 0.0,
             slide: false,
         }
     }
@@ -136,6 +158,11 @@ pub const FOLD: Limit = Limit::Fold;
 /// Continuity bound of the steps from the edge to the held point (0.01
 /// rad each).
 const HELD_JUMP_RATIO: f64 = 25.0;
+
+/// The slowest a braking command moves ([`GuidanceSettings::edge_brake`]),
+/// rad/s: braking alone would approach the point `edge_probe` inside the
+/// edge without ever reaching it.
+pub const BRAKE_FLOOR_RATE: f64 = 0.05;
 
 /// The roll moves along an edge at this fraction of `max_rate`: along an
 /// edge the trim is steepest (the rudder at its limit at a sideslip edge).
@@ -213,6 +240,9 @@ pub struct Guidance<'m> {
     detour: Option<Detour>,
     /// Ticks until a way round the fold is looked for again.
     detour_retry: u32,
+    /// The command's speed over the last tick, rad/s
+    /// ([`GuidanceSettings::max_accel`], [`GuidanceSettings::edge_brake`]).
+    cmd_speed: f64,
     out: GuidanceCommand,
     cache: TrimCache,
 }
@@ -328,6 +358,7 @@ impl<'m> Guidance<'m> {
             sweep_retry: 0,
             detour: None,
             detour_retry: 0,
+            cmd_speed: 0.0,
             out,
             cache: Default::default(),
         }
@@ -449,6 +480,49 @@ impl<'m> Guidance<'m> {
             }) => Err(limiting_control),
             Err(_) => Err(FOLD),
         }
+    }
+
+    /// How far the command may move this tick from `before` towards `out`:
+    /// the slew step `reach`, less where the way ahead meets the edge
+    /// ([`GuidanceSettings::edge_brake`]) and where the command's speed
+    /// would grow faster than [`GuidanceSettings::max_accel`].
+    fn command_reach(&mut self, before: &TrimPoint, out: &TrimPoint, reach: f64, dt: f64) -> f64 {
+        let mut reach = reach;
+        if dt <= 0.0 {
+            return reach;
+        }
+        let d = distance(&before.target, &out.target);
+        let tau = self.settings.edge_brake;
+        if tau > 0.0 && d > 1e-9 {
+            // The probes leave the solver's kept Jacobian as it was: the
+            // rest of the guidance solves as without braking (a Jacobian
+            // from a probe near a fold made a held point solve that had
+            // not, at 50 m/s Γ 0 inboard (0.25, ±0.075)).
+            let kept = self.cache.clone();
+            let look = self.settings.edge_probe + self.cmd_speed * tau + reach;
+            let probe = lerp(&before.target, &out.target, look / d);
+            self.out.solves += 1;
+            if self.probe_solve(&probe, before).is_err() {
+                // Bisect for the edge on the way ahead.
+                let (mut lo, mut hi) = (*before, probe);
+                for _ in 0..3 {
+                    let mid = lerp(&lo.target, &hi, 0.5);
+                    self.out.solves += 1;
+                    match self.probe_solve(&mid, &lo) {
+                        Ok(q) => lo = q,
+                        Err(_) => hi = mid,
+                    }
+                }
+                let delta = distance(&before.target, &lo.target);
+                let rate = ((delta - self.settings.edge_probe) / tau).max(BRAKE_FLOOR_RATE);
+                reach = reach.min(rate * dt);
+            }
+            self.cache = kept;
+        }
+        if self.settings.max_accel > 0.0 {
+            reach = reach.min((self.cmd_speed + self.settings.max_accel * dt) * dt);
+        }
+        reach
     }
 
     /// One guidance tick of `dt` seconds towards `target`.
@@ -834,6 +908,7 @@ impl<'m> Guidance<'m> {
         // the fold: the aircraft pitched through the fold to 20°).
         if self.settings.slide && reach > 0.0 {
             let d = distance(&before.target, &out.target);
+            let reach = self.command_reach(&before, &out, reach, dt);
             if d > reach + 1e-9 {
                 let goal = lerp(&before.target, &out.target, reach / d);
                 self.out.solves += 1;
@@ -851,6 +926,9 @@ impl<'m> Guidance<'m> {
                     Err(_) => out,
                 };
             }
+        }
+        if dt > 0.0 {
+            self.cmd_speed = distance(&before.target, &out.target) / dt;
         }
         self.out.controls = out.controls;
         self.out.commanded = out.target;

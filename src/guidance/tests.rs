@@ -265,6 +265,8 @@ fn closed_loop_settings(gamma: f64) -> GuidanceSettings {
         edge_margin: 0.06,
         edge_probe: 0.02,
         rudder_edge: crate::mission::run::RUDDER_EDGE,
+        edge_brake: crate::mission::run::EDGE_BRAKE,
+        max_accel: crate::mission::run::MAX_ACCEL,
         slide: true,
         ..GuidanceSettings::default()
     }
@@ -631,4 +633,85 @@ fn an_edge_whose_held_point_does_not_solve_keeps_the_command() {
         c.commanded
     );
     assert!(c.controls.morph.abs() < 0.05, "sweep {}", c.controls.morph);
+}
+
+/// The command's per-tick moves flying a 1-s ramp from level flight to
+/// (−0.15, 0.35) at 25 m/s, Γ 0.3 inboard (the rudder-limited rim), with
+/// `edge_brake` set as given: (distance moved, clamped) per tick.
+fn ramp_into_the_rim(edge_brake: f64, max_accel: f64) -> Vec<(f64, bool)> {
+    let m = model();
+    let settings = GuidanceSettings {
+        edge_brake,
+        max_accel,
+        ..closed_loop_settings(0.3)
+    };
+    let end = TrimTarget {
+        beta: 0.35,
+        ..TrimTarget::level(25.0, -0.15)
+    };
+    let level = TrimTarget::level(25.0, 0.0);
+    let mut g = Guidance::new(&m, settings, &level).unwrap();
+    let mut prev = g.command().commanded;
+    (1..=100)
+        .map(|k| {
+            let s = (k as f64 * 0.02).min(1.0);
+            let c = *g.tick(&lerp(&level, &end, s), 0.02).unwrap();
+            let moved = distance(&prev, &c.commanded);
+            prev = c.commanded;
+            (moved, c.clamped)
+        })
+        .collect()
+}
+
+/// Flown at a 1-s ramp's speed (0.38 rad/s) into the rudder's rim, the
+/// command went on at that speed until the probe met the edge and then
+/// came back 0.06 rad at once; the sideslip overshot to 0.43 rad and the
+/// fin stalled. Braking towards the edge (`edge_brake`) slows the command
+/// before the clamp: its speed over the last ticks before the clamp is a
+/// fraction of the ramp's (measured 0.13–0.18 rad/s against 0.38; the
+/// acceleration limit alone leaves it at the ramp's).
+#[test]
+fn a_ramp_into_the_rim_slows_down_before_the_edge() {
+    let ramp_step = 0.38 * 0.02;
+    for (brake, slow) in [(crate::mission::run::EDGE_BRAKE, true), (0.0, false)] {
+        let moves = ramp_into_the_rim(brake, crate::mission::run::MAX_ACCEL);
+        let first = moves.iter().position(|m| m.1).expect("clamped at the rim");
+        let before: Vec<f64> = moves[first.saturating_sub(3)..first]
+            .iter()
+            .map(|m| m.0)
+            .collect();
+        let fastest = before.iter().cloned().fold(0.0, f64::max);
+        assert_eq!(fastest < 0.5 * ramp_step, slow, "brake {brake}: {before:?}");
+    }
+}
+
+/// The command's speed grows by at most `max_accel`·dt per tick: a step
+/// from level flight is taken up smoothly, not at the slew rate at once.
+#[test]
+fn the_command_speeds_up_at_most_at_max_accel() {
+    let m = model();
+    let dt = 0.02;
+    let step = TrimTarget::level(25.0, 0.1);
+    for accel in [crate::mission::run::MAX_ACCEL, 0.0] {
+        let settings = GuidanceSettings {
+            max_accel: accel,
+            ..closed_loop_settings(0.0)
+        };
+        let mut g = Guidance::new(&m, settings, &TrimTarget::level(25.0, 0.0)).unwrap();
+        let mut prev = g.command().commanded;
+        let mut speed = 0.0;
+        let mut worst: f64 = 0.0;
+        for _ in 0..20 {
+            let c = *g.tick(&step, dt).unwrap();
+            let v = distance(&prev, &c.commanded) / dt;
+            worst = worst.max(v - speed);
+            (prev, speed) = (c.commanded, v);
+        }
+        let limited = worst <= crate::mission::run::MAX_ACCEL * dt + 1e-9;
+        assert_eq!(
+            limited,
+            accel > 0.0,
+            "max_accel {accel}: worst growth {worst} rad/s per tick"
+        );
+    }
 }

@@ -170,6 +170,14 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
             FeedbackMode::Lqr => RUDDER_EDGE,
             FeedbackMode::None => 1.0,
         }),
+        edge_brake: spec.run.edge_brake.unwrap_or(match spec.run.feedback() {
+            FeedbackMode::Lqr => EDGE_BRAKE,
+            FeedbackMode::None => 0.0,
+        }),
+        max_accel: spec.run.max_accel.unwrap_or(match spec.run.feedback() {
+            FeedbackMode::Lqr => MAX_ACCEL,
+            FeedbackMode::None => 0.0,
+        }),
         slide: spec.run.feedback() == FeedbackMode::Lqr,
         max_rate: spec
             .run
@@ -354,6 +362,12 @@ pub const EDGE_KEEP_TICKS: u32 = 3;
 
 /// The closed loop's [`GuidanceSettings::rudder_edge`].
 pub const RUDDER_EDGE: f64 = 0.95;
+
+/// The closed loop's [`GuidanceSettings::edge_brake`], s.
+pub const EDGE_BRAKE: f64 = 0.3;
+
+/// The closed loop's [`GuidanceSettings::max_accel`], rad/s².
+pub const MAX_ACCEL: f64 = 2.0;
 
 /// The margin (rad) the closed loop holds inside the trim-space edge.
 pub const EDGE_MARGIN: f64 = 0.06;

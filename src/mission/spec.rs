@@ -150,6 +150,16 @@ pub struct RunSpec {
     /// Default 0.95 with feedback, 1 (the limit itself) without.
     #[serde(default)]
     pub rudder_edge: Option<f64>,
+    /// Braking time towards the edge, s
+    /// ([`crate::guidance::GuidanceSettings::edge_brake`]), in [0, 10]
+    /// (0: none). Default 0.3 with feedback, 0 without.
+    #[serde(default)]
+    pub edge_brake: Option<f64>,
+    /// Largest growth of the command's speed, rad/s²
+    /// ([`crate::guidance::GuidanceSettings::max_accel`]), ≥ 0 (0:
+    /// unlimited). Default 2 with feedback, 0 without.
+    #[serde(default)]
+    pub max_accel: Option<f64>,
     /// Largest slew rate of the commanded trim target, rad/s (the
     /// guidance's `max_rate`). Default 1.
     #[serde(default)]
@@ -415,6 +425,22 @@ impl MissionSpec {
                 ));
             }
         }
+        if let Some(t) = r.edge_brake {
+            if !(t.is_finite() && (0.0..=10.0).contains(&t)) {
+                return Err(bad(
+                    "run.edge_brake",
+                    format!("{t} must be a braking time in [0, 10] s"),
+                ));
+            }
+        }
+        if let Some(a) = r.max_accel {
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(bad(
+                    "run.max_accel",
+                    format!("{a} must be an acceleration >= 0 rad/s^2 (0: unlimited)"),
+                ));
+            }
+        }
         if let Some(m) = r.edge_margin {
             if !(m.is_finite() && (0.0..=0.5).contains(&m)) {
                 return Err(bad(
@@ -619,6 +645,8 @@ beta_rms_max = 0.05
         for (field, bads) in [
             ("stall_protect", ["nan", "0.0", "2.0", "-inf"]),
             ("rudder_edge", ["nan", "0.0", "1.5", "-0.9"]),
+            ("edge_brake", ["nan", "-0.1", "11.0", "inf"]),
+            ("max_accel", ["nan", "-1.0", "inf", "-inf"]),
         ] {
             for bad in bads {
                 let e = MissionSpec::from_toml_str(

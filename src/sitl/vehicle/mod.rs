@@ -502,6 +502,16 @@ impl Vehicle {
             } else {
                 1.0
             },
+            edge_brake: if Self::feedback_on(p) {
+                crate::mission::run::EDGE_BRAKE
+            } else {
+                0.0
+            },
+            max_accel: if Self::feedback_on(p) {
+                crate::mission::run::MAX_ACCEL
+            } else {
+                0.0
+            },
             slide: Self::feedback_on(p),
             ..GuidanceSettings::default()
         }
