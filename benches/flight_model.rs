@@ -120,6 +120,7 @@ fn config() -> MorphConfig {
         gamma: 0.3,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     }
 }
 

@@ -56,6 +56,7 @@ fn main() {
             gamma: 0.3,
             side: ConstraintSide::Inboard,
             dof: MorphDof::Dihedral,
+            held_sweep: 0.0,
         },
         ..GuidanceSettings::default()
     };

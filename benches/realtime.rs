@@ -266,6 +266,7 @@ fn main() {
         gamma: 0.3,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     };
     let cold = ColdSettings::default();
     let tg0 = TrimTarget {

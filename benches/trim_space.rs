@@ -40,6 +40,7 @@ fn main() {
         gamma: 0.3,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     };
     let target = TrimTarget {
         speed: 25.0,
@@ -88,6 +89,7 @@ fn main() {
         gamma: 0.0,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     };
     let spec = GridSpec::uniform((-0.6, 0.6), n, (-0.6, 0.6), n, 25.0, map_cfg);
     let mut map_json = Vec::new();

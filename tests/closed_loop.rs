@@ -27,7 +27,12 @@ fn the_lqr_stabilizes_every_interior_point_of_the_level_flight_branch() {
     for gamma in [0.0, 0.3] {
         for side in [ConstraintSide::Inboard, ConstraintSide::Outboard] {
             for dof in [MorphDof::Dihedral, MorphDof::Sweep] {
-                let config = MorphConfig { gamma, side, dof };
+                let config = MorphConfig {
+                    gamma,
+                    side,
+                    dof,
+                    held_sweep: 0.0,
+                };
                 let spec = GridSpec::uniform((-0.6, 0.6), 49, (-0.6, 0.6), 49, 25.0, config);
                 let map =
                     map_trim_space(&m, &spec, &MapSettings::default(), &|_, _| {}).expect("map");

@@ -150,6 +150,73 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
     }
 }
 
+/// With the sweep DOF a stuck active-wing sweep is a constraint too:
+/// the guidance holds that wing at its stuck sweep and the other wing
+/// sweeps (25 m/s, Γ 0.3 inboard, steps to (0.1, ±0.1) and (0.1, ±0.15),
+/// stuck 2 s after the step). The stuck wing stays where it stuck and the
+/// target is held within 0.1° (measured 0.00°). Flown through by the
+/// feedback without the reconfiguration (the trim still sweeping the
+/// stuck wing), the errors were 0.82–0.96°.
+#[test]
+fn a_stuck_active_wing_sweep_reconfigures_and_the_other_wing_sweeps() {
+    use morphwing::dynamics::SWEEP;
+    for (alpha, beta) in [(0.1, 0.1), (0.1, -0.1), (0.1, 0.15), (0.1, -0.15)] {
+        // β ≥ 0: the right wing is inboard and constrained, the left one
+        // sweeps.
+        let wing = if beta >= 0.0 { "left" } else { "right" };
+        let text = format!(
+            "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
+             [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
+             [run]\nduration = 30.0\nmode = \"guidance\"\n\
+             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
+        );
+        let spec = match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
+        };
+        let r = run_mission(&spec);
+        assert!(r.error.is_none(), "({alpha}, {beta}): {:?}", r.error);
+        let angle = |s: &morphwing::mission::run::MissionSample| {
+            let stuck = if beta >= 0.0 { &s.u.left } else { &s.u.right };
+            stuck.angles[SWEEP]
+        };
+        let at_failure = r
+            .samples
+            .iter()
+            .find(|s| s.t >= 5.0)
+            .map(angle)
+            .expect("samples");
+        let mut stuck_moved = 0.0f64;
+        for s in r.samples.iter().filter(|s| s.t >= 5.0) {
+            stuck_moved = stuck_moved.max((angle(s) - at_failure).abs());
+        }
+        assert!(
+            at_failure.abs() > 0.05,
+            "({alpha}, {beta}): the active wing was not sweeping ({} rad)",
+            at_failure
+        );
+        assert!(
+            stuck_moved < 1e-9,
+            "({alpha}, {beta}): the stuck wing moved {stuck_moved} rad"
+        );
+        let err = r
+            .samples
+            .iter()
+            .filter(|s| s.t >= 20.0)
+            .map(|s| {
+                (s.response.0 - s.target.0)
+                    .abs()
+                    .max((s.response.1 - s.target.1).abs())
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            err.to_degrees() < 0.1,
+            "({alpha}, {beta}): error {:.3}°",
+            err.to_degrees()
+        );
+    }
+}
+
 #[test]
 fn bad_faults_are_named() {
     for (fault, word) in [

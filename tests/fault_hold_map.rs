@@ -20,6 +20,7 @@ fn a_stuck_active_wing_dihedral_is_held_near_level_flight() {
         gamma: 0.3,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     };
     let spec = GridSpec::uniform((0.0, 0.1), 3, (-0.1, 0.1), 3, 25.0, config);
     let map = map_trim_space(&model, &spec, &MapSettings::default(), &|_, _| {}).unwrap();
@@ -43,4 +44,57 @@ fn a_stuck_active_wing_dihedral_is_held_near_level_flight() {
         .filter(|(a, b)| a.beta != 0.0 && a.alpha_err_max != b.alpha_err_max)
         .count();
     assert!(moved >= 4, "{moved} of 6 sideslip points changed");
+}
+
+/// `trim-space --fault` with the sweep DOF maps the reduced space with that
+/// wing's sweep held (`left_sweep=RAD`, `right_sweep=RAD`); a sweep fault
+/// without `--morph sweep`, an angle outside the sweep limits or another
+/// channel is refused with the input named.
+#[test]
+fn trim_space_maps_a_failed_sweep_and_names_bad_faults() {
+    use std::process::Command;
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let dir = std::env::temp_dir().join(format!("mw_fault_sweep_{}", std::process::id()));
+    let run = |extra: &[&str]| {
+        Command::new(bin)
+            .args(["trim-space", "--n-alpha", "3", "--n-beta", "3"])
+            .args(["--alpha", "0", "0.1", "--beta", "-0.1", "0.1", "--json"])
+            .arg("--out")
+            .arg(&dir)
+            .args(extra)
+            .output()
+            .expect("runs")
+    };
+    let ok = run(&["--morph", "sweep", "--fault", "right_sweep=0.3"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("trim_space.csv")).expect("map written");
+    assert!(csv.lines().count() > 9, "{csv}");
+    assert!(dir.join("healthy").join("trim_space.csv").exists());
+    for (args, word) in [
+        (vec!["--fault", "right_sweep=0.3"], "--morph sweep"),
+        (
+            vec!["--morph", "sweep", "--fault", "left_sweep=2.0"],
+            "sweep limits",
+        ),
+        (
+            vec!["--morph", "sweep", "--fault", "rudder=0.1"],
+            "\"rudder\"",
+        ),
+        (
+            vec!["--morph", "sweep", "--fault", "left_sweep=nan"],
+            "not an angle",
+        ),
+    ] {
+        let out = run(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(word),
+            "{args:?}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

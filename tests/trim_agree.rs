@@ -21,6 +21,7 @@ fn pitch_plane_and_two_angle_solvers_agree_at_zero_sideslip() {
                 gamma,
                 side: ConstraintSide::Inboard,
                 dof: MorphDof::Dihedral,
+                held_sweep: 0.0,
             };
             let t = solve_cold(
                 &m,
@@ -64,7 +65,12 @@ fn trim_converges_everywhere_inside_the_trim_space_in_every_configuration() {
         for &gamma in &[0.0, 0.3] {
             for side in [ConstraintSide::Inboard, ConstraintSide::Outboard] {
                 for dof in [MorphDof::Dihedral, MorphDof::Sweep] {
-                    let config = MorphConfig { gamma, side, dof };
+                    let config = MorphConfig {
+                        gamma,
+                        side,
+                        dof,
+                        held_sweep: 0.0,
+                    };
                     let betas = match dof {
                         MorphDof::Dihedral => linspace(-0.3, 0.3, 13),
                         MorphDof::Sweep => linspace(-0.03, 0.03, 13),

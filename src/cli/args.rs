@@ -108,6 +108,7 @@ impl MorphArgs {
             gamma: self.gamma,
             side: self.constraint.unwrap_or(SideArg::Inboard).into(),
             dof: self.morph.unwrap_or(DofArg::Dihedral).into(),
+            held_sweep: 0.0,
         }
     }
 

@@ -12,9 +12,12 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) speed: f64,
     #[command(flatten)]
     pub(crate) morph: MorphArgs,
-    /// Map what is left with a failed wing dihedral, `left_dihedral=RAD` or
-    /// `right_dihedral=RAD` (that wing held at RAD whatever the sideslip,
-    /// the other one morphing): `--constraint left|right --gamma RAD`.
+    /// Map what is left with a failed wing morph channel: with the
+    /// dihedral DOF `left_dihedral=RAD` or `right_dihedral=RAD` (that wing
+    /// held at RAD whatever the sideslip, the other one morphing:
+    /// `--constraint left|right --gamma RAD`); with `--morph sweep`
+    /// `left_sweep=RAD` or `right_sweep=RAD` (that wing's sweep held at
+    /// RAD, both wings at Γ, the other one sweeping).
     #[arg(long, value_name = "CHANNEL=RAD")]
     pub(crate) fault: Option<String>,
     /// α range, rad.
@@ -145,21 +148,37 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             .ok()
             .filter(|v: &f64| v.is_finite())
             .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: {v:?} is not an angle in rad"))?;
-        let (lo, hi) = (ac.wing.limits.dihedral[0], ac.wing.limits.dihedral[1]);
-        if !(lo..=hi).contains(&v) {
-            bail!("--fault {f:?}: {v} rad outside the dihedral limits [{lo}, {hi}]");
-        }
-        if config.dof != MorphDof::Dihedral {
-            bail!("--fault: a failed dihedral is mapped with the dihedral DOF (--morph dihedral)");
-        }
-        config.side = match ch.trim() {
-            "left_dihedral" => ConstraintSide::Left,
-            "right_dihedral" => ConstraintSide::Right,
+        let (side, dof) = match ch.trim() {
+            "left_dihedral" => (ConstraintSide::Left, MorphDof::Dihedral),
+            "right_dihedral" => (ConstraintSide::Right, MorphDof::Dihedral),
+            "left_sweep" => (ConstraintSide::Left, MorphDof::Sweep),
+            "right_sweep" => (ConstraintSide::Right, MorphDof::Sweep),
             other => bail!(
-                "--fault {other:?}: only left_dihedral or right_dihedral reshape the trim space (other failures are flown through by the feedback)"
+                "--fault {other:?}: only the morph DOF's channels (left_dihedral, right_dihedral; left_sweep, right_sweep with --morph sweep) reshape the trim space (other failures are flown through by the feedback)"
             ),
         };
-        config.gamma = v;
+        if config.dof != dof {
+            bail!(
+                "--fault {f:?}: a failed {} is mapped with that morph DOF (--morph {})",
+                dof.name(),
+                dof.name()
+            );
+        }
+        let [lo, hi] = match dof {
+            MorphDof::Dihedral => ac.wing.limits.dihedral,
+            MorphDof::Sweep => ac.wing.limits.sweep,
+        };
+        if !(lo..=hi).contains(&v) {
+            bail!(
+                "--fault {f:?}: {v} rad outside the {} limits [{lo}, {hi}]",
+                dof.name()
+            );
+        }
+        config.side = side;
+        match dof {
+            MorphDof::Dihedral => config.gamma = v,
+            MorphDof::Sweep => config.held_sweep = v,
+        }
     }
     let mut spec = GridSpec::uniform(
         (a.alpha[0], a.alpha[1]),

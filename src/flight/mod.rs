@@ -288,11 +288,12 @@ impl<'m> Flight<'m> {
     }
 
     /// Fail actuator channel `ch` ([`CHANNEL_NAMES`]) as `kind` now. A
-    /// frozen (off, stuck, hard-over) or slow dihedral of one wing with
-    /// the dihedral DOF reconfigures the guidance: that wing becomes the
-    /// constrained one at its frozen angle and the other wing morphs, the
-    /// trim is re-solved and the feedback's gains redesigned on it. Returns
-    /// what happened, for the operator.
+    /// frozen (off, stuck, hard-over) or slow morph channel of one wing
+    /// (its dihedral with the dihedral DOF, its sweep with the sweep DOF)
+    /// reconfigures the guidance: that wing becomes the constrained one at
+    /// its frozen angle and the other wing morphs, the trim is re-solved
+    /// and the feedback's gains redesigned on it. Returns what happened,
+    /// for the operator.
     pub fn fail(&mut self, ch: usize, kind: FailureKind) -> String {
         if ch >= CHANNELS {
             return format!("no actuator channel {}", ch + 1);
@@ -338,36 +339,54 @@ impl<'m> Flight<'m> {
                 .filter(|f| f.kind.frozen() || f.kind == FailureKind::Slow)
                 .map(|f| f.value)
         };
-        let (left, right) = (frozen(4), frozen(7));
-        let wanted = match (healthy.dof, left, right) {
-            (MorphDof::Dihedral, Some(v), None) => Some((Side::Left, v)),
-            (MorphDof::Dihedral, None, Some(v)) => Some((Side::Right, v)),
+        // The channels of the morph DOF: dihedral 4 and 7, sweep 3 and 6.
+        let (lch, rch) = match healthy.dof {
+            MorphDof::Dihedral => (4, 7),
+            MorphDof::Sweep => (3, 6),
+        };
+        let (left, right) = (frozen(lch), frozen(rch));
+        let wanted = match (left, right) {
+            (Some(v), None) => Some((Side::Left, v)),
+            (None, Some(v)) => Some((Side::Right, v)),
             _ => None,
         };
         let note_rest = || {
             // Failures the reconfiguration does not cover.
             let n = (0..CHANNELS)
                 .filter(|&ch| self.bank.faults()[ch].is_some())
-                .filter(|&ch| !(wanted.is_some() && (ch == 4 || ch == 7)))
+                .filter(|&ch| !(wanted.is_some() && (ch == lch || ch == rch)))
                 .count();
             if n == 0 {
                 String::new()
             } else if left.is_some() && right.is_some() {
-                "; both dihedrals failed: no morph control left, flown without reconfiguration"
-                    .into()
+                format!(
+                    "; both {}s failed: no morph control left, flown without reconfiguration",
+                    healthy.dof.name()
+                )
             } else {
                 "; other failures are flown through by the feedback".into()
             }
         };
         match wanted {
             Some((side, v)) => {
-                let cfg = crate::trim::MorphConfig {
-                    gamma: v,
-                    side: match side {
-                        Side::Left => ConstraintSide::Left,
-                        Side::Right => ConstraintSide::Right,
+                let side = match side {
+                    Side::Left => ConstraintSide::Left,
+                    Side::Right => ConstraintSide::Right,
+                };
+                // The frozen wing is held at its angle: its dihedral as Γ,
+                // or its sweep (both wings keep the healthy Γ).
+                let cfg = match healthy.dof {
+                    MorphDof::Dihedral => crate::trim::MorphConfig {
+                        gamma: v,
+                        side,
+                        dof: healthy.dof,
+                        held_sweep: 0.0,
                     },
-                    dof: healthy.dof,
+                    MorphDof::Sweep => crate::trim::MorphConfig {
+                        side,
+                        held_sweep: v,
+                        ..healthy
+                    },
                 };
                 if self.guidance.settings().morph == cfg {
                     return format!("guidance already reconfigured{}", note_rest());
@@ -380,12 +399,13 @@ impl<'m> Flight<'m> {
                             f.reset();
                         }
                         let other = match side {
-                            Side::Left => "right",
-                            Side::Right => "left",
+                            ConstraintSide::Left => "right",
+                            _ => "left",
                         };
                         format!(
-                            "reconfigured: the {other} wing morphs, the {} one held at {v:.3} rad{}",
+                            "reconfigured: the {other} wing morphs, the {} one held at {v:.3} rad ({}){}",
                             cfg.side.name(),
+                            cfg.dof.name(),
                             note_rest()
                         )
                     }

@@ -426,6 +426,7 @@ fn sweep_step(
             gamma,
             side,
             dof: MorphDof::Sweep,
+            held_sweep: 0.0,
         },
         ..closed_loop_settings(gamma)
     };
@@ -532,6 +533,7 @@ fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
         gamma: left[DIHEDRAL] + offset,
         side: ConstraintSide::Left,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     };
     let reconfigured = |offset: f64| {
         let mut h = g.clone();

@@ -149,6 +149,7 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
             gamma: v.gamma,
             side: v.constraint,
             dof: v.morph,
+            held_sweep: 0.0,
         },
         newton: NewtonSettings::default(),
         edge_margin: spec.run.edge_margin.unwrap_or(match spec.run.feedback() {

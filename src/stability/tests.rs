@@ -25,6 +25,7 @@ fn gamma03() -> MorphConfig {
         gamma: 0.3,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     }
 }
 

@@ -446,7 +446,12 @@ mod tests {
             (0.1, 0.05, 0.0, ConstraintSide::Inboard, MorphDof::Sweep),
         ];
         for (alpha, beta, gamma, side, dof) in cases {
-            let cfg = MorphConfig { gamma, side, dof };
+            let cfg = MorphConfig {
+                gamma,
+                side,
+                dof,
+                held_sweep: 0.0,
+            };
             let t = TrimTarget {
                 speed: 25.0,
                 alpha,

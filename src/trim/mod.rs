@@ -231,6 +231,14 @@ impl MorphDof {
             MorphDof::Sweep => SWEEP,
         }
     }
+
+    /// Its name in specs, on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            MorphDof::Dihedral => "dihedral",
+            MorphDof::Sweep => "sweep",
+        }
+    }
 }
 
 /// Which wing is held at the constraint.
@@ -271,6 +279,12 @@ pub struct MorphConfig {
     pub side: ConstraintSide,
     /// Active morph DOF.
     pub dof: MorphDof,
+    /// The constrained wing's sweep, rad: 0, unless a failure froze that
+    /// wing's sweep elsewhere (with [`MorphDof::Sweep`] the guidance then
+    /// holds that wing there and the other one sweeps; see
+    /// `Flight::fail`).
+    #[serde(default)]
+    pub held_sweep: f64,
 }
 
 impl Default for MorphConfig {
@@ -279,6 +293,7 @@ impl Default for MorphConfig {
             gamma: 0.0,
             side: ConstraintSide::Inboard,
             dof: MorphDof::Dihedral,
+            held_sweep: 0.0,
         }
     }
 }
@@ -399,8 +414,14 @@ impl Controls {
         let mut r = [0.0, g, self.incidence_sym - self.incidence_asym];
         let idx = self.config.dof.angle_index();
         match self.active {
-            Side::Left => l[idx] = self.morph,
-            Side::Right => r[idx] = self.morph,
+            Side::Left => {
+                l[idx] = self.morph;
+                r[SWEEP] = self.config.held_sweep;
+            }
+            Side::Right => {
+                r[idx] = self.morph;
+                l[SWEEP] = self.config.held_sweep;
+            }
         }
         (l, r)
     }
@@ -614,6 +635,7 @@ pub fn trim_pitch_plane(
         gamma,
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
     };
     let to_controls = |c: &SVector<f64, 3>| Controls {
         thrust: c[0],

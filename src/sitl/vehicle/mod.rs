@@ -572,6 +572,7 @@ impl Vehicle {
             } else {
                 MorphDof::Dihedral
             },
+            held_sweep: 0.0,
         }
     }
 

@@ -10,7 +10,12 @@ fn model() -> &'static Model {
 }
 
 fn config(gamma: f64, side: ConstraintSide, dof: MorphDof) -> MorphConfig {
-    MorphConfig { gamma, side, dof }
+    MorphConfig {
+        gamma,
+        side,
+        dof,
+        held_sweep: 0.0,
+    }
 }
 
 /// The test map: 25 m/s, Γ = 0, inboard, dihedral; α ∈ [−0.6, 0.6] and

@@ -210,6 +210,7 @@ fn hold_after_the_multiaxis_scroll_keeps_heading_and_height() {
             gamma: spec.vehicle.gamma,
             side: spec.vehicle.constraint,
             dof: spec.vehicle.morph,
+            held_sweep: 0.0,
         },
         ..VehicleConfig::default()
     });

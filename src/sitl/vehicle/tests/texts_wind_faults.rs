@@ -213,6 +213,7 @@ fn a_stuck_active_wing_dihedral_reconfigures_and_the_hold_continues() {
             gamma: 0.3,
             side: ConstraintSide::Inboard,
             dof: MorphDof::Dihedral,
+            held_sweep: 0.0,
         },
         ..VehicleConfig::default()
     };
