@@ -217,6 +217,49 @@ fn a_stuck_active_wing_sweep_reconfigures_and_the_other_wing_sweeps() {
     }
 }
 
+/// After a reconfiguration the target is approached at a quarter of the
+/// slew rate. At 25 m/s, Γ 0 outboard sweep, (0.05, ±0.05) is held at level
+/// flight (clamped by a fold past a hole in the trim space); with the
+/// active wing's sweep stuck there at 5 s the reduced space reaches the
+/// target, and going there at the full slew rate the continuation leapt
+/// across the sweep branch (the other wing 0.08 → −0.60 rad in one tick)
+/// and the flight departed at 10 s. Now it is held.
+#[test]
+fn a_target_reachable_after_a_reconfiguration_is_approached_gently() {
+    for beta in [0.05, -0.05] {
+        // Outboard constraint: β > 0 makes the left wing outboard and
+        // constrained, the right one sweeps.
+        let wing = if beta >= 0.0 { "right" } else { "left" };
+        let text = format!(
+            "name = \"reconfigured\"\n[vehicle]\nspeed = 25.0\ngamma = 0.0\nconstraint = \"outboard\"\nmorph = \"sweep\"\n\
+             [path]\nkind = \"step\"\nalpha1 = 0.05\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
+             [run]\nduration = 30.0\nmode = \"guidance\"\n\
+             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
+        );
+        let spec = match MissionSpec::from_toml_str(&text, "reconfigured.toml") {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
+        };
+        let r = run_mission(&spec);
+        assert!(r.error.is_none(), "β {beta}: {:?}", r.error);
+        let err = r
+            .samples
+            .iter()
+            .filter(|s| s.t >= 20.0)
+            .map(|s| {
+                (s.response.0 - s.target.0)
+                    .abs()
+                    .max((s.response.1 - s.target.1).abs())
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            err.to_degrees() < 0.1,
+            "β {beta}: error {:.3}°",
+            err.to_degrees()
+        );
+    }
+}
+
 #[test]
 fn bad_faults_are_named() {
     for (fault, word) in [
