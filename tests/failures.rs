@@ -29,6 +29,34 @@ fn step_spec(speed: f64, alpha: f64, beta: f64, fault: &str) -> MissionSpec {
     }
 }
 
+/// The largest α or β error of a flight from `t0` on, rad.
+fn worst_error_after(r: &morphwing::mission::run::MissionResult, t0: f64) -> f64 {
+    r.samples
+        .iter()
+        .filter(|s| s.t >= t0)
+        .map(|s| {
+            (s.response.0 - s.target.0)
+                .abs()
+                .max((s.response.1 - s.target.1).abs())
+        })
+        .fold(0.0f64, f64::max)
+}
+
+/// A step at 2 s to (α, β) at 25 m/s with the sweep DOF, the `wing`'s
+/// sweep stuck at 5 s, 30 s of flight.
+fn stuck_sweep_spec(gamma: f64, side: &str, alpha: f64, beta: f64, wing: &str) -> MissionSpec {
+    let text = format!(
+        "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = {gamma:?}\nconstraint = \"{side}\"\nmorph = \"sweep\"\n\
+         [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
+         [run]\nduration = 30.0\nmode = \"guidance\"\n\
+         [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
+    );
+    match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
 #[test]
 fn a_stuck_active_wing_dihedral_is_held_or_clamped_never_a_departure() {
     let (mut held, mut clamped) = (0, 0);
@@ -132,16 +160,7 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
             other_moved > 0.05,
             "{beta}: the other wing moved {other_moved} rad only"
         );
-        let err = r
-            .samples
-            .iter()
-            .filter(|s| s.t >= 25.0)
-            .map(|s| {
-                (s.response.0 - s.target.0)
-                    .abs()
-                    .max((s.response.1 - s.target.1).abs())
-            })
-            .fold(0.0f64, f64::max);
+        let err = worst_error_after(&r, 25.0);
         assert!(
             err.to_degrees() < 1.0,
             "{beta}: error {:.2}°",
@@ -164,17 +183,7 @@ fn a_stuck_active_wing_sweep_reconfigures_and_the_other_wing_sweeps() {
         // β ≥ 0: the right wing is inboard and constrained, the left one
         // sweeps.
         let wing = if beta >= 0.0 { "left" } else { "right" };
-        let text = format!(
-            "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
-             [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-             [run]\nduration = 30.0\nmode = \"guidance\"\n\
-             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
-        );
-        let spec = match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
-            Ok(s) => s,
-            Err(e) => panic!("{e}"),
-        };
-        let r = run_mission(&spec);
+        let r = run_mission(&stuck_sweep_spec(0.3, "inboard", alpha, beta, wing));
         assert!(r.error.is_none(), "({alpha}, {beta}): {:?}", r.error);
         let angle = |s: &morphwing::mission::run::MissionSample| {
             let stuck = if beta >= 0.0 { &s.u.left } else { &s.u.right };
@@ -199,16 +208,7 @@ fn a_stuck_active_wing_sweep_reconfigures_and_the_other_wing_sweeps() {
             stuck_moved < 1e-9,
             "({alpha}, {beta}): the stuck wing moved {stuck_moved} rad"
         );
-        let err = r
-            .samples
-            .iter()
-            .filter(|s| s.t >= 20.0)
-            .map(|s| {
-                (s.response.0 - s.target.0)
-                    .abs()
-                    .max((s.response.1 - s.target.1).abs())
-            })
-            .fold(0.0f64, f64::max);
+        let err = worst_error_after(&r, 20.0);
         assert!(
             err.to_degrees() < 0.1,
             "({alpha}, {beta}): error {:.3}°",
@@ -230,28 +230,9 @@ fn a_target_reachable_after_a_reconfiguration_is_approached_gently() {
         // Outboard constraint: β > 0 makes the left wing outboard and
         // constrained, the right one sweeps.
         let wing = if beta >= 0.0 { "right" } else { "left" };
-        let text = format!(
-            "name = \"reconfigured\"\n[vehicle]\nspeed = 25.0\ngamma = 0.0\nconstraint = \"outboard\"\nmorph = \"sweep\"\n\
-             [path]\nkind = \"step\"\nalpha1 = 0.05\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-             [run]\nduration = 30.0\nmode = \"guidance\"\n\
-             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
-        );
-        let spec = match MissionSpec::from_toml_str(&text, "reconfigured.toml") {
-            Ok(s) => s,
-            Err(e) => panic!("{e}"),
-        };
-        let r = run_mission(&spec);
+        let r = run_mission(&stuck_sweep_spec(0.0, "outboard", 0.05, beta, wing));
         assert!(r.error.is_none(), "β {beta}: {:?}", r.error);
-        let err = r
-            .samples
-            .iter()
-            .filter(|s| s.t >= 20.0)
-            .map(|s| {
-                (s.response.0 - s.target.0)
-                    .abs()
-                    .max((s.response.1 - s.target.1).abs())
-            })
-            .fold(0.0f64, f64::max);
+        let err = worst_error_after(&r, 20.0);
         assert!(
             err.to_degrees() < 0.1,
             "β {beta}: error {:.3}°",

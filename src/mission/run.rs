@@ -140,10 +140,34 @@ impl MissionResult {
     }
 }
 
+/// The guidance's edge handling for the closed loop (the margin, probe,
+/// kept ticks, rudder's edge, braking, acceleration limit and slide of
+/// the constants below) or the open loop (the paper's: none of them, the
+/// [`GuidanceSettings`] defaults): what missions, maps and `serve` share.
+pub fn loop_defaults(closed: bool) -> GuidanceSettings {
+    if closed {
+        GuidanceSettings {
+            edge_margin: EDGE_MARGIN,
+            edge_probe: EDGE_PROBE,
+            edge_keep_ticks: EDGE_KEEP_TICKS,
+            rudder_edge: RUDDER_EDGE,
+            edge_brake: EDGE_BRAKE,
+            max_accel: MAX_ACCEL,
+            slide: true,
+            ..GuidanceSettings::default()
+        }
+    } else {
+        GuidanceSettings::default()
+    }
+}
+
 /// The onboard guidance's settings for a mission spec (morph
-/// configuration, edge margin and probe, the closed loop's slide, rate).
+/// configuration, the loop's edge handling with the spec's overrides,
+/// rate).
 pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
     let v = &spec.vehicle;
+    let r = &spec.run;
+    let d = loop_defaults(r.feedback() == FeedbackMode::Lqr);
     GuidanceSettings {
         morph: MorphConfig {
             gamma: v.gamma,
@@ -152,39 +176,13 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
             held_sweep: 0.0,
         },
         newton: NewtonSettings::default(),
-        edge_margin: spec.run.edge_margin.unwrap_or(match spec.run.feedback() {
-            FeedbackMode::Lqr => EDGE_MARGIN,
-            FeedbackMode::None => 0.0,
-        }),
-        edge_probe: match spec.run.feedback() {
-            FeedbackMode::Lqr => EDGE_PROBE,
-            FeedbackMode::None => 0.0,
-        },
-        edge_keep_ticks: spec
-            .run
-            .edge_keep_ticks
-            .unwrap_or(match spec.run.feedback() {
-                FeedbackMode::Lqr => EDGE_KEEP_TICKS,
-                FeedbackMode::None => 0,
-            }),
-        rudder_edge: spec.run.rudder_edge.unwrap_or(match spec.run.feedback() {
-            FeedbackMode::Lqr => RUDDER_EDGE,
-            FeedbackMode::None => 1.0,
-        }),
-        edge_brake: spec.run.edge_brake.unwrap_or(match spec.run.feedback() {
-            FeedbackMode::Lqr => EDGE_BRAKE,
-            FeedbackMode::None => 0.0,
-        }),
-        max_accel: spec.run.max_accel.unwrap_or(match spec.run.feedback() {
-            FeedbackMode::Lqr => MAX_ACCEL,
-            FeedbackMode::None => 0.0,
-        }),
-        slide: spec.run.feedback() == FeedbackMode::Lqr,
-        max_rate: spec
-            .run
-            .max_rate
-            .unwrap_or(GuidanceSettings::default().max_rate),
-        ..GuidanceSettings::default()
+        edge_margin: r.edge_margin.unwrap_or(d.edge_margin),
+        edge_keep_ticks: r.edge_keep_ticks.unwrap_or(d.edge_keep_ticks),
+        rudder_edge: r.rudder_edge.unwrap_or(d.rudder_edge),
+        edge_brake: r.edge_brake.unwrap_or(d.edge_brake),
+        max_accel: r.max_accel.unwrap_or(d.max_accel),
+        max_rate: r.max_rate.unwrap_or(d.max_rate),
+        ..d
     }
 }
 

@@ -482,38 +482,7 @@ impl Vehicle {
             morph: Self::morph_of(p),
             newton: NewtonSettings::default(),
             max_rate: p.get(idx::MAX_RATE),
-            edge_margin: if Self::feedback_on(p) {
-                crate::mission::run::EDGE_MARGIN
-            } else {
-                0.0
-            },
-            edge_probe: if Self::feedback_on(p) {
-                crate::mission::run::EDGE_PROBE
-            } else {
-                0.0
-            },
-            edge_keep_ticks: if Self::feedback_on(p) {
-                crate::mission::run::EDGE_KEEP_TICKS
-            } else {
-                0
-            },
-            rudder_edge: if Self::feedback_on(p) {
-                crate::mission::run::RUDDER_EDGE
-            } else {
-                1.0
-            },
-            edge_brake: if Self::feedback_on(p) {
-                crate::mission::run::EDGE_BRAKE
-            } else {
-                0.0
-            },
-            max_accel: if Self::feedback_on(p) {
-                crate::mission::run::MAX_ACCEL
-            } else {
-                0.0
-            },
-            slide: Self::feedback_on(p),
-            ..GuidanceSettings::default()
+            ..crate::mission::run::loop_defaults(Self::feedback_on(p))
         }
     }
 
