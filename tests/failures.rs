@@ -42,21 +42,6 @@ fn worst_error_after(r: &morphwing::mission::run::MissionResult, t0: f64) -> f64
         .fold(0.0f64, f64::max)
 }
 
-/// A step at 2 s to (α, β) at 25 m/s with the sweep DOF, the `wing`'s
-/// sweep stuck at 5 s, 30 s of flight.
-fn stuck_sweep_spec(gamma: f64, side: &str, alpha: f64, beta: f64, wing: &str) -> MissionSpec {
-    let text = format!(
-        "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = {gamma:?}\nconstraint = \"{side}\"\nmorph = \"sweep\"\n\
-         [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-         [run]\nduration = 30.0\nmode = \"guidance\"\n\
-         [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
-    );
-    match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
-        Ok(s) => s,
-        Err(e) => panic!("{e}"),
-    }
-}
-
 #[test]
 fn a_stuck_active_wing_dihedral_is_held_or_clamped_never_a_departure() {
     let (mut held, mut clamped) = (0, 0);
@@ -169,73 +154,35 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
     }
 }
 
-/// With the sweep DOF a stuck active-wing sweep is a constraint too:
-/// the guidance holds that wing at its stuck sweep and the other wing
-/// sweeps (25 m/s, Γ 0.3 inboard, steps to (0.1, ±0.1) and (0.1, ±0.15),
-/// stuck 2 s after the step). The stuck wing stays where it stuck and the
-/// target is held within 0.1° (measured 0.00°). Flown through by the
-/// feedback without the reconfiguration (the trim still sweeping the
-/// stuck wing), the errors were 0.82–0.96°.
+/// A stuck sweep is flown through by the feedback, not re-trimmed about:
+/// with the sweep DOF the other wing's sweep at the flown trim is 0, where
+/// sweep has no yaw derivative, so the reduced trim would start on a fold
+/// of its space. Re-trimmed (tried in session 20), (−0.1, ±0.05) at 25 m/s
+/// Γ 0.3 inboard sweep, the active wing's sweep stuck at 5 s, departed
+/// within 6 s, the guidance switching the other wing's sweep between
+/// signs; flown through it is held within 1.1° (measured 1.04°).
 #[test]
-fn a_stuck_active_wing_sweep_reconfigures_and_the_other_wing_sweeps() {
-    use morphwing::dynamics::SWEEP;
-    for (alpha, beta) in [(0.1, 0.1), (0.1, -0.1), (0.1, 0.15), (0.1, -0.15)] {
+fn a_stuck_active_wing_sweep_is_flown_through_without_departing() {
+    for beta in [0.05, -0.05] {
         // β ≥ 0: the right wing is inboard and constrained, the left one
         // sweeps.
         let wing = if beta >= 0.0 { "left" } else { "right" };
-        let r = run_mission(&stuck_sweep_spec(0.3, "inboard", alpha, beta, wing));
-        assert!(r.error.is_none(), "({alpha}, {beta}): {:?}", r.error);
-        let angle = |s: &morphwing::mission::run::MissionSample| {
-            let stuck = if beta >= 0.0 { &s.u.left } else { &s.u.right };
-            stuck.angles[SWEEP]
+        let text = format!(
+            "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
+             [path]\nkind = \"step\"\nalpha1 = -0.1\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
+             [run]\nduration = 60.0\nmode = \"guidance\"\n\
+             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
+        );
+        let spec = match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
         };
-        let at_failure = r
-            .samples
-            .iter()
-            .find(|s| s.t >= 5.0)
-            .map(angle)
-            .expect("samples");
-        let mut stuck_moved = 0.0f64;
-        for s in r.samples.iter().filter(|s| s.t >= 5.0) {
-            stuck_moved = stuck_moved.max((angle(s) - at_failure).abs());
-        }
-        assert!(
-            at_failure.abs() > 0.05,
-            "({alpha}, {beta}): the active wing was not sweeping ({} rad)",
-            at_failure
-        );
-        assert!(
-            stuck_moved < 1e-9,
-            "({alpha}, {beta}): the stuck wing moved {stuck_moved} rad"
-        );
-        let err = worst_error_after(&r, 20.0);
-        assert!(
-            err.to_degrees() < 0.1,
-            "({alpha}, {beta}): error {:.3}°",
-            err.to_degrees()
-        );
-    }
-}
-
-/// After a reconfiguration the target is approached at a quarter of the
-/// slew rate. At 25 m/s, Γ 0 outboard sweep, (0.05, ±0.05) is held at level
-/// flight (clamped by a fold past a hole in the trim space); with the
-/// active wing's sweep stuck there at 5 s the reduced space reaches the
-/// target, and going there at the full slew rate the continuation leapt
-/// across the sweep branch (the other wing 0.08 → −0.60 rad in one tick)
-/// and the flight departed at 10 s. Now it is held.
-#[test]
-fn a_target_reachable_after_a_reconfiguration_is_approached_gently() {
-    for beta in [0.05, -0.05] {
-        // Outboard constraint: β > 0 makes the left wing outboard and
-        // constrained, the right one sweeps.
-        let wing = if beta >= 0.0 { "right" } else { "left" };
-        let r = run_mission(&stuck_sweep_spec(0.0, "outboard", 0.05, beta, wing));
+        let r = run_mission(&spec);
         assert!(r.error.is_none(), "β {beta}: {:?}", r.error);
-        let err = worst_error_after(&r, 20.0);
+        let err = worst_error_after(&r, 30.0);
         assert!(
-            err.to_degrees() < 0.1,
-            "β {beta}: error {:.3}°",
+            err.to_degrees() < 1.1,
+            "β {beta}: error {:.2}°",
             err.to_degrees()
         );
     }

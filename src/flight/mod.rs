@@ -288,12 +288,12 @@ impl<'m> Flight<'m> {
     }
 
     /// Fail actuator channel `ch` ([`CHANNEL_NAMES`]) as `kind` now. A
-    /// frozen (off, stuck, hard-over) or slow morph channel of one wing
-    /// (its dihedral with the dihedral DOF, its sweep with the sweep DOF)
-    /// reconfigures the guidance: that wing becomes the constrained one at
-    /// its frozen angle and the other wing morphs, the trim is re-solved
-    /// and the feedback's gains redesigned on it. Returns what happened,
-    /// for the operator.
+    /// frozen (off, stuck, hard-over) or slow dihedral of one wing with
+    /// the dihedral DOF reconfigures the guidance: that wing becomes the
+    /// constrained one at its frozen angle and the other wing morphs, the
+    /// trim is re-solved and the feedback's gains redesigned on it. A
+    /// failed sweep is flown through by the feedback (see
+    /// [`Self::reconfigure`]). Returns what happened, for the operator.
     pub fn fail(&mut self, ch: usize, kind: FailureKind) -> String {
         if ch >= CHANNELS {
             return format!("no actuator channel {}", ch + 1);
@@ -339,15 +339,20 @@ impl<'m> Flight<'m> {
                 .filter(|f| f.kind.frozen() || f.kind == FailureKind::Slow)
                 .map(|f| f.value)
         };
-        // The channels of the morph DOF: dihedral 4 and 7, sweep 3 and 6.
-        let (lch, rch) = match healthy.dof {
-            MorphDof::Dihedral => (4, 7),
-            MorphDof::Sweep => (3, 6),
-        };
+        // The dihedral channels, 4 and 7. A frozen sweep is not a
+        // constraint the guidance re-trims about: the other wing's sweep
+        // at the flown trim is 0, where sweep acts quadratically (no yaw
+        // derivative), so the reduced trim starts on a fold of its space.
+        // Tried (session 20, `MorphConfig::held_sweep`): at 25 m/s Γ 0.3
+        // inboard sweep, (−0.1, ±0.05) and (−0.125, 0.025) departed within
+        // 15 s of the failure, the guidance switching the new active
+        // wing's sweep between signs, where flown through by the feedback
+        // they are held within 1.1°.
+        let (lch, rch) = (4, 7);
         let (left, right) = (frozen(lch), frozen(rch));
-        let wanted = match (left, right) {
-            (Some(v), None) => Some((Side::Left, v)),
-            (None, Some(v)) => Some((Side::Right, v)),
+        let wanted = match (healthy.dof, left, right) {
+            (MorphDof::Dihedral, Some(v), None) => Some((Side::Left, v)),
+            (MorphDof::Dihedral, None, Some(v)) => Some((Side::Right, v)),
             _ => None,
         };
         let note_rest = || {
@@ -373,20 +378,11 @@ impl<'m> Flight<'m> {
                     Side::Left => ConstraintSide::Left,
                     Side::Right => ConstraintSide::Right,
                 };
-                // The frozen wing is held at its angle: its dihedral as Γ,
-                // or its sweep (both wings keep the healthy Γ).
-                let cfg = match healthy.dof {
-                    MorphDof::Dihedral => crate::trim::MorphConfig {
-                        gamma: v,
-                        side,
-                        dof: healthy.dof,
-                        held_sweep: 0.0,
-                    },
-                    MorphDof::Sweep => crate::trim::MorphConfig {
-                        side,
-                        held_sweep: v,
-                        ..healthy
-                    },
+                // The frozen wing is held at its dihedral, as Γ.
+                let cfg = crate::trim::MorphConfig {
+                    gamma: v,
+                    side,
+                    ..healthy
                 };
                 if self.guidance.settings().morph == cfg {
                     return format!("guidance already reconfigured{}", note_rest());

@@ -159,17 +159,6 @@ pub const FOLD: Limit = Limit::Fold;
 /// rad each).
 const HELD_JUMP_RATIO: f64 = 25.0;
 
-/// After a reconfiguration ([`Guidance::set_morph_towards`]) the guidance
-/// approaches the target at this fraction of `max_rate`, as a step is
-/// ramped, until it gets there: the target, held far from the flown point
-/// in the healthy configuration, may be reachable in the new one, and the
-/// continuation going there at the full slew rate leapt across the sweep
-/// branch (25 m/s, Γ 0 outboard sweep, (0.05, ±0.05), the right sweep
-/// stuck at level flight: the left sweep went 0.08 → −0.60 rad in one
-/// tick and the flight departed 5 s later; at a quarter of the rate it is
-/// held).
-pub const RECONFIG_RATE_FRACTION: f64 = 0.25;
-
 /// The slowest a braking command moves ([`GuidanceSettings::edge_brake`]),
 /// rad/s: braking alone would approach the point `edge_probe` inside the
 /// edge without ever reaching it.
@@ -251,10 +240,6 @@ pub struct Guidance<'m> {
     detour: Option<Detour>,
     /// Ticks until a way round the fold is looked for again.
     detour_retry: u32,
-    /// Reconfigured ([`Self::set_morph_towards`]) and not yet at the
-    /// target again: the target is approached at [`RECONFIG_RATE_FRACTION`]
-    /// of the slew rate.
-    reconfigured: bool,
     /// The command's speed over the last tick, rad/s
     /// ([`GuidanceSettings::max_accel`], [`GuidanceSettings::edge_brake`]).
     cmd_speed: f64,
@@ -373,7 +358,6 @@ impl<'m> Guidance<'m> {
             sweep_retry: 0,
             detour: None,
             detour_retry: 0,
-            reconfigured: false,
             cmd_speed: 0.0,
             out,
             cache: Default::default(),
@@ -411,15 +395,6 @@ impl<'m> Guidance<'m> {
     /// the trim space): the next ticks continue from there towards the
     /// target and hold at the new edge.
     pub fn set_morph_towards(&mut self, morph: MorphConfig) -> Result<(), TrimError> {
-        let r = self.set_morph_near(morph);
-        if r.is_ok() {
-            self.reconfigured = true;
-        }
-        r
-    }
-
-    /// [`Self::set_morph_towards`] but for the gentle approach after it.
-    fn set_morph_near(&mut self, morph: MorphConfig) -> Result<(), TrimError> {
         let t = self.last.target;
         // First the trim next to the flown one: Newton from the current
         // controls carried over to the new configuration. A wing frozen
@@ -562,13 +537,7 @@ impl<'m> Guidance<'m> {
         // On a way round a fold the command aims at its next waypoint.
         let requested = self.detour_aim(target);
         // Slew limit: the commanded target moves at most max_rate·dt.
-        let reach = self.settings.max_rate
-            * dt.max(0.0)
-            * if self.reconfigured {
-                RECONFIG_RATE_FRACTION
-            } else {
-                1.0
-            };
+        let reach = self.settings.max_rate * dt.max(0.0);
         let dist = distance(&self.last.target, &requested);
         let slewed = dist > reach && reach > 0.0;
         let limited = if slewed
@@ -750,10 +719,6 @@ impl<'m> Guidance<'m> {
             mut limiting,
             solves,
         } = run;
-        if reached && distance(&base.target, &requested) < 1e-9 && self.detour.is_none() {
-            // Back at the target after a reconfiguration.
-            self.reconfigured = false;
-        }
         // A non-limit failure is a fold of the trim branch (with the abrupt
         // stall of the section data, lift curves fold over): continuation
         // cannot pass it, and the solutions beyond belong to another branch
