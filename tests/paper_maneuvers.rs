@@ -104,7 +104,7 @@ fn fly_both(tag: &str, set: &dyn Fn(&mut MissionSpec), roll_max_deg: f64) -> Vec
 
 /// With the defaults (the feedback's stall protection at 0.17 rad and the
 /// gain redesigns spread over ticks) the twenty run to the end with the
-/// wings level within 4° (measured 2.1°).
+/// wings level within 4° (measured 2.6°).
 #[test]
 fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
     let bad = fly_both("", &|_| {}, 4.0);

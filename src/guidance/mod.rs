@@ -91,8 +91,8 @@ pub struct GuidanceSettings {
     /// direction. Default 1 (the limit itself); the closed loop uses 0.95.
     pub rudder_edge: f64,
     /// Braking time towards the edge, s (0: no braking). Each tick the way
-    /// ahead of the command (`edge_probe`, what it moves in `edge_brake` at
-    /// its present speed, and one tick's slew) is probed, and where that
+    /// ahead of the command (`edge_probe`, what it or the target, the
+    /// faster, moves in `edge_brake`, and one tick's slew) is probed, and where that
     /// meets the edge at a distance δ the command moves at most at
     /// (δ − `edge_probe`) / `edge_brake`, and not slower than
     /// [`BRAKE_FLOOR_RATE`]: it comes to the edge slowing down instead of
@@ -104,8 +104,10 @@ pub struct GuidanceSettings {
     pub edge_brake: f64,
     /// Largest growth of the command's speed, rad/s² (0: unlimited): the
     /// command's speed in (α, β, roll) grows by at most `max_accel`·dt per
-    /// tick, so that a command held back (at an edge, by braking, by the
-    /// slew rate) does not catch up in a leap. Seen in 30° turns at
+    /// tick, or to the distance the target itself moved in the tick if
+    /// that is more, so that a command held back (at an edge, by braking,
+    /// by the slew rate) does not catch up in a leap, while a target that
+    /// moves in steps is followed. Seen in 30° turns at
     /// Γ 0.3, (0.125, 0.325): the command leapt back towards the edge after
     /// a probe let go and the flight departed. Default 0; the closed loop
     /// uses 2.
@@ -486,7 +488,14 @@ impl<'m> Guidance<'m> {
     /// the slew step `reach`, less where the way ahead meets the edge
     /// ([`GuidanceSettings::edge_brake`]) and where the command's speed
     /// would grow faster than [`GuidanceSettings::max_accel`].
-    fn command_reach(&mut self, before: &TrimPoint, out: &TrimPoint, reach: f64, dt: f64) -> f64 {
+    fn command_reach(
+        &mut self,
+        before: &TrimPoint,
+        out: &TrimPoint,
+        reach: f64,
+        dt: f64,
+        target_moved: f64,
+    ) -> f64 {
         let mut reach = reach;
         if dt <= 0.0 {
             return reach;
@@ -499,7 +508,11 @@ impl<'m> Guidance<'m> {
             // from a probe near a fold made a held point solve that had
             // not, at 50 m/s Γ 0 inboard (0.25, ±0.075)).
             let kept = self.cache.clone();
-            let look = self.settings.edge_probe + self.cmd_speed * tau + reach;
+            // At the faster of the command's and the target's speed: a
+            // command slowed by braking would otherwise look less far
+            // ahead, miss the edge, and go on at the target's speed.
+            let speed = self.cmd_speed.max(target_moved / dt);
+            let look = self.settings.edge_probe + speed * tau + reach;
             let probe = lerp(&before.target, &out.target, look / d);
             self.out.solves += 1;
             if self.probe_solve(&probe, before).is_err() {
@@ -520,7 +533,13 @@ impl<'m> Guidance<'m> {
             self.cache = kept;
         }
         if self.settings.max_accel > 0.0 {
-            reach = reach.min((self.cmd_speed + self.settings.max_accel * dt) * dt);
+            // Catching up is limited, following is not: a target that
+            // moves in steps (OFFBOARD setpoints slower than the guidance
+            // rate, or late) moves the command by its step at once; held
+            // to the acceleration from rest instead, the command lagged
+            // the pymavlink scroll by twice the error at --speedup 50.
+            let accel = (self.cmd_speed + self.settings.max_accel * dt) * dt;
+            reach = reach.min(accel.max(target_moved));
         }
         reach
     }
@@ -533,6 +552,9 @@ impl<'m> Guidance<'m> {
     ) -> Result<&GuidanceCommand, GuidanceError> {
         target.validate().map_err(GuidanceError::Rejected)?;
         let before = self.out.point();
+        // How far the target itself moved since the last tick: the
+        // command's acceleration limit never holds it back from that.
+        let target_moved = distance(&self.out.requested, target);
         self.out.requested = *target;
         // On a way round a fold the command aims at its next waypoint.
         let requested = self.detour_aim(target);
@@ -908,7 +930,7 @@ impl<'m> Guidance<'m> {
         // the fold: the aircraft pitched through the fold to 20°).
         if self.settings.slide && reach > 0.0 {
             let d = distance(&before.target, &out.target);
-            let reach = self.command_reach(&before, &out, reach, dt);
+            let reach = self.command_reach(&before, &out, reach, dt, target_moved);
             if d > reach + 1e-9 {
                 let goal = lerp(&before.target, &out.target, reach / d);
                 self.out.solves += 1;

@@ -640,7 +640,7 @@ fn an_edge_whose_held_point_does_not_solve_keeps_the_command() {
 /// The command's per-tick moves flying a 1-s ramp from level flight to
 /// (−0.15, 0.35) at 25 m/s, Γ 0.3 inboard (the rudder-limited rim), with
 /// `edge_brake` set as given: (distance moved, clamped) per tick.
-fn ramp_into_the_rim(edge_brake: f64, max_accel: f64) -> Vec<(f64, bool)> {
+fn ramp_into_the_rim(edge_brake: f64, max_accel: f64) -> Vec<(f64, bool, f64)> {
     let m = model();
     let settings = GuidanceSettings {
         edge_brake,
@@ -654,13 +654,16 @@ fn ramp_into_the_rim(edge_brake: f64, max_accel: f64) -> Vec<(f64, bool)> {
     let level = TrimTarget::level(25.0, 0.0);
     let mut g = Guidance::new(&m, settings, &level).unwrap();
     let mut prev = g.command().commanded;
+    let mut prev_target = level;
     (1..=100)
         .map(|k| {
             let s = (k as f64 * 0.02).min(1.0);
-            let c = *g.tick(&lerp(&level, &end, s), 0.02).unwrap();
+            let target = lerp(&level, &end, s);
+            let c = *g.tick(&target, 0.02).unwrap();
             let moved = distance(&prev, &c.commanded);
-            prev = c.commanded;
-            (moved, c.clamped)
+            let target_moved = distance(&prev_target, &target);
+            (prev, prev_target) = (c.commanded, target);
+            (moved, c.clamped, target_moved)
         })
         .collect()
 }
@@ -670,7 +673,7 @@ fn ramp_into_the_rim(edge_brake: f64, max_accel: f64) -> Vec<(f64, bool)> {
 /// came back 0.06 rad at once; the sideslip overshot to 0.43 rad and the
 /// fin stalled. Braking towards the edge (`edge_brake`) slows the command
 /// before the clamp: its speed over the last ticks before the clamp is a
-/// fraction of the ramp's (measured 0.13–0.18 rad/s against 0.38; the
+/// fraction of the ramp's (measured 0.19 rad/s against 0.38; the
 /// acceleration limit alone leaves it at the ramp's).
 #[test]
 fn a_ramp_into_the_rim_slows_down_before_the_edge() {
@@ -683,37 +686,52 @@ fn a_ramp_into_the_rim_slows_down_before_the_edge() {
             .map(|m| m.0)
             .collect();
         let fastest = before.iter().cloned().fold(0.0, f64::max);
-        assert_eq!(fastest < 0.5 * ramp_step, slow, "brake {brake}: {before:?}");
+        assert_eq!(fastest < 0.6 * ramp_step, slow, "brake {brake}: {before:?}");
     }
 }
 
-/// The command's speed grows by at most `max_accel`·dt per tick: a step
-/// from level flight is taken up smoothly, not at the slew rate at once.
+/// The command catches up at most at `max_accel`: along the ramp into the
+/// rim (braking on) no tick moves it further than its last move plus
+/// `max_accel`·dt², or than the target itself moved. Without the limit the
+/// command, held back by braking, leapt 0.019 rad in a tick after 0.003
+/// when a probe let go (seen in 30° turns at Γ 0.3, where such a leap
+/// departed).
 #[test]
-fn the_command_speeds_up_at_most_at_max_accel() {
-    let m = model();
-    let dt = 0.02;
-    let step = TrimTarget::level(25.0, 0.1);
+fn the_command_catches_up_at_most_at_max_accel() {
+    let dt: f64 = 0.02;
+    let brake = crate::mission::run::EDGE_BRAKE;
     for accel in [crate::mission::run::MAX_ACCEL, 0.0] {
-        let settings = GuidanceSettings {
-            max_accel: accel,
-            ..closed_loop_settings(0.0)
-        };
-        let mut g = Guidance::new(&m, settings, &TrimTarget::level(25.0, 0.0)).unwrap();
-        let mut prev = g.command().commanded;
-        let mut speed = 0.0;
-        let mut worst: f64 = 0.0;
-        for _ in 0..20 {
-            let c = *g.tick(&step, dt).unwrap();
-            let v = distance(&prev, &c.commanded) / dt;
-            worst = worst.max(v - speed);
-            (prev, speed) = (c.commanded, v);
-        }
-        let limited = worst <= crate::mission::run::MAX_ACCEL * dt + 1e-9;
+        let moves = ramp_into_the_rim(brake, accel);
+        let worst = moves
+            .windows(2)
+            .map(|w| w[1].0 - (w[0].0 + crate::mission::run::MAX_ACCEL * dt * dt).max(w[1].2))
+            .fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(
-            limited,
+            worst <= 1e-9,
             accel > 0.0,
-            "max_accel {accel}: worst growth {worst} rad/s per tick"
+            "max_accel {accel}: worst leap {worst} rad"
         );
     }
+}
+
+/// A target that moves in steps (OFFBOARD setpoints slower than the
+/// guidance rate: here 0.01 rad every third tick) is followed step by step:
+/// the acceleration limit holds back catching up, not following. Held to
+/// the acceleration from rest at every step, the command lagged the
+/// pymavlink scroll by twice the error at `--speedup 50`.
+#[test]
+fn a_target_moving_in_steps_is_followed_at_once() {
+    let m = model();
+    let mut g =
+        Guidance::new(&m, closed_loop_settings(0.0), &TrimTarget::level(25.0, 0.0)).unwrap();
+    let mut worst: f64 = 0.0;
+    for k in 0..60 {
+        let target = TrimTarget::level(25.0, 0.01 * (k / 3 + 1) as f64);
+        let c = *g.tick(&target, 0.02).unwrap();
+        worst = worst.max(distance(&c.commanded, &target));
+    }
+    assert!(
+        worst < 1e-9,
+        "the command lagged the stepping target by {worst} rad"
+    );
 }
