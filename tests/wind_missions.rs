@@ -75,6 +75,42 @@ fn turbulence_and_a_gust_are_flown_without_departing() {
     assert_eq!(xa, xb);
 }
 
+/// Largest rate of the left (active) wing's dihedral between samples,
+/// rad/s.
+fn max_dihedral_rate(r: &MissionResult) -> f64 {
+    r.samples
+        .windows(2)
+        .map(|w| (w[1].u.left.angles[1] - w[0].u.left.angles[1]).abs() / (w[1].t - w[0].t))
+        .fold(0.0, f64::max)
+}
+
+/// The feedback's morph share moves at most 1.25 rad/s (`share_rate`):
+/// every record of the moderate-turbulence hold, seeds 1–10, flies its 60 s
+/// without departing. Without the limit the stall protection takes a
+/// wing's whole dihedral share off in one tick (seed 2: 25 rad/s), the
+/// loop answers at the guidance's Nyquist rate and the aircraft departs.
+#[test]
+fn moderate_turbulence_is_flown_through_by_every_seed_with_the_morph_share_rate_limit() {
+    for seed in 1..=10 {
+        let r = run_mission(&spec(
+            &format!("[wind]\nturbulence = \"moderate\"\nseed = {seed}"),
+            60.0,
+        ));
+        assert!(r.error.is_none(), "seed {seed}: {:?}", r.error);
+        assert!(r.samples.last().is_some_and(|s| s.t >= 60.0 - 1e-9));
+        // In a hold the trim stands still: the dihedral moves only by the
+        // feedback's share.
+        let rate = max_dihedral_rate(&r);
+        assert!(rate <= 1.25 + 1e-6, "seed {seed}: dihedral at {rate} rad/s");
+    }
+    let r = run_mission(&spec(
+        "morph_share_rate = inf\n[wind]\nturbulence = \"moderate\"\nseed = 2",
+        60.0,
+    ));
+    assert!(r.error.is_some(), "unlimited: no departure");
+    assert!(max_dihedral_rate(&r) > 10.0);
+}
+
 /// RMS of the α and β errors from `from` on.
 fn rms_errors(r: &MissionResult, from: f64) -> (f64, f64) {
     let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);

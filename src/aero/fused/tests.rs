@@ -331,3 +331,52 @@ fn bad_polars_are_named_with_line_column_and_value() {
         .to_string();
     assert!(e.contains("chord_ratio 0.4") && e.contains("0.3"), "{e}");
 }
+
+/// XFOIL's zero-lift angle of a polar, deg: where cl crosses 0 between two
+/// converged points at most 0.5° apart (the last such crossing), if any.
+fn xfoil_zero_lift_deg(pol: &[XfoilPoint]) -> Option<f64> {
+    pol.windows(2)
+        .filter(|w| w[1].alpha_deg - w[0].alpha_deg <= 0.5 && w[0].cl <= 0.0 && w[1].cl >= 0.0)
+        .filter(|w| w[1].cl > w[0].cl)
+        .map(|w| w[0].alpha_deg - w[0].cl * (w[1].alpha_deg - w[0].alpha_deg) / (w[1].cl - w[0].cl))
+        .last()
+}
+
+/// The flap's large-deflection fall-off (η_d, a smooth fit of the DATCOM
+/// trend) against an independent reference: the zero-lift shift of the
+/// plain-flap and paper models is τ·η_d(δ)·δ, and XFOIL's flapped polars
+/// put the zero-lift angle of the same section within 0.5° of it up to
+/// 12.5°, within 3° (ours is the larger: more elevator effectiveness,
+/// optimistic) over 15–32.5°, and within 1° from 35° to 45°: at the
+/// elevator limit the shift is XFOIL's (18.7° at 50°; Glauert's linear τ
+/// would give 37.4°).
+#[test]
+fn the_large_deflection_falloff_follows_xfoils_zero_lift_shift() {
+    let p = XfoilPolars::naca0012_flap40().expect("compiled-in polars parse");
+    let f = flap();
+    let mut checked = 0;
+    for (g, &d) in p.deltas_deg().iter().enumerate() {
+        if d == 0.0 {
+            continue;
+        }
+        let Some(z) = xfoil_zero_lift_deg(p.polar(g)) else {
+            continue;
+        };
+        let xfoil = -z;
+        let ours = f.tau() * crate::aero::flap::effective_deflection(d * DEG) / DEG;
+        let diff = ours - xfoil;
+        let ok = if d <= 12.5 {
+            diff.abs() <= 0.5
+        } else if d < 35.0 {
+            (0.0..=3.0).contains(&diff)
+        } else {
+            diff.abs() <= 1.0
+        };
+        assert!(ok, "δ {d}°: ours {ours:.2}°, XFOIL {xfoil:.2}°");
+        checked += 1;
+    }
+    assert!(
+        checked >= 15,
+        "only {checked} deflections with a zero-lift crossing"
+    );
+}

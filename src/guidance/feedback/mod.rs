@@ -61,6 +61,11 @@
 //!   of a wing the gusts had not pushed near the stall, and the
 //!   moderate-turbulence hold departed.) At 0.19 to 0.26 rad the paper
 //!   maneuvers roll to 23°–180° (README, "Closed loop").
+//! - The morph share's rate limit ([`FeedbackSettings::share_rate`],
+//!   1.25 rad/s by default): the feedback's share of the morph command
+//!   moves at most that fast, so that the stall protection cannot take a
+//!   wing's share off in one tick (the morph's inertial reaction and the
+//!   design's actuator-rate state then drive a tick-to-tick oscillation).
 //! - Scheduling: gains are recomputed when the commanded trim moved more than
 //!   [`FeedbackSettings::regain_step`] (0.02 rad in α, β, roll) since the last
 //!   design, or the active wing or the reference changed kind; in between the
@@ -304,6 +309,39 @@ pub struct FeedbackSettings {
     /// air there is nothing to shift: the flight is bit for bit the one
     /// without. Default true.
     pub gust_feedforward: bool,
+    /// Largest rate of change of each input's feedback share ([`INPUT_NAMES`]
+    /// order, per s in the input's units): each tick the command moves at
+    /// most `share_rate·dt` from the last tick's share, after the
+    /// authority, the limits and the stall protection. The trim's own motion
+    /// is not limited (the guidance slews it). Default
+    /// [`DEFAULT_MORPH_SHARE_RATE`] for the morph DOF, unlimited for the
+    /// rest. Without it, the stall protection can take a wing's whole
+    /// morph share off in one tick (0.4 rad of dihedral in 20 ms in the
+    /// moderate-turbulence hold, seed 2): the morph's inertial reaction
+    /// rolls the fuselage by 0.16 rad within the tick, the actuator-rate
+    /// state the design sees jumps to 20 rad/s, and the loop answers at
+    /// the guidance's Nyquist rate (the share alternates tick to tick)
+    /// until it departs.
+    pub share_rate: [f64; N_INPUTS],
+}
+
+/// The default largest rate of the feedback's morph share, rad/s
+/// ([`FeedbackSettings::share_rate`]); measured in the README ("The gust
+/// feed-forward"): the moderate-turbulence hold flies all of seeds 1–10
+/// without departing from 0.5 to 3 rad/s (two depart without the limit),
+/// and the paper maneuvers' largest roll over the 40 closed-loop runs is
+/// 2.0° at 1.25 rad/s (3.9° at 1, 2.5° at 1.5, 2.6° without). The
+/// holds' own feedback moves the morph at ≤ 1.6 rad/s where nothing
+/// stalls.
+pub const DEFAULT_MORPH_SHARE_RATE: f64 = 1.25;
+
+/// Check a share rate: positive (∞ = unlimited), not NaN.
+pub fn check_share_rate(r: f64) -> Result<(), String> {
+    if r > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{r} must be a rate > 0 per s (inf: unlimited)"))
+    }
 }
 
 impl Default for FeedbackSettings {
@@ -321,6 +359,14 @@ impl Default for FeedbackSettings {
             urgent_step: 0.04,
             stall_protect: DEFAULT_STALL_PROTECT,
             gust_feedforward: true,
+            share_rate: [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                DEFAULT_MORPH_SHARE_RATE,
+            ],
         }
     }
 }
@@ -352,6 +398,9 @@ pub struct FeedbackCounters {
     /// Ticks whose wing shares the stall protection cut
     /// ([`FeedbackSettings::stall_protect`]).
     pub stall_protected_ticks: u64,
+    /// Ticks whose command the share rate limit held
+    /// ([`FeedbackSettings::share_rate`]).
+    pub share_rate_limited_ticks: u64,
 }
 
 /// The feedback's output of one tick.
@@ -748,10 +797,13 @@ impl Feedback {
         let mut u: [f64; N_INPUTS] =
             std::array::from_fn(|i| u0[i] + du[i].clamp(-s.authority[i], s.authority[i]));
         let raw: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
-        u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
-        u[1] = u[1].clamp(-limits.elevator, limits.elevator);
-        u[2] = u[2].clamp(-limits.rudder, limits.rudder);
-        u[5] = u[5].clamp(limits.morph[0], limits.morph[1]);
+        let clamp_to_limits = |u: &mut [f64; N_INPUTS]| {
+            u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
+            u[1] = u[1].clamp(-limits.elevator, limits.elevator);
+            u[2] = u[2].clamp(-limits.rudder, limits.rudder);
+            u[5] = u[5].clamp(limits.morph[0], limits.morph[1]);
+        };
+        clamp_to_limits(&mut u);
         // Incidence: each wing (sym ± asym) within its limits, the
         // asymmetric part giving way first (roll authority is the smaller
         // need when a wing is at its stop).
@@ -768,6 +820,22 @@ impl Feedback {
             self.counters.stall_protected_ticks += 1;
             // The limiter may take a wing's incidence off the trim's:
             // each wing within its stops again.
+            within_stops(&mut u);
+        }
+        // The share's rate limit, from the last tick's share; the limits
+        // and stops win over it (the trim may have moved them closer).
+        let mut slewed = false;
+        for j in 0..N_INPUTS {
+            let m = s.share_rate[j] * dt;
+            if m.is_finite() {
+                let v = u[j].clamp(u0[j] + prev[j] - m, u0[j] + prev[j] + m);
+                slewed |= v != u[j];
+                u[j] = v;
+            }
+        }
+        if slewed {
+            self.counters.share_rate_limited_ticks += 1;
+            clamp_to_limits(&mut u);
             within_stops(&mut u);
         }
         // Which way each channel is held at a limit (+1 above, −1 below).
