@@ -57,10 +57,11 @@ pub mod idx {
     pub const TURB_SEED: usize = 21;
     pub const FAILURE_EN: usize = 22;
     pub const FB_GUST: usize = 23;
+    pub const FB_MRATE: usize = 24;
 }
 
 /// All parameters.
-pub const DEFS: [ParamDef; 24] = [
+pub const DEFS: [ParamDef; 25] = [
     ParamDef {
         name: "MW_GAMMA",
         kind: ParamKind::Float,
@@ -276,6 +277,15 @@ pub const DEFS: [ParamDef; 24] = [
         max: 1.0,
         writable: true,
         doc: "1: the feedback's gust feed-forward from air data (inputs shifted to cancel the gust met); 0: gusts left to the feedback alone",
+    },
+    ParamDef {
+        name: "MW_FB_MRATE",
+        kind: ParamKind::Float,
+        default: crate::guidance::feedback::DEFAULT_MORPH_SHARE_RATE,
+        min: 0.0,
+        max: 20.0,
+        writable: true,
+        doc: "Largest rate of the feedback's morph share, rad/s (0: unlimited)",
     },
 ];
 

@@ -336,10 +336,11 @@ fn bad_polars_are_named_with_line_column_and_value() {
 /// converged points at most 0.5° apart (the last such crossing), if any.
 fn xfoil_zero_lift_deg(pol: &[XfoilPoint]) -> Option<f64> {
     pol.windows(2)
+        .rev()
         .filter(|w| w[1].alpha_deg - w[0].alpha_deg <= 0.5 && w[0].cl <= 0.0 && w[1].cl >= 0.0)
         .filter(|w| w[1].cl > w[0].cl)
         .map(|w| w[0].alpha_deg - w[0].cl * (w[1].alpha_deg - w[0].alpha_deg) / (w[1].cl - w[0].cl))
-        .last()
+        .next()
 }
 
 /// The flap's large-deflection fall-off (η_d, a smooth fit of the DATCOM

@@ -622,6 +622,13 @@ impl Feedback {
         self.settings.gust_feedforward = on;
     }
 
+    /// Set the largest rate of the morph share
+    /// ([`FeedbackSettings::share_rate`]); gains, integrators and counters
+    /// are kept.
+    pub fn set_morph_share_rate(&mut self, rate: f64) {
+        self.settings.share_rate[5] = rate;
+    }
+
     /// One tick: the closed-loop controls for the flown state `x_path`
     /// (expressed in the path frame of the commanded trim `point`).
     pub fn update(

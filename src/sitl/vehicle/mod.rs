@@ -514,15 +514,31 @@ impl Vehicle {
         p.get(idx::FB_ENABLE) >= 0.5
     }
 
+    /// `MW_FB_MRATE` as a share rate (0 is unlimited).
+    fn morph_share_rate(p: &Params) -> f64 {
+        let r = p.get(idx::FB_MRATE);
+        if r > 0.0 {
+            r
+        } else {
+            f64::INFINITY
+        }
+    }
+
     fn flight_config(p: &Params) -> FlightConfig {
         let dt = 1.0 / p.get(idx::GUID_RATE);
         FlightConfig {
             dt,
             dopri: Self::dopri_settings(p),
             actuator: ActuatorModel::Perfect,
-            feedback: Self::feedback_on(p).then(|| FeedbackSettings {
-                gust_feedforward: p.get(idx::FB_GUST) >= 0.5,
-                ..FeedbackSettings::default()
+            feedback: Self::feedback_on(p).then(|| {
+                let d = FeedbackSettings::default();
+                let mut share_rate = d.share_rate;
+                share_rate[5] = Self::morph_share_rate(p);
+                FeedbackSettings {
+                    gust_feedforward: p.get(idx::FB_GUST) >= 0.5,
+                    share_rate,
+                    ..d
+                }
             }),
         }
     }
