@@ -157,6 +157,10 @@ pub enum GuidanceError {
 /// trim branch rather than a control limit.
 pub const FOLD: Limit = Limit::Fold;
 
+/// Bisections of an edge probe that does not solve (the braking look-ahead
+/// and the α/β/ray probes at a held point): 1/8 of the probe's length.
+const EDGE_BISECTIONS: usize = 3;
+
 /// Continuity bound of the steps from the edge to the held point (0.01
 /// rad each).
 const HELD_JUMP_RATIO: f64 = 25.0;
@@ -464,6 +468,27 @@ impl<'m> Guidance<'m> {
     /// Γ 0.3 inboard, α −0.175, the trim rudder goes from 0.64 to 0.85 rad
     /// between β 0.325 and 0.345); the step's overshoot past such a target
     /// stalled the fin and the Dutch roll departed.
+    /// Bisect [`EDGE_BISECTIONS`] times between the trim `lo` and the
+    /// target `hi` that does not solve from it: the last trim reached, and
+    /// the last limit met on the way other than the fold.
+    fn bisect_edge(&mut self, mut lo: TrimPoint, mut hi: TrimTarget) -> (TrimPoint, Option<Limit>) {
+        let mut met = None;
+        for _ in 0..EDGE_BISECTIONS {
+            let mid = lerp(&lo.target, &hi, 0.5);
+            self.out.solves += 1;
+            match self.probe_solve(&mid, &lo) {
+                Ok(q) => lo = q,
+                Err(l) => {
+                    if l != FOLD {
+                        met = Some(l);
+                    }
+                    hi = mid;
+                }
+            }
+        }
+        (lo, met)
+    }
+
     fn probe_solve(&mut self, t: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, Limit> {
         match self.solve_within(t, from, HELD_JUMP_RATIO) {
             Ok(q) => {
@@ -517,15 +542,7 @@ impl<'m> Guidance<'m> {
             self.out.solves += 1;
             if self.probe_solve(&probe, before).is_err() {
                 // Bisect for the edge on the way ahead.
-                let (mut lo, mut hi) = (*before, probe);
-                for _ in 0..3 {
-                    let mid = lerp(&lo.target, &hi, 0.5);
-                    self.out.solves += 1;
-                    match self.probe_solve(&mid, &lo) {
-                        Ok(q) => lo = q,
-                        Err(_) => hi = mid,
-                    }
-                }
+                let (lo, _) = self.bisect_edge(*before, probe);
                 let delta = distance(&before.target, &lo.target);
                 let rate = ((delta - self.settings.edge_probe) / tau).max(BRAKE_FLOOR_RATE);
                 reach = reach.min(rate * dt);
@@ -812,19 +829,9 @@ impl<'m> Guidance<'m> {
                         continue;
                     };
                     // Bisect for the edge between the target and the probe.
-                    let (mut lo, mut hi) = (p, probe);
-                    for _ in 0..3 {
-                        let mid = lerp(&lo.target, &hi, 0.5);
-                        self.out.solves += 1;
-                        match self.probe_solve(&mid, &lo) {
-                            Ok(q) => lo = q,
-                            Err(l) => {
-                                if l != FOLD {
-                                    lim = l;
-                                }
-                                hi = mid;
-                            }
-                        }
+                    let (lo, met) = self.bisect_edge(p, probe);
+                    if let Some(l) = met {
+                        lim = l;
                     }
                     self.out.clamped = true;
                     self.out.limiting_control = Some(lim);
