@@ -84,13 +84,14 @@ fn max_dihedral_rate(r: &MissionResult) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The feedback's morph share moves at most 1.25 rad/s (`share_rate`):
-/// every record of the moderate-turbulence hold, seeds 1–10, flies its 60 s
-/// without departing. Without the limit the stall protection takes a
-/// wing's whole dihedral share off in one tick (seed 2: 25 rad/s), the
-/// loop answers at the guidance's Nyquist rate and the aircraft departs.
+/// The stall protection's cut moves the morph command at most 0.5 rad/s
+/// beyond the loop's own motion (`protect_rate`): every record of the
+/// moderate-turbulence hold, seeds 1–10, flies its 60 s without departing.
+/// Without the limit the protection takes a wing's whole dihedral share off
+/// in one tick (seed 2: 25 rad/s), the loop answers at the guidance's
+/// Nyquist rate and the aircraft departs.
 #[test]
-fn moderate_turbulence_is_flown_through_by_every_seed_with_the_morph_share_rate_limit() {
+fn moderate_turbulence_is_flown_through_by_every_seed_with_the_protection_rate_limit() {
     for seed in 1..=10 {
         let r = run_mission(&spec(
             &format!("[wind]\nturbulence = \"moderate\"\nseed = {seed}"),
@@ -98,13 +99,17 @@ fn moderate_turbulence_is_flown_through_by_every_seed_with_the_morph_share_rate_
         ));
         assert!(r.error.is_none(), "seed {seed}: {:?}", r.error);
         assert!(r.samples.last().is_some_and(|s| s.t >= 60.0 - 1e-9));
-        // In a hold the trim stands still: the dihedral moves only by the
-        // feedback's share.
-        let rate = max_dihedral_rate(&r);
-        assert!(rate <= 1.25 + 1e-6, "seed {seed}: dihedral at {rate} rad/s");
+        if seed == 2 {
+            // The limit did act in this record.
+            let held = r
+                .feedback
+                .counters
+                .map_or(0, |c| c.protect_rate_limited_ticks);
+            assert!(held > 0, "seed 2: the limit never held the protection");
+        }
     }
     let r = run_mission(&spec(
-        "morph_share_rate = inf\n[wind]\nturbulence = \"moderate\"\nseed = 2",
+        "protect_rate = inf\n[wind]\nturbulence = \"moderate\"\nseed = 2",
         60.0,
     ));
     assert!(r.error.is_some(), "unlimited: no departure");

@@ -673,12 +673,12 @@ impl<'m> Flight<'m> {
         }
     }
 
-    /// Set the largest rate of the feedback's morph share in flight
-    /// ([`FeedbackSettings::share_rate`]), the loop's state kept.
-    pub fn set_morph_share_rate(&mut self, rate: f64) {
+    /// Set the rate of the stall protection's morph cut in flight
+    /// ([`FeedbackSettings::protect_rate`]), the loop's state kept.
+    pub fn set_protect_rate(&mut self, rate: f64) {
         if let (Some(c), Some(f)) = (self.cfg.feedback.as_mut(), self.feedback.as_mut()) {
-            c.share_rate[5] = rate;
-            f.set_morph_share_rate(rate);
+            c.protect_rate = rate;
+            f.set_protect_rate(rate);
         }
     }
 

@@ -392,11 +392,7 @@ pub fn flight_config(spec: &MissionSpec) -> FlightConfig {
                     stall_protect: spec.run.stall_protect.unwrap_or(d.stall_protect),
                     spread: spec.run.spread_design.unwrap_or(d.spread),
                     gust_feedforward: spec.run.gust_feedforward.unwrap_or(d.gust_feedforward),
-                    share_rate: {
-                        let mut r = d.share_rate;
-                        r[5] = spec.run.morph_share_rate.unwrap_or(r[5]);
-                        r
-                    },
+                    protect_rate: spec.run.protect_rate.unwrap_or(d.protect_rate),
                     ..d
                 })
             }

@@ -182,11 +182,12 @@ pub struct RunSpec {
     /// Default true; false leaves gusts to the feedback alone.
     #[serde(default)]
     pub gust_feedforward: Option<bool>,
-    /// Largest rate of the feedback's morph share, rad/s
-    /// ([`crate::guidance::feedback::FeedbackSettings::share_rate`]).
-    /// Default 1.25; `inf` leaves it unlimited.
+    /// How fast the stall protection may move the morph command beyond
+    /// the loop's own motion, rad/s
+    /// ([`crate::guidance::feedback::FeedbackSettings::protect_rate`]).
+    /// Default 0.5; `inf` leaves it unlimited.
     #[serde(default)]
-    pub morph_share_rate: Option<f64>,
+    pub protect_rate: Option<f64>,
 }
 
 impl RunSpec {
@@ -458,9 +459,9 @@ impl MissionSpec {
             crate::guidance::feedback::check_stall_protect(a)
                 .map_err(|p| bad("run.stall_protect", p))?;
         }
-        if let Some(m) = r.morph_share_rate {
-            crate::guidance::feedback::check_share_rate(m)
-                .map_err(|p| bad("run.morph_share_rate", p))?;
+        if let Some(m) = r.protect_rate {
+            crate::guidance::feedback::check_protect_rate(m)
+                .map_err(|p| bad("run.protect_rate", p))?;
         }
         if let Some(m) = r.max_rate {
             if !(m.is_finite() && (0.01..=10.0).contains(&m)) {
@@ -656,7 +657,7 @@ beta_rms_max = 0.05
             ("rudder_edge", ["nan", "0.0", "1.5", "-0.9"]),
             ("edge_brake", ["nan", "-0.1", "11.0", "inf"]),
             ("max_accel", ["nan", "-1.0", "inf", "-inf"]),
-            ("morph_share_rate", ["nan", "0.0", "-1.0", "-inf"]),
+            ("protect_rate", ["nan", "0.0", "-1.0", "-inf"]),
         ] {
             for bad in bads {
                 let e = MissionSpec::from_toml_str(

@@ -57,7 +57,7 @@ pub mod idx {
     pub const TURB_SEED: usize = 21;
     pub const FAILURE_EN: usize = 22;
     pub const FB_GUST: usize = 23;
-    pub const FB_MRATE: usize = 24;
+    pub const FB_PROT_RATE: usize = 24;
 }
 
 /// All parameters.
@@ -279,13 +279,13 @@ pub const DEFS: [ParamDef; 25] = [
         doc: "1: the feedback's gust feed-forward from air data (inputs shifted to cancel the gust met); 0: gusts left to the feedback alone",
     },
     ParamDef {
-        name: "MW_FB_MRATE",
+        name: "MW_FB_PROT_RATE",
         kind: ParamKind::Float,
-        default: crate::guidance::feedback::DEFAULT_MORPH_SHARE_RATE,
+        default: crate::guidance::feedback::DEFAULT_PROTECT_RATE,
         min: 0.0,
         max: 20.0,
         writable: true,
-        doc: "Largest rate of the feedback's morph share, rad/s (0: unlimited)",
+        doc: "How fast the stall protection may move the morph command beyond the loop's own motion, rad/s (0: unlimited)",
     },
 ];
 

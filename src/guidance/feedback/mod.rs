@@ -61,11 +61,12 @@
 //!   of a wing the gusts had not pushed near the stall, and the
 //!   moderate-turbulence hold departed.) At 0.19 to 0.26 rad the paper
 //!   maneuvers roll to 23°–180° (README, "Closed loop").
-//! - The morph share's rate limit ([`FeedbackSettings::share_rate`],
-//!   1.25 rad/s by default): the feedback's share of the morph command
-//!   moves at most that fast, so that the stall protection cannot take a
-//!   wing's share off in one tick (the morph's inertial reaction and the
-//!   design's actuator-rate state then drive a tick-to-tick oscillation).
+//! - The protection's rate limit ([`FeedbackSettings::protect_rate`],
+//!   0.5 rad/s by default): the stall protection's cut moves the morph
+//!   command at most that fast beyond the loop's own motion, so that it
+//!   cannot take a wing's share off in one tick (the morph's inertial
+//!   reaction and the design's actuator-rate state then drive a
+//!   tick-to-tick oscillation).
 //! - Scheduling: gains are recomputed when the commanded trim moved more than
 //!   [`FeedbackSettings::regain_step`] (0.02 rad in α, β, roll) since the last
 //!   design, or the active wing or the reference changed kind; in between the
@@ -309,34 +310,35 @@ pub struct FeedbackSettings {
     /// air there is nothing to shift: the flight is bit for bit the one
     /// without. Default true.
     pub gust_feedforward: bool,
-    /// Largest rate of change of each input's feedback share ([`INPUT_NAMES`]
-    /// order, per s in the input's units): each tick the command moves at
-    /// most `share_rate·dt` from the last tick's share, after the
-    /// authority, the limits and the stall protection. The trim's own motion
-    /// is not limited (the guidance slews it). Default
-    /// [`DEFAULT_MORPH_SHARE_RATE`] for the morph DOF, unlimited for the
-    /// rest. Without it, the stall protection can take a wing's whole
-    /// morph share off in one tick (0.4 rad of dihedral in 20 ms in the
+    /// How fast the stall protection may move the morph command beyond
+    /// the loop's own motion, rad/s: each tick the protected command moves
+    /// from the last tick's at most by the larger of `protect_rate·dt` and
+    /// what the unprotected command would have moved (the trim's own motion
+    /// is not counted: the command is measured from the trim). The loop's
+    /// own commands are not limited. Default [`DEFAULT_PROTECT_RATE`], ∞ =
+    /// unlimited. Without it the protection can take a wing's whole morph
+    /// share off in one tick (0.4 rad of dihedral in 20 ms in the
     /// moderate-turbulence hold, seed 2): the morph's inertial reaction
     /// rolls the fuselage by 0.16 rad within the tick, the actuator-rate
-    /// state the design sees jumps to 20 rad/s, and the loop answers at
-    /// the guidance's Nyquist rate (the share alternates tick to tick)
-    /// until it departs.
-    pub share_rate: [f64; N_INPUTS],
+    /// state the design sees jumps to 20 rad/s, and the loop answers at the
+    /// guidance's Nyquist rate (the share alternates tick to tick) until it
+    /// departs. (Limiting the loop's own morph share as well held the
+    /// turbulence rolls lower, but slowed the transient after a stuck wing's
+    /// reconfiguration, where the other wing must morph at up to 3 rad/s:
+    /// two edge points of the 50 m/s Γ 0 outboard stuck map departed.)
+    pub protect_rate: f64,
 }
 
-/// The default largest rate of the feedback's morph share, rad/s
-/// ([`FeedbackSettings::share_rate`]); measured in the README ("The gust
-/// feed-forward"): the moderate-turbulence hold flies all of seeds 1–10
-/// without departing from 0.5 to 3 rad/s (two depart without the limit),
-/// and the paper maneuvers' largest roll over the 40 closed-loop runs is
-/// 2.0° at 1.25 rad/s (3.9° at 1, 2.5° at 1.5, 2.6° without). The
-/// holds' own feedback moves the morph at ≤ 1.6 rad/s where nothing
-/// stalls.
-pub const DEFAULT_MORPH_SHARE_RATE: f64 = 1.25;
+/// The default rate of the stall protection's morph cut, rad/s
+/// ([`FeedbackSettings::protect_rate`]); measured in the README ("The
+/// protection's rate limit"): the moderate-turbulence hold flies all of
+/// seeds 1–10 without departing at 0.5 to 2 rad/s (two depart without the
+/// limit); the largest roll over the ten is 41° at 0.5, 63° at 1, 56° at
+/// 1.25, 47° at 2 (not monotone); the paper maneuvers fly as without it.
+pub const DEFAULT_PROTECT_RATE: f64 = 0.5;
 
-/// Check a share rate: positive (∞ = unlimited), not NaN.
-pub fn check_share_rate(r: f64) -> Result<(), String> {
+/// Check a protection rate: positive (∞ = unlimited), not NaN.
+pub fn check_protect_rate(r: f64) -> Result<(), String> {
     if r > 0.0 {
         Ok(())
     } else {
@@ -359,14 +361,7 @@ impl Default for FeedbackSettings {
             urgent_step: 0.04,
             stall_protect: DEFAULT_STALL_PROTECT,
             gust_feedforward: true,
-            share_rate: [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::INFINITY,
-                DEFAULT_MORPH_SHARE_RATE,
-            ],
+            protect_rate: DEFAULT_PROTECT_RATE,
         }
     }
 }
@@ -398,9 +393,9 @@ pub struct FeedbackCounters {
     /// Ticks whose wing shares the stall protection cut
     /// ([`FeedbackSettings::stall_protect`]).
     pub stall_protected_ticks: u64,
-    /// Ticks whose command the share rate limit held
-    /// ([`FeedbackSettings::share_rate`]).
-    pub share_rate_limited_ticks: u64,
+    /// Ticks whose morph command the protection's rate limit held
+    /// ([`FeedbackSettings::protect_rate`]).
+    pub protect_rate_limited_ticks: u64,
 }
 
 /// The feedback's output of one tick.
@@ -622,11 +617,11 @@ impl Feedback {
         self.settings.gust_feedforward = on;
     }
 
-    /// Set the largest rate of the morph share
-    /// ([`FeedbackSettings::share_rate`]); gains, integrators and counters
-    /// are kept.
-    pub fn set_morph_share_rate(&mut self, rate: f64) {
-        self.settings.share_rate[5] = rate;
+    /// Set the rate of the stall protection's morph cut
+    /// ([`FeedbackSettings::protect_rate`]); gains, integrators and
+    /// counters are kept.
+    pub fn set_protect_rate(&mut self, rate: f64) {
+        self.settings.protect_rate = rate;
     }
 
     /// One tick: the closed-loop controls for the flown state `x_path`
@@ -821,6 +816,7 @@ impl Feedback {
             u[4] = u[4].clamp(-room, room);
         };
         within_stops(&mut u);
+        let unprotected = u;
         if s.stall_protect.is_finite()
             && protect_wings(s.stall_protect, model, x_stall, &trim, &u0, &mut u)
         {
@@ -829,21 +825,15 @@ impl Feedback {
             // each wing within its stops again.
             within_stops(&mut u);
         }
-        // The share's rate limit, from the last tick's share; the limits
-        // and stops win over it (the trim may have moved them closer).
-        let mut slewed = false;
-        for j in 0..N_INPUTS {
-            let m = s.share_rate[j] * dt;
-            if m.is_finite() {
-                let v = u[j].clamp(u0[j] + prev[j] - m, u0[j] + prev[j] + m);
-                slewed |= v != u[j];
-                u[j] = v;
-            }
-        }
-        if slewed {
-            self.counters.share_rate_limited_ticks += 1;
-            clamp_to_limits(&mut u);
-            within_stops(&mut u);
+        // The protection's rate limit on the morph command, from the last
+        // tick's (measured from the trim); the limits win over it.
+        let last = u0[5] + prev[5];
+        let m = (s.protect_rate * dt).max((unprotected[5] - last).abs());
+        if m.is_finite() && (u[5] - last).abs() > m {
+            self.counters.protect_rate_limited_ticks += 1;
+            u[5] = u[5]
+                .clamp(last - m, last + m)
+                .clamp(limits.morph[0], limits.morph[1]);
         }
         // Which way each channel is held at a limit (+1 above, −1 below).
         let held: [f64; N_INPUTS] = std::array::from_fn(|j| {

@@ -172,9 +172,9 @@ impl Vehicle {
                 self.flight
                     .set_gust_feedforward(self.params.get(idx::FB_GUST) >= 0.5);
             }
-            idx::FB_MRATE => {
+            idx::FB_PROT_RATE => {
                 self.flight
-                    .set_morph_share_rate(Self::morph_share_rate(&self.params));
+                    .set_protect_rate(Self::protect_rate(&self.params));
             }
             idx::MAX_RATE | idx::FB_ENABLE => {
                 let g = Guidance::from_point(

@@ -514,9 +514,9 @@ impl Vehicle {
         p.get(idx::FB_ENABLE) >= 0.5
     }
 
-    /// `MW_FB_MRATE` as a share rate (0 is unlimited).
-    fn morph_share_rate(p: &Params) -> f64 {
-        let r = p.get(idx::FB_MRATE);
+    /// `MW_FB_PROT_RATE` as a rate (0 is unlimited).
+    fn protect_rate(p: &Params) -> f64 {
+        let r = p.get(idx::FB_PROT_RATE);
         if r > 0.0 {
             r
         } else {
@@ -530,15 +530,10 @@ impl Vehicle {
             dt,
             dopri: Self::dopri_settings(p),
             actuator: ActuatorModel::Perfect,
-            feedback: Self::feedback_on(p).then(|| {
-                let d = FeedbackSettings::default();
-                let mut share_rate = d.share_rate;
-                share_rate[5] = Self::morph_share_rate(p);
-                FeedbackSettings {
-                    gust_feedforward: p.get(idx::FB_GUST) >= 0.5,
-                    share_rate,
-                    ..d
-                }
+            feedback: Self::feedback_on(p).then(|| FeedbackSettings {
+                gust_feedforward: p.get(idx::FB_GUST) >= 0.5,
+                protect_rate: Self::protect_rate(p),
+                ..FeedbackSettings::default()
             }),
         }
     }
