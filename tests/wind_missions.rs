@@ -84,7 +84,7 @@ fn max_dihedral_rate(r: &MissionResult) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The stall protection's cut moves the morph command at most 0.5 rad/s
+/// The stall protection's cut moves the morph command at most 2 rad/s
 /// beyond the loop's own motion (`protect_rate`): every record of the
 /// moderate-turbulence hold, seeds 1–10, flies its 60 s without departing.
 /// Without the limit the protection takes a wing's whole dihedral share off

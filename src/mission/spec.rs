@@ -185,7 +185,7 @@ pub struct RunSpec {
     /// How fast the stall protection may move the morph command beyond
     /// the loop's own motion, rad/s
     /// ([`crate::guidance::feedback::FeedbackSettings::protect_rate`]).
-    /// Default 0.5; `inf` leaves it unlimited.
+    /// Default 2; `inf` leaves it unlimited.
     #[serde(default)]
     pub protect_rate: Option<f64>,
 }

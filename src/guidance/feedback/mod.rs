@@ -62,7 +62,7 @@
 //!   moderate-turbulence hold departed.) At 0.19 to 0.26 rad the paper
 //!   maneuvers roll to 23°–180° (README, "Closed loop").
 //! - The protection's rate limit ([`FeedbackSettings::protect_rate`],
-//!   0.5 rad/s by default): the stall protection's cut moves the morph
+//!   2 rad/s by default): the stall protection's cut moves the morph
 //!   command at most that fast beyond the loop's own motion, so that it
 //!   cannot take a wing's share off in one tick (the morph's inertial
 //!   reaction and the design's actuator-rate state then drive a
@@ -332,10 +332,12 @@ pub struct FeedbackSettings {
 /// The default rate of the stall protection's morph cut, rad/s
 /// ([`FeedbackSettings::protect_rate`]); measured in the README ("The
 /// protection's rate limit"): the moderate-turbulence hold flies all of
-/// seeds 1–10 without departing at 0.5 to 2 rad/s (two depart without the
-/// limit); the largest roll over the ten is 41° at 0.5, 63° at 1, 56° at
-/// 1.25, 47° at 2 (not monotone); the paper maneuvers fly as without it.
-pub const DEFAULT_PROTECT_RATE: f64 = 0.5;
+/// seeds 1–10 without departing at 0.5 to 4 rad/s (two depart without the
+/// limit), with or without the gust feed-forward at 2; the paper
+/// maneuvers fly as without it; below 2 rad/s the protection's cut is too
+/// slow for the sweep DOF (at 0.5 five points of the 25 m/s Γ 0.3 inboard
+/// sweep holding map depart, at 1.25 three of four of them).
+pub const DEFAULT_PROTECT_RATE: f64 = 2.0;
 
 /// Check a protection rate: positive (∞ = unlimited), not NaN.
 pub fn check_protect_rate(r: f64) -> Result<(), String> {

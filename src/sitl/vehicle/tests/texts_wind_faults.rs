@@ -149,10 +149,10 @@ fn sim_wind_parameters_move_the_air_and_the_telemetry_shows_it() {
     }
     assert_eq!(param_set(&mut v, "MW_FB_GUST", ParamKind::Int, 1.0), 1.0);
     assert_eq!(on(&v), Some(true));
-    // So is the protection's rate limit: 0.5 rad/s by default, 0 is
+    // So is the protection's rate limit: 2 rad/s by default, 0 is
     // unlimited, NaN and negative refused with the value kept.
     let rate = |v: &Vehicle| v.flight().config().feedback.map(|f| f.protect_rate);
-    assert_eq!(rate(&v), Some(0.5));
+    assert_eq!(rate(&v), Some(2.0));
     assert_eq!(
         param_set(&mut v, "MW_FB_PROT_RATE", ParamKind::Float, 0.0),
         0.0
@@ -165,10 +165,10 @@ fn sim_wind_parameters_move_the_air_and_the_telemetry_shows_it() {
         );
     }
     assert_eq!(
-        param_set(&mut v, "MW_FB_PROT_RATE", ParamKind::Float, 2.0),
-        2.0
+        param_set(&mut v, "MW_FB_PROT_RATE", ParamKind::Float, 3.0),
+        3.0
     );
-    assert_eq!(rate(&v), Some(2.0));
+    assert_eq!(rate(&v), Some(3.0));
     assert_eq!(v.stats().resets, 0);
 }
 
