@@ -160,7 +160,10 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
 /// of its space. Re-trimmed (tried in session 20), (−0.1, ±0.05) at 25 m/s
 /// Γ 0.3 inboard sweep, the active wing's sweep stuck at 5 s, departed
 /// within 6 s, the guidance switching the other wing's sweep between
-/// signs; flown through it is held within 1.1° (measured 1.04°).
+/// signs; flown through it is held within 1.25° (measured 1.04° before the
+/// stall protection's rate limit, 1.18° with it at 2 rad/s: the feedback
+/// still commands the stuck sweep, and the limit changes that command's
+/// history).
 #[test]
 fn a_stuck_active_wing_sweep_is_flown_through_without_departing() {
     for beta in [0.05, -0.05] {
@@ -181,7 +184,7 @@ fn a_stuck_active_wing_sweep_is_flown_through_without_departing() {
         assert!(r.error.is_none(), "β {beta}: {:?}", r.error);
         let err = worst_error_after(&r, 30.0);
         assert!(
-            err.to_degrees() < 1.1,
+            err.to_degrees() < 1.25,
             "β {beta}: error {:.2}°",
             err.to_degrees()
         );
