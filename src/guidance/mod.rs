@@ -459,15 +459,6 @@ impl<'m> Guidance<'m> {
         Err(first)
     }
 
-    /// An edge probe's solve ([`Self::tick`]): the trim at `t` from `from`,
-    /// or what bounds it there, a control limit or the fold ([`FOLD`]). A
-    /// trim with the rudder past [`GuidanceSettings::rudder_edge`] of its
-    /// limit counts as the rudder's edge: the feedback has next to nothing
-    /// left there in one direction, and the fin's effectiveness falls away
-    /// (at 25 m/s,
-    /// Γ 0.3 inboard, α −0.175, the trim rudder goes from 0.64 to 0.85 rad
-    /// between β 0.325 and 0.345); the step's overshoot past such a target
-    /// stalled the fin and the Dutch roll departed.
     /// Bisect [`EDGE_BISECTIONS`] times between the trim `lo` and the
     /// target `hi` that does not solve from it: the last trim reached, and
     /// the last limit met on the way other than the fold.
@@ -489,6 +480,15 @@ impl<'m> Guidance<'m> {
         (lo, met)
     }
 
+    /// An edge probe's solve ([`Self::tick`]): the trim at `t` from `from`,
+    /// or what bounds it there, a control limit or the fold ([`FOLD`]). A
+    /// trim with the rudder past [`GuidanceSettings::rudder_edge`] of its
+    /// limit counts as the rudder's edge: the feedback has next to nothing
+    /// left there in one direction, and the fin's effectiveness falls away
+    /// (at 25 m/s,
+    /// Γ 0.3 inboard, α −0.175, the trim rudder goes from 0.64 to 0.85 rad
+    /// between β 0.325 and 0.345); the step's overshoot past such a target
+    /// stalled the fin and the Dutch roll departed.
     fn probe_solve(&mut self, t: &TrimTarget, from: &TrimPoint) -> Result<TrimPoint, Limit> {
         match self.solve_within(t, from, HELD_JUMP_RATIO) {
             Ok(q) => {

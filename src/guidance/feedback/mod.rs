@@ -801,13 +801,10 @@ impl Feedback {
         let mut u: [f64; N_INPUTS] =
             std::array::from_fn(|i| u0[i] + du[i].clamp(-s.authority[i], s.authority[i]));
         let raw: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
-        let clamp_to_limits = |u: &mut [f64; N_INPUTS]| {
-            u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
-            u[1] = u[1].clamp(-limits.elevator, limits.elevator);
-            u[2] = u[2].clamp(-limits.rudder, limits.rudder);
-            u[5] = u[5].clamp(limits.morph[0], limits.morph[1]);
-        };
-        clamp_to_limits(&mut u);
+        u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
+        u[1] = u[1].clamp(-limits.elevator, limits.elevator);
+        u[2] = u[2].clamp(-limits.rudder, limits.rudder);
+        u[5] = u[5].clamp(limits.morph[0], limits.morph[1]);
         // Incidence: each wing (sym ± asym) within its limits, the
         // asymmetric part giving way first (roll authority is the smaller
         // need when a wing is at its stop).
