@@ -160,12 +160,12 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
 /// of its space. Re-trimmed (tried in session 20), (−0.1, ±0.05) at 25 m/s
 /// Γ 0.3 inboard sweep, the active wing's sweep stuck at 5 s, departed
 /// within 6 s, the guidance switching the other wing's sweep between
-/// signs; flown through it is held within 1.25° (measured 1.04° before the
-/// stall protection's rate limit, 1.18° with it at 2 rad/s: the feedback
-/// still commands the stuck sweep, and the limit changes that command's
-/// history).
+/// signs. Flown through with the full design (which still commanded the
+/// stuck sweep) it was held within 1.18°; with the gains designed without
+/// the frozen input (session 22, `Reduction`) within 0.001°, the wings
+/// within 0.05° of level.
 #[test]
-fn a_stuck_active_wing_sweep_is_flown_through_without_departing() {
+fn a_stuck_active_wing_sweep_is_held_by_gains_designed_without_it() {
     for beta in [0.05, -0.05] {
         // β ≥ 0: the right wing is inboard and constrained, the left one
         // sweeps.
@@ -184,9 +184,20 @@ fn a_stuck_active_wing_sweep_is_flown_through_without_departing() {
         assert!(r.error.is_none(), "β {beta}: {:?}", r.error);
         let err = worst_error_after(&r, 30.0);
         assert!(
-            err.to_degrees() < 1.25,
-            "β {beta}: error {:.2}°",
+            err.to_degrees() < 0.05,
+            "β {beta}: error {:.3}°",
             err.to_degrees()
+        );
+        let roll = r
+            .samples
+            .iter()
+            .filter(|s| s.t >= 30.0)
+            .map(|s| s.response.2.abs())
+            .fold(0.0f64, f64::max);
+        assert!(
+            roll.to_degrees() < 0.5,
+            "β {beta}: roll {:.2}°",
+            roll.to_degrees()
         );
     }
 }

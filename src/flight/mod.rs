@@ -291,9 +291,13 @@ impl<'m> Flight<'m> {
     /// frozen (off, stuck, hard-over) or slow dihedral of one wing with
     /// the dihedral DOF reconfigures the guidance: that wing becomes the
     /// constrained one at its frozen angle and the other wing morphs, the
-    /// trim is re-solved and the feedback's gains redesigned on it. A
-    /// failed sweep is flown through by the feedback (see
-    /// [`Self::reconfigure`]). Returns what happened, for the operator.
+    /// trim is re-solved and the feedback's gains redesigned on it. Other
+    /// failures (a failed sweep among them, see [`Self::reconfigure`]) are
+    /// flown through by the feedback; while a channel is off or stuck its
+    /// gains are designed without the feedback input that channel carries,
+    /// and with one integrator fewer for it
+    /// ([`crate::guidance::feedback::Reduction`]). Returns what happened,
+    /// for the operator.
     pub fn fail(&mut self, ch: usize, kind: FailureKind) -> String {
         if ch >= CHANNELS {
             return format!("no actuator channel {}", ch + 1);
@@ -369,7 +373,7 @@ impl<'m> Flight<'m> {
                     healthy.dof.name()
                 )
             } else {
-                "; other failures are flown through by the feedback".into()
+                "; other failures are flown through by the feedback, its gains designed without the inputs they freeze".into()
             }
         };
         match wanted {
@@ -431,7 +435,7 @@ impl<'m> Flight<'m> {
                 } else if left.is_some() && right.is_some() {
                     note_rest().trim_start_matches("; ").to_string()
                 } else {
-                    "not a morph constraint: flown through by the feedback".into()
+                    "not a morph constraint: flown through by the feedback, its gains designed without the inputs it freezes".into()
                 }
             }
         }
@@ -753,8 +757,20 @@ impl<'m> Flight<'m> {
         if let Some(a) = self.atmosphere.as_mut() {
             a.begin_tick(t0, dt, &self.x);
         }
+        // Channels frozen where they failed (off, stuck): the feedback
+        // designs its gains without them. A hard-over is flown through with
+        // the full design: its channel ends at a stop far from the trim the
+        // gains are designed at, and freed of its pitch integrator the loop
+        // turned full thrust into a climb past the vertical (README,
+        // "Reduced-input gains").
+        let failed: [bool; CHANNELS] = std::array::from_fn(|ch| {
+            self.bank.faults()[ch]
+                .as_ref()
+                .is_some_and(|f| matches!(f.kind, FailureKind::Off | FailureKind::Stuck))
+        });
         let feedback = match self.feedback.as_mut() {
             Some(fb) => {
+                fb.set_failed_channels(failed);
                 let point = command.point();
                 let x_air = mean.air_relative(&self.x);
                 let x_path = to_path_frame(&x_air, &frame.c_np, &frame.origin);

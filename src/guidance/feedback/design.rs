@@ -44,6 +44,8 @@ pub struct Design {
     pub residual: f64,
     /// Sample time, s.
     pub dt: f64,
+    /// The inputs it was designed without and the integrators it drops.
+    pub reduction: Reduction,
 }
 
 /// Rows of a matrix.
@@ -142,7 +144,19 @@ impl Design {
         weights: &FeedbackWeights,
         dt: f64,
     ) -> Result<Self, DesignError> {
-        let mut job = DesignJob::new(point, weights, dt);
+        Self::reduced(model, point, weights, dt, &Reduction::NONE)
+    }
+
+    /// [`Design::new`] without the frozen inputs of `reduction` and with
+    /// its integrators dropped ([`Reduction`]).
+    pub fn reduced(
+        model: &Model,
+        point: &TrimPoint,
+        weights: &FeedbackWeights,
+        dt: f64,
+        reduction: &Reduction,
+    ) -> Result<Self, DesignError> {
+        let mut job = DesignJob::reduced(point, weights, dt, reduction);
         loop {
             if let Some(d) = job.advance(model) {
                 return d;
@@ -166,6 +180,7 @@ pub struct DesignJob {
     point: TrimPoint,
     weights: FeedbackWeights,
     dt: f64,
+    reduction: Reduction,
     stage: JobStage,
 }
 
@@ -190,12 +205,28 @@ pub(super) struct RiccatiStage {
 impl DesignJob {
     /// A design of the gains at `point` for sample time `dt`, not started.
     pub fn new(point: &TrimPoint, weights: &FeedbackWeights, dt: f64) -> Self {
+        Self::reduced(point, weights, dt, &Reduction::NONE)
+    }
+
+    /// [`DesignJob::new`] on a reduced input set ([`Reduction`]).
+    pub fn reduced(
+        point: &TrimPoint,
+        weights: &FeedbackWeights,
+        dt: f64,
+        reduction: &Reduction,
+    ) -> Self {
         Self {
             point: *point,
             weights: *weights,
             dt,
+            reduction: *reduction,
             stage: JobStage::Start,
         }
+    }
+
+    /// The reduction designed for.
+    pub fn reduction(&self) -> &Reduction {
+        &self.reduction
     }
 
     /// The trim point designed for.
@@ -208,7 +239,7 @@ impl DesignJob {
     pub fn advance(&mut self, model: &Model) -> Option<Result<Design, DesignError>> {
         match std::mem::replace(&mut self.stage, JobStage::Done) {
             JobStage::Start => {
-                let lin = continuous_model(model, &self.point);
+                let lin = continuous_model_reduced(model, &self.point, &self.reduction);
                 if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
                     .iter()
                     .all(|m| m.iter().all(|v| v.is_finite()))
@@ -220,7 +251,8 @@ impl DesignJob {
             }
             JobStage::Linearized(lin) => {
                 let (ad, bd) = discretize_actuated(&lin, self.dt);
-                let (q, r) = weight_matrices(&self.weights, lin.a.nrows(), self.dt);
+                let (q, r) =
+                    weight_matrices(&self.weights, lin.a.nrows(), self.dt, &self.reduction);
                 match Sda::new(&ad, &bd, &q, &r) {
                     Ok(sda) => {
                         self.stage = JobStage::Riccati(Box::new(RiccatiStage {
@@ -240,7 +272,7 @@ impl DesignJob {
                 for _ in 0..SDA_STEPS_PER_TICK {
                     match st.sda.step() {
                         Err(e) => return Some(Err(e)),
-                        Ok(Some(x)) => return Some(finish(*st, x, self.dt)),
+                        Ok(Some(x)) => return Some(finish(*st, x, self.dt, self.reduction)),
                         Ok(None) => {}
                     }
                 }
@@ -253,11 +285,13 @@ impl DesignJob {
 }
 
 /// `Q` and `R` of the discrete design: Bryson's scales, per tick (the
-/// continuous weights times `dt`); the actuator states carry no weight.
+/// continuous weights times `dt`); the actuator states and the integrators
+/// `reduction` drops carry no weight.
 pub(super) fn weight_matrices(
     weights: &FeedbackWeights,
     n0: usize,
     dt: f64,
+    reduction: &Reduction,
 ) -> (DMatrix<f64>, DMatrix<f64>) {
     let mut qd = DVector::zeros(n0 + 2 * N_INPUTS);
     for i in 0..N_CORE {
@@ -269,7 +303,11 @@ pub(super) fn weight_matrices(
         qd[i] = 1.0 / (s * s);
     }
     for (i, kind) in INTEGRATED.iter().enumerate() {
-        qd[N_CORE + i] = 1.0 / integral_scale(weights, *kind).powi(2);
+        qd[N_CORE + i] = if reduction.dropped[i] {
+            0.0
+        } else {
+            1.0 / integral_scale(weights, *kind).powi(2)
+        };
     }
     let q = DMatrix::from_diagonal(&(qd * dt));
     let rd = DVector::from_iterator(
@@ -280,7 +318,12 @@ pub(super) fn weight_matrices(
 }
 
 /// The gain from the Riccati solution `x`.
-pub(super) fn finish(st: RiccatiStage, x: DMatrix<f64>, dt: f64) -> Result<Design, DesignError> {
+pub(super) fn finish(
+    st: RiccatiStage,
+    x: DMatrix<f64>,
+    dt: f64,
+    reduction: Reduction,
+) -> Result<Design, DesignError> {
     let RiccatiStage {
         lin, ad, bd, q, r, ..
     } = st;
@@ -303,6 +346,7 @@ pub(super) fn finish(st: RiccatiStage, x: DMatrix<f64>, dt: f64) -> Result<Desig
         k,
         residual,
         dt,
+        reduction,
     })
 }
 

@@ -446,6 +446,10 @@ pub struct Feedback {
     /// inside when it could not be computed (the gust is then left to the
     /// feedback).
     gust_ff: Option<Option<DMatrix<f64>>>,
+    /// The actuator channels that are frozen (off, stuck, hard-over):
+    /// the gains are designed without the inputs they carry
+    /// ([`Reduction`]).
+    failed: [bool; crate::guidance::actuator::CHANNELS],
 }
 
 /// The feedback keeps its morph input on the wing it was moving, after the
@@ -482,7 +486,22 @@ impl Feedback {
             last_error: None,
             wing: None,
             gust_ff: None,
+            failed: [false; crate::guidance::actuator::CHANNELS],
         }
+    }
+
+    /// Tell the loop which actuator channels are frozen
+    /// ([`crate::guidance::actuator::CHANNEL_NAMES`] order): from the next
+    /// tick the gains are designed without the inputs those channels carry
+    /// and with the integrators that leaves unheld dropped ([`Reduction`]);
+    /// clearing a failure brings the full design back.
+    pub fn set_failed_channels(&mut self, failed: [bool; crate::guidance::actuator::CHANNELS]) {
+        self.failed = failed;
+    }
+
+    /// The frozen actuator channels the gains are designed around.
+    pub fn failed_channels(&self) -> &[bool; crate::guidance::actuator::CHANNELS] {
+        &self.failed
     }
 
     /// The wing whose morph DOF the feedback moves.
@@ -657,12 +676,13 @@ impl Feedback {
     ) -> FeedbackOutput {
         let relabelled = self.feedback_point(point);
         let point = &relabelled;
+        let reduction = Reduction::for_failures(&point.controls, &self.failed);
         let mut design_failed = false;
         // Gains that cannot serve this point at all (none yet, the other
         // wing active, another tick length) are designed at once; a point
         // that only moved starts a spread redesign while the last gains fly.
         let usable = self.design.as_ref().is_some_and(|(d, _, side)| {
-            *side == point.controls.active && (d.dt - dt).abs() <= 1e-12
+            *side == point.controls.active && (d.dt - dt).abs() <= 1e-12 && d.reduction == reduction
         });
         let outcome = if !usable
             || ((!self.settings.spread || self.stale(point)) && self.needs_design(point, dt))
@@ -671,14 +691,19 @@ impl Feedback {
             self.counters.designs += 1;
             self.counters.immediate_designs += 1;
             Some((
-                Design::new(model, point, &self.settings.weights, dt),
+                Design::reduced(model, point, &self.settings.weights, dt, &reduction),
                 point.target,
                 point.controls.active,
             ))
         } else {
             if self.job.is_none() && self.needs_design(point, dt) {
                 self.counters.designs += 1;
-                self.job = Some(DesignJob::new(point, &self.settings.weights, dt));
+                self.job = Some(DesignJob::reduced(
+                    point,
+                    &self.settings.weights,
+                    dt,
+                    &reduction,
+                ));
             }
             match self.job.as_mut().map(|j| (j.advance(model), *j.point())) {
                 Some((Some(r), p)) => {
@@ -732,13 +757,16 @@ impl Feedback {
                 Integrated::Attitude(k) => (dx[E_ATT + k], s.attitude_clip),
                 Integrated::Airspeed => (y[3] - y_tr[3], s.velocity_clip),
             };
-            if v.is_finite() {
+            if v.is_finite() && !d.reduction.dropped[i] {
                 v.clamp(-clip, clip)
             } else {
                 0.0
             }
         });
         for i in 0..n_int {
+            if d.reduction.dropped[i] {
+                self.z[i] = 0.0;
+            }
             e[n_x + i] = self.z[i];
         }
         let (prev, prev_rate) = self.u_prev.unwrap_or(([0.0; N_INPUTS], [0.0; N_INPUTS]));
@@ -884,12 +912,14 @@ mod design;
 mod frames;
 mod model;
 mod protect;
+mod reduce;
 mod riccati;
 
 pub use design::*;
 pub use frames::*;
 pub use model::*;
 use protect::protect_wings;
+pub use reduce::*;
 pub use riccati::*;
 
 #[cfg(test)]

@@ -55,6 +55,23 @@ pub(super) fn moving_inputs(
 
 /// The continuous augmented model at a trim point (see [`LinearModel`]).
 pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
+    continuous_model_reduced(model, point, &Reduction::NONE)
+}
+
+/// Rate (1/s) at which a dropped integrator's state decays in the design
+/// model ([`Reduction`]): a stable mode no input reaches and no weight
+/// sees, so that the pair stays stabilizable and the gain ignores it.
+pub const DROPPED_INTEGRATOR_DECAY: f64 = 1.0;
+
+/// [`continuous_model`] on a reduced input set: the frozen inputs' columns
+/// of `B`, `B1`, `B2` are zero (the plant does not feel them), and each
+/// dropped integrator is a decoupled stable state
+/// ([`DROPPED_INTEGRATOR_DECAY`]).
+pub fn continuous_model_reduced(
+    model: &Model,
+    point: &TrimPoint,
+    reduction: &Reduction,
+) -> LinearModel {
     let x_tr = point.state(model);
     let inputs = point.controls.inputs();
     let steps = JacobianSteps::for_speed(point.target.speed);
@@ -144,6 +161,19 @@ pub fn continuous_model(model: &Model, point: &TrimPoint) -> LinearModel {
                 &mut b2,
                 j,
             );
+        }
+    }
+    for j in 0..N_INPUTS {
+        if reduction.frozen[j] {
+            for m in [&mut b, &mut b1, &mut b2] {
+                m.column_mut(j).fill(0.0);
+            }
+        }
+    }
+    for r in 0..N_INT {
+        if reduction.dropped[r] {
+            a.row_mut(n_x + r).fill(0.0);
+            a[(n_x + r, n_x + r)] = -DROPPED_INTEGRATOR_DECAY;
         }
     }
     LinearModel { a, b, b1, b2 }

@@ -503,3 +503,165 @@ fn the_gust_matrix_is_minus_the_velocity_columns_and_the_feedforward_cancels_it(
         assert!(ratio < 0.1, "({alpha}, {beta}): ‖B F + E‖/‖E‖ = {ratio}");
     }
 }
+
+/// A frozen input: [`Reduction::for_failures`] names the inputs whose
+/// channels are all frozen (the elevator; the active wing's morph DOF, not
+/// the other wing's; the symmetric incidence only with both wings' stuck)
+/// and drops one integrator per frozen input (pitch attitude for a
+/// longitudinal input, yaw attitude for the rudder, roll attitude for a
+/// wing input). Without the
+/// dropped integrator the design has no stabilizing solution (five inputs
+/// cannot pin six integrated errors: the iteration fails, or leaves a mode
+/// on the unit circle); with it the gain is stabilizing, its
+/// frozen input's row and the dropped integrator's column are zero, and
+/// the healthy design is unchanged by the reduction machinery.
+#[test]
+fn a_design_without_a_frozen_input_drops_one_integrator_and_stabilizes() {
+    use crate::guidance::actuator::CHANNELS;
+    let m = model();
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Sweep,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let t = TrimTarget {
+        speed: 25.0,
+        alpha: -0.1,
+        beta: 0.05,
+        roll: 0.0,
+    };
+    let g = Guidance::new(&m, settings, &t).unwrap();
+    let point = g.command().point();
+    let fail = |chs: &[usize]| {
+        let mut f = [false; CHANNELS];
+        for &c in chs {
+            f[c] = true;
+        }
+        Reduction::for_failures(&point.controls, &f)
+    };
+    assert!(fail(&[]).is_none());
+    // Channels: 0 thrust, 1 elevator, 2 rudder, 3–5 left sweep, dihedral,
+    // incidence, 6–8 the right ones. β > 0 inboard: the left wing sweeps.
+    assert_eq!(point.controls.active, crate::dynamics::Side::Left);
+    let r = fail(&[1]);
+    assert_eq!(r.frozen, [false, true, false, false, false, false]);
+    assert_eq!(r.dropped, [false, false, false, false, true, false]);
+    let r = fail(&[3]);
+    assert_eq!(r.frozen, [false, false, false, false, false, true]);
+    assert_eq!(r.dropped, [false, false, false, true, false, false]);
+    let r = fail(&[2]);
+    assert_eq!(r.dropped, [false, false, false, false, false, true]);
+    assert!(fail(&[6]).is_none(), "the constrained wing's sweep");
+    assert!(fail(&[5]).is_none(), "one wing's incidence");
+    let r = fail(&[5, 8]);
+    assert_eq!(r.frozen, [false, false, false, true, true, false]);
+    assert_eq!(r.dropped, [false, false, false, true, true, false]);
+    let w = FeedbackWeights::default();
+    for chs in [&[1usize][..], &[2], &[0], &[3], &[1, 3]] {
+        let r = fail(chs);
+        let kept = Reduction {
+            dropped: [false; N_INT],
+            ..r
+        };
+        // No solution, or one that leaves an integrator's mode on the
+        // unit circle (seen: spectral radius 1 + 3e-15).
+        if let Ok(d) = Design::reduced(&m, &point, &w, 0.02, &kept) {
+            let rho = d.spectral_radius();
+            assert!(rho > 1.0 - 1e-9, "{chs:?}: six integrators, ρ {rho}");
+        }
+        let d =
+            Design::reduced(&m, &point, &w, 0.02, &r).unwrap_or_else(|e| panic!("{chs:?}: {e}"));
+        assert!(d.spectral_radius() < 1.0, "{chs:?}");
+        for j in (0..N_INPUTS).filter(|&j| r.frozen[j]) {
+            let row = d.k.row(j).amax();
+            assert!(row < 1e-9 * d.k.amax(), "{chs:?}: input {j} row {row:e}");
+        }
+        for i in (0..N_INT).filter(|&i| r.dropped[i]) {
+            let col = d.k.column(N_CORE + i).amax();
+            assert!(
+                col < 1e-9 * d.k.amax(),
+                "{chs:?}: integrator {i} column {col:e}"
+            );
+        }
+    }
+    let healthy = Design::new(&m, &point, &w, 0.02).unwrap();
+    let none = Design::reduced(&m, &point, &w, 0.02, &Reduction::NONE).unwrap();
+    assert_eq!(healthy, none);
+}
+
+/// In flight: a stuck elevator (or rudder, or thrust) is designed around
+/// from the next tick (the design's [`Reduction`] names it, the feedback's
+/// share in it stays zero instead of winding up against a channel that
+/// does not move), the hold goes on within 0.05° in α and β, and clearing
+/// the failure brings the full design back.
+#[test]
+fn a_frozen_channel_is_designed_around_in_flight_and_cleared() {
+    use crate::guidance::actuator::FailureKind;
+    let m = model();
+    let settings = GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let cfg = FlightConfig {
+        dt: 0.02,
+        dopri: DopriSettings::default(),
+        actuator: crate::guidance::ActuatorModel::Perfect,
+        feedback: Some(FeedbackSettings::default()),
+    };
+    let target = TrimTarget {
+        speed: 25.0,
+        alpha: 0.1,
+        beta: 0.1,
+        roll: 0.0,
+    };
+    // Channel, its feedback input.
+    for (ch, input) in [(1usize, 1usize), (2, 2), (0, 0)] {
+        let g = Guidance::new(&m, settings, &target).unwrap();
+        let mut f = Flight::new(&m, g, cfg, 0.0);
+        let fly = |f: &mut Flight, n: usize| {
+            let mut last = None;
+            for _ in 0..n {
+                let tick = f.tick(
+                    Command::Track(&target),
+                    &Frame::default(),
+                    true,
+                    &[],
+                    |_, _, _| {},
+                );
+                assert!(tick.departure.is_none(), "channel {ch}");
+                last = tick.feedback;
+            }
+            last
+        };
+        fly(&mut f, 100);
+        assert!(f.feedback().unwrap().design().unwrap().reduction.is_none());
+        f.fail(ch, FailureKind::Stuck);
+        let out = fly(&mut f, 1500).unwrap();
+        let r = f.feedback().unwrap().design().unwrap().reduction;
+        assert!(r.frozen[input], "channel {ch}: {r:?}");
+        assert_eq!(r.dropped.iter().filter(|d| **d).count(), 1);
+        assert!(
+            out.delta[input].abs() < 1e-9,
+            "channel {ch}: share {}",
+            out.delta[input]
+        );
+        let s = FlightSnapshot::of(f.state());
+        let err = (s.alpha - 0.1).abs().max((s.beta - 0.1).abs());
+        assert!(
+            err.to_degrees() < 0.05,
+            "channel {ch}: {:.3}°",
+            err.to_degrees()
+        );
+        f.clear_fault(ch);
+        fly(&mut f, 5);
+        assert!(f.feedback().unwrap().design().unwrap().reduction.is_none());
+    }
+}
