@@ -504,30 +504,35 @@ fn the_gust_matrix_is_minus_the_velocity_columns_and_the_feedforward_cancels_it(
     }
 }
 
+/// Γ 0.3 inboard with the morph DOF `dof`.
+fn inboard_settings(dof: MorphDof) -> GuidanceSettings {
+    GuidanceSettings {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
 /// A frozen input: [`Reduction::for_failures`] names the inputs whose
 /// channels are all frozen (the elevator; the active wing's morph DOF, not
 /// the other wing's; the symmetric incidence only with both wings' stuck)
 /// and drops one integrator per frozen input (pitch attitude for a
 /// longitudinal input, yaw attitude for the rudder, roll attitude for a
-/// wing input). Without the
-/// dropped integrator the design has no stabilizing solution (five inputs
-/// cannot pin six integrated errors: the iteration fails, or leaves a mode
-/// on the unit circle); with it the gain is stabilizing, its
-/// frozen input's row and the dropped integrator's column are zero, and
-/// the healthy design is unchanged by the reduction machinery.
+/// wing input). Without the dropped integrator the design has no
+/// stabilizing solution (five inputs cannot pin six integrated errors: the
+/// iteration fails, or leaves a mode on the unit circle); with it the gain
+/// is stabilizing, its frozen input's row and the dropped integrator's
+/// column are zero, and the healthy design is unchanged by the reduction
+/// machinery.
 #[test]
 fn a_design_without_a_frozen_input_drops_one_integrator_and_stabilizes() {
     use crate::guidance::actuator::CHANNELS;
     let m = model();
-    let settings = GuidanceSettings {
-        morph: MorphConfig {
-            gamma: 0.3,
-            side: ConstraintSide::Inboard,
-            dof: MorphDof::Sweep,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let settings = inboard_settings(MorphDof::Sweep);
     let t = TrimTarget {
         speed: 25.0,
         alpha: -0.1,
@@ -602,14 +607,7 @@ fn a_design_without_a_frozen_input_drops_one_integrator_and_stabilizes() {
 fn a_frozen_channel_is_designed_around_in_flight_and_cleared() {
     use crate::guidance::actuator::FailureKind;
     let m = model();
-    let settings = GuidanceSettings {
-        morph: MorphConfig {
-            gamma: 0.3,
-            side: ConstraintSide::Inboard,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let settings = inboard_settings(MorphDof::Dihedral);
     let cfg = FlightConfig {
         dt: 0.02,
         dopri: DopriSettings::default(),
