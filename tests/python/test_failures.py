@@ -7,6 +7,9 @@ for a stuck wing dihedral, and the OFFBOARD hold continues.
   (the right wing morphs); at 10 s of simulation time the right dihedral
   (servo instance 8) sticks; 30 s later the hold is within 1° of the target
   or clamped at the reduced trim space's edge, with no departure.
+- pymavlink: the same hold with the rudder (servo instance 3) stuck: the
+  STATUSTEXT says the feedback flies on with gains designed without it,
+  and the hold settles within 0.005° (the reduced-input gains).
 - MAVSDK-Python 4: the ``failure`` plugin, unmodified:
   ``inject(FailureUnit.SYSTEM_SERVO, FailureType.STUCK, 8)`` succeeds, the
   morph message's ``failed_channels`` has bit 7, ``FailureType.OK`` clears it.
@@ -28,6 +31,7 @@ MAV_CMD_INJECT_FAILURE = mavlink.MAV_CMD_INJECT_FAILURE
 UNIT_SERVO, UNIT_MOTOR = mavlink.FAILURE_UNIT_SYSTEM_SERVO, mavlink.FAILURE_UNIT_SYSTEM_MOTOR
 TYPE_OK, TYPE_STUCK = mavlink.FAILURE_TYPE_OK, mavlink.FAILURE_TYPE_STUCK
 RIGHT_DIHEDRAL = 8  # instance: channel 8 of the ACTUATOR_OUTPUT_STATUS mirror
+RUDDER = 3
 PACING = ("--speedup", "10", "--gamma", "0.3")
 TARGET = (0.1, -0.1)
 
@@ -73,6 +77,33 @@ def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
     assert not [t for t in texts if "Depart" in t or "Restart" in t], texts
     m = mc.recv(c, "MORPHWING_MORPH_STATE", 5.0, cond=lambda m: m.failed_channels == 0)
     assert m is not None and m.constraint_side == 0, m
+
+
+def test_pymavlink_stuck_rudder_is_flown_on_reduced_gains(sitl, mav):
+    v = sitl(*PACING)
+    c = mav(v)
+    prof = lambda t: TARGET  # noqa: E731
+    _, ack = mc.fly_profile(c, prof, 10.0, speedup=v.speedup, stop_hold=False)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
+    ack = mc.command_long(c, MAV_CMD_INJECT_FAILURE, UNIT_SERVO, TYPE_STUCK, RUDDER)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
+    # The text comes in 50-character chunks; read it within the offboard
+    # failsafe's 0.5 s.
+    text = "".join(texts_of(c, 0.3))
+    assert "rudder stuck" in text and "gains designed without the inputs it freezes" in text, text
+    after, _ = mc.fly_profile(c, prof, 30.0, speedup=v.speedup, start_offboard=False,
+                              path=(0.0, 0.0), stop_hold=False)
+    win = [s for s in after if s.t >= 20.0]
+    assert len(win) > 50, len(win)
+    ea = max(abs(s.alpha - TARGET[0]) for s in win)
+    eb = max(abs(s.beta - TARGET[1]) for s in win)
+    print(f"after the stuck rudder: |α err| {math.degrees(ea):.3f}°, |β err| {math.degrees(eb):.3f}°")
+    # The full gains, which kept commanding the stuck rudder, settled up to
+    # 0.016° off in β in headless step holds (README, "Reduced-input
+    # gains"); the reduced ones settle on the target.
+    assert math.degrees(ea) < 0.005 and math.degrees(eb) < 0.005, (ea, eb)
+    m = mc.recv(c, "MORPHWING_MORPH_STATE", 5.0)
+    assert m is not None and m.failed_channels == 1 << (RUDDER - 1), m
 
 
 def test_bad_injections_are_refused_by_pymavlink(sitl, mav):
