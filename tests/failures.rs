@@ -154,50 +154,110 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
     }
 }
 
-/// A stuck sweep is flown through by the feedback, not re-trimmed about:
-/// with the sweep DOF the other wing's sweep at the flown trim is 0, where
-/// sweep has no yaw derivative, so the reduced trim would start on a fold
-/// of its space. Re-trimmed (tried in session 20), (−0.1, ±0.05) at 25 m/s
-/// Γ 0.3 inboard sweep, the active wing's sweep stuck at 5 s, departed
-/// within 6 s, the guidance switching the other wing's sweep between
-/// signs. Flown through with the full design (which still commanded the
-/// stuck sweep) it was held within 1.18°; with the gains designed without
-/// the frozen input (session 22, `Reduction`) within 0.001°, the wings
-/// within 0.05° of level.
+/// A sweep-DOF flight at 25 m/s Γ 0.3 inboard with a step at 2 s to
+/// `(alpha, beta)` and the sweep of `wing` stuck at `at` s.
+fn sweep_spec(alpha: f64, beta: f64, wing: &str, at: f64) -> MissionSpec {
+    let text = format!(
+        "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
+         [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
+         [run]\nduration = 60.0\nmode = \"guidance\"\n\
+         [[fault]]\nat = {at:?}\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
+    );
+    match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// The largest roll of a flight from `t0` on, rad.
+fn worst_roll_after(r: &morphwing::mission::run::MissionResult, t0: f64) -> f64 {
+    r.samples
+        .iter()
+        .filter(|s| s.t >= t0)
+        .map(|s| s.response.2.abs())
+        .fold(0.0f64, f64::max)
+}
+
+/// A stuck sweep of the active wing (sweep DOF) changes the DOF: that wing
+/// is held where it froze and the other wing morphs in dihedral, which its
+/// trim has at Γ. Kept in the sweep DOF (tried in session 20) the other
+/// wing swept from 0, where sweep has no yaw derivative: (−0.1, ±0.05) at
+/// 25 m/s Γ 0.3 inboard departed within 6 s, the guidance switching that
+/// sweep between signs. Flown through with the full design it was held
+/// within 1.18°; with reduced-input gains alone (session 22) within
+/// 0.001° when stuck on the target's trim (5 s), but stuck in level flight
+/// before the step (1 s) it ended 23° off in β, banked 29°, where the full
+/// design departed at 15 s. Reconfigured, both are held within 0.05°, the
+/// wings within 0.5° of level.
 #[test]
-fn a_stuck_active_wing_sweep_is_held_by_gains_designed_without_it() {
-    for beta in [0.05, -0.05] {
-        // β ≥ 0: the right wing is inboard and constrained, the left one
-        // sweeps.
-        let wing = if beta >= 0.0 { "left" } else { "right" };
+fn a_stuck_active_wing_sweep_reconfigures_to_the_other_wings_dihedral() {
+    for at in [5.0, 1.0] {
+        for beta in [0.05, -0.05] {
+            // β ≥ 0: the right wing is inboard and constrained, the left
+            // one sweeps (also at β = 0, the level flight at 1 s).
+            let wing = if beta >= 0.0 { "left" } else { "right" };
+            let r = run_mission(&sweep_spec(-0.1, beta, wing, at));
+            assert!(r.error.is_none(), "{at} s, β {beta}: {:?}", r.error);
+            let err = worst_error_after(&r, 30.0);
+            assert!(
+                err.to_degrees() < 0.05,
+                "{at} s, β {beta}: error {:.3}°",
+                err.to_degrees()
+            );
+            let roll = worst_roll_after(&r, 30.0);
+            assert!(
+                roll.to_degrees() < 0.5,
+                "{at} s, β {beta}: roll {:.2}°",
+                roll.to_degrees()
+            );
+        }
+    }
+}
+
+/// A stuck sweep of the constrained wing waits (its sweep is where the
+/// constraint has it; reconfiguring at once took the active wing's sweep
+/// to 0 in one tick, 17–27 rad/s): when the target's sideslip changes sign
+/// and the guidance would make the failed wing the active one, the flight
+/// reconfigures, near β = 0, without a jump (every wing angle below
+/// 2 rad/s; measured 0.47), and the new target is held within 0.05°.
+/// With the full design flown through it ended 11.6° off in β; with
+/// reduced-input gains alone 19.7°, rolling to 33°.
+#[test]
+fn a_stuck_constrained_wing_sweep_reconfigures_when_that_wing_would_morph() {
+    for (wing, b) in [("right", 0.1), ("left", -0.1)] {
         let text = format!(
-            "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
-             [path]\nkind = \"step\"\nalpha1 = -0.1\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-             [run]\nduration = 60.0\nmode = \"guidance\"\n\
-             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
+            "name = \"stuck-sweep-switch\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
+             [path]\nkind = \"waypoints\"\npoints = [\n\
+             {{ t = 0.0, alpha = 0.0, beta = 0.0 }},\n{{ t = 3.0, alpha = 0.05, beta = {b:?} }},\n\
+             {{ t = 10.0, alpha = 0.05, beta = {b:?} }},\n{{ t = 13.0, alpha = 0.05, beta = {:?} }},\n]\n\
+             [run]\nduration = 45.0\nmode = \"guidance\"\n\
+             [[fault]]\nat = 5.0\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n",
+            -b
         );
-        let spec = match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
+        let spec = match MissionSpec::from_toml_str(&text, "stuck-sweep-switch.toml") {
             Ok(s) => s,
             Err(e) => panic!("{e}"),
         };
         let r = run_mission(&spec);
-        assert!(r.error.is_none(), "β {beta}: {:?}", r.error);
-        let err = worst_error_after(&r, 30.0);
+        assert!(r.error.is_none(), "{wing}: {:?}", r.error);
+        let err = worst_error_after(&r, 25.0);
         assert!(
             err.to_degrees() < 0.05,
-            "β {beta}: error {:.3}°",
+            "{wing}: error {:.3}°",
             err.to_degrees()
         );
-        let roll = r
-            .samples
-            .iter()
-            .filter(|s| s.t >= 30.0)
-            .map(|s| s.response.2.abs())
-            .fold(0.0f64, f64::max);
+        let mut fastest = 0.0f64;
+        for w in r.samples.windows(2) {
+            let dt = w[1].t - w[0].t;
+            for (a, b) in [(&w[0].u.left, &w[1].u.left), (&w[0].u.right, &w[1].u.right)] {
+                for k in 0..3 {
+                    fastest = fastest.max((b.angles[k] - a.angles[k]).abs() / dt);
+                }
+            }
+        }
         assert!(
-            roll.to_degrees() < 0.5,
-            "β {beta}: roll {:.2}°",
-            roll.to_degrees()
+            fastest < 2.0,
+            "{wing}: a wing angle moved at {fastest:.2} rad/s"
         );
     }
 }

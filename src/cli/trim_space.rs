@@ -16,8 +16,9 @@ pub(crate) struct TrimSpaceArgs {
     /// dihedral DOF `left_dihedral=RAD` or `right_dihedral=RAD` (that wing
     /// held at RAD whatever the sideslip, the other one morphing:
     /// `--constraint left|right --gamma RAD`); with `--morph sweep`
-    /// `left_sweep=RAD` or `right_sweep=RAD` (that wing's sweep held at
-    /// RAD, both wings at Γ, the other one sweeping).
+    /// `left_sweep=RAD` or `right_sweep=RAD` (what the flight reconfigures
+    /// to: that wing held at Γ with its sweep at RAD, the other one
+    /// morphing in dihedral).
     #[arg(long, value_name = "CHANNEL=RAD")]
     pub(crate) fault: Option<String>,
     /// α range, rad.
@@ -177,7 +178,13 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         config.side = side;
         match dof {
             MorphDof::Dihedral => config.gamma = v,
-            MorphDof::Sweep => config.held_sweep = v,
+            // What the flight reconfigures to (`Flight::fail`): that wing
+            // held at Γ and its frozen sweep, the other one morphing in
+            // dihedral.
+            MorphDof::Sweep => {
+                config.held_sweep = v;
+                config.dof = MorphDof::Dihedral;
+            }
         }
     }
     let mut spec = GridSpec::uniform(

@@ -217,6 +217,10 @@ pub struct Tick {
     pub inputs: Inputs,
     /// The flight departed in this tick.
     pub departure: Option<Departure>,
+    /// The guidance was reconfigured at this tick's start (a frozen sweep's
+    /// wing became the active one, see [`Flight::fail`]): what it did, for
+    /// the operator.
+    pub reconfigured: Option<String>,
 }
 
 /// The flight loop of one vehicle.
@@ -291,9 +295,13 @@ impl<'m> Flight<'m> {
     /// frozen (off, stuck, hard-over) or slow dihedral of one wing with
     /// the dihedral DOF reconfigures the guidance: that wing becomes the
     /// constrained one at its frozen angle and the other wing morphs, the
-    /// trim is re-solved and the feedback's gains redesigned on it. Other
-    /// failures (a failed sweep among them, see [`Self::reconfigure`]) are
-    /// flown through by the feedback; while a channel is off or stuck its
+    /// trim is re-solved and the feedback's gains redesigned on it. A
+    /// frozen or slow sweep with the sweep DOF makes its wing the held one
+    /// and the other wing morphs in dihedral, at once if the failed wing is
+    /// the active one, else when the guidance would make it active (the
+    /// tick reports it, [`Tick::reconfigured`]); see
+    /// [`Self::reconfigure`]. Other failures are flown through by the
+    /// feedback; while a channel is off or stuck its
     /// gains are designed without the feedback input that channel carries,
     /// and with one integrator fewer for it
     /// ([`crate::guidance::feedback::Reduction`]). Returns what happened,
@@ -328,6 +336,23 @@ impl<'m> Flight<'m> {
         self.bank.faults()
     }
 
+    /// A frozen (or slow) sweep with the sweep DOF, not yet reconfigured
+    /// about, is on the wing the guidance now has active.
+    fn sweep_reconfiguration_due(&self) -> bool {
+        use crate::dynamics::Side;
+        let morph = self.guidance.settings().morph;
+        if self.healthy_morph.is_some() || morph.dof != MorphDof::Sweep {
+            return false;
+        }
+        let ch = match self.guidance.command().controls.active {
+            Side::Left => 3,
+            Side::Right => 6,
+        };
+        self.bank.faults()[ch]
+            .as_ref()
+            .is_some_and(|f| f.kind.frozen() || f.kind == FailureKind::Slow)
+    }
+
     /// Fit the guidance to the failures: see [`Flight::fail`].
     fn reconfigure(&mut self) -> String {
         use crate::dynamics::Side;
@@ -343,27 +368,47 @@ impl<'m> Flight<'m> {
                 .filter(|f| f.kind.frozen() || f.kind == FailureKind::Slow)
                 .map(|f| f.value)
         };
-        // The dihedral channels, 4 and 7. A frozen sweep is not a
-        // constraint the guidance re-trims about: the other wing's sweep
-        // at the flown trim is 0, where sweep acts quadratically (no yaw
-        // derivative), so the reduced trim starts on a fold of its space.
-        // Tried (session 20, `MorphConfig::held_sweep`): at 25 m/s Γ 0.3
-        // inboard sweep, (−0.1, ±0.05) and (−0.125, 0.025) departed within
-        // 15 s of the failure, the guidance switching the new active
-        // wing's sweep between signs, where flown through by the feedback
-        // they are held within 1.1°.
-        let (lch, rch) = (4, 7);
+        // The morph DOF's channels: dihedral 4 and 7, sweep 3 and 6. A
+        // frozen dihedral makes its wing the constrained one at that
+        // dihedral (Γ) and the other wing morphs. A frozen sweep of the
+        // active wing changes the DOF: that wing is held (at Γ, its sweep
+        // where it froze, `MorphConfig::held_sweep`) and the other wing
+        // morphs in dihedral, which its trim has at Γ (linear there). Kept
+        // in the sweep DOF, the other wing would sweep from 0, where sweep
+        // acts quadratically (no yaw derivative) and the reduced trim starts
+        // on a fold (session 20: (−0.1, ±0.05) and (−0.125, 0.025) at 25 m/s
+        // Γ 0.3 inboard departed within 15 s, the guidance switching the
+        // new active wing's sweep between signs). A frozen sweep of the
+        // constrained wing waits: that wing's sweep is where the constraint
+        // has it, and reconfiguring now would take the active wing's sweep
+        // to 0 in one tick (17–27 rad/s, 12° of β error, measured); the
+        // flight reconfigures when the guidance makes that wing the active
+        // one ([`Flight::tick`]), at β ≈ 0 where both sweeps are near 0.
+        let (lch, rch) = match healthy.dof {
+            MorphDof::Dihedral => (4, 7),
+            MorphDof::Sweep => (3, 6),
+        };
         let (left, right) = (frozen(lch), frozen(rch));
+        let active = self.guidance.command().controls.active;
+        let waiting = healthy.dof == MorphDof::Sweep
+            && self.healthy_morph.is_none()
+            && match (left, right) {
+                (Some(_), None) => active == Side::Right,
+                (None, Some(_)) => active == Side::Left,
+                _ => false,
+            };
         let wanted = match (healthy.dof, left, right) {
             (MorphDof::Dihedral, Some(v), None) => Some((Side::Left, v)),
             (MorphDof::Dihedral, None, Some(v)) => Some((Side::Right, v)),
+            (MorphDof::Sweep, Some(v), None) if active == Side::Left => Some((Side::Left, v)),
+            (MorphDof::Sweep, None, Some(v)) if active == Side::Right => Some((Side::Right, v)),
             _ => None,
         };
         let note_rest = || {
             // Failures the reconfiguration does not cover.
             let n = (0..CHANNELS)
                 .filter(|&ch| self.bank.faults()[ch].is_some())
-                .filter(|&ch| !(wanted.is_some() && (ch == lch || ch == rch)))
+                .filter(|&ch| !((wanted.is_some() || waiting) && (ch == lch || ch == rch)))
                 .count();
             if n == 0 {
                 String::new()
@@ -382,11 +427,20 @@ impl<'m> Flight<'m> {
                     Side::Left => ConstraintSide::Left,
                     Side::Right => ConstraintSide::Right,
                 };
-                // The frozen wing is held at its dihedral, as Γ.
-                let cfg = crate::trim::MorphConfig {
-                    gamma: v,
-                    side,
-                    ..healthy
+                // The frozen wing is held at its dihedral, as Γ (and its
+                // sweep where it froze).
+                let cfg = match healthy.dof {
+                    MorphDof::Dihedral => crate::trim::MorphConfig {
+                        gamma: v,
+                        side,
+                        ..healthy
+                    },
+                    MorphDof::Sweep => crate::trim::MorphConfig {
+                        gamma: healthy.gamma,
+                        side,
+                        dof: MorphDof::Dihedral,
+                        held_sweep: v,
+                    },
                 };
                 if self.guidance.settings().morph == cfg {
                     return format!("guidance already reconfigured{}", note_rest());
@@ -402,12 +456,20 @@ impl<'m> Flight<'m> {
                             ConstraintSide::Left => "right",
                             _ => "left",
                         };
-                        format!(
-                            "reconfigured: the {other} wing morphs, the {} one held at {v:.3} rad ({}){}",
-                            cfg.side.name(),
-                            cfg.dof.name(),
-                            note_rest()
-                        )
+                        match healthy.dof {
+                            MorphDof::Dihedral => format!(
+                                "reconfigured: the {other} wing morphs, the {} one held at {v:.3} rad ({}){}",
+                                cfg.side.name(),
+                                cfg.dof.name(),
+                                note_rest()
+                            ),
+                            MorphDof::Sweep => format!(
+                                "reconfigured: the {other} wing morphs in dihedral, the {} one held at sweep {v:.3} rad, dihedral {:.3} rad{}",
+                                cfg.side.name(),
+                                cfg.gamma,
+                                note_rest()
+                            ),
+                        }
                     }
                     Err(e) => {
                         format!("no trim with that wing held at {v:.3} rad ({e}); not reconfigured")
@@ -430,7 +492,12 @@ impl<'m> Flight<'m> {
                     }
                 }
                 let n = self.bank.faults().iter().filter(|f| f.is_some()).count();
-                if n == 0 {
+                if waiting {
+                    format!(
+                        "the constrained wing's sweep, held where the constraint has it; the guidance reconfigures to the dihedral DOF when that wing would morph{}",
+                        note_rest()
+                    )
+                } else if n == 0 {
                     "no failures".into()
                 } else if left.is_some() && right.is_some() {
                     note_rest().trim_start_matches("; ").to_string()
@@ -742,6 +809,7 @@ impl<'m> Flight<'m> {
     where
         O: FnMut(f64, &StateVec, &Inputs),
     {
+        let reconfigured = self.sweep_reconfiguration_due().then(|| self.reconfigure());
         let dt = self.cfg.dt;
         let (t0, t1) = (self.t, self.t + dt);
         let (command, rejected) = match cmd {
@@ -834,6 +902,7 @@ impl<'m> Flight<'m> {
             feedback,
             inputs,
             departure,
+            reconfigured,
         }
     }
 

@@ -322,6 +322,9 @@ pub fn run_mission(spec: &MissionSpec) -> MissionResult {
             GuidanceMode::Guidance => Command::Track(&target),
         };
         let tick = flight.tick(cmd, &frame, true, &[], |_, _, _| {});
+        if let Some(text) = &tick.reconfigured {
+            tracing::info!(mission = %spec.name, "t = {tk:.2} s: failure: {text}");
+        }
         if let Some(e) = tick.rejected {
             error = Some(format!("guidance at t = {tk:.3} s: {e}"));
             break;

@@ -144,6 +144,12 @@ impl Vehicle {
             &times,
             |ts, xs, u| samples.push((ts, *xs, *u)),
         );
+        if let Some(text) = &tick.reconfigured {
+            self.note(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                format!("Failure: {text}"),
+            );
+        }
         match &tick.rejected {
             None => {
                 if self.health != Health::TargetRejected || self.mode != Mode::Offboard {

@@ -314,3 +314,72 @@ fn a_stuck_active_wing_dihedral_reconfigures_and_the_hold_continues() {
     run(&mut v, 5.0, Some(q));
     assert_eq!(v.stats().resets, 0);
 }
+
+/// All STATUSTEXT of the vehicle's pending output, joined per message id.
+fn texts(v: &mut Vehicle) -> String {
+    let mut out = Vec::new();
+    v.drain_statustext(&mut out);
+    out.iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => Some(text_of(t)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Sweep DOF: a stuck sweep on the constrained wing waits (the vehicle
+/// says so; the configuration is kept), and when the yaw target changes
+/// sign, the guidance making that wing the active one, the flight
+/// reconfigures at once to the other wing's dihedral (a CRITICAL
+/// STATUSTEXT names it) and the new yaw is held.
+#[test]
+fn a_stuck_sweep_on_the_constrained_wing_reconfigures_when_it_would_morph() {
+    let cfg = VehicleConfig {
+        morph: MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Sweep,
+            held_sweep: 0.0,
+        },
+        ..VehicleConfig::default()
+    };
+    let mut v = vehicle(cfg);
+    let q = q_euler(0.0, 0.05, 0.06);
+    offboard_at(&mut v, q);
+    run(&mut v, 10.0, Some(q));
+    let c = v.command();
+    let active = c.controls.config.active_wing(c.commanded.beta);
+    // The constrained wing's sweep: channel 4 (left) or 7 (right).
+    let (ch, instance) = match active {
+        crate::dynamics::Side::Left => (6usize, 7.0f32),
+        crate::dynamics::Side::Right => (3, 4.0),
+    };
+    texts(&mut v);
+    assert_eq!(
+        inject(&mut v, 102.0, 2.0, instance),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(v.failed_channels(), 1 << ch);
+    let said = texts(&mut v);
+    assert!(said.contains("when that wing would morph"), "{said}");
+    assert_eq!(v.command().controls.config.dof, MorphDof::Sweep);
+    run(&mut v, 5.0, Some(q));
+    assert_eq!(v.command().controls.config.dof, MorphDof::Sweep);
+    // The other yaw: the failed wing would be the active one.
+    let q2 = q_euler(0.0, 0.05, -0.06);
+    run(&mut v, 20.0, Some(q2));
+    let said = texts(&mut v);
+    assert!(said.contains("morphs in dihedral"), "{said}");
+    let cfg = v.command().controls.config;
+    assert_eq!(cfg.dof, MorphDof::Dihedral, "{cfg:?}");
+    assert!(matches!(
+        cfg.side,
+        ConstraintSide::Left | ConstraintSide::Right
+    ));
+    assert_eq!(v.stats().resets, 0, "departed");
+    let (_, p, y) = euler_of(&v);
+    assert!(
+        (p - 0.05).abs().to_degrees() < 1.0 && angle_diff(y, -0.06).to_degrees() < 1.0,
+        "pitch {p}, yaw {y}"
+    );
+}
