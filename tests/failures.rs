@@ -281,3 +281,56 @@ fn bad_faults_are_named() {
         specs::assert_spec_error(fault, word);
     }
 }
+
+/// A frozen sweep whose reconfiguration finds no trim (a hard-over to the
+/// stop, −0.8 rad, at (−0.1, 0.05)) is flown through with the full design,
+/// and the flight does not try again every tick: no tick after the
+/// failure reports a reconfiguration, and it stays in flight.
+#[test]
+fn a_sweep_reconfiguration_without_a_trim_is_not_retried_every_tick() {
+    use morphwing::flight::{Command, Flight, Frame};
+    use morphwing::guidance::actuator::FailureKind;
+    use morphwing::guidance::Guidance;
+    use morphwing::trim::TrimTarget;
+    let spec = sweep_spec(-0.1, 0.05, "left", 5.0);
+    let model = match morphwing::dynamics::Model::new(&morphwing::aircraft::Aircraft::default()) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    };
+    let target = TrimTarget {
+        speed: 25.0,
+        alpha: -0.1,
+        beta: 0.05,
+        roll: 0.0,
+    };
+    let settings = morphwing::mission::run::guidance_settings(&spec);
+    let g = match Guidance::new(&model, settings, &target) {
+        Ok(g) => g,
+        Err(e) => panic!("{e}"),
+    };
+    let mut f = Flight::new(
+        &model,
+        g,
+        morphwing::mission::run::flight_config(&spec),
+        0.0,
+    );
+    let fly = |f: &mut Flight, n: usize| {
+        let mut reconfigured = 0;
+        for _ in 0..n {
+            let tick = f.tick(
+                Command::Track(&target),
+                &Frame::default(),
+                true,
+                &[],
+                |_, _, _| {},
+            );
+            assert!(tick.departure.is_none(), "{:?}", tick.departure);
+            reconfigured += usize::from(tick.reconfigured.is_some());
+        }
+        reconfigured
+    };
+    fly(&mut f, 100);
+    let said = f.fail(3, FailureKind::HardOver);
+    assert!(said.contains("not reconfigured"), "{said}");
+    assert_eq!(fly(&mut f, 500), 0);
+}

@@ -249,6 +249,9 @@ pub struct Flight<'m> {
     /// The morph configuration without failures, while a failure has
     /// reconfigured the guidance.
     healthy_morph: Option<crate::trim::MorphConfig>,
+    /// The wing whose frozen sweep waits for the guidance to make it the
+    /// active one ([`Flight::fail`]).
+    sweep_wait: Option<crate::dynamics::Side>,
 }
 
 impl<'m> Flight<'m> {
@@ -288,6 +291,7 @@ impl<'m> Flight<'m> {
             turn_heading: 0.0,
             atmosphere: None,
             healthy_morph: None,
+            sweep_wait: None,
         }
     }
 
@@ -336,21 +340,11 @@ impl<'m> Flight<'m> {
         self.bank.faults()
     }
 
-    /// A frozen (or slow) sweep with the sweep DOF, not yet reconfigured
-    /// about, is on the wing the guidance now has active.
+    /// A frozen (or slow) sweep with the sweep DOF that waited on the
+    /// constrained wing is on the wing the guidance now has active.
     fn sweep_reconfiguration_due(&self) -> bool {
-        use crate::dynamics::Side;
-        let morph = self.guidance.settings().morph;
-        if self.healthy_morph.is_some() || morph.dof != MorphDof::Sweep {
-            return false;
-        }
-        let ch = match self.guidance.command().controls.active {
-            Side::Left => 3,
-            Side::Right => 6,
-        };
-        self.bank.faults()[ch]
-            .as_ref()
-            .is_some_and(|f| f.kind.frozen() || f.kind == FailureKind::Slow)
+        self.sweep_wait.is_some()
+            && self.sweep_wait == Some(self.guidance.command().controls.active)
     }
 
     /// Fit the guidance to the failures: see [`Flight::fail`].
@@ -390,6 +384,7 @@ impl<'m> Flight<'m> {
         };
         let (left, right) = (frozen(lch), frozen(rch));
         let active = self.guidance.command().controls.active;
+        self.sweep_wait = None;
         let waiting = healthy.dof == MorphDof::Sweep
             && self.healthy_morph.is_none()
             && match (left, right) {
@@ -397,6 +392,13 @@ impl<'m> Flight<'m> {
                 (None, Some(_)) => active == Side::Left,
                 _ => false,
             };
+        if waiting {
+            self.sweep_wait = Some(if left.is_some() {
+                Side::Left
+            } else {
+                Side::Right
+            });
+        }
         let wanted = match (healthy.dof, left, right) {
             (MorphDof::Dihedral, Some(v), None) => Some((Side::Left, v)),
             (MorphDof::Dihedral, None, Some(v)) => Some((Side::Right, v)),
