@@ -334,3 +334,23 @@ fn a_sweep_reconfiguration_without_a_trim_is_not_retried_every_tick() {
     assert!(said.contains("not reconfigured"), "{said}");
     assert_eq!(fly(&mut f, 500), 0);
 }
+
+/// A second failure keeps the sweep reconfiguration
+/// (`mission_specs/examples/stuck_sweep.toml`: the constrained wing's sweep
+/// stuck at 5 s, reconfigured at the sideslip reversal, then the elevator
+/// stuck at 20 s, flown on reduced-input gains). Before the fix the
+/// elevator's failure took the guidance "back to its healthy
+/// configuration" (the reconfigured flight has the other wing active), the
+/// stuck sweep the morph input again, and the flight departed at 28.6 s.
+#[test]
+fn a_second_failure_keeps_the_sweep_reconfiguration() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("mission_specs/examples/stuck_sweep.toml");
+    let spec = match MissionSpec::from_file(&path) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    let r = run_mission(&spec);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    assert!(r.passed(), "{:?}", r.checks);
+}

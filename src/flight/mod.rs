@@ -384,6 +384,7 @@ impl<'m> Flight<'m> {
         };
         let (left, right) = (frozen(lch), frozen(rch));
         let active = self.guidance.command().controls.active;
+        let already = self.healthy_morph.is_some();
         self.sweep_wait = None;
         let waiting = healthy.dof == MorphDof::Sweep
             && self.healthy_morph.is_none()
@@ -402,8 +403,14 @@ impl<'m> Flight<'m> {
         let wanted = match (healthy.dof, left, right) {
             (MorphDof::Dihedral, Some(v), None) => Some((Side::Left, v)),
             (MorphDof::Dihedral, None, Some(v)) => Some((Side::Right, v)),
-            (MorphDof::Sweep, Some(v), None) if active == Side::Left => Some((Side::Left, v)),
-            (MorphDof::Sweep, None, Some(v)) if active == Side::Right => Some((Side::Right, v)),
+            // At once for the active wing; kept once reconfigured (the
+            // other wing is active then).
+            (MorphDof::Sweep, Some(v), None) if active == Side::Left || already => {
+                Some((Side::Left, v))
+            }
+            (MorphDof::Sweep, None, Some(v)) if active == Side::Right || already => {
+                Some((Side::Right, v))
+            }
             _ => None,
         };
         let note_rest = || {
