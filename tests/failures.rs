@@ -18,10 +18,22 @@ fn spec(alpha: f64, beta: f64, fault: &str) -> MissionSpec {
 /// at the failure the feedback still has a share in the stuck wing's
 /// angle, so the wing is frozen off the target's trim.
 fn step_spec(speed: f64, alpha: f64, beta: f64, fault: &str) -> MissionSpec {
+    step_spec_with(speed, "dihedral", alpha, beta, 30.0, fault)
+}
+
+/// [`step_spec`] with the morph DOF and the duration.
+fn step_spec_with(
+    speed: f64,
+    morph: &str,
+    alpha: f64,
+    beta: f64,
+    duration: f64,
+    fault: &str,
+) -> MissionSpec {
     let text = format!(
-        "name = \"step-test\"\n[vehicle]\nspeed = {speed:?}\ngamma = 0.3\nconstraint = \"inboard\"\n\
+        "name = \"step-test\"\n[vehicle]\nspeed = {speed:?}\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"{morph}\"\n\
          [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-         [run]\nduration = 30.0\nmode = \"guidance\"\n{fault}\n"
+         [run]\nduration = {duration:?}\nmode = \"guidance\"\n{fault}\n"
     );
     match MissionSpec::from_toml_str(&text, "step-test.toml") {
         Ok(s) => s,
@@ -157,16 +169,8 @@ fn a_slow_active_wing_dihedral_is_a_constraint_and_the_step_is_held() {
 /// A sweep-DOF flight at 25 m/s Γ 0.3 inboard with a step at 2 s to
 /// `(alpha, beta)` and the sweep of `wing` stuck at `at` s.
 fn sweep_spec(alpha: f64, beta: f64, wing: &str, at: f64) -> MissionSpec {
-    let text = format!(
-        "name = \"stuck-sweep\"\n[vehicle]\nspeed = 25.0\ngamma = 0.3\nconstraint = \"inboard\"\nmorph = \"sweep\"\n\
-         [path]\nkind = \"step\"\nalpha1 = {alpha:?}\nbeta1 = {beta:?}\nat = 2.0\nramp = 1.0\n\
-         [run]\nduration = 60.0\nmode = \"guidance\"\n\
-         [[fault]]\nat = {at:?}\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"\n"
-    );
-    match MissionSpec::from_toml_str(&text, "stuck-sweep.toml") {
-        Ok(s) => s,
-        Err(e) => panic!("{e}"),
-    }
+    let fault = format!("[[fault]]\nat = {at:?}\nchannel = \"{wing}_sweep\"\nkind = \"stuck\"");
+    step_spec_with(25.0, "sweep", alpha, beta, 60.0, &fault)
 }
 
 /// The largest roll of a flight from `t0` on, rad.

@@ -46,15 +46,22 @@ def texts_of(c, seconds: float):
     return out
 
 
-def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
+def hold_then_stick(sitl, mav, instance: int):
+    """A vehicle in an OFFBOARD hold of TARGET for 10 s, then servo
+    ``instance`` stuck (accepted): the vehicle, its link and the profile."""
     v = sitl(*PACING)
     c = mav(v)
     prof = lambda t: TARGET  # noqa: E731
-    first, ack = mc.fly_profile(c, prof, 10.0, speedup=v.speedup, stop_hold=False)
+    _, ack = mc.fly_profile(c, prof, 10.0, speedup=v.speedup, stop_hold=False)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
+    ack = mc.command_long(c, MAV_CMD_INJECT_FAILURE, UNIT_SERVO, TYPE_STUCK, instance)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
+    return v, c, prof
+
+
+def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
+    v, c, prof = hold_then_stick(sitl, mav, RIGHT_DIHEDRAL)
     path = (0.0, 0.0)
-    ack = mc.command_long(c, MAV_CMD_INJECT_FAILURE, UNIT_SERVO, TYPE_STUCK, RIGHT_DIHEDRAL)
-    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     after, _ = mc.fly_profile(c, prof, 30.0, speedup=v.speedup, start_offboard=False,
                               path=path, stop_hold=False)
     win = [s for s in after if s.t >= 20.0]
@@ -80,13 +87,7 @@ def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
 
 
 def test_pymavlink_stuck_rudder_is_flown_on_reduced_gains(sitl, mav):
-    v = sitl(*PACING)
-    c = mav(v)
-    prof = lambda t: TARGET  # noqa: E731
-    _, ack = mc.fly_profile(c, prof, 10.0, speedup=v.speedup, stop_hold=False)
-    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
-    ack = mc.command_long(c, MAV_CMD_INJECT_FAILURE, UNIT_SERVO, TYPE_STUCK, RUDDER)
-    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
+    v, c, prof = hold_then_stick(sitl, mav, RUDDER)
     # The text comes in 50-character chunks; read it within the offboard
     # failsafe's 0.5 s.
     text = "".join(texts_of(c, 0.3))
