@@ -343,8 +343,7 @@ impl<'m> Flight<'m> {
     /// A frozen (or slow) sweep with the sweep DOF that waited on the
     /// constrained wing is on the wing the guidance now has active.
     fn sweep_reconfiguration_due(&self) -> bool {
-        self.sweep_wait.is_some()
-            && self.sweep_wait == Some(self.guidance.command().controls.active)
+        self.sweep_wait == Some(self.guidance.command().controls.active)
     }
 
     /// Fit the guidance to the failures: see [`Flight::fail`].

@@ -224,11 +224,6 @@ impl DesignJob {
         }
     }
 
-    /// The reduction designed for.
-    pub fn reduction(&self) -> &Reduction {
-        &self.reduction
-    }
-
     /// The trim point designed for.
     pub fn point(&self) -> &TrimPoint {
         &self.point

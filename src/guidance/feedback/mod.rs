@@ -446,9 +446,9 @@ pub struct Feedback {
     /// inside when it could not be computed (the gust is then left to the
     /// feedback).
     gust_ff: Option<Option<DMatrix<f64>>>,
-    /// The actuator channels that are frozen (off, stuck, hard-over):
-    /// the gains are designed without the inputs they carry
-    /// ([`Reduction`]).
+    /// The actuator channels frozen where they failed (off, stuck; the
+    /// flight loop sets them): the gains are designed without the inputs
+    /// they carry ([`Reduction`]).
     failed: [bool; crate::guidance::actuator::CHANNELS],
 }
 
@@ -497,11 +497,6 @@ impl Feedback {
     /// clearing a failure brings the full design back.
     pub fn set_failed_channels(&mut self, failed: [bool; crate::guidance::actuator::CHANNELS]) {
         self.failed = failed;
-    }
-
-    /// The frozen actuator channels the gains are designed around.
-    pub fn failed_channels(&self) -> &[bool; crate::guidance::actuator::CHANNELS] {
-        &self.failed
     }
 
     /// The wing whose morph DOF the feedback moves.

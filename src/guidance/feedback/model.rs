@@ -89,6 +89,10 @@ pub fn continuous_model_reduced(
     // derivatives by central differences through the same retraction; the
     // attitude rows pick their states.
     for (r, kind) in INTEGRATED.iter().enumerate() {
+        if reduction.dropped[r] {
+            a[(n_x + r, n_x + r)] = -DROPPED_INTEGRATOR_DECAY;
+            continue;
+        }
         match kind {
             Integrated::Alpha | Integrated::Beta | Integrated::Airspeed => {
                 let k = match kind {
@@ -126,7 +130,8 @@ pub fn continuous_model_reduced(
     let mut b1 = DMatrix::zeros(n, N_INPUTS);
     let mut b2 = DMatrix::zeros(n, N_INPUTS);
     let zero = [0.0; N_INPUTS];
-    for j in 0..N_INPUTS {
+    // A frozen input's columns stay zero: the plant does not feel it.
+    for j in (0..N_INPUTS).filter(|&j| !reduction.frozen[j]) {
         let h = if j == 0 {
             1e-3 * u0[0].abs().max(1.0)
         } else {
@@ -161,19 +166,6 @@ pub fn continuous_model_reduced(
                 &mut b2,
                 j,
             );
-        }
-    }
-    for j in 0..N_INPUTS {
-        if reduction.frozen[j] {
-            for m in [&mut b, &mut b1, &mut b2] {
-                m.column_mut(j).fill(0.0);
-            }
-        }
-    }
-    for r in 0..N_INT {
-        if reduction.dropped[r] {
-            a.row_mut(n_x + r).fill(0.0);
-            a[(n_x + r, n_x + r)] = -DROPPED_INTEGRATOR_DECAY;
         }
     }
     LinearModel { a, b, b1, b2 }
