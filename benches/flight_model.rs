@@ -121,6 +121,7 @@ fn config() -> MorphConfig {
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     }
 }
 

@@ -57,6 +57,7 @@ fn main() {
             side: ConstraintSide::Inboard,
             dof: MorphDof::Dihedral,
             held_sweep: 0.0,
+            held: Default::default(),
         },
         ..GuidanceSettings::default()
     };

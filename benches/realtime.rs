@@ -267,6 +267,7 @@ fn main() {
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     };
     let cold = ColdSettings::default();
     let tg0 = TrimTarget {

@@ -41,6 +41,7 @@ fn main() {
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     };
     let target = TrimTarget {
         speed: 25.0,
@@ -90,6 +91,7 @@ fn main() {
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     };
     let spec = GridSpec::uniform((-0.6, 0.6), n, (-0.6, 0.6), n, 25.0, map_cfg);
     let mut map_json = Vec::new();

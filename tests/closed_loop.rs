@@ -32,6 +32,7 @@ fn the_lqr_stabilizes_every_interior_point_of_the_level_flight_branch() {
                     side,
                     dof,
                     held_sweep: 0.0,
+                    held: Default::default(),
                 };
                 let spec = GridSpec::uniform((-0.6, 0.6), 49, (-0.6, 0.6), 49, 25.0, config);
                 let map =

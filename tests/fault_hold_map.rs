@@ -21,6 +21,7 @@ fn a_stuck_active_wing_dihedral_is_held_near_level_flight() {
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     };
     let spec = GridSpec::uniform((0.0, 0.1), 3, (-0.1, 0.1), 3, 25.0, config);
     let map = map_trim_space(&model, &spec, &MapSettings::default(), &|_, _| {}).unwrap();

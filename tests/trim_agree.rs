@@ -22,6 +22,7 @@ fn pitch_plane_and_two_angle_solvers_agree_at_zero_sideslip() {
                 side: ConstraintSide::Inboard,
                 dof: MorphDof::Dihedral,
                 held_sweep: 0.0,
+                held: Default::default(),
             };
             let t = solve_cold(
                 &m,
@@ -70,6 +71,7 @@ fn trim_converges_everywhere_inside_the_trim_space_in_every_configuration() {
                         side,
                         dof,
                         held_sweep: 0.0,
+                        held: Default::default(),
                     };
                     let betas = match dof {
                         MorphDof::Dihedral => linspace(-0.3, 0.3, 13),

@@ -109,6 +109,7 @@ impl MorphArgs {
             side: self.constraint.unwrap_or(SideArg::Inboard).into(),
             dof: self.morph.unwrap_or(DofArg::Dihedral).into(),
             held_sweep: 0.0,
+            held: Default::default(),
         }
     }
 

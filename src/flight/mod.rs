@@ -223,6 +223,27 @@ pub struct Tick {
     pub reconfigured: Option<String>,
 }
 
+/// What the trim does about the held controls, for the operator.
+fn held_description(h: &crate::trim::HeldSurfaces) -> String {
+    let mut parts = Vec::new();
+    if let Some(v) = h.thrust {
+        parts.push(format!(
+            "thrust held at {v:.1} N, the trim climbs or descends on it"
+        ));
+    }
+    if let Some(v) = h.elevator {
+        parts.push(format!(
+            "elevator held at {v:.3} rad, the trim flies alpha by the airspeed"
+        ));
+    }
+    if let Some(v) = h.rudder {
+        parts.push(format!(
+            "rudder held at {v:.3} rad, the trim flies beta in a skidding turn"
+        ));
+    }
+    parts.join("; ")
+}
+
 /// The flight loop of one vehicle.
 #[derive(Debug, Clone)]
 pub struct Flight<'m> {
@@ -412,11 +433,27 @@ impl<'m> Flight<'m> {
             }
             _ => None,
         };
+        // Thrust, elevator and rudder frozen (off, stuck, hard-over: where
+        // each stays) are held in the trim, each slot carrying the flight
+        // state freedom its job goes to (`trim::HeldSurfaces`).
+        let stays = |ch: usize| {
+            self.bank.faults()[ch]
+                .as_ref()
+                .filter(|f| f.kind.frozen())
+                .map(|f| f.value)
+        };
+        let held = crate::trim::HeldSurfaces {
+            thrust: stays(0),
+            elevator: stays(1),
+            rudder: stays(2),
+        };
+        let held_text = held_description(&held);
         let note_rest = || {
             // Failures the reconfiguration does not cover.
             let n = (0..CHANNELS)
                 .filter(|&ch| self.bank.faults()[ch].is_some())
                 .filter(|&ch| !((wanted.is_some() || waiting) && (ch == lch || ch == rch)))
+                .filter(|&ch| ch > 2 || stays(ch).is_none())
                 .count();
             if n == 0 {
                 String::new()
@@ -429,6 +466,22 @@ impl<'m> Flight<'m> {
                 "; other failures are flown through by the feedback, its gains designed without the inputs they freeze".into()
             }
         };
+        if wanted.is_none() && !held.is_none() {
+            let cfg = crate::trim::MorphConfig { held, ..healthy };
+            if self.guidance.settings().morph == cfg {
+                return format!("guidance already reconfigured{}", note_rest());
+            }
+            return match self.guidance.set_morph_towards(cfg) {
+                Ok(()) => {
+                    self.healthy_morph = Some(healthy);
+                    if let Some(f) = self.feedback.as_mut() {
+                        f.reset();
+                    }
+                    format!("reconfigured: {held_text}{}", note_rest())
+                }
+                Err(e) => format!("no trim with {held_text} ({e}); not reconfigured"),
+            };
+        }
         match wanted {
             Some((side, v)) => {
                 let side = match side {
@@ -441,6 +494,7 @@ impl<'m> Flight<'m> {
                     MorphDof::Dihedral => crate::trim::MorphConfig {
                         gamma: v,
                         side,
+                        held,
                         ..healthy
                     },
                     MorphDof::Sweep => crate::trim::MorphConfig {
@@ -448,7 +502,13 @@ impl<'m> Flight<'m> {
                         side,
                         dof: MorphDof::Dihedral,
                         held_sweep: v,
+                        held,
                     },
+                };
+                let held_note = if held.is_none() {
+                    String::new()
+                } else {
+                    format!("; {held_text}")
                 };
                 if self.guidance.settings().morph == cfg {
                     return format!("guidance already reconfigured{}", note_rest());
@@ -466,13 +526,13 @@ impl<'m> Flight<'m> {
                         };
                         match healthy.dof {
                             MorphDof::Dihedral => format!(
-                                "reconfigured: the {other} wing morphs, the {} one held at {v:.3} rad ({}){}",
+                                "reconfigured: the {other} wing morphs, the {} one held at {v:.3} rad ({}){held_note}{}",
                                 cfg.side.name(),
                                 cfg.dof.name(),
                                 note_rest()
                             ),
                             MorphDof::Sweep => format!(
-                                "reconfigured: the {other} wing morphs in dihedral, the {} one held at sweep {v:.3} rad, dihedral {:.3} rad{}",
+                                "reconfigured: the {other} wing morphs in dihedral, the {} one held at sweep {v:.3} rad, dihedral {:.3} rad{held_note}{}",
                                 cfg.side.name(),
                                 cfg.gamma,
                                 note_rest()
@@ -894,8 +954,8 @@ impl<'m> Flight<'m> {
         self.commanded = inputs;
         self.last_feedback = feedback;
         // The reference path turns with the commanded trim (zero when wings
-        // level); wrapped to (−π, π].
-        let turn = command.commanded.turn_rate(self.model.gravity());
+        // level and no held rudder's skidding turn); wrapped to (−π, π].
+        let turn = crate::trim::trim_turn_rate(&self.model, &command.commanded, &command.controls);
         if turn != 0.0 {
             let h = self.turn_heading + turn * dt;
             self.turn_heading = h - std::f64::consts::TAU * (h / std::f64::consts::TAU).round();

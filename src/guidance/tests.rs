@@ -427,6 +427,7 @@ fn sweep_step(
             side,
             dof: MorphDof::Sweep,
             held_sweep: 0.0,
+            held: Default::default(),
         },
         ..closed_loop_settings(gamma)
     };
@@ -534,6 +535,7 @@ fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
         side: ConstraintSide::Left,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     };
     let reconfigured = |offset: f64| {
         let mut h = g.clone();

@@ -174,6 +174,7 @@ pub fn guidance_settings(spec: &MissionSpec) -> GuidanceSettings {
             side: v.constraint,
             dof: v.morph,
             held_sweep: 0.0,
+            held: Default::default(),
         },
         newton: NewtonSettings::default(),
         edge_margin: r.edge_margin.unwrap_or(d.edge_margin),

@@ -26,6 +26,7 @@ fn gamma03() -> MorphConfig {
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     }
 }
 

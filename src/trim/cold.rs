@@ -451,6 +451,7 @@ mod tests {
                 side,
                 dof,
                 held_sweep: 0.0,
+                held: Default::default(),
             };
             let t = TrimTarget {
                 speed: 25.0,

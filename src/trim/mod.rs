@@ -43,6 +43,7 @@
 //! control.
 
 pub mod cold;
+mod held;
 pub mod limit;
 pub mod newton;
 pub mod report;
@@ -54,6 +55,10 @@ use serde::{Deserialize, Serialize};
 use crate::aircraft::ControlRole;
 use crate::dynamics::{Inputs, Model, Side, State, StateVec, WingMorph, DIHEDRAL, SWEEP};
 pub use cold::{solve_cold, solve_cold_pitch_plane, ColdSettings, PathOutcome};
+pub use held::{
+    config_limits, held_state, trim_speed, trim_turn_rate, HeldSurfaces, HELD_PATH_MAX,
+    HELD_SPEED_RANGE, HELD_TURN_MAX,
+};
 pub use limit::{Control, Limit};
 pub use newton::{Failure, NewtonSettings, Residual, Solution};
 pub use space::{
@@ -285,6 +290,10 @@ pub struct MorphConfig {
     /// `Flight::fail`).
     #[serde(default)]
     pub held_sweep: f64,
+    /// Controls a failure holds, each slot carrying the flight-state
+    /// freedom its job goes to ([`HeldSurfaces`]); none when healthy.
+    #[serde(default)]
+    pub held: HeldSurfaces,
 }
 
 impl Default for MorphConfig {
@@ -294,6 +303,7 @@ impl Default for MorphConfig {
             side: ConstraintSide::Inboard,
             dof: MorphDof::Dihedral,
             held_sweep: 0.0,
+            held: HeldSurfaces::NONE,
         }
     }
 }
@@ -347,6 +357,19 @@ pub struct Controls {
     pub active: Side,
     /// The morph configuration.
     pub config: MorphConfig,
+    /// The flight-path angle, rad (climb positive), while the thrust is held
+    /// ([`HeldSurfaces`]); 0 otherwise.
+    #[serde(default)]
+    pub path: f64,
+    /// The airspeed's offset from the target's, m/s, while the elevator is
+    /// held ([`HeldSurfaces`]); 0 otherwise.
+    #[serde(default)]
+    pub speed_offset: f64,
+    /// The turn rate about the local vertical beyond the target's
+    /// coordinated one, rad/s (positive turns right), while the rudder is
+    /// held ([`HeldSurfaces`]); 0 otherwise.
+    #[serde(default)]
+    pub turn: f64,
 }
 
 impl Controls {
@@ -364,14 +387,43 @@ impl Controls {
             },
             active: config.active_wing(beta),
             config,
+            path: 0.0,
+            speed_offset: 0.0,
+            turn: 0.0,
         }
+        .with_held()
     }
 
-    /// The value of one of the six two-angle controls.
+    /// The held controls ([`HeldSurfaces`]) at their held values, and the
+    /// freedoms of the controls not held at 0.
+    fn with_held(mut self) -> Self {
+        let h = self.config.held;
+        match h.thrust {
+            Some(v) => self.thrust = v,
+            None => self.path = 0.0,
+        }
+        match h.elevator {
+            Some(v) => self.elevator = v,
+            None => self.speed_offset = 0.0,
+        }
+        match h.rudder {
+            Some(v) => self.rudder = v,
+            None => self.turn = 0.0,
+        }
+        self
+    }
+
+    /// The value of one of the six two-angle controls: the slot of a held
+    /// surface carries the morph DOF that stands in for it
+    /// ([`HeldSurfaces`]).
     pub fn get(&self, c: Control) -> f64 {
+        let held = self.config.held;
         match c {
+            Control::Thrust if held.thrust.is_some() => self.path,
             Control::Thrust => self.thrust,
+            Control::Elevator if held.elevator.is_some() => self.speed_offset,
             Control::Elevator => self.elevator,
+            Control::Rudder if held.rudder.is_some() => self.turn,
             Control::Rudder => self.rudder,
             Control::IncidenceSym => self.incidence_sym,
             Control::IncidenceAsym => self.incidence_asym,
@@ -381,9 +433,13 @@ impl Controls {
 
     /// The value of one of the six two-angle controls, to set.
     pub fn get_mut(&mut self, c: Control) -> &mut f64 {
+        let held = self.config.held;
         match c {
+            Control::Thrust if held.thrust.is_some() => &mut self.path,
             Control::Thrust => &mut self.thrust,
+            Control::Elevator if held.elevator.is_some() => &mut self.speed_offset,
             Control::Elevator => &mut self.elevator,
+            Control::Rudder if held.rudder.is_some() => &mut self.turn,
             Control::Rudder => &mut self.rudder,
             Control::IncidenceSym => &mut self.incidence_sym,
             Control::IncidenceAsym => &mut self.incidence_asym,
@@ -433,6 +489,7 @@ impl Controls {
         let (l, r) = self.wing_angles();
         let active = config.active_wing(beta);
         let idx = config.dof.angle_index();
+        let inputs = self.inputs();
         Controls {
             morph: match active {
                 Side::Left => l[idx],
@@ -440,17 +497,22 @@ impl Controls {
             },
             active,
             config,
+            thrust: inputs.thrust,
+            elevator: inputs.elevator,
+            rudder: inputs.rudder,
             ..*self
         }
+        .with_held()
     }
 
     /// The model inputs (static wings).
     pub fn inputs(&self) -> Inputs {
         let (l, r) = self.wing_angles();
+        let held = self.config.held;
         Inputs {
-            thrust: self.thrust,
-            elevator: self.elevator,
-            rudder: self.rudder,
+            thrust: held.thrust.unwrap_or(self.thrust),
+            elevator: held.elevator.unwrap_or(self.elevator),
+            rudder: held.rudder.unwrap_or(self.rudder),
             left: WingMorph::fixed(l),
             right: WingMorph::fixed(r),
         }
@@ -473,9 +535,10 @@ pub struct TrimPoint {
 }
 
 impl TrimPoint {
-    /// The trim state vector of `model` (see [`TrimTarget::state`]).
+    /// The trim state vector of `model` (see [`TrimTarget::state`]; with
+    /// the freedoms of held controls, [`held_state`]).
     pub fn state(&self, model: &Model) -> StateVec {
-        self.target.state(model)
+        held_state(model, &self.target, &self.controls)
     }
 }
 
@@ -554,6 +617,7 @@ pub fn two_angle_limits(ac: &crate::aircraft::Aircraft, dof: MorphDof) -> [(Limi
 /// The two-angle residual: (v̇, ω̇) in six controls.
 struct TwoAngle<'a> {
     model: &'a Model,
+    target: TrimTarget,
     x: StateVec,
     config: MorphConfig,
     active: Side,
@@ -571,14 +635,20 @@ impl TwoAngle<'_> {
 
 impl Residual<6> for TwoAngle<'_> {
     fn residual(&self, c: &Vector6<f64>) -> Vector6<f64> {
-        let d = self.model.rhs(&self.x, &self.controls(c).inputs());
+        let ctl = self.controls(c);
+        let d = if ctl.config.held.is_none() {
+            self.model.rhs(&self.x, &ctl.inputs())
+        } else {
+            let x = held_state(self.model, &self.target, &ctl);
+            self.model.rhs(&x, &ctl.inputs())
+        };
         Vector6::new(d[7], d[8], d[9], d[10], d[11], d[12])
     }
     fn bounds(&self) -> (Vector6<f64>, Vector6<f64>) {
         (self.lo, self.hi)
     }
     fn names(&self) -> [Limit; 6] {
-        two_angle_limits(self.model.aircraft(), self.config.dof).map(|(l, _, _)| l)
+        config_limits(self.model.aircraft(), &self.config, self.target.speed).map(|(l, _, _)| l)
     }
 }
 
@@ -636,6 +706,7 @@ pub fn trim_pitch_plane(
         side: ConstraintSide::Inboard,
         dof: MorphDof::Dihedral,
         held_sweep: 0.0,
+        held: Default::default(),
     };
     let to_controls = |c: &SVector<f64, 3>| Controls {
         thrust: c[0],
@@ -646,6 +717,9 @@ pub fn trim_pitch_plane(
         morph: gamma,
         active: Side::Left,
         config,
+        path: 0.0,
+        speed_offset: 0.0,
+        turn: 0.0,
     };
     let g = guess
         .copied()
@@ -702,7 +776,7 @@ pub fn trim_two_angle_cached(
     cache: &mut TrimCache,
 ) -> Result<TrimPoint, TrimError> {
     target.validate()?;
-    let lim = two_angle_limits(model.aircraft(), config.dof);
+    let lim = config_limits(model.aircraft(), config, target.speed);
     // A warm start keeps its active wing while |β| < ACTIVE_WING_BAND.
     let active = match guess {
         Some(g) if g.config == *config && target.beta.abs() < ACTIVE_WING_BAND => g.active,
@@ -710,6 +784,7 @@ pub fn trim_two_angle_cached(
     };
     let p = TwoAngle {
         model,
+        target: *target,
         x: target.state(model),
         config: *config,
         active,
@@ -730,14 +805,7 @@ pub fn trim_two_angle_cached(
         }
         _ => neutral,
     };
-    let x0 = Vector6::new(
-        g.thrust,
-        g.elevator,
-        g.rudder,
-        g.incidence_sym,
-        g.incidence_asym,
-        g.morph,
-    );
+    let x0 = Vector6::from_row_slice(&g.values());
     if cache.key != Some((active, *config)) {
         cache.jac = None;
         cache.key = Some((active, *config));

@@ -824,9 +824,26 @@ impl Feedback {
         let mut u: [f64; N_INPUTS] =
             std::array::from_fn(|i| u0[i] + du[i].clamp(-s.authority[i], s.authority[i]));
         let raw: [f64; N_INPUTS] = std::array::from_fn(|i| u0[i] + du[i]);
-        u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
-        u[1] = u[1].clamp(-limits.elevator, limits.elevator);
-        u[2] = u[2].clamp(-limits.rudder, limits.rudder);
+        // A held control's slot carries a flight-state freedom of the trim
+        // (`trim::HeldSurfaces`), not an input: it stays the trim's.
+        let held = trim.config.held;
+        for (j, c) in [Control::Thrust, Control::Elevator, Control::Rudder]
+            .into_iter()
+            .enumerate()
+        {
+            if held.get(c).is_some() {
+                u[j] = u0[j];
+            }
+        }
+        if held.thrust.is_none() {
+            u[0] = u[0].clamp(limits.thrust[0], limits.thrust[1]);
+        }
+        if held.elevator.is_none() {
+            u[1] = u[1].clamp(-limits.elevator, limits.elevator);
+        }
+        if held.rudder.is_none() {
+            u[2] = u[2].clamp(-limits.rudder, limits.rudder);
+        }
         u[5] = u[5].clamp(limits.morph[0], limits.morph[1]);
         // Incidence: each wing (sym ± asym) within its limits, the
         // asymmetric part giving way first (roll authority is the smaller

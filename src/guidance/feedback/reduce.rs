@@ -38,6 +38,9 @@ pub struct Reduction {
 /// The integrators a lost longitudinal input drops, in order of preference
 /// (pitch attitude, airspeed, α).
 const LONGITUDINAL_DROPS: [usize; 3] = [4, 0, 1];
+/// The integrators a held elevator drops when the trim flies its job by
+/// the airspeed (`trim::HeldSurfaces`): airspeed, pitch attitude, α.
+const HELD_ELEVATOR_DROPS: [usize; 3] = [0, 4, 1];
 /// The integrators a lost rudder drops (yaw attitude, roll attitude, β).
 const RUDDER_DROPS: [usize; 3] = [5, 3, 2];
 /// The integrators a lost asymmetric incidence or active-wing morph DOF
@@ -58,11 +61,12 @@ impl Reduction {
 
     /// The reduction at the control set `controls` when the actuator
     /// channels `failed` ([`crate::guidance::actuator::CHANNEL_NAMES`]
-    /// order) are frozen: an input is frozen when a step in it moves at
-    /// least one channel and only frozen ones (the symmetric incidence
-    /// moves both wings: one stuck wing leaves it half, and it stays).
+    /// order) are frozen: an input is frozen when a step in it moves only
+    /// frozen channels (the symmetric incidence moves both wings: one stuck
+    /// wing leaves it half, and it stays), or none (the slot of a control
+    /// the trim holds, `trim::HeldSurfaces`).
     pub fn for_failures(controls: &Controls, failed: &[bool; CHANNELS]) -> Self {
-        if !failed.iter().any(|f| *f) {
+        if !failed.iter().any(|f| *f) && controls.config.held.is_none() {
             return Self::NONE;
         }
         let u0 = controls.values();
@@ -75,10 +79,16 @@ impl Reduction {
             let touched: Vec<usize> = (0..CHANNELS)
                 .filter(|&c| (moved[c] - base[c]).abs() > 1e-9)
                 .collect();
-            r.frozen[j] = !touched.is_empty() && touched.iter().all(|&c| failed[c]);
+            // A held control's slot moves no channel: it carries a flight
+            // state freedom of the trim (`trim::HeldSurfaces`), not an
+            // input.
+            r.frozen[j] = touched.iter().all(|&c| failed[c]);
         }
+        let held = controls.config.held;
         for j in (0..N_INPUTS).filter(|&j| r.frozen[j]) {
             let drops = match j {
+                // The held elevator's trim frees the airspeed.
+                1 if held.elevator.is_some() => HELD_ELEVATOR_DROPS,
                 0 | 1 | 3 => LONGITUDINAL_DROPS,
                 2 => RUDDER_DROPS,
                 _ => WING_DROPS,

@@ -553,6 +553,7 @@ impl Vehicle {
                 MorphDof::Dihedral
             },
             held_sweep: 0.0,
+            held: Default::default(),
         }
     }
 

@@ -309,9 +309,13 @@ pub struct TrimSpaceMap {
 }
 
 /// Limits of the two-angle controls, named, as [`super::trim_two_angle`]
-/// sets them ([`super::two_angle_limits`]).
-fn control_limits(model: &Model, dof: MorphDof) -> [(&'static str, f64, f64); 6] {
-    super::two_angle_limits(model.aircraft(), dof).map(|(l, lo, hi)| (l.name(), lo, hi))
+/// sets them ([`super::config_limits`]).
+fn control_limits(
+    model: &Model,
+    config: &MorphConfig,
+    speed: f64,
+) -> [(&'static str, f64, f64); 6] {
+    super::config_limits(model.aircraft(), config, speed).map(|(l, lo, hi)| (l.name(), lo, hi))
 }
 
 fn sorted_axis(v: &[f64], field: &'static str) -> Result<Vec<f64>, TrimError> {
@@ -358,6 +362,9 @@ fn bilinear(a: &Controls, b: &Controls, c: &Controls) -> Controls {
         incidence_sym: a.incidence_sym + b.incidence_sym - c.incidence_sym,
         incidence_asym: a.incidence_asym + b.incidence_asym - c.incidence_asym,
         morph: a.morph + b.morph - c.morph,
+        path: a.path + b.path - c.path,
+        speed_offset: a.speed_offset + b.speed_offset - c.speed_offset,
+        turn: a.turn + b.turn - c.turn,
         ..*a
     }
 }

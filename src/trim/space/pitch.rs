@@ -106,7 +106,7 @@ pub fn map_pitch_plane(
             });
         }
     }
-    let l = control_limits(model, MorphDof::Dihedral);
+    let l = control_limits(model, &MorphConfig::default(), 25.0);
     Ok(PitchPlaneMap {
         speed,
         gamma,

@@ -678,7 +678,7 @@ pub fn map_trim_space(
             }
         }
     }
-    let limits = control_limits(model, spec.config.dof);
+    let limits = control_limits(model, &spec.config, spec.speed);
     let (branches, branch_stops) = if settings.branches {
         label_branches(&ctx, &alphas, &betas, &mut points, &limits, threads)
     } else {

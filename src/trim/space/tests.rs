@@ -15,6 +15,7 @@ fn config(gamma: f64, side: ConstraintSide, dof: MorphDof) -> MorphConfig {
         side,
         dof,
         held_sweep: 0.0,
+        held: Default::default(),
     }
 }
 

@@ -211,6 +211,7 @@ fn hold_after_the_multiaxis_scroll_keeps_heading_and_height() {
             side: spec.vehicle.constraint,
             dof: spec.vehicle.morph,
             held_sweep: 0.0,
+            held: Default::default(),
         },
         ..VehicleConfig::default()
     });

@@ -234,6 +234,7 @@ fn a_stuck_active_wing_dihedral_reconfigures_and_the_hold_continues() {
             side: ConstraintSide::Inboard,
             dof: MorphDof::Dihedral,
             held_sweep: 0.0,
+            held: Default::default(),
         },
         ..VehicleConfig::default()
     };
@@ -340,6 +341,7 @@ fn a_stuck_sweep_on_the_constrained_wing_reconfigures_when_it_would_morph() {
             side: ConstraintSide::Inboard,
             dof: MorphDof::Sweep,
             held_sweep: 0.0,
+            held: Default::default(),
         },
         ..VehicleConfig::default()
     };
