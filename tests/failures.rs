@@ -358,3 +358,73 @@ fn a_second_failure_keeps_the_sweep_reconfiguration() {
     assert!(r.error.is_none(), "{:?}", r.error);
     assert!(r.passed(), "{:?}", r.checks);
 }
+
+/// Thrust, elevator or rudder frozen at 1 s, in level flight, before a step
+/// at 2 s (25 m/s Γ 0.3 inboard): the trim holds the control and solves for
+/// the freedom its job goes to (`trim::HeldSurfaces`: the path angle, the
+/// airspeed, a skidding turn). Every flight stays in control; a target the
+/// held trim reaches is held within 0.05° (measured 0.002°), one beyond it
+/// is clamped with the reason. Before the held trims these steps settled
+/// where the five inputs left put them, unclamped: elevator 2.3–9.2° off in
+/// α, rudder 1.7–8.6° off in β (README, "Reduced-input gains").
+#[test]
+fn a_frozen_thrust_elevator_or_rudder_is_held_in_the_trim_and_the_step_held_or_clamped() {
+    // (channel, kind, α, β, held: else clamped)
+    let cases = [
+        ("thrust", "stuck", 0.1, 0.1, true),
+        ("thrust", "off", 0.1, 0.1, true),
+        ("thrust", "hard_over", 0.1, 0.1, true),
+        ("elevator", "stuck", 0.0, -0.15, true),
+        ("elevator", "stuck", 0.2, 0.0, false),
+        ("rudder", "stuck", 0.1, 0.1, true),
+        ("rudder", "stuck", -0.1, 0.05, true),
+        ("rudder", "stuck", 0.0, -0.15, false),
+    ];
+    for (channel, kind, alpha, beta, held) in cases {
+        let fault = format!("[[fault]]\nat = 1.0\nchannel = \"{channel}\"\nkind = \"{kind}\"");
+        let r = run_mission(&step_spec_with(25.0, "dihedral", alpha, beta, 40.0, &fault));
+        let name = format!("{channel} {kind} ({alpha}, {beta})");
+        assert!(r.error.is_none(), "{name}: {:?}", r.error);
+        let err = worst_error_after(&r, 30.0).to_degrees();
+        let last: Vec<_> = r.samples.iter().filter(|s| s.t >= 30.0).collect();
+        let end = last.last().expect("samples");
+        if held {
+            assert!(err < 0.05, "{name}: {err:.3}° off");
+            assert!(!end.clamped, "{name}: clamped by {:?}", end.limiting);
+        } else {
+            assert!(
+                end.clamped && end.limiting.is_some(),
+                "{name}: {err:.2}° off and not clamped"
+            );
+        }
+        let (first, fin) = (last[0], end);
+        let dt = fin.t - first.t;
+        match channel {
+            // 60 N climbs (at 0.67 rad), the engine off glides (−0.145
+            // rad); stuck at the level trim's 11.4 N the flight stays
+            // within a few cm/s of level.
+            "thrust" => {
+                let climb = -(fin.x[2] - first.x[2]) / dt;
+                let ok = match kind {
+                    "hard_over" => climb > 10.0,
+                    "off" => climb < -2.0,
+                    _ => climb.abs() < 0.5,
+                };
+                assert!(ok, "{name}: climbs at {climb:.2} m/s");
+            }
+            // A held sideslip without the rudder is a turn.
+            "rudder" if held => {
+                let yaw = |s: &morphwing::mission::run::MissionSample| {
+                    let q = s.x.fixed_rows::<4>(morphwing::dynamics::QUAT).into_owned();
+                    morphwing::dynamics::frames::euler_321(
+                        &morphwing::dynamics::frames::dcm_from_quat(&q),
+                    )
+                    .2
+                };
+                let turned = (yaw(fin) - yaw(first)).sin().abs();
+                assert!(turned > 0.05, "{name}: turned {turned:.3}");
+            }
+            _ => {}
+        }
+    }
+}

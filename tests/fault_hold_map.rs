@@ -82,12 +82,18 @@ fn trim_space_maps_a_failed_sweep_and_names_bad_faults() {
             "sweep limits",
         ),
         (
-            vec!["--morph", "sweep", "--fault", "rudder=0.1"],
-            "\"rudder\"",
+            vec!["--morph", "sweep", "--fault", "left_incidence=0.1"],
+            "\"left_incidence\"",
         ),
         (
+            vec!["--morph", "sweep", "--fault", "rudder=0.1"],
+            "dihedral DOF",
+        ),
+        (vec!["--fault", "elevator=2.0"], "elevator limits"),
+        (vec!["--fault", "thrust=-1"], "thrust limits"),
+        (
             vec!["--morph", "sweep", "--fault", "left_sweep=nan"],
-            "not an angle",
+            "not a number",
         ),
     ] {
         let out = run(&args);
@@ -97,5 +103,36 @@ fn trim_space_maps_a_failed_sweep_and_names_bad_faults() {
             "{args:?}: {err}"
         );
     }
+    // A held rudder: mapped with its freedom, the skidding turn, in the
+    // CSV (zero at β = 0, where the rudder's trim value is 0 too).
+    let ok = run(&["--fault", "rudder=0.0"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("trim_space.csv")).expect("map written");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).expect(n);
+    let (b, turn, rudder) = (col("beta_rad"), col("turn_rad_s"), col("rudder_rad"));
+    let mut turning = 0;
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f[turn].is_empty() {
+            continue;
+        }
+        let (beta, w, r): (f64, f64, f64) = (
+            f[b].parse().expect("beta"),
+            f[turn].parse().expect("turn"),
+            f[rudder].parse().expect("rudder"),
+        );
+        assert_eq!(r, 0.0, "{l}");
+        if beta.abs() > 0.05 {
+            assert!(w.abs() > 0.05, "{l}");
+            turning += 1;
+        }
+    }
+    assert!(turning > 0, "{csv}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -12,14 +12,16 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) speed: f64,
     #[command(flatten)]
     pub(crate) morph: MorphArgs,
-    /// Map what is left with a failed wing morph channel: with the
-    /// dihedral DOF `left_dihedral=RAD` or `right_dihedral=RAD` (that wing
-    /// held at RAD whatever the sideslip, the other one morphing:
-    /// `--constraint left|right --gamma RAD`); with `--morph sweep`
-    /// `left_sweep=RAD` or `right_sweep=RAD` (what the flight reconfigures
-    /// to: that wing held at Γ with its sweep at RAD, the other one
-    /// morphing in dihedral).
-    #[arg(long, value_name = "CHANNEL=RAD")]
+    /// Map what is left with a failed channel: with the dihedral DOF
+    /// `left_dihedral=RAD` or `right_dihedral=RAD` (that wing held at RAD
+    /// whatever the sideslip, the other one morphing: `--constraint
+    /// left|right --gamma RAD`); with `--morph sweep` `left_sweep=RAD` or
+    /// `right_sweep=RAD` (what the flight reconfigures to: that wing held
+    /// at Γ with its sweep at RAD, the other one morphing in dihedral);
+    /// `thrust=N`, `elevator=RAD` or `rudder=RAD` (held in the trim, which
+    /// solves for the path angle, the airspeed or a skidding turn instead:
+    /// CSV columns path_rad, speed_offset_mps, turn_rad_s).
+    #[arg(long, value_name = "CHANNEL=VALUE")]
     pub(crate) fault: Option<String>,
     /// α range, rad.
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true, default_values_t = [-0.6, 0.6])]
@@ -142,20 +144,55 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     if let Some(f) = &a.fault {
         let (ch, v) = f
             .split_once('=')
-            .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: expected CHANNEL=RAD"))?;
+            .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: expected CHANNEL=VALUE"))?;
         let v: f64 = v
             .trim()
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: {v:?} is not an angle in rad"))?;
+            .ok_or_else(|| anyhow::anyhow!("--fault {f:?}: {v:?} is not a number"))?;
+        // Thrust, elevator or rudder: held in the trim, its slot solving for
+        // the freedom its job goes to (`trim::HeldSurfaces`).
+        let held_limit = match ch.trim() {
+            "thrust" => Some((ac.thrust.limits[0], ac.thrust.limits[1], "N")),
+            "elevator" | "rudder" => {
+                let role = if ch.trim() == "elevator" {
+                    morphwing::aircraft::ControlRole::Elevator
+                } else {
+                    morphwing::aircraft::ControlRole::Rudder
+                };
+                let l = ac.surface_limit(role);
+                Some((-l, l, "rad"))
+            }
+            _ => None,
+        };
+        if let Some((lo, hi, unit)) = held_limit {
+            if !(lo..=hi).contains(&v) {
+                bail!(
+                    "--fault {f:?}: {v} {unit} outside the {} limits [{lo}, {hi}]",
+                    ch.trim()
+                );
+            }
+            if config.dof != MorphDof::Dihedral {
+                bail!(
+                    "--fault {f:?}: a held {} is mapped with the dihedral DOF (--morph dihedral)",
+                    ch.trim()
+                );
+            }
+            match ch.trim() {
+                "thrust" => config.held.thrust = Some(v),
+                "elevator" => config.held.elevator = Some(v),
+                _ => config.held.rudder = Some(v),
+            }
+        }
         let (side, dof) = match ch.trim() {
+            _ if held_limit.is_some() => (config.side, config.dof),
             "left_dihedral" => (ConstraintSide::Left, MorphDof::Dihedral),
             "right_dihedral" => (ConstraintSide::Right, MorphDof::Dihedral),
             "left_sweep" => (ConstraintSide::Left, MorphDof::Sweep),
             "right_sweep" => (ConstraintSide::Right, MorphDof::Sweep),
             other => bail!(
-                "--fault {other:?}: only the morph DOF's channels (left_dihedral, right_dihedral; left_sweep, right_sweep with --morph sweep) reshape the trim space (other failures are flown through by the feedback)"
+                "--fault {other:?}: the channels that reshape the trim space are thrust (N), elevator and rudder (rad; held in the trim), and the morph DOF's (left_dihedral, right_dihedral; left_sweep, right_sweep with --morph sweep); the incidences are flown through by the feedback"
             ),
         };
         if config.dof != dof {
@@ -166,6 +203,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             );
         }
         let [lo, hi] = match dof {
+            _ if held_limit.is_some() => [f64::NEG_INFINITY, f64::INFINITY],
             MorphDof::Dihedral => ac.wing.limits.dihedral,
             MorphDof::Sweep => ac.wing.limits.sweep,
         };
@@ -177,6 +215,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         }
         config.side = side;
         match dof {
+            _ if held_limit.is_some() => {}
             MorphDof::Dihedral => config.gamma = v,
             // What the flight reconfigures to (`Flight::fail`): that wing
             // held at Γ and its frozen sweep, the other one morphing in

@@ -223,6 +223,11 @@ pub struct Tick {
     pub reconfigured: Option<String>,
 }
 
+/// `h` wrapped to (−π, π].
+fn wrap_pi(h: f64) -> f64 {
+    h - std::f64::consts::TAU * (h / std::f64::consts::TAU).round()
+}
+
 /// What the trim does about the held controls, for the operator.
 fn held_description(h: &crate::trim::HeldSurfaces) -> String {
     let mut parts = Vec::new();
@@ -265,6 +270,9 @@ pub struct Flight<'m> {
     /// Heading the commanded turns have turned the path frame by since the
     /// last [`Flight::reset_turn`], rad.
     turn_heading: f64,
+    /// Of that, what held rudders' skidding turns turned
+    /// ([`Flight::commanded_turn_heading`]), rad.
+    skid_heading: f64,
     /// Wind, gust and turbulence; `None` in still air.
     atmosphere: Option<Atmosphere>,
     /// The morph configuration without failures, while a failure has
@@ -310,6 +318,7 @@ impl<'m> Flight<'m> {
             commanded: start.controls.inputs(),
             last_feedback: None,
             turn_heading: 0.0,
+            skid_heading: 0.0,
             atmosphere: None,
             healthy_morph: None,
             sweep_wait: None,
@@ -681,10 +690,21 @@ impl<'m> Flight<'m> {
         self.turn_heading
     }
 
+    /// The part of [`Self::turn_heading`] that the coordinated turns of the
+    /// commanded targets turned, rad: without the skidding turns a held
+    /// rudder's trims fly (`trim::HeldSurfaces`). Attitude targets are read
+    /// relative to the path turned by this: a client holding one attitude
+    /// keeps one sideslip to the path while the skid turns it (the target's
+    /// heading cannot be held without the rudder; its angle to the path is).
+    pub fn commanded_turn_heading(&self) -> f64 {
+        wrap_pi(self.turn_heading - self.skid_heading)
+    }
+
     /// Re-anchor the turning path frame on the caller's frame (a new
     /// reference path: a mode change, a new OFFBOARD session).
     pub fn reset_turn(&mut self) {
         self.turn_heading = 0.0;
+        self.skid_heading = 0.0;
     }
 
     /// `frame` turned by [`Self::turn_heading`] about the local vertical:
@@ -957,8 +977,10 @@ impl<'m> Flight<'m> {
         // level and no held rudder's skidding turn); wrapped to (−π, π].
         let turn = crate::trim::trim_turn_rate(&self.model, &command.commanded, &command.controls);
         if turn != 0.0 {
-            let h = self.turn_heading + turn * dt;
-            self.turn_heading = h - std::f64::consts::TAU * (h / std::f64::consts::TAU).round();
+            self.turn_heading = wrap_pi(self.turn_heading + turn * dt);
+        }
+        if command.controls.config.held.rudder.is_some() && command.controls.turn != 0.0 {
+            self.skid_heading = wrap_pi(self.skid_heading + command.controls.turn * dt);
         }
         let departure = match res {
             Err(e) => Some(Departure::Integration(e)),

@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::{two_angle_limits, Control, Controls, Limit, MorphConfig, TrimTarget};
+use crate::dynamics::frames::{dcm_from_quat, quat_from_euler, quat_mul};
 use crate::dynamics::{Model, State, StateVec};
 
 /// Controls a failure holds where it leaves them (off, stuck, hard-over):
@@ -138,8 +139,10 @@ pub fn trim_turn_rate(model: &Model, target: &TrimTarget, c: &Controls) -> f64 {
 }
 
 /// The trim state of `target` with the freedoms of the held controls
-/// (`c.config.held`, [`HeldSurfaces`]): the airspeed offset, the
-/// flight-path angle and the extra turn rate; [`TrimTarget::state`] when
+/// (`c.config.held`, [`HeldSurfaces`]): at the trim's airspeed
+/// ([`trim_speed`]), the level trim state pitched up with its path by the
+/// path angle (the body-axis velocity, and so α and β, unchanged), turning
+/// at the trim's rate ([`trim_turn_rate`]); [`TrimTarget::state`] when
 /// nothing is held.
 pub fn held_state(model: &Model, target: &TrimTarget, c: &Controls) -> StateVec {
     let h = c.config.held;
@@ -149,17 +152,213 @@ pub fn held_state(model: &Model, target: &TrimTarget, c: &Controls) -> StateVec 
     let speed = trim_speed(target, c);
     let path = if h.thrust.is_some() { c.path } else { 0.0 };
     let turn = trim_turn_rate(model, target, c);
+    // The level trim state, its path and body pitched up together by the
+    // path angle about the horizontal: the body-axis velocity, and so the
+    // air angles, stay the level trim's.
     let mut s = State::flight(
         speed,
         target.alpha,
         target.beta,
         target.roll,
-        path,
+        0.0,
         Vector3::zeros(),
     );
+    if path != 0.0 {
+        s.quat = quat_mul(&quat_from_euler(0.0, path, 0.0), &s.quat);
+    }
     if turn != 0.0 {
-        let c_nb = crate::dynamics::frames::dcm_from_quat(&s.quat);
+        let c_nb = dcm_from_quat(&s.quat);
         s.w_b = c_nb.transpose() * Vector3::new(0.0, 0.0, turn);
     }
     s.to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aircraft::Aircraft;
+    use crate::dynamics::frames::euler_321;
+    use crate::dynamics::{FlightSnapshot, Model, QUAT, VEL};
+    use crate::integrate::{Dopri5, DopriSettings};
+    use crate::trim::{
+        cold::{solve_cold, ColdSettings},
+        trim_two_angle, ConstraintSide, MorphDof, TrimPoint,
+    };
+    use std::sync::OnceLock;
+
+    fn model() -> &'static Model {
+        static M: OnceLock<Model> = OnceLock::new();
+        M.get_or_init(|| Model::new(&Aircraft::default()).expect("model"))
+    }
+
+    fn config(held: HeldSurfaces) -> MorphConfig {
+        MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Dihedral,
+            held_sweep: 0.0,
+            held,
+        }
+    }
+
+    fn healthy(alpha: f64, beta: f64) -> TrimPoint {
+        let t = TrimTarget {
+            speed: 25.0,
+            alpha,
+            beta,
+            roll: 0.0,
+        };
+        solve_cold(
+            model(),
+            &t,
+            &config(HeldSurfaces::NONE),
+            &ColdSettings::default(),
+        )
+        .expect("healthy trim")
+    }
+
+    /// Each control held where the healthy trim has it: the held trim is the
+    /// healthy one, its freedom zero (the reconfiguration at a failure on the
+    /// trim does not move the command).
+    #[test]
+    fn a_control_held_at_its_trim_value_leaves_the_trim() {
+        for (alpha, beta) in [(0.0, 0.0), (0.1, 0.1), (-0.1, -0.15), (0.2, 0.05)] {
+            let p = healthy(alpha, beta);
+            let c = p.controls;
+            for held in [
+                HeldSurfaces {
+                    thrust: Some(c.thrust),
+                    ..HeldSurfaces::NONE
+                },
+                HeldSurfaces {
+                    elevator: Some(c.elevator),
+                    ..HeldSurfaces::NONE
+                },
+                HeldSurfaces {
+                    rudder: Some(c.rudder),
+                    ..HeldSurfaces::NONE
+                },
+            ] {
+                let cfg = config(held);
+                let guess = c.carried_to(cfg, beta);
+                let q = trim_two_angle(model(), &p.target, &cfg, Some(&guess), &Default::default())
+                    .unwrap_or_else(|e| panic!("({alpha}, {beta}) {held:?}: {e}"));
+                let d = q.controls;
+                assert!(
+                    d.path.abs() < 1e-6 && d.speed_offset.abs() < 1e-5 && d.turn.abs() < 1e-6,
+                    "({alpha}, {beta}) {held:?}: {d:?}"
+                );
+                let (a, b) = (c.inputs(), d.inputs());
+                assert!((a.thrust - b.thrust).abs() < 1e-5, "{a:?} {b:?}");
+                assert!((a.elevator - b.elevator).abs() < 1e-6, "{a:?} {b:?}");
+                assert!((a.rudder - b.rudder).abs() < 1e-6, "{a:?} {b:?}");
+                assert!((c.incidence_sym - d.incidence_sym).abs() < 1e-6);
+                assert!((c.morph - d.morph).abs() < 1e-6);
+            }
+        }
+    }
+
+    /// A held trim is the steady motion it claims, checked by integrating
+    /// the full dynamics from it with its inputs (not by its residual):
+    /// the body velocity and rates stay, the body-axis α and β are the
+    /// target's, the aircraft climbs at U·sin γ (position), turns at the
+    /// trim's rate (attitude) and flies at the trim's airspeed.
+    #[test]
+    fn held_trims_are_the_steady_motions_they_claim() {
+        let level = healthy(0.0, 0.0).controls;
+        let cases = [
+            // The engine off: a glide.
+            (
+                HeldSurfaces {
+                    thrust: Some(0.0),
+                    ..HeldSurfaces::NONE
+                },
+                0.1,
+                0.1,
+            ),
+            // Full thrust: a climb.
+            (
+                HeldSurfaces {
+                    thrust: Some(60.0),
+                    ..HeldSurfaces::NONE
+                },
+                0.05,
+                -0.1,
+            ),
+            // The elevator stuck at level flight's: α −0.04 is faster.
+            (
+                HeldSurfaces {
+                    elevator: Some(level.elevator),
+                    ..HeldSurfaces::NONE
+                },
+                -0.04,
+                0.05,
+            ),
+            // The rudder stuck at 0: a sideslip is a skidding turn.
+            (
+                HeldSurfaces {
+                    rudder: Some(0.0),
+                    ..HeldSurfaces::NONE
+                },
+                0.1,
+                0.1,
+            ),
+        ];
+        for (held, alpha, beta) in cases {
+            let cfg = config(held);
+            let target = TrimTarget {
+                speed: 25.0,
+                alpha,
+                beta,
+                roll: 0.0,
+            };
+            let p = solve_cold(model(), &target, &cfg, &ColdSettings::default())
+                .unwrap_or_else(|e| panic!("{held:?}: {e}"));
+            let c = p.controls;
+            let moved = c.path.abs() + c.speed_offset.abs() / 25.0 + c.turn.abs();
+            assert!(moved > 0.02, "{held:?}: the freedom did not move: {c:?}");
+            let x0 = p.state(model());
+            let s0 = FlightSnapshot::of(&x0);
+            assert!((s0.alpha - alpha).abs() < 1e-12, "{held:?}: α {}", s0.alpha);
+            assert!((s0.beta - beta).abs() < 1e-12, "{held:?}: β {}", s0.beta);
+            let speed = 25.0
+                + if held.elevator.is_some() {
+                    c.speed_offset
+                } else {
+                    0.0
+                };
+            assert!((s0.airspeed - speed).abs() < 1e-9);
+            let u = c.inputs();
+            let mut dp = Dopri5::new(DopriSettings::with_tolerances(1e-10, 1e-12));
+            let (mut t, mut x) = (0.0, x0);
+            let mut f = |_t: f64, x: &StateVec| model().rhs(x, &u);
+            let duration = 2.0;
+            dp.advance(
+                &mut f,
+                &mut t,
+                &mut x,
+                duration,
+                &mut crate::dynamics::normalize_quat,
+            )
+            .expect("integration");
+            let dv = (x.fixed_rows::<6>(VEL) - x0.fixed_rows::<6>(VEL)).norm();
+            assert!(dv < 1e-3, "{held:?}: body velocity and rates moved {dv}");
+            // Climb: −Δz = U·sin γ·t.
+            let climb = -(x[2] - x0[2]) / duration;
+            let want = speed * c.path.sin();
+            assert!(
+                (climb - want).abs() < 1e-3,
+                "{held:?}: climbs {climb} m/s, the trim says {want}"
+            );
+            // Turn: the heading (yaw of the path) changes at the trim's rate.
+            let yaw =
+                |x: &StateVec| euler_321(&dcm_from_quat(&x.fixed_rows::<4>(QUAT).into_owned())).2;
+            let rate = (yaw(&x) - yaw(&x0)) / duration;
+            let want = trim_turn_rate(model(), &target, &c);
+            assert!(
+                (rate - want).abs() < 1e-3,
+                "{held:?}: turns at {rate} rad/s, the trim says {want}"
+            );
+        }
+    }
 }

@@ -8,8 +8,8 @@ for a stuck wing dihedral, and the OFFBOARD hold continues.
   (servo instance 8) sticks; 30 s later the hold is within 1° of the target
   or clamped at the reduced trim space's edge, with no departure.
 - pymavlink: the same hold with the rudder (servo instance 3) stuck: the
-  STATUSTEXT says the feedback flies on with gains designed without it,
-  and the hold settles within 0.005° (the reduced-input gains).
+  STATUSTEXT says the trim holds the rudder and flies sideslip in a
+  skidding turn; a step to a new sideslip is then held within 0.05°.
 - MAVSDK-Python 4: the ``failure`` plugin, unmodified:
   ``inject(FailureUnit.SYSTEM_SERVO, FailureType.STUCK, 8)`` succeeds, the
   morph message's ``failed_channels`` has bit 7, ``FailureType.OK`` clears it.
@@ -34,6 +34,8 @@ RIGHT_DIHEDRAL = 8  # instance: channel 8 of the ACTUATOR_OUTPUT_STATUS mirror
 RUDDER = 3
 PACING = ("--speedup", "10", "--gamma", "0.3")
 TARGET = (0.1, -0.1)
+# The sideslip stepped to after the rudder sticks.
+TARGET_AFTER_RUDDER = (0.1, -0.05)
 
 
 def texts_of(c, seconds: float):
@@ -86,23 +88,29 @@ def test_pymavlink_stuck_right_dihedral_in_an_offboard_hold(sitl, mav):
     assert m is not None and m.constraint_side == 0, m
 
 
-def test_pymavlink_stuck_rudder_is_flown_on_reduced_gains(sitl, mav):
+def test_pymavlink_stuck_rudder_is_held_and_a_new_sideslip_flown_in_a_skidding_turn(sitl, mav):
     v, c, prof = hold_then_stick(sitl, mav, RUDDER)
     # The text comes in 50-character chunks; read it within the offboard
     # failsafe's 0.5 s.
     text = "".join(texts_of(c, 0.3))
-    assert "rudder stuck" in text and "gains designed without the inputs it freezes" in text, text
-    after, _ = mc.fly_profile(c, prof, 30.0, speedup=v.speedup, start_offboard=False,
-                              path=(0.0, 0.0), stop_hold=False)
-    win = [s for s in after if s.t >= 20.0]
+    assert "rudder stuck" in text and "rudder held at" in text and "skidding turn" in text, text
+    # The held trim at the stuck rudder's angle is the flown one: the hold
+    # goes on. Then a new sideslip, which the rudder can no longer trim:
+    # the trim flies it in a skidding turn (the turn rate in the rudder's
+    # slot), held on the reduced-input gains.
+    after, _ = mc.fly_profile(c, lambda t: TARGET if t < 5.0 else TARGET_AFTER_RUDDER, 35.0,
+                              speedup=v.speedup, start_offboard=False, path=(0.0, 0.0),
+                              stop_hold=False)
+    win = [s for s in after if s.t >= 25.0]
     assert len(win) > 50, len(win)
-    ea = max(abs(s.alpha - TARGET[0]) for s in win)
-    eb = max(abs(s.beta - TARGET[1]) for s in win)
-    print(f"after the stuck rudder: |α err| {math.degrees(ea):.3f}°, |β err| {math.degrees(eb):.3f}°")
-    # The full gains, which kept commanding the stuck rudder, settled up to
-    # 0.016° off in β in headless step holds (README, "Reduced-input
-    # gains"); the reduced ones settle on the target.
-    assert math.degrees(ea) < 0.005 and math.degrees(eb) < 0.005, (ea, eb)
+    ea = max(abs(s.alpha - TARGET_AFTER_RUDDER[0]) for s in win)
+    eb = max(abs(s.beta - TARGET_AFTER_RUDDER[1]) for s in win)
+    print(f"stuck rudder, new sideslip: |α err| {math.degrees(ea):.3f}°, |β err| {math.degrees(eb):.3f}°")
+    # Headless, the same step (tests/failures.rs) is held within 0.005°;
+    # before the held-rudder trim (the feedback alone on reduced gains) such
+    # steps settled 1.7–8.6° off in β.
+    assert not any(s.clamped for s in win), [s.clamped for s in win][-5:]
+    assert math.degrees(ea) < 0.05 and math.degrees(eb) < 0.05, (ea, eb)
     m = mc.recv(c, "MORPHWING_MORPH_STATE", 5.0)
     assert m is not None and m.failed_channels == 1 << (RUDDER - 1), m
 

@@ -663,3 +663,77 @@ fn a_frozen_channel_is_designed_around_in_flight_and_cleared() {
         assert!(f.feedback().unwrap().design().unwrap().reduction.is_none());
     }
 }
+
+/// A control the trim holds (`trim::HeldSurfaces`): its slot carries the
+/// trim's flight-state freedom and moves no channel, so the reduction
+/// freezes it (failed or not, as a hard-over is) and drops the integrator
+/// of the freedom it gave up: the pitch attitude's for a held thrust (the
+/// path angle), the airspeed's for a held elevator (the airspeed), the
+/// heading's for a held rudder (the turn). The design on the held trim's
+/// state is stabilizing with those rows and columns zero.
+#[test]
+fn a_held_control_is_frozen_and_drops_the_integrator_of_its_freedom() {
+    use crate::guidance::actuator::CHANNELS;
+    use crate::trim::{trim_two_angle, HeldSurfaces};
+    let m = model();
+    let settings = inboard_settings(MorphDof::Dihedral);
+    let t = TrimTarget {
+        speed: 25.0,
+        alpha: 0.05,
+        beta: 0.05,
+        roll: 0.0,
+    };
+    let g = Guidance::new(&m, settings, &t).unwrap();
+    let healthy = g.command().point();
+    let c = healthy.controls;
+    let w = FeedbackWeights::default();
+    for (held, ch, slot, dropped) in [
+        (
+            HeldSurfaces {
+                thrust: Some(c.thrust + 5.0),
+                ..HeldSurfaces::NONE
+            },
+            0usize,
+            0usize,
+            4usize,
+        ),
+        (
+            HeldSurfaces {
+                elevator: Some(c.elevator - 0.01),
+                ..HeldSurfaces::NONE
+            },
+            1,
+            1,
+            0,
+        ),
+        (
+            HeldSurfaces {
+                rudder: Some(c.rudder + 0.02),
+                ..HeldSurfaces::NONE
+            },
+            2,
+            2,
+            5,
+        ),
+    ] {
+        let cfg = crate::trim::MorphConfig { held, ..c.config };
+        let guess = c.carried_to(cfg, t.beta);
+        let point = trim_two_angle(&m, &t, &cfg, Some(&guess), &Default::default())
+            .unwrap_or_else(|e| panic!("{held:?}: {e}"));
+        for failed_ch in [false, true] {
+            let mut f = [false; CHANNELS];
+            f[ch] = failed_ch;
+            let r = Reduction::for_failures(&point.controls, &f);
+            let mut frozen = [false; N_INPUTS];
+            frozen[slot] = true;
+            let mut drop = [false; N_INT];
+            drop[dropped] = true;
+            assert_eq!(r.frozen, frozen, "{held:?}");
+            assert_eq!(r.dropped, drop, "{held:?}");
+            let d = Design::reduced(&m, &point, &w, 0.02, &r)
+                .unwrap_or_else(|e| panic!("{held:?}: {e}"));
+            assert!(d.spectral_radius() < 1.0, "{held:?}");
+            assert!(d.k.row(slot).amax() < 1e-9 * d.k.amax(), "{held:?}");
+        }
+    }
+}

@@ -18,9 +18,10 @@ impl Vehicle {
     }
 
     /// The path the attitude targets are relative to now: the path at
-    /// OFFBOARD entry, turned by the coordinated turns flown since.
+    /// OFFBOARD entry, turned by the coordinated turns flown since (not by
+    /// a held rudder's skidding turn: [`Flight::commanded_turn_heading`]).
     pub fn reference_path(&self) -> Vector3<f64> {
-        crate::dynamics::frames::rot_z(self.flight.turn_heading()) * self.path_ref
+        crate::dynamics::frames::rot_z(self.flight.commanded_turn_heading()) * self.path_ref
     }
 
     /// The trim target the guidance flies now.

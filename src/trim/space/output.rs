@@ -10,7 +10,7 @@ impl TrimSpaceMap {
             "alpha_rad,beta_rad,feasible,limiting_control,residual_norm,iterations,thrust_n,\
 elevator_rad,rudder_rad,incidence_sym_rad,incidence_asym_rad,morph_rad,left_sweep_rad,\
 left_dihedral_rad,left_incidence_rad,right_sweep_rad,right_dihedral_rad,right_incidence_rad,\
-active_wing,status,branch\n",
+active_wing,status,branch,path_rad,speed_offset_mps,turn_rad_s\n",
         );
         for p in &self.points {
             let lim = p.limiting_control.map_or("", Limit::name);
@@ -21,7 +21,14 @@ active_wing,status,branch\n",
             match &p.controls {
                 Some(c) => {
                     let (l, r) = c.wing_angles();
-                    for v in c.values().iter().chain(&l).chain(&r) {
+                    // The control values, not a held control's slot (its
+                    // freedom has its own column, below).
+                    let u = c.inputs();
+                    let mut v = c.values();
+                    v[0] = u.thrust;
+                    v[1] = u.elevator;
+                    v[2] = u.rudder;
+                    for v in v.iter().chain(&l).chain(&r) {
                         s.push_str(&format!("{v},"));
                     }
                     s.push_str(c.active.name());
@@ -33,6 +40,12 @@ active_wing,status,branch\n",
             s.push(',');
             if let Some(b) = p.branch {
                 s.push_str(&b.to_string());
+            }
+            // The held controls' freedoms (`trim::HeldSurfaces`), 0 when
+            // nothing is held.
+            match &p.controls {
+                Some(c) => s.push_str(&format!(",{},{},{}", c.path, c.speed_offset, c.turn)),
+                None => s.push_str(",,,"),
             }
             s.push('\n');
         }
@@ -87,13 +100,27 @@ active_wing,status,branch\n",
             ),
         ];
         let mut written = Vec::new();
+        let held = self.spec.config.held;
         for (control, what, bar) in fields {
-            // Thrust is shown in N, the angles in degrees.
+            // A held control's map shows the freedom its slot solves for
+            // (`trim::HeldSurfaces`), in a file of that name.
+            let (what, bar, file) = match (control, held.get(control).is_some()) {
+                (Control::Thrust, true) => ("path angle (thrust held)", "path angle (deg)", "path"),
+                (Control::Elevator, true) => (
+                    "airspeed offset (elevator held)",
+                    "airspeed offset (m/s)",
+                    "speed_offset",
+                ),
+                (Control::Rudder, true) => ("turn rate (rudder held)", "turn rate (deg/s)", "turn"),
+                _ => (what, bar, control.name()),
+            };
+            // Thrust and the airspeed offset are shown in N and m/s, the
+            // angles and the turn rate in degrees.
             let f = |c: &Controls| match control {
-                Control::Thrust => c.thrust,
+                Control::Thrust if held.thrust.is_none() => c.thrust,
+                Control::Elevator if held.elevator.is_some() => c.speed_offset,
                 _ => c.get(control).to_degrees(),
             };
-            let file = control.name();
             let values: Vec<Vec<Option<f64>>> = (0..na)
                 .map(|ia| {
                     (0..nb)
