@@ -360,30 +360,36 @@ fn a_second_failure_keeps_the_sweep_reconfiguration() {
 }
 
 /// Thrust, elevator or rudder frozen at 1 s, in level flight, before a step
-/// at 2 s (25 m/s Γ 0.3 inboard): the trim holds the control and solves for
-/// the freedom its job goes to (`trim::HeldSurfaces`: the path angle, the
-/// airspeed, a skidding turn). Every flight stays in control; a target the
-/// held trim reaches is held within 0.05° (measured 0.002°), one beyond it
-/// is clamped with the reason. Before the held trims these steps settled
+/// at 2 s (25 m/s Γ 0.3 inboard), or at 5 s on the target's trim: the trim
+/// holds the control and solves for the freedom its job goes to
+/// (`trim::HeldSurfaces`: the path angle, the airspeed, a skidding turn).
+/// Every flight stays in control; a target the held trim reaches is held
+/// within 0.05° (measured ≤ 0.017°), one beyond it is clamped with the
+/// reason. Before the held trims these steps settled
 /// where the five inputs left put them, unclamped: elevator 2.3–9.2° off in
 /// α, rudder 1.7–8.6° off in β (README, "Reduced-input gains").
 #[test]
 fn a_frozen_thrust_elevator_or_rudder_is_held_in_the_trim_and_the_step_held_or_clamped() {
-    // (channel, kind, α, β, held: else clamped)
+    // (channel, kind, failed at s, α, β, held: else clamped)
     let cases = [
-        ("thrust", "stuck", 0.1, 0.1, true),
-        ("thrust", "off", 0.1, 0.1, true),
-        ("thrust", "hard_over", 0.1, 0.1, true),
-        ("elevator", "stuck", 0.0, -0.15, true),
-        ("elevator", "stuck", 0.2, 0.0, false),
-        ("rudder", "stuck", 0.1, 0.1, true),
-        ("rudder", "stuck", -0.1, 0.05, true),
-        ("rudder", "stuck", 0.0, -0.15, false),
+        ("thrust", "stuck", 1.0, 0.1, 0.1, true),
+        ("thrust", "off", 1.0, 0.1, 0.1, true),
+        ("thrust", "hard_over", 1.0, 0.1, 0.1, true),
+        ("elevator", "stuck", 1.0, 0.0, -0.15, true),
+        ("elevator", "stuck", 1.0, 0.2, 0.0, false),
+        ("rudder", "stuck", 1.0, 0.1, 0.1, true),
+        ("rudder", "stuck", 1.0, -0.1, 0.05, true),
+        ("rudder", "stuck", 1.0, 0.0, -0.15, false),
+        // Off on the target's trim: the rudder trails from −0.127 rad to 0
+        // and the held trim follows it at a pace the wing can follow (its
+        // dihedral goes from 0.39 to −0.67 rad); solved for 0 at once, the
+        // wing was commanded 0.63 rad in one tick and the flight departed.
+        ("rudder", "off", 5.0, 0.1, 0.1, true),
     ];
-    for (channel, kind, alpha, beta, held) in cases {
-        let fault = format!("[[fault]]\nat = 1.0\nchannel = \"{channel}\"\nkind = \"{kind}\"");
+    for (channel, kind, at, alpha, beta, held) in cases {
+        let fault = format!("[[fault]]\nat = {at:?}\nchannel = \"{channel}\"\nkind = \"{kind}\"");
         let r = run_mission(&step_spec_with(25.0, "dihedral", alpha, beta, 40.0, &fault));
-        let name = format!("{channel} {kind} ({alpha}, {beta})");
+        let name = format!("{channel} {kind} at {at} s ({alpha}, {beta})");
         assert!(r.error.is_none(), "{name}: {:?}", r.error);
         let err = worst_error_after(&r, 30.0).to_degrees();
         let last: Vec<_> = r.samples.iter().filter(|s| s.t >= 30.0).collect();

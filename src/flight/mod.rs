@@ -40,7 +40,7 @@ use crate::guidance::feedback::{
     to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits,
 };
 use crate::guidance::{
-    actuator::{ChannelFault, FailureKind, CHANNELS, CHANNEL_NAMES},
+    actuator::{to_channels, ChannelFault, FailureKind, CHANNELS, CHANNEL_NAMES, FAULT_RATES},
     ActuatorBank, ActuatorModel, Guidance, GuidanceCommand, GuidanceError,
 };
 use crate::integrate::{Dopri5, DopriSettings, IntegrateError};
@@ -223,6 +223,11 @@ pub struct Tick {
     pub reconfigured: Option<String>,
 }
 
+/// The fraction of a channel's nominal rate ([`FAULT_RATES`]) the held
+/// trim may move it by in a tick while it follows a failed channel
+/// ([`Flight::follow_held`]).
+pub const HELD_FOLLOW_RATE: f64 = 0.5;
+
 /// `h` wrapped to (−π, π].
 fn wrap_pi(h: f64) -> f64 {
     h - std::f64::consts::TAU * (h / std::f64::consts::TAU).round()
@@ -273,6 +278,9 @@ pub struct Flight<'m> {
     /// Of that, what held rudders' skidding turns turned
     /// ([`Flight::commanded_turn_heading`]), rad.
     skid_heading: f64,
+    /// Thrust, elevator, rudder failed off or hard-over towards a value the
+    /// trim has no solution at ([`Flight::trims_held_at`]): not held.
+    held_untrimmed: [bool; 3],
     /// Wind, gust and turbulence; `None` in still air.
     atmosphere: Option<Atmosphere>,
     /// The morph configuration without failures, while a failure has
@@ -319,6 +327,7 @@ impl<'m> Flight<'m> {
             last_feedback: None,
             turn_heading: 0.0,
             skid_heading: 0.0,
+            held_untrimmed: [false; 3],
             atmosphere: None,
             healthy_morph: None,
             sweep_wait: None,
@@ -346,6 +355,11 @@ impl<'m> Flight<'m> {
         }
         self.bank.fail(ch, kind, self.t);
         let value = self.bank.faults()[ch].as_ref().map(|f| f.value);
+        if ch <= 2 {
+            self.held_untrimmed[ch] = kind.frozen()
+                && kind != FailureKind::Stuck
+                && value.is_some_and(|v| !self.trims_held_at(ch, v));
+        }
         let what = match (kind, value) {
             (FailureKind::Stuck | FailureKind::Off | FailureKind::HardOver, Some(v)) => {
                 format!("{} {} at {v:.3}", CHANNEL_NAMES[ch], kind.name())
@@ -362,12 +376,128 @@ impl<'m> Flight<'m> {
             return format!("no actuator channel {}", ch + 1);
         }
         self.bank.clear(ch);
+        if ch <= 2 {
+            self.held_untrimmed[ch] = false;
+        }
         format!("{} recovered; {}", CHANNEL_NAMES[ch], self.reconfigure())
     }
 
     /// The failure of every channel.
     pub fn faults(&self) -> &[Option<ChannelFault>; CHANNELS] {
         self.bank.faults()
+    }
+
+    /// Where the trim holds channel `ch` (thrust, elevator, rudder) while it
+    /// is frozen (off, stuck, hard-over): where it is now. An off or
+    /// hard-over channel still on its way to where it stays is followed by
+    /// the trim tick by tick ([`Self::follow_held`]), so that the held trim
+    /// moves with it instead of jumping to the end of its travel (measured:
+    /// a rudder off at 5 s at (0.1, 0.1), solved at once for 0, converged
+    /// onto another branch with the active wing 1.08 rad away and departed
+    /// in one tick).
+    fn held_position(&self, ch: usize) -> Option<f64> {
+        if ch > 2 || self.held_untrimmed[ch] {
+            return None;
+        }
+        self.bank.faults()[ch]
+            .as_ref()
+            .filter(|f| f.kind.frozen())
+            .map(|f| match f.kind {
+                FailureKind::Stuck => f.value,
+                _ => self.bank.position(ch, self.t),
+            })
+    }
+
+    /// Whether the guidance's configuration with channel `ch` (thrust,
+    /// elevator, rudder) held at `v` has a trim at the commanded target (warm
+    /// from the commanded controls, or cold), or at the target's α without
+    /// sideslip, or in level flight (probed when an
+    /// off or hard-over channel fails, before it gets there): a surface run
+    /// to its stop (0.87 rad) has none, and is flown through by the
+    /// feedback as before rather than followed into it.
+    fn trims_held_at(&self, ch: usize, v: f64) -> bool {
+        let mut cfg = self.guidance.settings().morph;
+        match ch {
+            0 => cfg.held.thrust = Some(v),
+            1 => cfg.held.elevator = Some(v),
+            _ => cfg.held.rudder = Some(v),
+        }
+        let t = self.guidance.command().commanded;
+        let cold = crate::trim::ColdSettings::default();
+        let model: &Model = &self.model;
+        let guess = self.guidance.command().controls.carried_to(cfg, t.beta);
+        if crate::trim::trim_two_angle(model, &t, &cfg, Some(&guess), &cold.newton).is_ok() {
+            return true;
+        }
+        [
+            t,
+            TrimTarget {
+                beta: 0.0,
+                roll: 0.0,
+                ..t
+            },
+            TrimTarget {
+                alpha: 0.0,
+                beta: 0.0,
+                roll: 0.0,
+                ..t
+            },
+        ]
+        .iter()
+        .any(|at| crate::trim::solve_cold(model, at, &cfg, &cold).is_ok())
+    }
+
+    /// The held controls' trim follows their channels while they move
+    /// ([`Self::held_position`]), at a pace the other channels can follow:
+    /// the guidance re-solves warm ([`Guidance::retrim_held`]) with the held
+    /// values stepped towards the channels' positions by the largest of 1,
+    /// ½, ¼, … ⅟₆₄ of the way whose trim moves no channel by more than
+    /// [`HELD_FOLLOW_RATE`] of its nominal rate in a tick (a rudder that
+    /// trails from −0.127 rad to 0 at 3 rad/s takes the held trim's wing
+    /// dihedral from 0.39 to −0.67 rad, 8.4 rad per rad of rudder: followed
+    /// at once, the wing was commanded 0.63 rad in one tick and the flight
+    /// departed). Until the trim has caught up the feedback flies the
+    /// difference.
+    fn follow_held(&mut self) {
+        let now = self.guidance.settings().morph;
+        if now.held.is_none() {
+            return;
+        }
+        let want = [0, 1, 2].map(|ch| self.held_position(ch));
+        let have = [now.held.thrust, now.held.elevator, now.held.rudder];
+        let close = want.iter().zip(&have).all(|(w, h)| match (w, h) {
+            (Some(w), Some(h)) => (w - h).abs() < 1e-9,
+            _ => true,
+        });
+        if close {
+            return;
+        }
+        let dt = self.cfg.dt;
+        let accept = |a: &crate::trim::Controls, b: &crate::trim::Controls| {
+            let (ua, ub) = (to_channels(&a.inputs()), to_channels(&b.inputs()));
+            (0..CHANNELS).all(|ch| {
+                let rate = match ch {
+                    0 => FAULT_RATES[0],
+                    1 | 2 => FAULT_RATES[1],
+                    _ => FAULT_RATES[2],
+                };
+                (ua[ch] - ub[ch]).abs() <= HELD_FOLLOW_RATE * rate * dt + 1e-9
+            })
+        };
+        for k in 0..=6 {
+            let f = 0.5f64.powi(k);
+            let step = |w: Option<f64>, h: Option<f64>| match (w, h) {
+                (Some(w), Some(h)) => Some(h + f * (w - h)),
+                _ => h,
+            };
+            let mut cfg = now;
+            cfg.held.thrust = step(want[0], have[0]);
+            cfg.held.elevator = step(want[1], have[1]);
+            cfg.held.rudder = step(want[2], have[2]);
+            if self.guidance.retrim_held(cfg, &[0.99, 0.97, 0.9], accept) {
+                return;
+            }
+        }
     }
 
     /// A frozen (or slow) sweep with the sweep DOF that waited on the
@@ -445,12 +575,8 @@ impl<'m> Flight<'m> {
         // Thrust, elevator and rudder frozen (off, stuck, hard-over: where
         // each stays) are held in the trim, each slot carrying the flight
         // state freedom its job goes to (`trim::HeldSurfaces`).
-        let stays = |ch: usize| {
-            self.bank.faults()[ch]
-                .as_ref()
-                .filter(|f| f.kind.frozen())
-                .map(|f| f.value)
-        };
+        let positions: [Option<f64>; 3] = std::array::from_fn(|ch| self.held_position(ch));
+        let stays = |ch: usize| positions.get(ch).copied().flatten();
         let held = crate::trim::HeldSurfaces {
             thrust: stays(0),
             elevator: stays(1),
@@ -898,6 +1024,7 @@ impl<'m> Flight<'m> {
         O: FnMut(f64, &StateVec, &Inputs),
     {
         let reconfigured = self.sweep_reconfiguration_due().then(|| self.reconfigure());
+        self.follow_held();
         let dt = self.cfg.dt;
         let (t0, t1) = (self.t, self.t + dt);
         let (command, rejected) = match cmd {

@@ -459,6 +459,50 @@ impl<'m> Guidance<'m> {
         Err(first)
     }
 
+    /// Re-solve the trim for held controls that moved (a failed thrust,
+    /// elevator or rudder on its way to where it stays, `trim::HeldSurfaces`):
+    /// Newton warm from the commanded controls at the commanded target or,
+    /// where that has no trim with the new values, at the first of
+    /// `towards_level` (fractions of the way from level flight, e.g. 0.98)
+    /// that does; a solution counts only if `accept(old, new)` (the caller's
+    /// bound on how far the command may move at once). The next ticks
+    /// continue from there towards the target and hold at the new edge.
+    /// Nothing changes when none is accepted.
+    pub fn retrim_held(
+        &mut self,
+        morph: MorphConfig,
+        towards_level: &[f64],
+        accept: impl Fn(&Controls, &Controls) -> bool,
+    ) -> bool {
+        let flown = self.out.commanded;
+        let guess = self.out.controls.carried_to(morph, flown.beta);
+        let level = level_of(&flown);
+        for &f in std::iter::once(&1.0).chain(towards_level) {
+            let at = lerp(&level, &flown, f);
+            let Ok(p) = trim_two_angle(
+                &self.model,
+                &at,
+                &morph,
+                Some(&guess),
+                &self.settings.newton,
+            ) else {
+                continue;
+            };
+            if !accept(&self.out.controls, &p.controls) {
+                continue;
+            }
+            self.settings.morph = morph;
+            self.last = p;
+            self.held = None;
+            self.sticky = None;
+            self.detour = None;
+            self.out.controls = p.controls;
+            self.out.commanded = p.target;
+            return true;
+        }
+        false
+    }
+
     /// Bisect [`EDGE_BISECTIONS`] times between the trim `lo` and the
     /// target `hi` that does not solve from it: the last trim reached, and
     /// the last limit met on the way other than the fold.
