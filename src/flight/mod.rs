@@ -429,22 +429,9 @@ impl<'m> Flight<'m> {
         if crate::trim::trim_two_angle(model, &t, &cfg, Some(&guess), &cold.newton).is_ok() {
             return true;
         }
-        [
-            t,
-            TrimTarget {
-                beta: 0.0,
-                roll: 0.0,
-                ..t
-            },
-            TrimTarget {
-                alpha: 0.0,
-                beta: 0.0,
-                roll: 0.0,
-                ..t
-            },
-        ]
-        .iter()
-        .any(|at| crate::trim::solve_cold(model, at, &cfg, &cold).is_ok())
+        std::iter::once(t)
+            .chain(crate::guidance::fallbacks_of(&t))
+            .any(|at| crate::trim::solve_cold(model, &at, &cfg, &cold).is_ok())
     }
 
     /// The held controls' trim follows their channels while they move

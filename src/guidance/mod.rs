@@ -225,6 +225,20 @@ fn level_of(t: &TrimTarget) -> TrimTarget {
     }
 }
 
+/// Where a trim with fewer controls is looked for when `t` has none: `t`
+/// without its sideslip and roll, then level flight at its speed (the
+/// next ticks continue from there towards `t`).
+pub fn fallbacks_of(t: &TrimTarget) -> [TrimTarget; 2] {
+    [
+        TrimTarget {
+            beta: 0.0,
+            roll: 0.0,
+            ..*t
+        },
+        level_of(t),
+    ]
+}
+
 /// The onboard guidance.
 #[derive(Debug, Clone)]
 pub struct Guidance<'m> {
@@ -423,32 +437,14 @@ impl<'m> Guidance<'m> {
             Some(&guess),
             &self.settings.newton,
         ) {
-            self.settings.morph = morph;
-            self.last = p;
-            self.held = None;
-            self.sticky = None;
-            self.detour = None;
-            self.out.controls = p.controls;
-            self.out.commanded = p.target;
+            self.adopt(morph, p);
             return Ok(());
         }
         let first = match self.set_morph(morph) {
             Ok(()) => return Ok(()),
             Err(e) => e,
         };
-        for fallback in [
-            TrimTarget {
-                beta: 0.0,
-                roll: 0.0,
-                ..t
-            },
-            TrimTarget {
-                alpha: 0.0,
-                beta: 0.0,
-                roll: 0.0,
-                ..t
-            },
-        ] {
+        for fallback in fallbacks_of(&t) {
             let saved = self.last;
             self.last.target = fallback;
             match self.set_morph(morph) {
@@ -457,6 +453,18 @@ impl<'m> Guidance<'m> {
             }
         }
         Err(first)
+    }
+
+    /// Fly the trim `p` of the configuration `morph` from now on (found
+    /// next to the flown one: the way there and the held edge start over).
+    fn adopt(&mut self, morph: MorphConfig, p: TrimPoint) {
+        self.settings.morph = morph;
+        self.last = p;
+        self.held = None;
+        self.sticky = None;
+        self.detour = None;
+        self.out.controls = p.controls;
+        self.out.commanded = p.target;
     }
 
     /// Re-solve the trim for held controls that moved (a failed thrust,
@@ -491,13 +499,7 @@ impl<'m> Guidance<'m> {
             if !accept(&self.out.controls, &p.controls) {
                 continue;
             }
-            self.settings.morph = morph;
-            self.last = p;
-            self.held = None;
-            self.sticky = None;
-            self.detour = None;
-            self.out.controls = p.controls;
-            self.out.commanded = p.target;
+            self.adopt(morph, p);
             return true;
         }
         false
