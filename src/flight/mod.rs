@@ -569,7 +569,15 @@ impl<'m> Flight<'m> {
             elevator: stays(1),
             rudder: stays(2),
         };
-        let held_text = held_description(&held);
+        // Named where each held channel stays (an off or hard-over one is
+        // followed there, `Flight::follow_held`).
+        let end =
+            |ch: usize, now: Option<f64>| now.and(self.bank.faults()[ch].as_ref().map(|f| f.value));
+        let held_text = held_description(&crate::trim::HeldSurfaces {
+            thrust: end(0, held.thrust),
+            elevator: end(1, held.elevator),
+            rudder: end(2, held.rudder),
+        });
         let note_rest = || {
             // Failures the reconfiguration does not cover.
             let n = (0..CHANNELS)
