@@ -15,7 +15,9 @@ use crate::guidance::actuator::{to_channels, CHANNELS};
 /// can give up. A longitudinal input (thrust, elevator, symmetric
 /// incidence) drops the pitch attitude's: the path angle settles where the
 /// five inputs that are left balance the forces (the aircraft climbs or
-/// descends at the α, β, roll and airspeed it was told). A lost rudder
+/// descends at the α, β, roll and airspeed it was told); an elevator the
+/// trim holds (`trim::HeldSurfaces`) drops the airspeed's, the freedom its
+/// trim solves for. A lost rudder
 /// drops the yaw attitude's (the heading); a lost wing input (the active
 /// wing's morph DOF, the asymmetric incidence) the roll attitude's (the
 /// aircraft banks as far as the side force needs). Measured (25 m/s Γ 0.3
