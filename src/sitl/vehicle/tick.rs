@@ -119,7 +119,22 @@ impl Vehicle {
         let origin = Vector3::zeros();
         let frame = match self.mode {
             Mode::Hold | Mode::Takeoff | Mode::Land if closed => {
-                let climb = self.climb_command(self.height());
+                // With the thrust held by a failure the trim's path angle is
+                // its own (`trim::HeldSurfaces`: the glide of an engine that
+                // is off): the height is not held, the frame eases level.
+                let held_thrust = self
+                    .flight
+                    .guidance()
+                    .settings()
+                    .morph
+                    .held
+                    .thrust
+                    .is_some();
+                let climb = if held_thrust {
+                    0.0
+                } else {
+                    self.climb_command(self.height())
+                };
                 let want = (climb / target.speed.max(1.0)).clamp(-0.5, 0.5).asin();
                 let step = CLIMB_ANGLE_RATE * dt;
                 self.climb_angle += (want - self.climb_angle).clamp(-step, step);

@@ -385,3 +385,37 @@ fn a_stuck_sweep_on_the_constrained_wing_reconfigures_when_it_would_morph() {
         "pitch {p}, yaw {y}"
     );
 }
+
+/// The engine off in HOLD (the default mode, which holds height by tilting
+/// the path frame): the thrust is held at 0 in the trim, whose slot solves
+/// for the path angle; the vehicle says so and glides in controlled flight
+/// at its airspeed and α, losing height at the glide's rate, the height
+/// loop's frame level (the path angle is the trim's now; tilted, it had
+/// reached 0.06 rad in 20 s against a climb the engine cannot give).
+#[test]
+fn the_engine_off_in_hold_glides_in_controlled_flight() {
+    let mut v = vehicle(VehicleConfig::default());
+    run(&mut v, 2.0, None);
+    let z0 = v.flight().state()[2];
+    // MOTOR (101) OFF (1), instance 1.
+    assert_eq!(
+        inject(&mut v, 101.0, 1.0, 1.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let text = texts(&mut v);
+    assert!(
+        text.contains("thrust off") && text.contains("thrust held at 0.0 N"),
+        "{text}"
+    );
+    // From 100 m at the glide's 3.6 m/s: 20 s, well above the ground.
+    run(&mut v, 20.0, None);
+    let after = texts(&mut v);
+    assert_eq!(v.stats().resets, 0, "departed after the failure: {after}");
+    let s = crate::dynamics::FlightSnapshot::of(v.flight().state());
+    let sink = (v.flight().state()[2] - z0) / 20.0;
+    assert!(v.climb_angle.abs() < 1e-9, "frame tilted {}", v.climb_angle);
+    // The held trim's glide at HOLD's α 0: γ −0.145 rad, 3.6 m/s at 25 m/s.
+    assert!((3.0..4.0).contains(&sink), "sinks at {sink:.2} m/s");
+    assert!((s.airspeed - 25.0).abs() < 0.5, "airspeed {}", s.airspeed);
+    assert!(s.alpha.abs() < 0.01, "alpha {}", s.alpha);
+}
