@@ -22,8 +22,9 @@ use crate::dynamics::{Model, State, StateVec};
 ///   the pitch moment (∝ q) fixes the symmetric incidence, and the lift
 ///   then equals the weight at one dynamic pressure only. Sweeping both
 ///   wings moves their lift about the centre of mass too, but measured
-///   here it trims α only within ≈ 0.02 rad of the held elevator's (the
-///   tail's static stability outweighs it), so the airspeed is the freedom.
+///   here (25 m/s Γ 0.3, the elevator at level flight's) α ±0.05 rad had
+///   no trim by it (the tail's static stability outweighs it), so the
+///   airspeed is the freedom.
 /// - held **rudder**: the turn rate ([`Controls::turn`], rad/s about the
 ///   local vertical, beyond a coordinated turn's): the fin's side force and
 ///   yaw moment at the target's sideslip are balanced in a skidding turn
