@@ -40,11 +40,11 @@ use crate::guidance::feedback::{
     to_path_frame, Feedback, FeedbackOutput, FeedbackSettings, InputLimits,
 };
 use crate::guidance::{
-    actuator::{to_channels, ChannelFault, FailureKind, CHANNELS, CHANNEL_NAMES, FAULT_RATES},
+    actuator::{nominal_rate, to_channels, ChannelFault, FailureKind, CHANNELS, CHANNEL_NAMES},
     ActuatorBank, ActuatorModel, Guidance, GuidanceCommand, GuidanceError,
 };
 use crate::integrate::{Dopri5, DopriSettings, IntegrateError};
-use crate::trim::{MorphDof, TrimTarget};
+use crate::trim::{Control, MorphDof, TrimTarget};
 
 /// |α| beyond which a flight counts as departed (70°).
 pub const DEPARTURE_ALPHA: f64 = 70.0 * std::f64::consts::PI / 180.0;
@@ -227,11 +227,6 @@ pub struct Tick {
 /// trim may move it by in a tick while it follows a failed channel
 /// ([`Flight::follow_held`]).
 pub const HELD_FOLLOW_RATE: f64 = 0.5;
-
-/// `h` wrapped to (−π, π].
-fn wrap_pi(h: f64) -> f64 {
-    h - std::f64::consts::TAU * (h / std::f64::consts::TAU).round()
-}
 
 /// What the trim does about the held controls, for the operator.
 fn held_description(h: &crate::trim::HeldSurfaces) -> String {
@@ -417,10 +412,8 @@ impl<'m> Flight<'m> {
     /// feedback as before rather than followed into it.
     fn trims_held_at(&self, ch: usize, v: f64) -> bool {
         let mut cfg = self.guidance.settings().morph;
-        match ch {
-            0 => cfg.held.thrust = Some(v),
-            1 => cfg.held.elevator = Some(v),
-            _ => cfg.held.rudder = Some(v),
+        if let Some(slot) = cfg.held.get_mut(Control::ALL[ch]) {
+            *slot = Some(v);
         }
         let t = self.guidance.command().commanded;
         let cold = crate::trim::ColdSettings::default();
@@ -450,8 +443,10 @@ impl<'m> Flight<'m> {
         if now.held.is_none() {
             return;
         }
+        // Channels 0–2 are the controls Control::ALL[0..3] (thrust,
+        // elevator, rudder).
         let want = [0, 1, 2].map(|ch| self.held_position(ch));
-        let have = [now.held.thrust, now.held.elevator, now.held.rudder];
+        let have = [0, 1, 2].map(|ch| now.held.get(Control::ALL[ch]));
         let close = want.iter().zip(&have).all(|(w, h)| match (w, h) {
             (Some(w), Some(h)) => (w - h).abs() < 1e-9,
             _ => true,
@@ -463,12 +458,7 @@ impl<'m> Flight<'m> {
         let accept = |a: &crate::trim::Controls, b: &crate::trim::Controls| {
             let (ua, ub) = (to_channels(&a.inputs()), to_channels(&b.inputs()));
             (0..CHANNELS).all(|ch| {
-                let rate = match ch {
-                    0 => FAULT_RATES[0],
-                    1 | 2 => FAULT_RATES[1],
-                    _ => FAULT_RATES[2],
-                };
-                (ua[ch] - ub[ch]).abs() <= HELD_FOLLOW_RATE * rate * dt + 1e-9
+                (ua[ch] - ub[ch]).abs() <= HELD_FOLLOW_RATE * nominal_rate(ch) * dt + 1e-9
             })
         };
         for k in 0..=6 {
@@ -478,9 +468,11 @@ impl<'m> Flight<'m> {
                 _ => h,
             };
             let mut cfg = now;
-            cfg.held.thrust = step(want[0], have[0]);
-            cfg.held.elevator = step(want[1], have[1]);
-            cfg.held.rudder = step(want[2], have[2]);
+            for ch in 0..3 {
+                if let Some(slot) = cfg.held.get_mut(Control::ALL[ch]) {
+                    *slot = step(want[ch], have[ch]);
+                }
+            }
             if self.guidance.retrim_held(cfg, &[0.99, 0.97, 0.9], accept) {
                 return;
             }
@@ -818,7 +810,7 @@ impl<'m> Flight<'m> {
     /// keeps one sideslip to the path while the skid turns it (the target's
     /// heading cannot be held without the rudder; its angle to the path is).
     pub fn commanded_turn_heading(&self) -> f64 {
-        wrap_pi(self.turn_heading - self.skid_heading)
+        crate::aero::section::wrap_pi(self.turn_heading - self.skid_heading)
     }
 
     /// Re-anchor the turning path frame on the caller's frame (a new
@@ -1099,10 +1091,11 @@ impl<'m> Flight<'m> {
         // level and no held rudder's skidding turn); wrapped to (−π, π].
         let turn = crate::trim::trim_turn_rate(&self.model, &command.commanded, &command.controls);
         if turn != 0.0 {
-            self.turn_heading = wrap_pi(self.turn_heading + turn * dt);
+            self.turn_heading = crate::aero::section::wrap_pi(self.turn_heading + turn * dt);
         }
         if command.controls.config.held.rudder.is_some() && command.controls.turn != 0.0 {
-            self.skid_heading = wrap_pi(self.skid_heading + command.controls.turn * dt);
+            self.skid_heading =
+                crate::aero::section::wrap_pi(self.skid_heading + command.controls.turn * dt);
         }
         let departure = match res {
             Err(e) => Some(Departure::Integration(e)),

@@ -245,7 +245,8 @@ pub const SLOW_FRACTION: f64 = 0.1;
 /// Command delay of a delayed channel, s.
 pub const DELAY: f64 = 0.5;
 
-fn nominal_rate(ch: usize) -> f64 {
+/// The nominal rate of channel `ch` ([`FAULT_RATES`]).
+pub fn nominal_rate(ch: usize) -> f64 {
     match ch {
         0 => FAULT_RATES[0],
         1 | 2 => FAULT_RATES[1],

@@ -63,6 +63,17 @@ impl HeldSurfaces {
         self.thrust.is_none() && self.elevator.is_none() && self.rudder.is_none()
     }
 
+    /// The held value of thrust, elevator or rudder, to set (`None` for
+    /// the other controls, which are never held).
+    pub fn get_mut(&mut self, c: Control) -> Option<&mut Option<f64>> {
+        match c {
+            Control::Thrust => Some(&mut self.thrust),
+            Control::Elevator => Some(&mut self.elevator),
+            Control::Rudder => Some(&mut self.rudder),
+            _ => None,
+        }
+    }
+
     /// The held value of a control, if it is held.
     pub fn get(&self, c: Control) -> Option<f64> {
         match c {
