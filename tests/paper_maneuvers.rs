@@ -118,10 +118,18 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
 /// rapid scrolls is chaotic without the protection: spread, the rapid
 /// scroll at T = 5 s, Γ 0.3 outboard, rolls to 13°, and with the probed
 /// edge kept 3 ticks to 42° (the feedback's incidence share stalls a wing
-/// at the clamp).
+/// at the clamp). Chaotic also in the sense that the integration error
+/// decides it: the rapid scroll at T = 5 s, Γ 0 inboard (onboard
+/// guidance), rolls to 4.6° at rtol 1e-9 / atol 1e-11 and tighter, and at
+/// the mission default 1e-6 with Hairer's component-wise error norm, but
+/// to 24–25° at 1e-6 with the flight error norm and at 1e-8 / 1e-10; so
+/// these are flown at rtol 1e-9, where the answer no longer depends on the
+/// integrator.
 #[test]
 fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end() {
     let unprotected = |s: &mut MissionSpec| {
+        s.run.rtol = 1e-9;
+        s.run.atol = 1e-11;
         s.run.stall_protect = Some(f64::INFINITY);
         s.run.spread_design = Some(false);
         s.run.edge_keep_ticks = Some(0);

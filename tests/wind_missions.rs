@@ -169,3 +169,84 @@ fn bad_wind_fields_are_named() {
         specs::assert_spec_error(extra, word);
     }
 }
+
+/// The closed-loop hold of `spec`, driven tick by tick with the mission's
+/// flight configuration and `dopri` (None: the mission's): α, β every tick
+/// and the integrator's steps per tick.
+fn hold_angles(
+    spec: &MissionSpec,
+    dopri: Option<morphwing::integrate::DopriSettings>,
+) -> (Vec<(f64, f64)>, f64) {
+    use morphwing::flight::{Command, Flight, Frame};
+    use morphwing::trim::TrimTarget;
+    let model = morphwing::dynamics::Model::new(&morphwing::aircraft::Aircraft::default()).unwrap();
+    let target = TrimTarget {
+        speed: spec.vehicle.speed,
+        alpha: 0.1,
+        beta: 0.1,
+        roll: 0.0,
+    };
+    let settings = morphwing::mission::run::guidance_settings(spec);
+    let g = morphwing::guidance::Guidance::new(&model, settings, &target).unwrap();
+    let mut cfg = morphwing::mission::run::flight_config(spec);
+    if let Some(d) = dopri {
+        cfg.dopri = d;
+    }
+    let mut f = Flight::new(&model, g, cfg, 0.0);
+    f.start_in_wind(spec.wind.as_ref().unwrap());
+    let n = (spec.run.duration * spec.run.guidance_rate_hz).round() as usize;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        let tick = f.tick(
+            Command::Track(&target),
+            &Frame::default(),
+            true,
+            &[],
+            |_, _, _| {},
+        );
+        assert!(tick.departure.is_none(), "{:?}", tick.departure);
+        let x = f.state();
+        let (u, v, w) = (x[7], x[8], x[9]);
+        out.push((w.atan2(u), (v / (u * u + v * v + w * w).sqrt()).asin()));
+    }
+    (out, f.integrator_stats().steps as f64 / n as f64)
+}
+
+#[test]
+fn the_flight_error_norm_holds_a_turbulent_flight_to_a_tight_reference_in_a_third_of_the_steps() {
+    let spec = spec("[wind]\nturbulence = \"moderate\"\nseed = 1", 10.0);
+    let mission = morphwing::mission::run::flight_config(&spec).dopri;
+    assert!(
+        mission.blocks.is_some(),
+        "missions fly the flight error norm"
+    );
+    let reference = morphwing::integrate::DopriSettings {
+        rtol: 1e-10,
+        atol: 1e-12,
+        blocks: None,
+        ..mission
+    };
+    let componentwise = morphwing::integrate::DopriSettings {
+        blocks: None,
+        ..mission
+    };
+    let (r, rs) = hold_angles(&spec, Some(reference));
+    let (b, bs) = hold_angles(&spec, None);
+    let (c, cs) = hold_angles(&spec, Some(componentwise));
+    let worst = |a: &[(f64, f64)]| {
+        a.iter().zip(&r).fold(0.0f64, |m, (x, y)| {
+            m.max((x.0 - y.0).abs()).max((x.1 - y.1).abs())
+        })
+    };
+    let (eb, ec) = (worst(&b).to_degrees(), worst(&c).to_degrees());
+    eprintln!(
+        "10 s hold, moderate turbulence: flight norm {bs:.2} steps/tick, α/β within {eb:.1e}°; \
+         component-wise {cs:.2}, {ec:.1e}°; reference {rs:.1} steps/tick"
+    );
+    assert!(eb < 0.01, "flight norm off the reference by {eb}°");
+    assert!(ec < 0.01, "component-wise off the reference by {ec}°");
+    assert!(
+        bs < cs / 2.5,
+        "flight norm {bs} steps per tick against {cs}"
+    );
+}

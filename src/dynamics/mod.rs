@@ -14,5 +14,6 @@ pub use kinematics::{
 };
 pub use model::{
     normalize_quat, AirMotion, FlightSnapshot, Inputs, LoadSwitches, Loads, Model, ModelRef, State,
-    StateVec, StaticMargin, StationFlow, StationSink, N_STATES, OMEGA, POS, QUAT, VEL,
+    StateVec, StaticMargin, StationFlow, StationSink, FLIGHT_ERROR_BLOCKS, N_STATES, OMEGA, POS,
+    QUAT, RATE_REFERENCE_LENGTH, VEL,
 };

@@ -1075,15 +1075,22 @@ impl<'m> Flight<'m> {
             Some(a) => model.rhs_air(x, &bank.inputs_at(t), &a.at(t)),
         };
         let mut t = t0;
+        // The quaternion is renormalised once per tick, not after every
+        // step: the right-hand side does not depend on its norm
+        // (`dcm_from_quat` normalises), and a projection inside the tick
+        // would change the state after each accepted step and cost the
+        // next step its first-same-as-last derivative (one rhs in seven).
+        // The drift over one tick is of the order of the step tolerance.
         let res = self.dp.integrate_dense(
             &mut f,
             &mut t,
             &mut self.x,
             t1,
             sample_times.iter(),
-            &mut normalize_quat,
+            &mut |_: &mut StateVec| {},
             &mut |ts, xs| observer(ts, xs, &bank.inputs_at(ts)),
         );
+        normalize_quat(&mut self.x);
         self.t = t1;
         self.commanded = inputs;
         self.last_feedback = feedback;

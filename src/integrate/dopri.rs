@@ -75,7 +75,34 @@ pub struct DopriSettings {
     /// PI-controller exponent β on the previous error (`0` = I-controller).
     /// Default `0.04`.
     pub beta: f64,
+    /// How the error norm scales each component. `None` (default): Hairer's
+    /// component-wise scale `atol + rtol·|xᵢ|`. `Some(blocks)`: the state
+    /// is a list of vectors (position, attitude, velocity, rates, ...) and
+    /// every component of a block is scaled by the Euclidean magnitude of
+    /// its whole block, `atol + rtol·‖x_block‖`, optionally floored by
+    /// another block's magnitude times a factor ([`ErrorBlock`]). Such a
+    /// norm does not depend on the orientation of the frames the vectors
+    /// are resolved in, and a small component of a large vector is held
+    /// to the vector's accuracy, not to `atol`.
+    pub blocks: Option<&'static [ErrorBlock]>,
 }
+
+/// One block of state components measured together by the error norm (see
+/// [`DopriSettings::blocks`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorBlock {
+    /// First component of the block.
+    pub start: usize,
+    /// Number of components.
+    pub len: usize,
+    /// `Some((j, f))`: the block's scale is at least `f` times the
+    /// magnitude of block `j` (its index in the list), e.g. body rates
+    /// measured against the speed over a reference length.
+    pub floor: Option<(usize, f64)>,
+}
+
+/// Most blocks an error norm may have.
+pub const MAX_ERROR_BLOCKS: usize = 8;
 
 impl Default for DopriSettings {
     fn default() -> Self {
@@ -90,6 +117,7 @@ impl Default for DopriSettings {
             fac_min: 0.2,
             fac_max: 10.0,
             beta: 0.04,
+            blocks: None,
         }
     }
 }
@@ -139,6 +167,37 @@ impl DopriSettings {
         assert!(
             (0.0..0.2).contains(&self.beta),
             "DopriSettings: beta must be in [0, 0.2)"
+        );
+    }
+
+    /// Panics with a clear message unless the blocks partition `0..n`
+    /// (each component in exactly one block) with valid floors.
+    fn validate_blocks(&self, n: usize) {
+        let Some(blocks) = self.blocks else {
+            return;
+        };
+        assert!(
+            !blocks.is_empty() && blocks.len() <= MAX_ERROR_BLOCKS,
+            "DopriSettings: 1 to {MAX_ERROR_BLOCKS} error blocks, got {}",
+            blocks.len()
+        );
+        let mut next = 0;
+        for (k, b) in blocks.iter().enumerate() {
+            assert!(
+                b.start == next && b.len > 0,
+                "DopriSettings: error block {k} must start at component {next} and not be empty"
+            );
+            next += b.len;
+            if let Some((j, f)) = b.floor {
+                assert!(
+                    j < blocks.len() && j != k && f.is_finite() && f >= 0.0,
+                    "DopriSettings: error block {k}: floor ({j}, {f}) must name another block and a factor >= 0"
+                );
+            }
+        }
+        assert!(
+            next == n,
+            "DopriSettings: the error blocks cover {next} components of {n}"
         );
     }
 }
@@ -233,7 +292,46 @@ where
     (st.y1, err)
 }
 
-/// Hairer's error norm: RMS of `errᵢ / (atol + rtol·max(|xᵢ|, |x₁ᵢ|))`.
+/// The scale of each component in the error norm: Hairer's
+/// `atol + rtol·max(|xᵢ|, |yᵢ|)`, or with `blocks` the same with the
+/// magnitude of the block holding `i` (and its floor), see
+/// [`DopriSettings::blocks`].
+#[inline]
+fn scales<const N: usize>(
+    x: &SVector<f64, N>,
+    y: &SVector<f64, N>,
+    rtol: f64,
+    atol: f64,
+    blocks: Option<&[ErrorBlock]>,
+) -> SVector<f64, N> {
+    match blocks {
+        None => SVector::from_fn(|i, _| atol + rtol * x[i].abs().max(y[i].abs())),
+        Some(blocks) => {
+            let mut size = [0.0f64; MAX_ERROR_BLOCKS];
+            for (k, b) in blocks.iter().enumerate() {
+                let (mut m0, mut m1) = (0.0, 0.0);
+                for i in b.start..b.start + b.len {
+                    m0 += x[i] * x[i];
+                    m1 += y[i] * y[i];
+                }
+                size[k] = f64::max(m0, m1).sqrt();
+            }
+            let mut sk = SVector::<f64, N>::zeros();
+            for (k, b) in blocks.iter().enumerate() {
+                let m = match b.floor {
+                    Some((j, f)) => size[k].max(f * size[j]),
+                    None => size[k],
+                };
+                for i in b.start..b.start + b.len {
+                    sk[i] = atol + rtol * m;
+                }
+            }
+            sk
+        }
+    }
+}
+
+/// Hairer's error norm: RMS of `errᵢ / skᵢ` with the [`scales`] `sk`.
 #[inline]
 fn error_norm<const N: usize>(
     err: &SVector<f64, N>,
@@ -241,11 +339,12 @@ fn error_norm<const N: usize>(
     y1: &SVector<f64, N>,
     rtol: f64,
     atol: f64,
+    blocks: Option<&[ErrorBlock]>,
 ) -> f64 {
+    let sk = scales(x, y1, rtol, atol, blocks);
     let mut sum = 0.0;
     for i in 0..N {
-        let sk = atol + rtol * x[i].abs().max(y1[i].abs());
-        let r = err[i] / sk;
+        let r = err[i] / sk[i];
         sum += r * r;
     }
     (sum / N.max(1) as f64).sqrt()
@@ -335,6 +434,7 @@ impl<const N: usize> Dopri5<N> {
     /// If the settings are inconsistent (e.g. `atol <= 0`, `fac_min >= 1`).
     pub fn new(settings: DopriSettings) -> Self {
         settings.validate();
+        settings.validate_blocks(N);
         Self {
             settings,
             h: 0.0,
@@ -623,7 +723,7 @@ impl<const N: usize> Dopri5<N> {
         F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
     {
         let s = &self.settings;
-        let sk = x.map(|xi| s.atol + s.rtol * xi.abs());
+        let sk = scales(x, x, s.rtol, s.atol, s.blocks);
         let dnf = f0.component_div(&sk).norm_squared();
         let dny = x.component_div(&sk).norm_squared();
         let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
@@ -702,7 +802,7 @@ impl<const N: usize> Dopri5<N> {
             let (hs, t1) = if last { (rem, t_end) } else { (h, t0 + h) };
             let st = stages(f, t0, &x0, &k1, hs, t1);
             call.rhs_evals += 6;
-            let err = error_norm(&st.error(&k1, hs), &x0, &st.y1, s.rtol, s.atol);
+            let err = error_norm(&st.error(&k1, hs), &x0, &st.y1, s.rtol, s.atol, s.blocks);
             if !st.finite(err) {
                 call.rejected += 1;
                 rejected_before = true;

@@ -116,7 +116,7 @@ mod rk4;
 #[cfg(test)]
 mod tests;
 
-pub use dopri::{dopri5_step, Dopri5, DopriSettings};
+pub use dopri::{dopri5_step, Dopri5, DopriSettings, ErrorBlock, MAX_ERROR_BLOCKS};
 pub use rk4::{rk4_step, Rk4};
 
 use nalgebra::SVector;

@@ -744,3 +744,168 @@ mod props {
         }
     }
 }
+
+/// A rigid body's quaternion and rates, with the inertial frame turned by
+/// the unit quaternion `p` (the attitude becomes `p ⊗ q`; the body rates
+/// stay): the same motion, resolved differently.
+fn turned(p: &nalgebra::UnitQuaternion<f64>, s: &V7) -> V7 {
+    let q = nalgebra::Quaternion::new(s[0], s[1], s[2], s[3]);
+    let r = p.quaternion() * q;
+    V7::from([r.w, r.i, r.j, r.k, s[4], s[5], s[6]])
+}
+
+const RIGID_BODY_BLOCKS: [ErrorBlock; 2] = [
+    ErrorBlock {
+        start: 0,
+        len: 4,
+        floor: None,
+    },
+    ErrorBlock {
+        start: 4,
+        len: 3,
+        floor: None,
+    },
+];
+
+fn rigid_body_steps(blocks: Option<&'static [ErrorBlock]>, s0: &V7) -> (Stats, V7) {
+    let mut st = Dopri5::new(DopriSettings {
+        blocks,
+        ..DopriSettings::with_tolerances(1e-6, 1e-8)
+    });
+    let (mut t, mut s) = (0.0, *s0);
+    let stats = st
+        .advance(&mut rigid_body, &mut t, &mut s, 20.0, &mut noop())
+        .unwrap();
+    (stats, s)
+}
+
+#[test]
+fn block_error_norm_does_not_depend_on_the_frame_and_componentwise_does() {
+    // Spinning about the major axis with a wobble (stable: rounding does
+    // not grow).
+    let s0 = V7::from([1.0, 0.0, 0.0, 0.0, 0.1, 0.2, 1.0]);
+    let (base_b, end_b) = rigid_body_steps(Some(&RIGID_BODY_BLOCKS), &s0);
+    let (base_c, _) = rigid_body_steps(None, &s0);
+    let mut componentwise_differs = false;
+    for (axis, angle) in [
+        (Vector3::x(), 0.7),
+        (Vector3::new(1.0, 2.0, -0.5), 2.1),
+        (Vector3::z(), -1.3),
+    ] {
+        let p = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+        let s1 = turned(&p, &s0);
+        let (b, end) = rigid_body_steps(Some(&RIGID_BODY_BLOCKS), &s1);
+        let (c, _) = rigid_body_steps(None, &s1);
+        eprintln!(
+            "turned by {angle} rad: block norm {} steps (unturned {}), component-wise {} (unturned {})",
+            b.steps, base_b.steps, c.steps, base_c.steps
+        );
+        // The same steps, and the same motion turned.
+        assert_eq!((b.steps, b.rejected), (base_b.steps, base_b.rejected));
+        let d = (end - turned(&p, &end_b)).norm();
+        assert!(d < 1e-10, "turned end state off by {d}");
+        componentwise_differs |= c.steps != base_c.steps;
+    }
+    assert!(
+        componentwise_differs,
+        "the component-wise norm should depend on the frame here"
+    );
+}
+
+#[test]
+fn one_component_blocks_are_the_componentwise_norm_and_floors_loosen() {
+    const SINGLES: [ErrorBlock; 7] = {
+        let mut b = [ErrorBlock {
+            start: 0,
+            len: 1,
+            floor: None,
+        }; 7];
+        let mut i = 0;
+        while i < 7 {
+            b[i].start = i;
+            i += 1;
+        }
+        b
+    };
+    let s0 = V7::from([1.0, 0.0, 0.0, 0.0, 0.05, 1.0, 0.1]);
+    let (a, xa) = rigid_body_steps(None, &s0);
+    let (b, xb) = rigid_body_steps(Some(&SINGLES), &s0);
+    assert_eq!(a, b);
+    assert_eq!(xa, xb);
+    // A small decaying component floored by a large steady one: measured
+    // against the large one's magnitude, it needs fewer steps, and its
+    // error stays within that looser scale.
+    const FLOORED: [ErrorBlock; 2] = [
+        ErrorBlock {
+            start: 0,
+            len: 1,
+            floor: Some((1, 1.0)),
+        },
+        ErrorBlock {
+            start: 1,
+            len: 1,
+            floor: None,
+        },
+    ];
+    let run = |blocks: Option<&'static [ErrorBlock]>| {
+        let mut st = Dopri5::new(DopriSettings {
+            blocks,
+            ..DopriSettings::with_tolerances(1e-6, 1e-8)
+        });
+        let (mut t, mut x) = (0.0, V2::new(1e-3, 1.0));
+        let mut f = |_t: f64, x: &V2| V2::new(-10.0 * x[0], 0.0);
+        let s = st
+            .advance(&mut f, &mut t, &mut x, 1.0, &mut noop())
+            .unwrap();
+        (s, (x[0] - 1e-3 * (-10.0f64).exp()).abs())
+    };
+    let ((c, ec), (d, ed)) = (run(Some(&FLOORED)), run(None));
+    eprintln!(
+        "floored: {} steps, error {ec:.1e}; component-wise {} steps, error {ed:.1e}",
+        c.steps, d.steps
+    );
+    assert!(c.steps < d.steps, "floored {} vs {}", c.steps, d.steps);
+    assert!(ec < 1e-6 && ed < ec, "{ec} {ed}");
+}
+
+#[test]
+#[should_panic(expected = "error blocks cover 6 components of 7")]
+fn error_blocks_must_cover_the_state() {
+    const SHORT: [ErrorBlock; 2] = [
+        ErrorBlock {
+            start: 0,
+            len: 4,
+            floor: None,
+        },
+        ErrorBlock {
+            start: 4,
+            len: 2,
+            floor: None,
+        },
+    ];
+    let _ = Dopri5::<7>::new(DopriSettings {
+        blocks: Some(&SHORT),
+        ..DopriSettings::default()
+    });
+}
+
+#[test]
+#[should_panic(expected = "must start at component 4")]
+fn error_blocks_must_not_overlap() {
+    const OVERLAP: [ErrorBlock; 2] = [
+        ErrorBlock {
+            start: 0,
+            len: 4,
+            floor: None,
+        },
+        ErrorBlock {
+            start: 3,
+            len: 4,
+            floor: None,
+        },
+    ];
+    let _ = Dopri5::<7>::new(DopriSettings {
+        blocks: Some(&OVERLAP),
+        ..DopriSettings::default()
+    });
+}

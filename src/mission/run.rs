@@ -385,6 +385,7 @@ pub fn flight_config(spec: &MissionSpec) -> FlightConfig {
             atol: spec.run.atol,
             h_max: dt,
             max_steps: 5000,
+            blocks: Some(&crate::dynamics::FLIGHT_ERROR_BLOCKS),
             ..DopriSettings::default()
         },
         actuator: spec.run.actuator,

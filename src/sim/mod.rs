@@ -177,6 +177,7 @@ pub fn simulate_in_air(
                 rtol,
                 atol,
                 h_max: settings.sample_dt.max(0.05),
+                blocks: Some(&crate::dynamics::FLIGHT_ERROR_BLOCKS),
                 ..DopriSettings::default()
             });
             match atm.as_mut() {

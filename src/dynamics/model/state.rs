@@ -19,6 +19,44 @@ pub const VEL: usize = 7;
 /// Index of the body angular velocity.
 pub const OMEGA: usize = 10;
 
+/// The length (m) over which a body rate's error is weighed against the
+/// velocity's in the flight error norm ([`FLIGHT_ERROR_BLOCKS`]): a rate
+/// error δω moves a point this far from S by δω·l, compared with the
+/// tolerance on the velocity of S. The aircraft's half-span is 0.8 m.
+pub const RATE_REFERENCE_LENGTH: f64 = 1.0;
+
+/// The error norm of flights (missions, `serve`, `sim`): the state as four
+/// vectors, each component scaled by its vector's magnitude (position,
+/// quaternion, velocity), the rates by the larger of their own magnitude
+/// and the speed over [`RATE_REFERENCE_LENGTH`]. Hairer's component-wise
+/// scale (`atol + rtol·|xᵢ|`) holds a small component of a large vector
+/// (the quaternion's x, y, z near level flight, the body rates of a hold)
+/// to `atol` (1e-8) alone, 100× tighter than the vector it belongs to, and
+/// depends on the frames' orientation; in an excited flight those
+/// components set the step (README, "What it costs").
+pub const FLIGHT_ERROR_BLOCKS: [crate::integrate::ErrorBlock; 4] = [
+    crate::integrate::ErrorBlock {
+        start: POS,
+        len: 3,
+        floor: None,
+    },
+    crate::integrate::ErrorBlock {
+        start: QUAT,
+        len: 4,
+        floor: None,
+    },
+    crate::integrate::ErrorBlock {
+        start: VEL,
+        len: 3,
+        floor: None,
+    },
+    crate::integrate::ErrorBlock {
+        start: OMEGA,
+        len: 3,
+        floor: Some((2, 1.0 / RATE_REFERENCE_LENGTH)),
+    },
+];
+
 /// Commanded (prescribed) inputs at one instant.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Inputs {

@@ -563,6 +563,7 @@ impl Vehicle {
             atol: p.get(idx::ATOL),
             h_max: 1.0 / p.get(idx::GUID_RATE),
             max_steps: 5000,
+            blocks: Some(&crate::dynamics::FLIGHT_ERROR_BLOCKS),
             ..DopriSettings::default()
         }
     }
