@@ -90,6 +90,17 @@ enum Cmd {
     /// yaw-perturbation metrics of Eq. 7.
     #[command(after_help = EX_STABILITY, verbatim_doc_comment)]
     Stability(Box<StabilityArgs>),
+    /// The aero profiles side by side, against the paper's numbers.
+    ///
+    /// For each aero profile: the trim space connected to level flight at
+    /// each airspeed and Γ (inboard, dihedral; α at β = 0, max |β|, area,
+    /// what bounds the edge, the area's change with speed), the static
+    /// margin at the level trims, the Dutch roll at the level trims, and the
+    /// paper's maneuvers flown as written and closed loop; each beside the
+    /// paper's figure. Writes profiles.md (the table it prints),
+    /// profiles.csv, profiles.json and trim_space_outlines.svg.
+    #[command(after_help = EX_PROFILES, verbatim_doc_comment)]
+    Profiles(Box<ProfilesArgs>),
     /// Run mission specs (maneuvers as tests) or list them
     #[command(after_help = EX_MISSION, subcommand, verbatim_doc_comment)]
     Mission(MissionCmd),
@@ -176,6 +187,7 @@ fn run(cli: Cli) -> Result<i32> {
         Cmd::Stability(a) => run_stability(*a),
         Cmd::TrimSpace(a) => run_trim_space(*a),
         Cmd::Turbulence(a) => run_turbulence(a),
+        Cmd::Profiles(a) => run_profiles(*a),
         Cmd::Mission(MissionCmd::Run {
             specs,
             out,

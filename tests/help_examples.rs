@@ -26,6 +26,7 @@ const COMMANDS: &[&[&str]] = &[
     &["trim-space"],
     &["turbulence"],
     &["stability"],
+    &["profiles"],
     &["serve"],
     &["dialect"],
     &["mission"],

@@ -45,6 +45,10 @@ pub(crate) const EX_STABILITY: &str = "\
 Examples:
   morphwing stability --speed 25 --alpha 0
   morphwing stability --alpha -0.2 --beta 0.1 --gamma 0.3 --constraint inboard --json";
+pub(crate) const EX_PROFILES: &str = "\
+Examples:
+  morphwing profiles                                # physical and paper: 25/50 m/s, Γ 0/0.3, the 20 maneuvers
+  morphwing profiles --profiles physical,paper,fused --speeds 25 --gammas 0.3 --n 25 --no-missions --out out/profiles_quick";
 pub(crate) const EX_MISSION: &str = "\
 Examples:
   morphwing mission list                            # every spec under mission_specs/
