@@ -65,6 +65,15 @@ fn bench_rhs(c: &mut Criterion) {
     g.bench_function(format!("default stations ({n} aero stations)"), |b| {
         b.iter(|| m.rhs(black_box(&x), black_box(&u)))
     });
+    // In moving air (a gust of 2 m/s with a rotational part, as Dryden
+    // turbulence gives): the flights in wind call this instead.
+    let air = morphwing::dynamics::AirMotion {
+        wind_n: Vector3::new(1.0, -1.5, 0.8),
+        rot_b: Vector3::new(0.02, -0.01, 0.015),
+    };
+    g.bench_function(format!("in moving air ({n} aero stations)"), |b| {
+        b.iter(|| m.rhs_air(black_box(&x), black_box(&u), black_box(&air)))
+    });
     // The paper profile (whole-curve flap shift, Eq. 3 moments): the same
     // state and inputs.
     let paper = Model::new(&Aircraft {

@@ -434,3 +434,50 @@ fn a_frozen_thrust_elevator_or_rudder_is_held_in_the_trim_and_the_step_held_or_c
         }
     }
 }
+
+/// Why an elevator or rudder run away to its stop (FAILURE_TYPE_WRONG,
+/// ±0.87 rad) is flown through, not held: with the surface held there, no
+/// (α, β) of the ±0.6 rad grid has a trim, whatever the freedom the held
+/// slot solves for (airspeed 0.6–1.6 U for the elevator, a skidding turn
+/// up to ±0.5 rad/s for the rudder). The same search finds the held trims
+/// of a surface held near its trim value, so it can find them.
+#[test]
+fn an_elevator_or_rudder_at_its_stop_has_no_held_trim_anywhere() {
+    use morphwing::aircraft::Aircraft;
+    use morphwing::dynamics::Model;
+    use morphwing::trim::cold::{solve_cold, ColdSettings};
+    use morphwing::trim::{ConstraintSide, MorphConfig, MorphDof, TrimTarget};
+    let model = Model::new(&Aircraft::default()).unwrap();
+    let count = |elevator: Option<f64>, rudder: Option<f64>| {
+        let mut config = MorphConfig {
+            gamma: 0.3,
+            side: ConstraintSide::Inboard,
+            dof: MorphDof::Dihedral,
+            held_sweep: 0.0,
+            held: Default::default(),
+        };
+        config.held.elevator = elevator;
+        config.held.rudder = rudder;
+        let mut n = 0;
+        for i in 0..=12 {
+            for j in 0..=12 {
+                let t = TrimTarget {
+                    speed: 25.0,
+                    alpha: -0.6 + 0.1 * i as f64,
+                    beta: -0.6 + 0.1 * j as f64,
+                    roll: 0.0,
+                };
+                n += solve_cold(&model, &t, &config, &ColdSettings::default()).is_ok() as usize;
+            }
+        }
+        n
+    };
+    for stop in [0.87, -0.87] {
+        assert_eq!(count(Some(stop), None), 0, "elevator at {stop}");
+        assert_eq!(count(None, Some(stop)), 0, "rudder at {stop}");
+    }
+    // Near the trim values the same search finds held trims.
+    let (e, r) = (count(Some(0.1248), None), count(None, Some(0.1)));
+    eprintln!("held trims on the 13 x 13 grid: elevator 0.1248 {e}, rudder 0.1 {r}");
+    assert!(e > 0 && r > 10, "elevator {e}, rudder {r}");
+}
