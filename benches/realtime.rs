@@ -372,98 +372,75 @@ fn main() {
         ..DopriSettings::default()
     };
     let mut cases = Vec::new();
-    cases.push(measure(
-        "Dormand-Prince, mission tolerance, h_max 0.05 s",
-        "dopri_mission",
-        reps,
-        || {
-            let mut dp = Dopri5::new(dp_settings);
-            let (mut t, mut x) = (0.0, x0);
-            let st = dp
-                .advance(&mut { rhs }, &mut t, &mut x, DURATION, &mut normalize_quat)
-                .expect("DP run");
-            (st, x)
-        },
-    ));
-    cases.push(measure(
-        "Dormand-Prince, mission tolerance, no step cap",
-        "dopri_mission_uncapped",
-        reps,
-        || {
-            let mut dp = Dopri5::new(DopriSettings::with_tolerances(rtol, atol));
-            let (mut t, mut x) = (0.0, x0);
-            let st = dp
-                .advance(&mut { rhs }, &mut t, &mut x, DURATION, &mut normalize_quat)
-                .expect("DP run");
-            (st, x)
-        },
-    ));
-    cases.push(measure(
-        "Dormand-Prince, mission tolerance, 50 Hz frames",
-        "dopri_mission_50hz_frames",
-        reps,
-        || {
-            let dt = 0.02;
-            let mut dp = Dopri5::new(DopriSettings {
-                h_max: dt,
-                ..dp_settings
-            });
-            let (mut t, mut x) = (0.0, x0);
-            let mut st = Stats::default();
-            let n = (DURATION / dt).round() as usize;
-            for k in 0..n {
-                dp.invalidate_derivative();
-                let t1 = (k + 1) as f64 * dt;
-                st += dp
-                    .advance(&mut { rhs }, &mut t, &mut x, t1, &mut normalize_quat)
-                    .expect("DP frame");
+    // One `advance` over the whole flight.
+    let whole = |settings: DopriSettings| {
+        let mut dp = Dopri5::new(settings);
+        let (mut t, mut x) = (0.0, x0);
+        let st = dp
+            .advance(&mut { rhs }, &mut t, &mut x, DURATION, &mut normalize_quat)
+            .expect("DP run");
+        (st, x)
+    };
+    // One `advance` per 50 Hz frame (FSAL invalidated every frame), the
+    // quaternion renormalised after every step or once per frame (as
+    // `Flight::tick` does).
+    let frames = |settings: DopriSettings, every_step: bool| {
+        let dt = 0.02;
+        let mut dp = Dopri5::new(DopriSettings {
+            h_max: dt,
+            ..settings
+        });
+        let (mut t, mut x) = (0.0, x0);
+        let mut st = Stats::default();
+        let n = (DURATION / dt).round() as usize;
+        for k in 0..n {
+            dp.invalidate_derivative();
+            let t1 = (k + 1) as f64 * dt;
+            st += if every_step {
+                dp.advance(&mut { rhs }, &mut t, &mut x, t1, &mut normalize_quat)
+            } else {
+                dp.advance(&mut { rhs }, &mut t, &mut x, t1, &mut |_: &mut StateVec| {})
             }
-            (st, x)
-        },
-    ));
+            .expect("DP frame");
+            normalize_quat(&mut x);
+        }
+        (st, x)
+    };
     // The flight error norm (what missions, `serve` and `sim` fly since
-    // session 24): the state as four vectors, the quaternion renormalised
-    // once per frame (as `Flight::tick` does).
+    // session 24): the state as four vectors.
     let flight_settings = DopriSettings {
         blocks: Some(&morphwing::dynamics::FLIGHT_ERROR_BLOCKS),
         ..dp_settings
     };
     cases.push(measure(
+        "Dormand-Prince, mission tolerance, h_max 0.05 s",
+        "dopri_mission",
+        reps,
+        || whole(dp_settings),
+    ));
+    cases.push(measure(
+        "Dormand-Prince, mission tolerance, no step cap",
+        "dopri_mission_uncapped",
+        reps,
+        || whole(DopriSettings::with_tolerances(rtol, atol)),
+    ));
+    cases.push(measure(
+        "Dormand-Prince, mission tolerance, 50 Hz frames",
+        "dopri_mission_50hz_frames",
+        reps,
+        || frames(dp_settings, true),
+    ));
+    cases.push(measure(
         "Dormand-Prince, mission tolerance, flight error norm, h_max 0.05 s",
         "dopri_mission_flight_norm",
         reps,
-        || {
-            let mut dp = Dopri5::new(flight_settings);
-            let (mut t, mut x) = (0.0, x0);
-            let st = dp
-                .advance(&mut { rhs }, &mut t, &mut x, DURATION, &mut normalize_quat)
-                .expect("DP run");
-            (st, x)
-        },
+        || whole(flight_settings),
     ));
     cases.push(measure(
         "Dormand-Prince, mission tolerance, flight error norm, 50 Hz frames",
         "dopri_mission_flight_norm_50hz_frames",
         reps,
-        || {
-            let dt = 0.02;
-            let mut dp = Dopri5::new(DopriSettings {
-                h_max: dt,
-                ..flight_settings
-            });
-            let (mut t, mut x) = (0.0, x0);
-            let mut st = Stats::default();
-            let n = (DURATION / dt).round() as usize;
-            for k in 0..n {
-                dp.invalidate_derivative();
-                let t1 = (k + 1) as f64 * dt;
-                st += dp
-                    .advance(&mut { rhs }, &mut t, &mut x, t1, &mut |_: &mut StateVec| {})
-                    .expect("DP frame");
-                normalize_quat(&mut x);
-            }
-            (st, x)
-        },
+        || frames(flight_settings, false),
     ));
     cases.push(measure(
         "sim::simulate, mission tolerance, 20 Hz samples",

@@ -130,6 +130,18 @@ fn fmt_deg(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.1}°")).unwrap_or_else(|| "-".into())
 }
 
+/// The maps' control set: Γ on the inboard wing, the outboard one morphing
+/// in dihedral.
+fn inboard(gamma: f64) -> MorphConfig {
+    MorphConfig {
+        gamma,
+        side: ConstraintSide::Inboard,
+        dof: MorphDof::Dihedral,
+        held_sweep: 0.0,
+        held: Default::default(),
+    }
+}
+
 fn fly(specs: &[MissionSpec], profile: AeroProfile, lqr: bool) -> SetRow {
     let specs: Vec<MissionSpec> = specs
         .iter()
@@ -224,14 +236,8 @@ pub(crate) fn run_profiles(a: ProfilesArgs) -> Result<i32> {
                     "{} trim space {speed} m/s Γ {gamma}",
                     profile.name()
                 ));
-                let config = MorphConfig {
-                    gamma,
-                    side: ConstraintSide::Inboard,
-                    dof: MorphDof::Dihedral,
-                    held_sweep: 0.0,
-                    held: Default::default(),
-                };
-                let spec = GridSpec::uniform((-0.6, 0.6), a.n, (-0.6, 0.6), a.n, speed, config);
+                let spec =
+                    GridSpec::uniform((-0.6, 0.6), a.n, (-0.6, 0.6), a.n, speed, inboard(gamma));
                 let map = map_trim_space(&model, &spec, &MapSettings::default(), &|_, _| {})?;
                 let o = map.extents().origin_branch;
                 let outline = map
@@ -296,13 +302,7 @@ pub(crate) fn run_profiles(a: ProfilesArgs) -> Result<i32> {
             .collect();
         let mut dutch_roll = Vec::new();
         for &gamma in &a.gammas {
-            let config = MorphConfig {
-                gamma,
-                side: ConstraintSide::Inboard,
-                dof: MorphDof::Dihedral,
-                held_sweep: 0.0,
-                held: Default::default(),
-            };
+            let config = inboard(gamma);
             for alpha in [-0.1, 0.0, 0.1] {
                 let target = TrimTarget::level(speed0, alpha);
                 let row = match trim::cold::solve_cold(&model, &target, &config, &cs) {
