@@ -141,7 +141,7 @@ pub const DEFS: [ParamDef; 25] = [
         min: 1e-10,
         max: 1e-3,
         writable: true,
-        doc: "Dormand-Prince relative tolerance",
+        doc: "Dormand-Prince relative tolerance (the flight error norm: each state vector against its magnitude)",
     },
     ParamDef {
         name: "MW_ATOL",
