@@ -48,7 +48,7 @@ Examples:
 pub(crate) const EX_PROFILES: &str = "\
 Examples:
   morphwing profiles                                # physical and paper: 25/50 m/s, Γ 0/0.3, the 20 maneuvers
-  morphwing profiles --profiles physical,paper,fused --speeds 25 --gammas 0.3 --n 25 --no-missions --out out/profiles_quick";
+  morphwing profiles --profiles physical,paper,fused --speeds 25 --gammas 0.3 --no-missions --out out/profiles_quick";
 pub(crate) const EX_MISSION: &str = "\
 Examples:
   morphwing mission list                            # every spec under mission_specs/

@@ -31,7 +31,9 @@ pub(crate) struct ProfilesArgs {
     )]
     pub(crate) gammas: Vec<f64>,
     /// Grid points per axis of each map, over ±0.6 rad in α and β (49: the
-    /// README's 0.025 rad grid).
+    /// README's 0.025 rad grid; a coarser grid's continuation can hop a
+    /// fold onto another branch: `fused` at 25 points reaches α 28.6°
+    /// at β = 0, at 49 points 17.2°).
     #[arg(long, default_value_t = 49)]
     pub(crate) n: usize,
     /// The paper's maneuvers: a directory (or files) of mission specs, flown
