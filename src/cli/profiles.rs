@@ -61,9 +61,62 @@ struct MapRow {
     beta_abs_max_deg: Option<f64>,
     /// The limiting controls on the edge, most frequent first.
     edge: Vec<(String, usize)>,
+    /// Where the guidance's continuation from level flight stops on the
+    /// way to α = ±1.2 rad at β = 0 and to β = 1.2 rad at α = 0 (to the
+    /// continuation's resolution, not the grid's), with what stops it.
+    continuation_edges: Vec<EdgeRow>,
     /// The outline `(β, α)` in degrees.
     #[serde(skip)]
     outline: Vec<(f64, f64)>,
+}
+
+/// Where the trim space ends on a straight way from level flight.
+#[derive(Serialize)]
+struct EdgeRow {
+    /// `alpha_max`, `alpha_min` or `beta_max`.
+    way: &'static str,
+    /// The edge's α or β, deg (None: no edge before 1.2 rad, or an error).
+    deg: Option<f64>,
+    /// The control at its limit there, `fold`, `none` (trims to 1.2 rad)
+    /// or the error.
+    bound: String,
+}
+
+/// The edges of [`EdgeRow`] at one speed and Γ.
+fn continuation_edges(model: &Model, speed: f64, config: &MorphConfig) -> Vec<EdgeRow> {
+    [
+        ("alpha_max", 1.2, 0.0),
+        ("alpha_min", -1.2, 0.0),
+        ("beta_max", 0.0, 1.2),
+    ]
+    .into_iter()
+    .map(|(way, alpha, beta)| {
+        let t = TrimTarget {
+            speed,
+            alpha,
+            beta,
+            roll: 0.0,
+        };
+        let (deg, bound) = match morphwing::guidance::edge_towards(model, &t, config) {
+            Ok(Some((p, lim))) => {
+                let v = if way == "beta_max" {
+                    p.target.beta
+                } else {
+                    p.target.alpha
+                };
+                let name = if lim == Limit::Fold {
+                    "fold".to_string()
+                } else {
+                    lim.to_string()
+                };
+                (Some(v.to_degrees()), name)
+            }
+            Ok(None) => (None, "none".to_string()),
+            Err(e) => (None, e.to_string()),
+        };
+        EdgeRow { way, deg, bound }
+    })
+    .collect()
 }
 
 /// The Dutch roll at one level trim (β = 0).
@@ -248,9 +301,11 @@ pub(crate) fn run_profiles(a: ProfilesArgs) -> Result<i32> {
                     .iter()
                     .map(|(b, al)| (b.to_degrees(), al.to_degrees()))
                     .collect();
+                let continuation_edges = continuation_edges(&model, speed, &inboard(gamma));
                 maps.push(MapRow {
                     speed,
                     gamma,
+                    continuation_edges,
                     points: o.points,
                     area_rad2: o.area_rad2,
                     alpha_min_at_beta0_deg: deg(o.alpha_min_at_beta0),
@@ -393,7 +448,7 @@ fn markdown(reports: &[ProfileReport], a: &ProfilesArgs) -> String {
         let m0 = &reports[0].maps[k];
         let tag = format!("{} m/s, Γ {}", m0.speed, m0.gamma);
         row(
-            format!("α at β = 0, {tag}"),
+            format!("α at β = 0 on the grid, {tag}"),
             reports
                 .iter()
                 .map(|r| {
@@ -406,6 +461,29 @@ fn markdown(reports: &[ProfileReport], a: &ProfilesArgs) -> String {
                 })
                 .collect(),
             PAPER_ALPHA_EDGE,
+        );
+        row(
+            format!("α edge at β = 0 by continuation (to 1e-3 rad), {tag}"),
+            reports
+                .iter()
+                .map(|r| {
+                    let e = &r.maps[k].continuation_edges;
+                    let f = |w: &EdgeRow| format!("{} ({})", fmt_deg(w.deg), w.bound);
+                    format!("{} … {}", f(&e[1]), f(&e[0]))
+                })
+                .collect(),
+            PAPER_ALPHA_EDGE,
+        );
+        row(
+            format!("β edge at α = 0 by continuation, {tag}"),
+            reports
+                .iter()
+                .map(|r| {
+                    let w = &r.maps[k].continuation_edges[2];
+                    format!("{} ({})", fmt_deg(w.deg), w.bound)
+                })
+                .collect(),
+            PAPER_BETA,
         );
         row(
             format!("max \\|β\\|, {tag}"),
@@ -564,6 +642,9 @@ fn csv(reports: &[ProfileReport]) -> String {
             s += &format!("{p},beta_abs_max_deg,{u},{g},,{}\n", o(m.beta_abs_max_deg));
             s += &format!("{p},points,{u},{g},,{}\n", m.points);
             s += &format!("{p},area_rad2,{u},{g},,{}\n", m.area_rad2);
+            for e in &m.continuation_edges {
+                s += &format!("{p},{}_edge_deg,{u},{g},,{}\n", e.way, o(e.deg));
+            }
         }
         for (g, c) in &r.size_change_pct {
             s += &format!("{p},area_change_pct,,{g},,{}\n", o(*c));
