@@ -24,6 +24,22 @@ pub(crate) enum AircraftCmd {
     },
 }
 
+/// The static margin the aircraft flies with at the level-flight trim of
+/// `alpha` (pitch plane, Γ 0; the trim's elevator and incidence held),
+/// with that trim.
+pub(crate) fn level_trim_margin(
+    model: &Model,
+    speed: f64,
+    alpha: f64,
+) -> Result<(morphwing::dynamics::StaticMargin, trim::TrimPoint), TrimError> {
+    let cs = trim::cold::ColdSettings::default();
+    let tp = trim::cold::solve_cold_pitch_plane(model, speed, alpha, 0.0, &cs)?;
+    Ok((
+        model.static_margin_at(speed, alpha, &tp.controls.inputs()),
+        tp,
+    ))
+}
+
 pub(crate) fn aircraft_show(ac: &Aircraft, write: Option<&Path>, speed: f64) -> Result<i32> {
     let toml = ac.to_toml();
     println!("{toml}");
@@ -56,12 +72,9 @@ pub(crate) fn aircraft_show(ac: &Aircraft, write: Option<&Path>, speed: f64) -> 
     // The margin the aircraft flies with: at trims of the level-flight
     // branch, with their elevator and incidence.
     println!("# static margin at the level-flight trims ({speed} m/s, pitch plane, Γ 0; the trim's elevator and incidence held):");
-    let cs = morphwing::trim::cold::ColdSettings::default();
     for alpha in [-0.1, 0.0, 0.1, 0.15, 0.2, 0.25] {
-        match morphwing::trim::cold::solve_cold_pitch_plane(&model, speed, alpha, 0.0, &cs) {
-            Ok(tp) => {
-                let u = tp.controls.inputs();
-                let m = model.static_margin_at(speed, alpha, &u);
+        match level_trim_margin(&model, speed, alpha) {
+            Ok((m, tp)) => {
                 println!(
                     "#   α {alpha:+.2} rad: {:+6.1} %  (elevator {:+.3} rad, incidence {:+.3} rad, neutral point x {:.4} m)",
                     100.0 * m.margin,

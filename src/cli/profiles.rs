@@ -181,7 +181,8 @@ fn deg(v: Option<f64>) -> Option<f64> {
     v.map(f64::to_degrees)
 }
 
-fn fmt_deg(v: Option<f64>) -> String {
+/// An angle in degrees to one decimal, `-` for none.
+pub(crate) fn fmt_deg(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.1}°")).unwrap_or_else(|| "-".into())
 }
 
@@ -346,14 +347,9 @@ pub(crate) fn run_profiles(a: ProfilesArgs) -> Result<i32> {
         let static_margin_pct = [-0.1, 0.0, 0.1, 0.2]
             .iter()
             .map(|&alpha| {
-                let m = trim::cold::solve_cold_pitch_plane(&model, speed0, alpha, 0.0, &cs)
+                let m = level_trim_margin(&model, speed0, alpha)
                     .ok()
-                    .map(|tp| {
-                        100.0
-                            * model
-                                .static_margin_at(speed0, alpha, &tp.controls.inputs())
-                                .margin
-                    });
+                    .map(|(m, _)| 100.0 * m.margin);
                 (alpha, m)
             })
             .collect();

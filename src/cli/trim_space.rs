@@ -446,10 +446,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         let o = &ext.origin_branch;
-        let deg = |v: Option<f64>| {
-            v.map(|x| format!("{:.1}°", x.to_degrees()))
-                .unwrap_or_else(|| "-".into())
-        };
+        let deg = |v: Option<f64>| fmt_deg(v.map(f64::to_degrees));
         let turn = if a.roll == 0.0 {
             String::new()
         } else {
