@@ -130,6 +130,9 @@ def main() -> None:
     p.add_argument("--alpha-max", type=float, default=25.0, help="sweep to +- this alpha, deg")
     p.add_argument("--restarts", default="-5,-10,-15,5,10,15", help="extra sweep starts, deg")
     p.add_argument("--step", type=float, default=0.25, help="alpha step, deg")
+    p.add_argument("--cross", default="",
+                   help="extra sweep starts on the other side of 0, run through it outwards where the "
+                        "sweep from 0 lost convergence, deg (e.g. -3,3); default none")
     args = p.parse_args()
 
     deltas = parse_deltas(args.deltas)
@@ -159,6 +162,9 @@ def main() -> None:
             for s0 in starts:
                 if (s0 > 0) == (e > 0):
                     restarts += [(d, s0, e), (d, s0, 0.0)]
+            for s0 in parse_deltas(args.cross) if args.cross else []:
+                if (s0 > 0) != (e > 0):
+                    restarts.append((d, s0, e))
     if restarts:
         print(f"restarting {len(restarts)} sweeps", file=sys.stderr)
         run(restarts)
@@ -167,6 +173,7 @@ def main() -> None:
     lines = [
         "# XFOIL attached-flow polars of NACA 0012 with a plain trailing-edge flap.",
         f"# generator: scripts/xfoil_sections.py, {datetime.date.today().isoformat()}",
+        "# command: python3 scripts/xfoil_sections.py " + " ".join(sys.argv[1:]),
         f"# xfoil: {version} (Debian package xfoil), graphics on a virtual display",
         f"# airfoil: NACA 0012 (XFOIL NACA generator), PPAR N {args.panels}, then PANE after the flap",
         f"# flap: GDES FLAP hinge x/c {args.hinge}, y/c 0 (cf/c {1 - args.hinge:.2f}), delta > 0 trailing edge down",
@@ -175,7 +182,9 @@ def main() -> None:
         + f", ITER {args.iter}",
         f"# xtr: {args.xtr:g}",
         f"# sweeps: ASEQ from 0 to +-{args.alpha_max:g} deg in {args.step:g} deg steps per delta, "
-        f"restarted at {args.restarts} deg outwards and back to 0 (first sweep's point wins); "
+        f"restarted at {args.restarts} deg outwards and back to 0"
+        + (f" and at {args.cross} deg through 0 outwards" if args.cross else "")
+        + " (first sweep's point wins); "
         "unconverged points omitted",
         f"# chord_ratio: {1 - args.hinge:.4g}",
         f"# reynolds: {args.re:.6g}",

@@ -161,3 +161,185 @@ fn fused_needs_polars_for_the_flap() {
         .to_string();
     assert!(e.contains("mine.toml") && e.contains("xfoil"), "{e}");
 }
+
+/// The default aircraft under `fused` with `polars = FILE` on both
+/// controls, written as `aircraft.toml` into `dir` (FILE as given: relative
+/// to `dir` when relative), and read back by [`Aircraft::from_file`].
+fn with_polars(dir: &std::path::Path, file: &str, section_data: &str) -> Result<Aircraft, String> {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut text = morphwing::aircraft::DEFAULT_AIRCRAFT_TOML.to_string();
+    for role in ["elevator", "rudder"] {
+        text = text.replace(
+            &format!("control = {{ role = \"{role}\", chord_ratio = 0.4, limit_rad = 0.87 }}"),
+            &format!(
+                "control = {{ role = \"{role}\", chord_ratio = 0.4, limit_rad = 0.87, \
+                 section_data = \"{section_data}\", polars = \"{file}\" }}"
+            ),
+        );
+    }
+    assert_eq!(text.matches("polars =").count(), 2, "both controls edited");
+    text = text.replacen("aero_profile = \"physical\"", "aero_profile = \"fused\"", 1);
+    let path = dir.join("aircraft.toml");
+    std::fs::write(&path, text).unwrap();
+    let ac = Aircraft::from_file(&path).map_err(|e| e.to_string())?;
+    assert_eq!(ac.aero_profile, AeroProfile::Fused);
+    Ok(ac)
+}
+
+fn test_dir(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("mw_polars_{name}_{}", std::process::id()))
+}
+
+/// A polars file is read relative to the aircraft file's folder, and a
+/// file with the compiled-in polars' text gives the compiled-in model bit
+/// for bit: the file is what the model flies.
+#[test]
+fn a_polars_file_is_what_the_fused_model_flies() {
+    let dir = test_dir("same");
+    std::fs::create_dir_all(dir.join("data")).unwrap();
+    std::fs::write(
+        dir.join("data/mine.csv"),
+        morphwing::aero::fused::XFOIL_NACA0012_FLAP40,
+    )
+    .unwrap();
+    let ac = with_polars(&dir, "data/mine.csv", "fused").unwrap();
+    let file = ac.stabilizers[0].control.as_ref().unwrap().polars.clone();
+    assert_eq!(file, Some(dir.join("data/mine.csv")));
+    let mine = Model::new(&ac).unwrap();
+    let builtin = Model::new(&aircraft(AeroProfile::Fused)).unwrap();
+    for (a, b, el) in [(0.0, 0.0, 0.0), (0.2, 0.1, -0.3), (0.35, -0.2, 0.5)] {
+        let x = State::flight(25.0, a, b, 0.0, 0.0, Vector3::new(0.1, -0.2, 0.05)).to_vec();
+        let mut u = inputs(el);
+        u.rudder = -0.2;
+        assert_eq!(
+            mine.rhs(&x, &u),
+            builtin.rhs(&x, &u),
+            "α {a}, β {b}, δe {el}"
+        );
+    }
+    // Another file is another model: the elevator's force follows it.
+    let scaled: String = morphwing::aero::fused::XFOIL_NACA0012_FLAP40
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            match f.as_slice() {
+                [d, a, cl, cd, cm] if d.parse::<f64>().is_ok() => {
+                    let cl: f64 = cl.parse().unwrap();
+                    format!("{d},{a},{:.4},{cd},{cm}\n", 0.9 * cl)
+                }
+                _ => format!("{l}\n"),
+            }
+        })
+        .collect();
+    std::fs::write(dir.join("data/scaled.csv"), scaled).unwrap();
+    let weaker = Model::new(&with_polars(&dir, "data/scaled.csv", "fused").unwrap()).unwrap();
+    let x = State::flight(25.0, 0.05, 0.0, 0.0, 0.0, Vector3::zeros()).to_vec();
+    let z = |m: &Model, el: f64| m.loads(&x, &inputs(el)).force_b.z;
+    let (d_builtin, d_weaker) = (
+        z(&builtin, 0.2) - z(&builtin, 0.0),
+        z(&weaker, 0.2) - z(&weaker, 0.0),
+    );
+    assert!(
+        d_builtin < 0.0 && (d_weaker / d_builtin - 0.9).abs() < 0.02,
+        "elevator's lift change {d_weaker} N against {d_builtin} N"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The shipped forced-transition polars (`--xtr 0.05`): they parse and
+/// fuse, and they have no laminar bubble, which the free-transition ones
+/// do: XFOIL's clean lift slope over |α| ≤ 2.5° equals the one over 3–7°
+/// within 10 % (free transition: 1.6 times steeper near 0).
+#[test]
+fn the_forced_transition_polars_have_no_bubble() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let file = root.join("src/aero/data/naca0012_flap40_re250k_xtr005_xfoil.csv");
+    let tripped = XfoilPolars::from_file(&file).unwrap();
+    let free = XfoilPolars::naca0012_flap40().unwrap();
+    let slope = |p: &XfoilPolars, lo: f64, hi: f64| {
+        let pts: Vec<_> = p
+            .polar(0)
+            .iter()
+            .filter(|q| q.alpha_deg >= lo && q.alpha_deg <= hi)
+            .collect();
+        let n = pts.len() as f64;
+        let (ma, mc) = (
+            pts.iter().map(|q| q.alpha_deg).sum::<f64>() / n,
+            pts.iter().map(|q| q.cl).sum::<f64>() / n,
+        );
+        let sxy: f64 = pts.iter().map(|q| (q.alpha_deg - ma) * (q.cl - mc)).sum();
+        let sxx: f64 = pts.iter().map(|q| (q.alpha_deg - ma).powi(2)).sum();
+        sxy / sxx * 180.0 / std::f64::consts::PI
+    };
+    let (t0, t1) = (slope(&tripped, -2.5, 2.5), slope(&tripped, 3.0, 7.0));
+    let (f0, f1) = (slope(&free, -2.5, 2.5), slope(&free, 3.0, 7.0));
+    assert!(
+        (t0 / t1 - 1.0).abs() < 0.1,
+        "tripped: {t0:.2} /rad near 0, {t1:.2} /rad at 3–7°"
+    );
+    assert!(
+        f0 / f1 > 1.4,
+        "free: {f0:.2} /rad near 0, {f1:.2} /rad at 3–7°"
+    );
+    let ac = Aircraft::default();
+    let h = &ac.stabilizers[0];
+    let table = SectionTable::by_name(&h.airfoil).unwrap();
+    let flap = FlapModel::new(&h.control.as_ref().unwrap().flap);
+    assert!(FusedFlapTable::build(&tripped, &table, &flap).is_ok());
+}
+
+/// Bad polars files: a file that is not there, a non-monotonic α (the
+/// file, line, column and value named), polars on a control that does not
+/// read them, polars for another chord ratio; every error names the field.
+#[test]
+fn bad_polars_files_are_named() {
+    let dir = test_dir("bad");
+    let e = with_polars(&dir, "missing.csv", "fused").expect_err("missing");
+    assert!(
+        e.contains("stabilizers[0].control.polars")
+            && e.contains("missing.csv")
+            && e.contains("cannot read"),
+        "{e}"
+    );
+    let mut lines: Vec<String> = morphwing::aero::fused::XFOIL_NACA0012_FLAP40
+        .lines()
+        .map(String::from)
+        .collect();
+    let k = lines.iter().position(|l| l.starts_with("0,1.5,")).unwrap();
+    lines[k] = lines[k].replacen("0,1.5,", "0,1.2,", 1);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("bad.csv"), lines.join("\n")).unwrap();
+    let e = with_polars(&dir, "bad.csv", "fused").expect_err("non-monotonic");
+    assert!(
+        e.contains("bad.csv")
+            && e.contains(&format!("line {}", k + 1))
+            && e.contains("alpha_deg 1.2")
+            && e.contains("increase strictly"),
+        "{e}"
+    );
+    std::fs::write(
+        dir.join("good.csv"),
+        morphwing::aero::fused::XFOIL_NACA0012_FLAP40,
+    )
+    .unwrap();
+    let e = with_polars(&dir, "good.csv", "thin_airfoil").expect_err("not read");
+    assert!(
+        e.contains("control.polars") && e.contains("section_data = \"fused\""),
+        "{e}"
+    );
+    let mut ac = with_polars(&dir, "good.csv", "fused").unwrap();
+    if let Some(c) = ac.stabilizers[0].control.as_mut() {
+        c.flap.chord_ratio = 0.3;
+    }
+    let e = Model::new(&ac)
+        .map(|_| ())
+        .expect_err("cf/c 0.3")
+        .to_string();
+    assert!(
+        e.contains("stabilizers[0].control.polars")
+            && e.contains("good.csv")
+            && e.contains("chord_ratio 0.4"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

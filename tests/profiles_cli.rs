@@ -136,6 +136,54 @@ fn the_maneuvers_are_flown_per_profile_as_written_and_closed_loop() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `--aircraft` is the aircraft of the maneuvers too, not only of the
+/// maps: a draggier body needs more thrust along the same scroll.
+#[test]
+fn the_maneuvers_fly_the_given_aircraft() {
+    let out = scratch("aircraft");
+    std::fs::create_dir_all(&out).unwrap();
+    let file = out.join("draggy.toml");
+    let text =
+        morphwing::aircraft::DEFAULT_AIRCRAFT_TOML.replacen("cd_axial = 0.8", "cd_axial = 2.0", 1);
+    assert!(text.contains("cd_axial = 2.0"));
+    std::fs::write(&file, text).unwrap();
+    let thrust = |aircraft: Option<&std::path::Path>| {
+        let o = out.join("run");
+        let mut args = vec![
+            "profiles",
+            "--profiles",
+            "physical",
+            "--speeds",
+            "25",
+            "--gammas",
+            "0",
+            "--n",
+            "7",
+            "--specs",
+            "mission_specs/paper/yaw_scroll_T40.toml",
+            "--out",
+            o.to_str().unwrap(),
+        ];
+        if let Some(a) = aircraft {
+            args.extend(["--aircraft", a.to_str().unwrap()]);
+        }
+        let r = run(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let j = json(&o.join("profiles.json"));
+        j[0]["missions"][0]["flights"][0]["thrust_max_g"]
+            .as_f64()
+            .unwrap()
+    };
+    let (default, draggy) = (thrust(None), thrust(Some(&file)));
+    // Level-flight thrust 11.3 N, 9.6 N of it the body's axial drag at 0.8:
+    // at 2.0 it needs ~14 N more.
+    assert!(
+        draggy > default + 0.1,
+        "thrust {draggy} g with cd_axial 2.0, {default} g with 0.8"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn bad_arguments_are_named() {
     for (args, word) in [

@@ -252,6 +252,17 @@ impl XfoilPolars {
         })
     }
 
+    /// Read and parse a polars file ([`Self::from_csv_str`], named by its
+    /// path); a file that cannot be read is an error naming it.
+    pub fn from_file(path: &std::path::Path) -> Result<Self, AeroError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| AeroError::Table {
+            table: name.clone(),
+            problem: format!("cannot read the polars file: {e}"),
+        })?;
+        Self::from_csv_str(&name, &text)
+    }
+
     /// The compiled-in polars ([`XFOIL_NACA0012_FLAP40`]).
     pub fn naca0012_flap40() -> Result<Self, AeroError> {
         Self::from_csv_str(XFOIL_NACA0012_FLAP40_NAME, XFOIL_NACA0012_FLAP40)

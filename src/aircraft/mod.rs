@@ -95,6 +95,13 @@ pub struct ControlSurfaceDef {
     /// curve).
     #[serde(default)]
     pub section_data: FlapSectionData,
+    /// XFOIL polars of the flapped section for `section_data = "fused"`, in
+    /// the format `scripts/xfoil_sections.py` writes (a CSV; relative to
+    /// the aircraft file's folder when read from a file). Default: the
+    /// compiled-in NACA 0012 polars (cf/c 0.4, Re 2.5 × 10⁵, free
+    /// transition, `src/aero/data/naca0012_flap40_re250k_xfoil.csv`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polars: Option<std::path::PathBuf>,
 }
 
 /// Where a flapped surface's section coefficients come from under the
@@ -372,23 +379,43 @@ impl Aircraft {
     }
 
     /// Parse and validate a TOML definition; `path` names it in errors.
+    /// File names in it (a control's `polars`) are taken as given (relative
+    /// to the working directory).
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, AircraftError> {
-        let ac: Aircraft = toml::from_str(text).map_err(|e| AircraftError::Parse {
+        Self::from_toml_str_in(text, path, None)
+    }
+
+    fn from_toml_str_in(
+        text: &str,
+        path: &str,
+        folder: Option<&Path>,
+    ) -> Result<Self, AircraftError> {
+        let mut ac: Aircraft = toml::from_str(text).map_err(|e| AircraftError::Parse {
             path: path.to_string(),
             message: e.to_string(),
         })?;
+        if let Some(dir) = folder {
+            for s in &mut ac.stabilizers {
+                if let Some(p) = s.control.as_mut().and_then(|c| c.polars.as_mut()) {
+                    if p.is_relative() {
+                        *p = dir.join(&*p);
+                    }
+                }
+            }
+        }
         ac.validate(path)?;
         Ok(ac)
     }
 
-    /// Read, parse and validate a TOML file.
+    /// Read, parse and validate a TOML file; a control's `polars` file is
+    /// relative to the file's folder.
     pub fn from_file(path: &Path) -> Result<Self, AircraftError> {
         let p = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| AircraftError::Io {
             path: p.clone(),
             source,
         })?;
-        Self::from_toml_str(&text, &p)
+        Self::from_toml_str_in(&text, &p, path.parent())
     }
 
     /// The definition as TOML.
@@ -478,6 +505,16 @@ impl Aircraft {
                     return Err(bad(&f("control.chord_ratio"), "must be in (0, 1)".into()));
                 }
                 positive(&f("control.limit_rad"), c.flap.limit_rad)?;
+                if let Some(file) = &c.polars {
+                    if c.section_data != FlapSectionData::Fused {
+                        return Err(bad(
+                            &f("control.polars"),
+                            "polars are read with section_data = \"fused\" only".into(),
+                        ));
+                    }
+                    crate::aero::XfoilPolars::from_file(file)
+                        .map_err(|e| bad(&f("control.polars"), e.to_string()))?;
+                }
             }
         }
         unit("thrust.axis", self.thrust.axis)?;

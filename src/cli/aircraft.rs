@@ -96,7 +96,8 @@ pub(crate) fn aircraft_show(ac: &Aircraft, write: Option<&Path>, speed: f64) -> 
 /// `aircraft show --sections DIR`: the elevator's section coefficients over
 /// α ∈ [−30°, 30°] at δ = −30, −20, −10, 0, 10, 20, 30°, from the fused
 /// table, the thin-airfoil flap model and XFOIL's own points (δ ≥ 0 as
-/// computed, δ < 0 their mirror image).
+/// computed, δ < 0 their mirror image): the surface's `polars` file, else
+/// the compiled-in polars.
 pub(crate) fn write_sections(ac: &Aircraft, dir: &Path) -> Result<()> {
     use morphwing::aero::{FlapModel, FusedFlapTable, SectionTable, XfoilPolars};
     let tail = ac
@@ -107,7 +108,10 @@ pub(crate) fn write_sections(ac: &Aircraft, dir: &Path) -> Result<()> {
     let cs = tail.control.as_ref().context("--sections: no control")?;
     let table = SectionTable::by_name(&tail.airfoil)?;
     let thin = FlapModel::new(&cs.flap);
-    let polars = XfoilPolars::naca0012_flap40()?;
+    let polars = match &cs.polars {
+        Some(f) => XfoilPolars::from_file(f)?,
+        None => XfoilPolars::naca0012_flap40()?,
+    };
     let fused = FusedFlapTable::build(&polars, &table, &thin)
         .with_context(|| format!("--sections: surface `{}`", tail.name))?;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

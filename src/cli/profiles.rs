@@ -198,12 +198,22 @@ fn inboard(gamma: f64) -> MorphConfig {
     }
 }
 
-fn fly(specs: &[MissionSpec], profile: AeroProfile, lqr: bool) -> SetRow {
+/// The specs flown with `profile` (and the LQR feedback if `lqr`) on the
+/// aircraft file `aircraft` (absolute) where given, else each spec's own.
+fn fly(
+    specs: &[MissionSpec],
+    aircraft: Option<&std::path::Path>,
+    profile: AeroProfile,
+    lqr: bool,
+) -> SetRow {
     let specs: Vec<MissionSpec> = specs
         .iter()
         .cloned()
         .map(|mut s| {
             s.vehicle.aero_profile = Some(profile);
+            if let Some(a) = aircraft {
+                s.vehicle.aircraft = Some(a.to_path_buf());
+            }
             if lqr {
                 s.run.feedback = Some(FeedbackMode::Lqr);
             }
@@ -259,6 +269,12 @@ pub(crate) fn run_profiles(a: ProfilesArgs) -> Result<i32> {
     let base = match &a.aircraft {
         Some(p) => Aircraft::from_file(p)?,
         None => Aircraft::default(),
+    };
+    // The maneuvers fly the same aircraft as the maps (the specs resolve a
+    // relative file against their own folder: made absolute here).
+    let aircraft = match &a.aircraft {
+        Some(p) if p.is_relative() => Some(std::env::current_dir()?.join(p)),
+        p => p.clone(),
     };
     let specs = if a.no_missions {
         Vec::new()
@@ -394,7 +410,7 @@ pub(crate) fn run_profiles(a: ProfilesArgs) -> Result<i32> {
                     profile.name(),
                     if lqr { "closed loop" } else { "as written" }
                 ));
-                missions.push(fly(&specs, profile, lqr));
+                missions.push(fly(&specs, aircraft.as_deref(), profile, lqr));
                 bar.inc(1);
             }
         }

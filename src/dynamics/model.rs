@@ -282,7 +282,12 @@ impl Model {
                                     &tables[table],
                                     &s.airfoil,
                                     &analytic,
-                                    &format!("stabilizers[{i}].control.section_data"),
+                                    cs.polars.as_deref(),
+                                    &if cs.polars.is_some() {
+                                        format!("stabilizers[{i}].control.polars")
+                                    } else {
+                                        format!("stabilizers[{i}].control.section_data")
+                                    },
                                 )?)
                             }
                         };

@@ -1,6 +1,7 @@
 //! The fixed lifting surfaces and their flap section data.
 
 use super::*;
+use std::path::{Path, PathBuf};
 
 /// One fixed lifting surface, split into blade-element strips.
 #[derive(Debug, Clone)]
@@ -62,17 +63,23 @@ impl SurfaceFlap {
 /// chord ratio, limit), and the polars they are built from (parsed once).
 #[derive(Default)]
 pub(super) struct FusedCache {
-    pub(super) polars: Option<XfoilPolars>,
-    pub(super) built: Vec<((String, u64, u64), Arc<FusedFlapTable>)>,
+    /// Per polars file (`None`: the compiled-in polars), parsed once.
+    pub(super) polars: Vec<(Option<PathBuf>, XfoilPolars)>,
+    pub(super) built: Vec<(FusedKey, Arc<FusedFlapTable>)>,
 }
 
+/// (section table, chord ratio, limit, polars file).
+pub(super) type FusedKey = (String, u64, u64, Option<PathBuf>);
+
 /// The fused table of a flapped surface on section table `table`, from
-/// the compiled-in NACA 0012 polars; an error names `field`.
+/// the polars file `polars` or, without one, the compiled-in NACA 0012
+/// polars; an error names `field`.
 pub(super) fn fused_flap(
     cache: &mut FusedCache,
     table: &SectionTable,
     airfoil: &str,
     flap: &FlapModel,
+    polars: Option<&Path>,
     field: &str,
 ) -> Result<Arc<FusedFlapTable>, AircraftError> {
     let invalid = |problem: String| AircraftError::Invalid {
@@ -80,24 +87,37 @@ pub(super) fn fused_flap(
         field: field.into(),
         problem,
     };
+    let file = polars.map(Path::to_path_buf);
     let key = (
         table.name().to_string(),
         flap.chord_ratio().to_bits(),
         flap.limit().to_bits(),
+        file.clone(),
     );
     if let Some((_, t)) = cache.built.iter().find(|(k, _)| *k == key) {
         return Ok(t.clone());
     }
-    if !airfoil.starts_with("naca0012") {
+    // The compiled-in polars are NACA 0012's; a polars file is the user's
+    // statement of what the section is.
+    if file.is_none() && !airfoil.starts_with("naca0012") {
         return Err(invalid(format!(
             "the fused polars are for NACA 0012, this surface's airfoil is `{airfoil}`; set \
-             section_data = \"thin_airfoil\""
+             section_data = \"thin_airfoil\" (or give its own polars)"
         )));
     }
-    let polars = match &mut cache.polars {
-        Some(p) => p,
-        slot => slot.insert(XfoilPolars::naca0012_flap40().map_err(|e| invalid(e.to_string()))?),
+    let k = match cache.polars.iter().position(|(f, _)| *f == file) {
+        Some(k) => k,
+        None => {
+            let p = match &file {
+                Some(f) => XfoilPolars::from_file(f),
+                None => XfoilPolars::naca0012_flap40(),
+            }
+            .map_err(|e| invalid(e.to_string()))?;
+            cache.polars.push((file.clone(), p));
+            cache.polars.len() - 1
+        }
     };
+    let polars = &cache.polars[k].1;
     let t = Arc::new(
         FusedFlapTable::build(polars, table, flap)
             .map_err(|e| invalid(format!("{e}; or set section_data = \"thin_airfoil\"")))?,
