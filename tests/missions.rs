@@ -104,6 +104,20 @@ fn malformed_specs_get_precise_messages() {
             good.replace("kind = \"hold\"", "kind = \"loop\""),
             "loop",
         ),
+        // The aircraft file is the spec's: one that is not there is bad
+        // input (exit 2), not a failed mission.
+        (
+            "aircraft.toml",
+            good.replace("[vehicle]", "[vehicle]\naircraft = \"no_such_aircraft.toml\""),
+            "vehicle.aircraft",
+        ),
+        // A wrongly typed value inside the tagged `[path]`: the caret under
+        // its key, the field named (toml alone points at `[path]`).
+        (
+            "typed.toml",
+            good.replace("beta = 0.1", "beta = \"ten\""),
+            "line 15, column 1\n       |\n    15 | beta = \"ten\"\n       | ^^^^\n    field `beta`: invalid type",
+        ),
     ];
     for (name, text, needle) in cases {
         let p = dir.join(name);
@@ -120,6 +134,83 @@ fn malformed_specs_get_precise_messages() {
         assert!(String::from_utf8_lossy(&out.stderr).contains(needle));
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Each mission's report and JUnit case carry that mission's own wall time:
+/// three missions flown one after another (`--jobs 1`) add up to no more
+/// than the whole run, and the last, a third as long as the first, takes
+/// less time than it (times from the batch's start, as before, grow).
+#[test]
+fn each_mission_reports_its_own_wall_time() {
+    let out_dir = std::env::temp_dir().join(format!("morphwing-wall-{}", std::process::id()));
+    let junit = out_dir.join("junit.xml");
+    let names = [
+        "paper-yaw-scroll-T10",
+        "paper-yaw-scroll-T20",
+        "paper-yaw-scroll-T30",
+    ];
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_morphwing"))
+        .args(["mission", "run", "--jobs", "1", "--out"])
+        .arg(&out_dir)
+        .arg("--junit")
+        .arg(&junit)
+        .args(names.map(|n| {
+            format!(
+                "mission_specs/paper/{}.toml",
+                n.trim_start_matches("paper-").replace('-', "_")
+            )
+        }))
+        .output()
+        .unwrap();
+    let total = start.elapsed().as_secs_f64();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let walls: Vec<f64> = names
+        .iter()
+        .map(|n| {
+            let r: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(out_dir.join(n).join("report.json")).unwrap(),
+            )
+            .unwrap();
+            let w = r["wall_s"].as_f64().unwrap();
+            let rt = r["realtime_factor"].as_f64().unwrap();
+            let d = r["duration_s"].as_f64().unwrap();
+            assert!(
+                w > 0.0 && (rt * w - d).abs() < 1e-6 * d.max(1.0),
+                "{n}: {w} s, {rt}x, {d} s"
+            );
+            w
+        })
+        .collect();
+    let sum: f64 = walls.iter().sum();
+    assert!(
+        sum <= total,
+        "missions {walls:?} s add up to {sum} s, the run took {total} s"
+    );
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    for (n, w) in names.iter().zip(&walls) {
+        assert!(
+            xml.contains(&format!("name=\"{n}\"")),
+            "{n} in the JUnit file"
+        );
+        let case = xml
+            .split("<testcase")
+            .find(|c| c.contains(&format!("name=\"{n}\"")))
+            .unwrap();
+        let t: f64 = case
+            .split("time=\"")
+            .nth(1)
+            .and_then(|x| x.split('"').next())
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!((t - w).abs() < 1e-3, "{n}: JUnit time {t} s, report {w} s");
+    }
+    std::fs::remove_dir_all(&out_dir).ok();
 }
 
 /// The quick subset of the paper set and examples runs through the binary,

@@ -319,3 +319,39 @@ fn stability_outside_the_trim_space_names_the_edge() {
         String::from_utf8_lossy(&ok.stderr)
     );
 }
+
+/// A Γ that is not a number is bad input on every command that takes it:
+/// exit 2, the option named (it used to reach the solver: "did not
+/// converge, residual inf", exit 1).
+#[test]
+fn a_non_finite_gamma_is_named_bad_input() {
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let out_dir = std::env::temp_dir().join(format!("mw_gamma_nan_{}", std::process::id()));
+    let o = out_dir.to_str().unwrap();
+    for args in [
+        vec!["trim", "--gamma", "nan"],
+        vec!["trim", "--alpha", "0.1", "--beta", "0.1", "--gamma", "inf"],
+        vec!["stability", "--gamma", "nan"],
+        vec!["trim-space", "--gamma=-inf", "--out", o],
+        vec![
+            "serve",
+            "--gamma",
+            "nan",
+            "--no-default-links",
+            "--link",
+            "25990:127.0.0.1:25991",
+        ],
+    ] {
+        let out = std::process::Command::new(bin)
+            .args(&args)
+            .output()
+            .expect("run morphwing");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--gamma must be a finite number"),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out_dir.exists(), "nothing written");
+}

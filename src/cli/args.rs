@@ -102,15 +102,19 @@ pub(crate) struct MorphArgs {
 }
 
 impl MorphArgs {
-    /// The morph configuration (inboard and dihedral unless given).
-    pub(crate) fn config(&self) -> MorphConfig {
-        MorphConfig {
+    /// The morph configuration (inboard and dihedral unless given); a Γ
+    /// that is not a finite number is refused, named.
+    pub(crate) fn config(&self) -> anyhow::Result<MorphConfig> {
+        if !self.gamma.is_finite() {
+            anyhow::bail!("--gamma must be a finite number (rad), got {}", self.gamma);
+        }
+        Ok(MorphConfig {
             gamma: self.gamma,
             side: self.constraint.unwrap_or(SideArg::Inboard).into(),
             dof: self.morph.unwrap_or(DofArg::Dihedral).into(),
             held_sweep: 0.0,
             held: Default::default(),
-        }
+        })
     }
 
     /// A constraint side or a morph DOF was named (selects the two-angle

@@ -191,7 +191,6 @@ pub(crate) fn mission_run(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let wall = Instant::now();
-    let starts = std::sync::Mutex::new(std::collections::HashMap::new());
     let progress = |r: &morphwing::mission::MissionResult| {
         bar.inc(1);
         bar.set_message(r.spec.name.clone());
@@ -199,9 +198,6 @@ pub(crate) fn mission_run(
             println!("{}", morphwing::mission::report::summary_line(r));
         } else {
             bar.println(morphwing::mission::report::summary_line(r));
-        }
-        if let Ok(mut m) = starts.lock() {
-            m.insert(r.spec.name.clone(), wall.elapsed().as_secs_f64());
         }
     };
     let results = match &remote {
@@ -217,13 +213,12 @@ pub(crate) fn mission_run(
     };
     bar.finish_and_clear();
     let total = wall.elapsed().as_secs_f64();
-    // Per-mission wall time is approximated from completion order within the
-    // pool; the headless bench measures single missions precisely.
-    let done = starts.into_inner().unwrap_or_default();
+    // Each mission's own wall time (on a shared pool: with the other
+    // missions running beside it).
     let mut with_time = Vec::new();
     let mut failed = 0;
     for r in results {
-        let w = done.get(&r.spec.name).copied().unwrap_or(0.0);
+        let w = r.wall_s;
         let dir = out.join(&r.spec.name);
         morphwing::mission::report::write_outputs(&r, &dir, w)
             .with_context(|| format!("writing {}", dir.display()))?;

@@ -145,7 +145,7 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
         vehicle: VehicleConfig {
             system_id: a.sysid,
             initial,
-            morph: a.morph.config(),
+            morph: a.morph.config()?,
             speedup: a.speedup,
             lockstep: a.lockstep,
         },

@@ -40,7 +40,7 @@ pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
     let model = Model::new(&ac)?;
     // The same control set and trim as `morphwing trim` with these options.
     let two_angle = t.two_angle();
-    let config = t.morph.config();
+    let config = t.morph.config()?;
     let target = t.target.target();
     let point = match solve_point(&model, &target, &config, two_angle) {
         Ok(p) => p,

@@ -31,7 +31,7 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let two_angle = a.two_angle();
-    let config = a.morph.config();
+    let config = a.morph.config()?;
     let target = a.target.target();
     if a.pitch_plane && (target.beta != 0.0 || target.roll != 0.0) {
         bail!("--pitch-plane needs --beta 0 and --roll 0");

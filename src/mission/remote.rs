@@ -202,11 +202,14 @@ fn collect(rows: &mut BTreeMap<u32, Row>, m: &MavMessage) {
 
 /// Fly `spec` against a vehicle over MAVLink and judge it.
 pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionResult {
+    let t = std::time::Instant::now();
     let fail = |e: String| MissionResult::failed(spec, e, 0.0);
-    match fly(spec, opts) {
+    let mut r = match fly(spec, opts) {
         Ok(r) => r,
         Err(e) => fail(format!("over MAVLink ({:?}): {e}", opts.via)),
-    }
+    };
+    r.wall_s = t.elapsed().as_secs_f64();
+    r
 }
 
 fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String> {

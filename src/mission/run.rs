@@ -113,6 +113,9 @@ pub struct MissionResult {
     pub weight_n: f64,
     /// What the feedback did.
     pub feedback: FeedbackReport,
+    /// Wall time of this mission's run, s ([`run_mission`] and
+    /// [`super::remote::run_mission_remote`] measure it; 0 until then).
+    pub wall_s: f64,
 }
 
 impl MissionResult {
@@ -200,12 +203,20 @@ impl MissionResult {
             error: Some(error),
             weight_n,
             feedback: FeedbackReport::default(),
+            wall_s: 0.0,
         }
     }
 }
 
-/// Run one mission headless.
+/// Run one mission headless ([`MissionResult::wall_s`]: its wall time).
 pub fn run_mission(spec: &MissionSpec) -> MissionResult {
+    let t = std::time::Instant::now();
+    let mut r = fly_headless(spec);
+    r.wall_s = t.elapsed().as_secs_f64();
+    r
+}
+
+fn fly_headless(spec: &MissionSpec) -> MissionResult {
     let fail = |e: String, weight_n: f64| MissionResult::failed(spec, e, weight_n);
     let mut ac = match spec.aircraft_path() {
         Some(p) => match Aircraft::from_file(&p) {
@@ -461,6 +472,7 @@ pub(crate) fn judge(
             mode: Some(spec.run.feedback()),
             ..FeedbackReport::default()
         },
+        wall_s: 0.0,
     };
     evaluate(&mut res, model, dt, failures);
     res

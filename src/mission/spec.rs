@@ -314,6 +314,7 @@ impl MissionSpec {
         let spec: MissionSpec = toml::from_str(text).map_err(|e| SpecError::Parse {
             path: path.into(),
             message: unknown_field_at_its_line(text, &e)
+                .or_else(|| invalid_type_at_its_line(text, &e))
                 .unwrap_or_else(|| e.to_string())
                 .trim_end()
                 .replace('\n', "\n    "),
@@ -337,6 +338,15 @@ impl MissionSpec {
         })?;
         let mut s = Self::from_toml_str(&text, &p)?;
         s.source = Some(path.to_path_buf());
+        // The aircraft file is part of the spec: one that does not load is
+        // the spec's error (bad input), not a mission that failed.
+        if let Some(a) = s.aircraft_path() {
+            crate::aircraft::Aircraft::from_file(&a).map_err(|e| SpecError::Invalid {
+                path: p.clone(),
+                field: "vehicle.aircraft".into(),
+                problem: e.to_string(),
+            })?;
+        }
         Ok(s)
     }
 
@@ -529,7 +539,48 @@ fn unknown_field_at_its_line(text: &str, e: &toml::de::Error) -> Option<String> 
         .strip_prefix("unknown field `")?
         .split('`')
         .next()?;
+    caret_at_key(text, e.span()?.start, field, e.message())
+}
+
+/// A wrongly typed value's error in such a section (`invalid type: string
+/// "ten", expected f64` at `[path]`), pointing at the key whose value is
+/// the one the message quotes, and naming it. `None` when the error is
+/// another one or no key of the section holds that value.
+fn invalid_type_at_its_line(text: &str, e: &toml::de::Error) -> Option<String> {
+    let found = e.message().strip_prefix("invalid type: ")?;
+    let found = found.rsplit_once(", expected ").map_or(found, |(f, _)| f);
     let start = e.span()?.start;
+    // The section: its header's dotted name (`[path]`, `[wind.gust]`).
+    let header = text.get(start..)?.lines().next()?.trim();
+    let name = header.strip_prefix('[')?.strip_suffix(']')?.trim();
+    let doc: toml::Table = toml::from_str(text).ok()?;
+    let mut table = &doc;
+    for part in name.split('.') {
+        table = table.get(part.trim())?.as_table()?;
+    }
+    let quoted = |v: &toml::Value| -> bool {
+        use toml::Value as V;
+        match v {
+            V::String(x) => found == format!("string {x:?}"),
+            V::Integer(i) => found == format!("integer `{i}`"),
+            V::Float(f) => {
+                found == format!("floating point `{f}`")
+                    || found == format!("floating point `{f:?}`")
+            }
+            V::Boolean(b) => found == format!("boolean `{b}`"),
+            V::Array(_) => found == "sequence",
+            V::Table(_) => found == "map",
+            V::Datetime(_) => found.starts_with("datetime") || found == "map",
+        }
+    };
+    let (key, _) = table.iter().find(|(_, v)| quoted(v))?;
+    caret_at_key(text, start, key, &format!("field `{key}`: {}", e.message()))
+}
+
+/// The error `message` in `toml`'s format with the caret under `field`,
+/// the first key of that name in the section whose header is at byte
+/// `start` (up to the next header).
+fn caret_at_key(text: &str, start: usize, field: &str, message: &str) -> Option<String> {
     let mut offset = 0;
     for (i, line) in text.lines().enumerate() {
         let line_start = offset;
@@ -556,7 +607,7 @@ fn unknown_field_at_its_line(text: &str, e: &toml::de::Error) -> Option<String> 
                     "TOML parse error at line {n}, column {col}\n{pad} |\n{n} | {line}\n{pad} | {}{}\n{}",
                     " ".repeat(col - 1),
                     "^".repeat(field.chars().count()),
-                    e.message()
+                    message
                 ));
             }
             from = at + field.len();

@@ -323,11 +323,12 @@ impl Vehicle {
             }
             MavCmd::MAV_CMD_NAV_LAND => self.start_land(),
             MavCmd::MAV_CMD_NAV_TAKEOFF => {
-                // param7: altitude AMSL (NaN: MIS_TAKEOFF_ALT above home).
-                let h = if c.param7.is_finite() {
-                    c.param7 as f64 - HOME.2
-                } else {
+                // param7: altitude AMSL (NaN: MIS_TAKEOFF_ALT above home;
+                // ±∞ is a value, outside the range, and refused).
+                let h = if c.param7.is_nan() {
                     self.params.get(idx::TAKEOFF_ALT)
+                } else {
+                    c.param7 as f64 - HOME.2
                 };
                 self.start_takeoff(h)
             }
@@ -445,7 +446,9 @@ impl Vehicle {
                 (MAV_RESULT_DENIED, 0)
             }
             MavCmd::MAV_CMD_MORPHWING_RESET => {
-                let pick = |x: f32, d: f64| if x.is_finite() { x as f64 } else { d };
+                // NaN: the start's value (MAVLink's "not given"); ±∞ is a
+                // value, and the target's validation refuses it.
+                let pick = |x: f32, d: f64| if x.is_nan() { d } else { x as f64 };
                 let target = TrimTarget {
                     speed: pick(c.param1, self.cfg.initial.speed),
                     alpha: pick(c.param2, self.cfg.initial.alpha),

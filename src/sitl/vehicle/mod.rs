@@ -335,6 +335,58 @@ impl std::fmt::Debug for Vehicle {
     }
 }
 
+/// `text` in ASCII for a STATUSTEXT: the symbols the vehicle's texts use
+/// spelled out (° → " deg", π → "pi", α → "alpha", ≤ → "<=", − → "-", …),
+/// any other non-ASCII character as `?`. MAVLink defines the text as
+/// `char[50]` and pymavlink decodes it as ASCII: UTF-8 bytes came out as
+/// replacement characters (`below 90�� (��/2 rad)`).
+pub fn ascii_text(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_ascii() {
+            out.push(c);
+            continue;
+        }
+        out.push_str(match c {
+            '°' => " deg",
+            'π' => "pi",
+            'α' => "alpha",
+            'β' => "beta",
+            'γ' => "gamma",
+            'Γ' => "Gamma",
+            'δ' => "delta",
+            'θ' => "theta",
+            'φ' => "phi",
+            'ψ' => "psi",
+            'χ' => "chi",
+            'ω' => "omega",
+            'σ' => "sigma",
+            'τ' => "tau",
+            'μ' | 'µ' => "u",
+            '≤' => "<=",
+            '≥' => ">=",
+            '≠' => "!=",
+            '≈' => "~",
+            '±' => "+-",
+            '×' => "x",
+            '·' => "*",
+            '−' | '–' | '—' => "-",
+            '→' => "->",
+            '←' => "<-",
+            '∞' => "inf",
+            '…' => "...",
+            '‘' | '’' => "'",
+            '“' | '”' => "\"",
+            '²' => "^2",
+            '³' => "^3",
+            '⁻' => "^-",
+            '¹' => "^1",
+            _ => "?",
+        });
+    }
+    out
+}
+
 /// Bytes of text in one STATUSTEXT.
 pub const STATUSTEXT_LEN: usize = 50;
 

@@ -33,11 +33,13 @@ impl Vehicle {
         })
     }
 
-    /// Drain queued STATUSTEXTs.
-    /// Drain queued STATUSTEXTs: a text longer than one message's 50 bytes
-    /// goes whole, in MAVLink 2 chunks ([`statustext_chunks`]).
+    /// Drain queued STATUSTEXTs, in ASCII ([`ascii_text`]: MAVLink's
+    /// `char` text, which pymavlink decodes as ASCII): a text longer than
+    /// one message's 50 bytes goes whole, in MAVLink 2 chunks
+    /// ([`statustext_chunks`]).
     pub fn drain_statustext(&mut self, out: &mut Vec<MavMessage>) {
         while let Some((severity, text)) = self.statustext.pop_front() {
+            let text = ascii_text(&text);
             let id = if text.len() > STATUSTEXT_LEN {
                 self.next_text_id = self.next_text_id.wrapping_add(1).max(1);
                 self.next_text_id

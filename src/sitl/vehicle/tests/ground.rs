@@ -190,6 +190,19 @@ fn takeoff_climbs_to_its_altitude_then_holds() {
         MavResult::MAV_RESULT_DENIED,
         "below the smallest take-off altitude"
     );
+    // NaN is "not given" (MIS_TAKEOFF_ALT); ±∞ is a value outside the
+    // range, refused (it used to be taken as NaN).
+    for h in [f32::INFINITY, f32::NEG_INFINITY] {
+        assert_eq!(
+            cmd(
+                &mut v,
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, nan, nan, nan, h]
+            ),
+            MavResult::MAV_RESULT_DENIED,
+            "altitude {h}"
+        );
+    }
 }
 
 /// The HOLD target after the paper's multiaxis scroll (Fig. 11,

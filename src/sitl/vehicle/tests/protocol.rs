@@ -284,3 +284,31 @@ fn lockstep_runs_are_bit_for_bit_reproducible() {
     };
     assert_eq!(fly(), fly());
 }
+
+/// MORPHWING_RESET: a NaN parameter keeps the start's value (MAVLink's
+/// "not given"); ±∞ is a value, refused with the vehicle as it was (it
+/// used to be taken as NaN and reset to level trim).
+#[test]
+fn a_reset_to_infinity_is_refused_and_nan_keeps_the_start() {
+    let mut v = vehicle(VehicleConfig::default());
+    let nan = f32::NAN;
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_MORPHWING_RESET,
+            [nan, 0.05, nan, nan, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let resets = v.stats().commanded_resets;
+    for p in [
+        [f32::INFINITY, nan, nan, nan, 0.0, 0.0, 0.0],
+        [nan, f32::NEG_INFINITY, nan, nan, 0.0, 0.0, 0.0],
+        [nan, nan, f32::INFINITY, nan, 0.0, 0.0, 0.0],
+        [nan, nan, nan, f32::NEG_INFINITY, 0.0, 0.0, 0.0],
+    ] {
+        let r = cmd(&mut v, MavCmd::MAV_CMD_MORPHWING_RESET, p);
+        assert!(r != MavResult::MAV_RESULT_ACCEPTED, "reset {p:?} accepted");
+    }
+    assert_eq!(v.stats().commanded_resets, resets, "nothing reset");
+}

@@ -7,6 +7,36 @@ pub(super) fn text_of(m: &STATUSTEXT_DATA) -> String {
     String::from_utf8(b).expect("UTF-8")
 }
 
+/// What the vehicle sends is ASCII: its symbols spelled out, anything else
+/// `?`; through the vehicle, a refusal with ° and π in its text arrives in
+/// ASCII.
+#[test]
+fn statustexts_are_ascii() {
+    assert_eq!(
+        ascii_text("α 0.10 rad ≤ 90° (π/2), Γ −0.3 → ok… ✓"),
+        "alpha 0.10 rad <= 90 deg (pi/2), Gamma -0.3 -> ok... ?"
+    );
+    let mut v = vehicle(VehicleConfig::default());
+    v.note(
+        MavSeverity::MAV_SEVERITY_WARNING,
+        "Refused: below 90° (π/2 rad)",
+    );
+    let mut out = Vec::new();
+    v.drain_statustext(&mut out);
+    let texts: String = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => Some(text_of(t)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(texts, "Refused: below 90 deg (pi/2 rad)");
+    assert!(out.iter().all(|m| match m {
+        MavMessage::STATUSTEXT(t) => t.text.iter().all(|b| b.is_ascii()),
+        _ => true,
+    }));
+}
+
 /// A STATUSTEXT longer than 50 bytes is sent whole: chunks of the same
 /// non-zero id, chunk_seq from 0, the last shorter than 50 bytes (an empty
 /// chunk after a full one), cut at character boundaries; joined they are
