@@ -105,13 +105,13 @@ fn the_table_holds_each_profiles_trim_space_and_the_paper_edge_lies_beyond_the_f
     let _ = std::fs::remove_dir_all(&out);
 }
 
-#[test]
-fn the_maneuvers_are_flown_per_profile_as_written_and_closed_loop() {
-    let out = scratch("missions");
-    let r = run(&[
+/// `profiles` for `profile` on a 7-point grid at 25 m/s, Γ 0, with one
+/// maneuver (the paper's yaw scroll, T 40), into `out`.
+fn one_maneuver(profile: &str, out: &std::path::Path) -> Vec<String> {
+    [
         "profiles",
         "--profiles",
-        "paper",
+        profile,
         "--speeds",
         "25",
         "--gammas",
@@ -121,8 +121,18 @@ fn the_maneuvers_are_flown_per_profile_as_written_and_closed_loop() {
         "--specs",
         "mission_specs/paper/yaw_scroll_T40.toml",
         "--out",
-        out.to_str().unwrap(),
-    ]);
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([out.display().to_string()])
+    .collect()
+}
+
+#[test]
+fn the_maneuvers_are_flown_per_profile_as_written_and_closed_loop() {
+    let out = scratch("missions");
+    let args = one_maneuver("paper", &out);
+    let r = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j = json(&out.join("profiles.json"));
     let sets = j[0]["missions"].as_array().unwrap();
@@ -149,25 +159,11 @@ fn the_maneuvers_fly_the_given_aircraft() {
     std::fs::write(&file, text).unwrap();
     let thrust = |aircraft: Option<&std::path::Path>| {
         let o = out.join("run");
-        let mut args = vec![
-            "profiles",
-            "--profiles",
-            "physical",
-            "--speeds",
-            "25",
-            "--gammas",
-            "0",
-            "--n",
-            "7",
-            "--specs",
-            "mission_specs/paper/yaw_scroll_T40.toml",
-            "--out",
-            o.to_str().unwrap(),
-        ];
+        let mut args = one_maneuver("physical", &o);
         if let Some(a) = aircraft {
-            args.extend(["--aircraft", a.to_str().unwrap()]);
+            args.extend(["--aircraft".to_string(), a.display().to_string()]);
         }
-        let r = run(&args);
+        let r = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let j = json(&o.join("profiles.json"));
         j[0]["missions"][0]["flights"][0]["thrust_max_g"]
