@@ -270,15 +270,20 @@ fn a_stuck_constrained_wing_sweep_reconfigures_when_that_wing_would_morph() {
 fn bad_faults_are_named() {
     for (fault, word) in [
         (
-            "[[fault]]\nat = 1.0\nchannel = \"left_wing\"\nkind = \"stuck\"",
+            "[[fault]]\nat = 0.5\nchannel = \"left_wing\"\nkind = \"stuck\"",
             "fault[0].channel",
+        ),
+        // At or after the end of the 1 s run: it would never happen.
+        (
+            "[[fault]]\nat = 1.0\nchannel = \"rudder\"\nkind = \"stuck\"",
+            "not before the end of the run",
         ),
         (
             "[[fault]]\nat = -1.0\nchannel = \"rudder\"\nkind = \"stuck\"",
             "fault[0].at",
         ),
         (
-            "[[fault]]\nat = 1.0\nchannel = \"rudder\"\nkind = \"jammed\"",
+            "[[fault]]\nat = 0.5\nchannel = \"rudder\"\nkind = \"jammed\"",
             "jammed",
         ),
     ] {

@@ -11,7 +11,7 @@
 //! example stops after 2 s of wall clock (`--duration 2`). The `serve`
 //! examples bind the default ports (PX4's 14580/18570 + instance), so they
 //! need those free; `mission run … --via udpout:127.0.0.1:14580` gets a
-//! `serve --speedup 10` started for it.
+//! `serve --lockstep` started for it.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -181,7 +181,11 @@ fn every_help_example_runs_as_written() {
         // A running vehicle for the example that talks to one.
         let server = cmd.contains("--via udpout:127.0.0.1:14580").then(|| {
             let s = Command::new(bin())
-                .args(["serve", "--speedup", "10", "--duration", "60", "--quiet"])
+                // In lockstep: the mission steps it, so the example's
+                // verdict does not depend on how busy the machine is (at
+                // --speedup 10 a loaded machine's pacing once took the
+                // hold past its 0.001 rad criterion).
+                .args(["serve", "--lockstep", "--duration", "60", "--quiet"])
                 .current_dir(&dir)
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())

@@ -355,3 +355,56 @@ fn a_non_finite_gamma_is_named_bad_input() {
     }
     assert!(!out_dir.exists(), "nothing written");
 }
+
+/// `sim` flies what it is given within the aircraft's limits only: a
+/// thrust or a wing angle past its stop (on the command line or in a
+/// schedule) and two values of one channel at one time (a step) are bad
+/// input, exit 2, named.
+#[test]
+fn sim_refuses_inputs_past_the_stops_and_steps() {
+    let bin = env!("CARGO_BIN_EXE_morphwing");
+    let dir = std::env::temp_dir().join(format!("mw_sim_limits_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let past = dir.join("past.toml");
+    std::fs::write(&past, "[[keyframe]]\nt = 1.0\nright = { dihedral = 5.0 }\n").unwrap();
+    let step = dir.join("step.toml");
+    std::fs::write(
+        &step,
+        "[[keyframe]]\nt = 1.0\nelevator = 0.1\n[[keyframe]]\nt = 1.0\nelevator = 0.2\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    for (args, words) in [
+        (
+            vec!["--thrust".to_string(), "500".into()],
+            vec!["thrust = 500 N", "0 … 60 N"],
+        ),
+        (
+            vec!["--schedule".to_string(), past.display().to_string()],
+            vec![
+                "past.toml",
+                "t = 1",
+                "right_dihedral = 5 rad",
+                "-1.5 … 1.5 rad",
+            ],
+        ),
+        (
+            vec!["--schedule".to_string(), step.display().to_string()],
+            vec!["step.toml", "keyframe 1", "elevator = 0.2", "is a step"],
+        ),
+    ] {
+        let r = std::process::Command::new(bin)
+            .args(["sim", "--duration", "2", "--out"])
+            .arg(&out)
+            .args(&args)
+            .output()
+            .expect("run sim");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        for w in words {
+            assert!(err.contains(w), "{args:?}: no `{w}` in {err}");
+        }
+    }
+    assert!(!out.exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).ok();
+}

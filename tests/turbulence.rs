@@ -90,6 +90,38 @@ fn turbulence_is_zero_mean_and_a_seed_gives_one_record() {
     }
 }
 
+/// The linear components keep their σ whatever the airspeed does: flown
+/// at an airspeed that swings between 2 and 40 m/s every 0.5 s (a tumbling
+/// aircraft) the v and w components' standard deviations over an hour stay
+/// within 25 % of σ_v, σ_w (they are the same at every airspeed, frozen
+/// field) and never exceed 6 σ. (The filters' canonical states carried over
+/// unscaled across the airspeed's changes ran away to ~100 σ.)
+#[test]
+fn the_turbulence_keeps_its_intensity_when_the_airspeed_swings() {
+    let int = Intensity::Severity(Severity::Severe);
+    let (h, dt) = (100.0, 0.01);
+    let sc = scales(h, int);
+    let mut d = Dryden::new(int, 2.0, 3);
+    let n = 360_000;
+    let (mut s2, mut peak) = ([0.0f64; 3], [0.0f64; 3]);
+    for k in 0..n {
+        let v = if (k / 50) % 2 == 0 { 2.0 } else { 40.0 };
+        let (l, _) = d.step(dt, v, h);
+        for i in 0..3 {
+            s2[i] += l[i] * l[i] / n as f64;
+            peak[i] = peak[i].max(l[i].abs());
+        }
+    }
+    for i in 1..3 {
+        let (sd, want) = (s2[i].sqrt(), sc.sigma[i]);
+        assert!(
+            (sd / want - 1.0).abs() < 0.25 && peak[i] < 6.0 * want,
+            "component {i}: σ {sd:.2} m/s (model {want:.2}), peak {:.1} m/s",
+            peak[i]
+        );
+    }
+}
+
 #[test]
 fn a_gust_is_one_minus_cosine_over_its_length() {
     use morphwing::atmosphere::{gust_velocity, GustSettings};
@@ -241,4 +273,47 @@ fn the_turbulence_command_writes_its_check_and_refuses_bad_input() {
         let e = String::from_utf8_lossy(&r.stderr);
         assert!(e.contains(bad[0]), "{bad:?}: {e}");
     }
+}
+
+/// `sim` draws the turbulence every 0.02 s whatever `--sample-dt` says:
+/// the flight at its end is the same state, to the last digit, sampled
+/// every 0.02, 0.01 or 0.03 s, with either integrator. (Drawn at every
+/// sample, the sampling changed the flight: 2 m of position and 0.2 rad of
+/// roll after 5 s.)
+#[test]
+fn the_sampling_does_not_change_a_turbulent_sim() {
+    let dir = std::env::temp_dir().join(format!("mw_sim_sampling_{}", std::process::id()));
+    for integrator in ["dopri", "rk4"] {
+        let last: Vec<String> = ["0.02", "0.01", "0.03"]
+            .iter()
+            .map(|dt| {
+                let out = dir.join(format!("{integrator}_{dt}"));
+                let r = std::process::Command::new(env!("CARGO_BIN_EXE_morphwing"))
+                    .args([
+                        "sim",
+                        "--duration",
+                        "3",
+                        "--turbulence",
+                        "moderate",
+                        "--seed",
+                        "1",
+                    ])
+                    .args(["--sample-dt", dt, "--integrator", integrator, "--out"])
+                    .arg(&out)
+                    .output()
+                    .expect("run sim");
+                assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+                let csv = std::fs::read_to_string(out.join("sim.csv")).unwrap();
+                let row = csv.lines().last().unwrap().to_string();
+                assert!(row.starts_with("3.0"), "{integrator} {dt}: last row {row}");
+                row
+            })
+            .collect();
+        assert!(
+            last.iter().all(|r| *r == last[0]),
+            "{integrator}: {:#?}",
+            last
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -88,8 +88,10 @@ fn max_dihedral_rate(r: &MissionResult) -> f64 {
 /// beyond the loop's own motion (`protect_rate`): every record of the
 /// moderate-turbulence hold, seeds 1–10, flies its 60 s without departing.
 /// Without the limit the protection takes a wing's whole dihedral share off
-/// in one tick (seed 2: 25 rad/s), the loop answers at the guidance's
-/// Nyquist rate and the aircraft departs.
+/// in one tick, the loop answers at the guidance's Nyquist rate and the
+/// aircraft departs: seeds 3 and 4 at 48.1 and 41.1 s (session 25; before
+/// the turbulence filters' states were rescaled at airspeed changes, the
+/// records differed and seeds 2 and 4 departed, seed 2 at 25 rad/s).
 #[test]
 fn moderate_turbulence_is_flown_through_by_every_seed_with_the_protection_rate_limit() {
     for seed in 1..=10 {
@@ -99,17 +101,17 @@ fn moderate_turbulence_is_flown_through_by_every_seed_with_the_protection_rate_l
         ));
         assert!(r.error.is_none(), "seed {seed}: {:?}", r.error);
         assert!(r.samples.last().is_some_and(|s| s.t >= 60.0 - 1e-9));
-        if seed == 2 {
+        if seed == 4 {
             // The limit did act in this record.
             let held = r
                 .feedback
                 .counters
                 .map_or(0, |c| c.protect_rate_limited_ticks);
-            assert!(held > 0, "seed 2: the limit never held the protection");
+            assert!(held > 0, "seed 4: the limit never held the protection");
         }
     }
     let r = run_mission(&spec(
-        "protect_rate = inf\n[wind]\nturbulence = \"moderate\"\nseed = 2",
+        "protect_rate = inf\n[wind]\nturbulence = \"moderate\"\nseed = 4",
         60.0,
     ));
     assert!(r.error.is_some(), "unlimited: no departure");

@@ -52,7 +52,10 @@
 //! for any `dt`, unlike the Euler form `x += dt (A x) + √dt g ν`. The
 //! filters start in their stationary distribution (no start-up transient).
 //! `Φ` and `Q_d` are recomputed when the airspeed or height moved by more
-//! than 1 % (or `dt` changed).
+//! than 3 % ([`STALE`]) or `dt` changed, and the v/r and w/q blocks'
+//! canonical states are then rescaled by the change of their `a = V/L`
+//! ([`Dryden::step`]), so that the normalised states, and the output, go
+//! on where they were.
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 use rand_chacha::rand_core::SeedableRng;
@@ -355,6 +358,8 @@ struct Discrete {
     v: f64,
     h: f64,
     dt: f64,
+    /// The blocks' `a = V/L` (v/r, w/q).
+    a: (f64, f64),
     /// u and p: `(φ, √q)` of the scalar lags.
     u: (f64, f64),
     p: (f64, f64),
@@ -395,6 +400,7 @@ impl Discrete {
             v,
             h,
             dt,
+            a: (v / sc.length[1], v / sc.length[2]),
             u,
             p,
             vr: (phi_v, l_v, cv, crv),
@@ -471,7 +477,27 @@ impl Dryden {
         let h = h.max(10.0 * FT);
         let first = self.disc.is_none();
         if self.disc.as_ref().is_none_or(|d| d.stale(v, h, dt)) {
-            self.disc = Some(Discrete::new(v, h, dt, self.span, self.intensity, first));
+            let new = Discrete::new(v, h, dt, self.span, self.intensity, first);
+            if let Some(old) = &self.disc {
+                // The blocks' canonical states scale with a = V/L (x₁ has
+                // stationary variance 1/4a³, x₂ 1/4a, x₃ is the output's
+                // lag): carried over as they are, a state built up at a
+                // low airspeed came out at a high one multiplied by
+                // (a'/a)^1.5 (a tumbling flight's turbulence ran away to
+                // 100 times σ). Rescaled, the normalised states a^1.5 x₁,
+                // a^0.5 x₂ — and with them the output, σ (x̃₁ + √3 x̃₂) —
+                // go on where they were: the same air, met at another
+                // speed.
+                for (x, (a0, a1)) in [
+                    (&mut self.xv, (old.a.0, new.a.0)),
+                    (&mut self.xw, (old.a.1, new.a.1)),
+                ] {
+                    let r = a0 / a1;
+                    x[0] *= r.powf(1.5);
+                    x[1] *= r.sqrt();
+                }
+            }
+            self.disc = Some(new);
         }
         let Some(d) = self.disc.as_ref() else {
             return ([0.0; 3], [0.0; 3]);

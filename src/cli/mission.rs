@@ -178,6 +178,26 @@ pub(crate) fn mission_run(
     if specs.is_empty() {
         bail!("no mission specs selected");
     }
+    if remote.is_some() {
+        // What the SITL vehicle does not fly is the specs' error, before
+        // any flight.
+        let refused: Vec<String> = specs
+            .iter()
+            .filter_map(|s| {
+                morphwing::mission::remote::remote_refusal(s).map(|why| {
+                    let file = s.source.as_ref().map(|p| p.display().to_string());
+                    format!("  {}: {why}", file.unwrap_or_else(|| s.name.clone()))
+                })
+            })
+            .collect();
+        if !refused.is_empty() {
+            bail!(
+                "{} spec(s) cannot be flown over MAVLink:\n{}",
+                refused.len(),
+                refused.join("\n")
+            );
+        }
+    }
     let threads = jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())

@@ -245,6 +245,22 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         Some(p) => Schedule::from_file(p, base)?,
         None => Schedule::constant(base),
     };
+    // Every input within the aircraft's limits: `sim` flies what it is
+    // given, and an actuator does not go past its stop.
+    let (lo, hi) = morphwing::flight::channel_limits(&ac);
+    if let Some((c, t, v)) = schedule.outside(&lo, &hi) {
+        let name = morphwing::guidance::actuator::CHANNEL_NAMES[c];
+        let unit = if c == 0 { "N" } else { "rad" };
+        let from = match (t, &a.schedule) {
+            (Some(t), Some(p)) => format!("schedule {}: keyframe at t = {t}", p.display()),
+            _ => "the initial inputs (--thrust/--elevator/--rudder/--incidence/--left/--right or the trim)".to_string(),
+        };
+        bail!(
+            "{from}: {name} = {v} {unit} is outside the aircraft's limits {} … {} {unit}",
+            lo[c],
+            hi[c]
+        );
+    }
     let integrator = match a.integrator {
         IntegratorArg::Dopri => Integrator::Dopri {
             rtol: a.rtol,

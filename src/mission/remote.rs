@@ -212,22 +212,32 @@ pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionRe
     r
 }
 
-fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String> {
+/// Why `spec` cannot be flown over MAVLink, if it cannot (what the SITL
+/// vehicle does not do: an actuator model, scripted faults, wind); the
+/// CLI refuses such specs as bad input before flying any.
+pub fn remote_refusal(spec: &MissionSpec) -> Option<String> {
     if spec.run.actuator != ActuatorModel::Perfect {
-        return Err(format!(
+        return Some(format!(
             "actuator model {:?}: the SITL vehicle's actuators are perfect; run this spec headless",
             spec.run.actuator
         ));
     }
     if !spec.faults.is_empty() {
-        return Err(
+        return Some(
             "[[fault]]: inject failures over MAVLink with MAV_CMD_INJECT_FAILURE on a `serve` vehicle; run this spec headless".into(),
         );
     }
     if spec.wind.is_some_and(|w| !w.is_still()) {
-        return Err(
+        return Some(
             "[wind]: the lockstep flight over MAVLink is still air for now (set SIM_WIND_*/SIM_TURB* on a `serve` vehicle by PARAM_SET instead); run this spec headless".into(),
         );
+    }
+    None
+}
+
+fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String> {
+    if let Some(why) = remote_refusal(spec) {
+        return Err(why);
     }
     let mut ac = match spec.aircraft_path() {
         Some(p) => Aircraft::from_file(&p).map_err(|e| e.to_string())?,

@@ -374,6 +374,17 @@ impl MissionSpec {
                     format!("{} must be ≥ 0 s", f.at),
                 ));
             }
+            // A fault after the end never happens: the mission would pass
+            // without it.
+            if self.run.duration.is_finite() && f.at >= self.run.duration {
+                return Err(bad(
+                    &format!("fault[{i}].at"),
+                    format!(
+                        "{} s is not before the end of the run (run.duration {} s)",
+                        f.at, self.run.duration
+                    ),
+                ));
+            }
             if crate::guidance::actuator::channel_of(&f.channel).is_none() {
                 return Err(bad(
                     &format!("fault[{i}].channel"),

@@ -147,8 +147,34 @@ pub fn simulate(
     simulate_in_air(model, x0, schedule, settings, None)
 }
 
+/// How often `sim` draws the turbulence, s: the guidance tick of missions
+/// and `serve` (50 Hz), whatever the sampling (`--sample-dt`), so that the
+/// sampling does not change the flight.
+pub const TURBULENCE_DT: f64 = 0.02;
+
+/// Times closer than this are one, s.
+const TICK_EPS: f64 = 1e-9;
+
+/// The turbulence ticks `[k·dt, (k+1)·dt]` over `[0, duration]` (the last
+/// one shorter).
+fn turbulence_ticks(duration: f64) -> impl Iterator<Item = (f64, f64)> {
+    let n = (duration / TURBULENCE_DT - TICK_EPS).ceil().max(0.0) as usize;
+    (0..n).map(move |k| {
+        (
+            k as f64 * TURBULENCE_DT,
+            ((k + 1) as f64 * TURBULENCE_DT).min(duration),
+        )
+    })
+}
+
+/// The turbulence tick that starts at or contains `t`.
+fn turbulence_tick_at(t: f64, duration: f64) -> (f64, f64) {
+    let k = ((t + TICK_EPS) / TURBULENCE_DT).floor();
+    (k * TURBULENCE_DT, ((k + 1.0) * TURBULENCE_DT).min(duration))
+}
+
 /// Simulate from `x0` under `schedule` in the air of `wind` (steady wind,
-/// gust, turbulence; the turbulence is drawn at every sample time, the
+/// gust, turbulence; the turbulence is drawn every [`TURBULENCE_DT`], the
 /// flight starts moving with the steady wind). `wind` must be valid.
 pub fn simulate_in_air(
     model: &Model,
@@ -198,35 +224,45 @@ pub fn simulate_in_air(
                     (dp.stats(), r.err())
                 }
                 Some(a) => {
-                    // Interval by interval: the turbulence moves on at
-                    // every sample time.
+                    // Tick by tick: the turbulence moves on every
+                    // TURBULENCE_DT, whatever the sampling; samples inside
+                    // a tick from the dense output, one at its end from
+                    // the state.
                     samples.push(sample(model, 0.0, &x, schedule, Some(&a.at(0.0))));
                     let mut err = None;
-                    for w in times.windows(2) {
-                        let (t0, t1) = (w[0], w[1]);
-                        if t1 <= t0 {
-                            continue;
-                        }
+                    let mut next = 1;
+                    for (t0, t1) in turbulence_ticks(settings.duration) {
                         a.begin_tick(t0, t1 - t0, &x);
                         dp.invalidate_derivative();
                         let air = &*a;
                         let mut f = |t: f64, x: &StateVec| {
                             model.rhs_air(x, &schedule.inputs_at(t), &air.at(t))
                         };
+                        let first = next;
+                        while next < times.len() && times[next] < t1 - TICK_EPS {
+                            next += 1;
+                        }
+                        let at_end = next < times.len() && times[next] <= t1 + TICK_EPS;
                         let r = dp.integrate_dense(
                             &mut f,
                             &mut t,
                             &mut x,
                             t1,
-                            std::iter::empty::<f64>(),
+                            times[first..next].iter().copied(),
                             &mut project,
-                            &mut |_, _| {},
+                            &mut |ts, xs| {
+                                samples.push(sample(model, ts, xs, schedule, Some(&air.at(ts))))
+                            },
                         );
                         if let Err(e) = r {
                             err = Some(e);
                             break;
                         }
-                        samples.push(sample(model, t1, &x, schedule, Some(&air.at(t1))));
+                        if at_end {
+                            let ts = times[next];
+                            samples.push(sample(model, ts, &x, schedule, Some(&air.at(t1))));
+                            next += 1;
+                        }
                     }
                     (dp.stats(), err)
                 }
@@ -236,10 +272,22 @@ pub fn simulate_in_air(
             let mut rk = Rk4::new(dt);
             let mut stats = Stats::default();
             let mut err = None;
-            for ts in times.iter().copied() {
-                if ts > t {
+            // In moving air the turbulence moves on every TURBULENCE_DT:
+            // the tick ends are integration stops as well as the samples.
+            let mut stops: Vec<(f64, bool)> = times.iter().map(|&ts| (ts, true)).collect();
+            if atm.is_some() {
+                stops.extend(turbulence_ticks(settings.duration).map(|(_, t1)| (t1, false)));
+                stops.sort_by(|p, q| p.0.total_cmp(&q.0).then(q.1.cmp(&p.1)));
+            }
+            let mut tick_end = 0.0;
+            for (ts, is_sample) in stops {
+                if ts > t + TICK_EPS {
                     if let Some(a) = atm.as_mut() {
-                        a.begin_tick(t, ts - t, &x);
+                        if ts > tick_end + TICK_EPS {
+                            let (t0, t1) = turbulence_tick_at(t, settings.duration);
+                            a.begin_tick(t0, t1 - t0, &x);
+                            tick_end = t1;
+                        }
                     }
                     let air = atm.as_ref();
                     let mut f = |t: f64, x: &StateVec| match air {
@@ -254,8 +302,10 @@ pub fn simulate_in_air(
                         }
                     }
                 }
-                let air = atm.as_ref().map(|a| a.at(ts));
-                samples.push(sample(model, ts, &x, schedule, air.as_ref()));
+                if is_sample {
+                    let air = atm.as_ref().map(|a| a.at(ts));
+                    samples.push(sample(model, ts, &x, schedule, air.as_ref()));
+                }
             }
             (stats, err)
         }

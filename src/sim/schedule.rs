@@ -175,6 +175,18 @@ impl Schedule {
                         if !v.is_finite() {
                             return Err(bad(format!("{name} = {v} is not a finite number")));
                         }
+                        // Two values at one time are a step: the segments
+                        // are C², a step an infinite inertial load.
+                        if let Some(&(tp, vp)) = ch.knots.last() {
+                            if tp == k.t && vp != v {
+                                return Err(bad(format!(
+                                    "{name} = {v} at t = {} after {vp} at the same time is a \
+                                     step (the segments are smooth; a step would be an \
+                                     infinite inertial load): give it a later time",
+                                    k.t
+                                )));
+                            }
+                        }
                         ch.knots.push((k.t, v));
                     }
                     Ok(())
@@ -200,6 +212,46 @@ impl Schedule {
             }
         }
         Ok(s)
+    }
+
+    /// The first value outside `[lo, hi]` per channel (the order of
+    /// [`crate::guidance::actuator::CHANNEL_NAMES`]: thrust, elevator,
+    /// rudder, left sweep/dihedral/incidence, right …): `(channel, time of
+    /// its keyframe or None for the base inputs, value)`.
+    pub fn outside(&self, lo: &[f64; 9], hi: &[f64; 9]) -> Option<(usize, Option<f64>, f64)> {
+        let b = &self.base;
+        let base = [
+            b.thrust,
+            b.elevator,
+            b.rudder,
+            b.left.angles[0],
+            b.left.angles[1],
+            b.left.angles[2],
+            b.right.angles[0],
+            b.right.angles[1],
+            b.right.angles[2],
+        ];
+        let chans = [
+            &self.thrust,
+            &self.elevator,
+            &self.rudder,
+            &self.wings[0][0],
+            &self.wings[0][1],
+            &self.wings[0][2],
+            &self.wings[1][0],
+            &self.wings[1][1],
+            &self.wings[1][2],
+        ];
+        let out = |c: usize, v: f64| !(lo[c] - 1e-12..=hi[c] + 1e-12).contains(&v);
+        for c in 0..9 {
+            if out(c, base[c]) {
+                return Some((c, None, base[c]));
+            }
+            if let Some(&(t, v)) = chans[c].knots.iter().find(|(_, v)| out(c, *v)) {
+                return Some((c, Some(t), v));
+            }
+        }
+        None
     }
 
     /// Read a TOML schedule file.

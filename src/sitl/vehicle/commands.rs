@@ -507,51 +507,45 @@ impl Vehicle {
             );
             return (MAV_RESULT_DENIED, 0);
         }
-        let as_int = |x: f32| (x.is_finite() && x >= 0.0 && x.fract() == 0.0).then_some(x as u32);
-        let (Some(unit), Some(kind), Some(instance)) =
-            (as_int(unit), as_int(kind), as_int(instance))
-        else {
+        // Unit, then type, then instance: an unknown unit or type is
+        // UNSUPPORTED (whatever the number: 2.5 and NaN are no type
+        // either), a unit without that instance DENIED.
+        let whole = |x: f32| (x.is_finite() && x >= 0.0 && x.fract() == 0.0).then_some(x as u32);
+        let Some(unit_n) = whole(unit).filter(|u| matches!(u, 101 | 102)) else {
             self.note(
                 MavSeverity::MAV_SEVERITY_WARNING,
-                format!("Failure injection refused: unit {unit}, type {kind}, instance {instance} must be whole numbers"),
+                format!("Failure injection: unit {unit} not supported (101 motor, 102 servo)"),
             );
-            return (MAV_RESULT_DENIED, 0);
+            return (MAV_RESULT_UNSUPPORTED, 0);
         };
-        let channels: Vec<usize> = match (unit, instance) {
-            (101, 0 | 1) => vec![0],
-            (102, 0) => (0..CHANNELS).collect(),
-            (102, i) if (i as usize) <= CHANNELS => vec![i as usize - 1],
-            (101 | 102, i) => {
-                self.note(
-                    MavSeverity::MAV_SEVERITY_WARNING,
-                    format!(
-                        "Failure injection refused: no instance {i} (motor: 1; servo: 1-{CHANNELS}, 0 all)"
-                    ),
-                );
-                return (MAV_RESULT_DENIED, 0);
-            }
-            (u, _) => {
-                self.note(
-                    MavSeverity::MAV_SEVERITY_WARNING,
-                    format!("Failure injection: unit {u} not supported (101 motor, 102 servo)"),
-                );
-                return (MAV_RESULT_UNSUPPORTED, 0);
-            }
-        };
-        let failure = match kind {
-            0 => None,
-            k => match FailureKind::from_mavlink(k) {
+        let failure = match whole(kind) {
+            Some(0) => None,
+            k => match k.and_then(FailureKind::from_mavlink) {
                 Some(f) => Some(f),
                 None => {
                     self.note(
                         MavSeverity::MAV_SEVERITY_WARNING,
                         format!(
-                            "Failure injection: type {k} not supported (0 ok, 1 off, 2 stuck, 4 wrong = hard-over, 5 slow, 6 delayed)"
+                            "Failure injection: type {kind} not supported (0 ok, 1 off, 2 stuck, 4 wrong = hard-over, 5 slow, 6 delayed)"
                         ),
                     );
                     return (MAV_RESULT_UNSUPPORTED, 0);
                 }
             },
+        };
+        let channels: Vec<usize> = match (unit_n, whole(instance)) {
+            (101, Some(0 | 1)) => vec![0],
+            (102, Some(0)) => (0..CHANNELS).collect(),
+            (102, Some(i)) if (1..=CHANNELS).contains(&(i as usize)) => vec![i as usize - 1],
+            _ => {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    format!(
+                        "Failure injection refused: no instance {instance} (motor: 0 or 1; servo: 1-{CHANNELS}, 0 all)"
+                    ),
+                );
+                return (MAV_RESULT_DENIED, 0);
+            }
         };
         for ch in channels {
             let text = match failure {

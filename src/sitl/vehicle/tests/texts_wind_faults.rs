@@ -228,14 +228,39 @@ fn bad_failure_injections_are_refused_and_change_nothing() {
         inject(&mut v, 102.0, 2.0, 12.0),
         MavResult::MAV_RESULT_DENIED
     );
-    assert_eq!(
-        inject(&mut v, 102.0, f32::NAN, 1.0),
-        MavResult::MAV_RESULT_DENIED
-    );
+    // A type that is no number or no whole number is no type: UNSUPPORTED,
+    // as any other unknown type; an instance that is not there, DENIED,
+    // with the instances that are.
+    for kind in [f32::NAN, 2.5] {
+        assert_eq!(
+            inject(&mut v, 102.0, kind, 1.0),
+            MavResult::MAV_RESULT_UNSUPPORTED,
+            "type {kind}"
+        );
+    }
     assert_eq!(
         inject(&mut v, 101.0, 2.0, 2.0),
         MavResult::MAV_RESULT_DENIED
     );
+    assert_eq!(
+        inject(&mut v, 102.0, 2.0, -1.0),
+        MavResult::MAV_RESULT_DENIED
+    );
+    let mut out = Vec::new();
+    v.drain_statustext(&mut out);
+    // The chunks joined (long texts come in 50-byte chunks).
+    let texts: String = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => Some(text_of(t)),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        texts.contains("no instance -1 (motor: 0 or 1; servo: 1-9, 0 all)"),
+        "{texts}"
+    );
+    assert!(texts.contains("type 2.5 not supported"), "{texts}");
     assert_eq!(
         param_set(&mut v, "SYS_FAILURE_EN", ParamKind::Int, 0.0),
         0.0
