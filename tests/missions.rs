@@ -94,6 +94,12 @@ fn malformed_specs_get_precise_messages() {
             good.replace("duration = 20.0", "duration = -5.0"),
             "run.duration",
         ),
+        // A checked value's place, as a parse error's: the line, the caret.
+        (
+            "negative_caret.toml",
+            good.replace("duration = 20.0", "duration = -5.0"),
+            "| duration = -5.0\n       | ^^^^^^^^",
+        ),
         (
             "syntax.toml",
             good.replace("[path]", "[path"),

@@ -319,7 +319,24 @@ impl MissionSpec {
                 .trim_end()
                 .replace('\n', "\n    "),
         })?;
-        spec.validate(path)?;
+        spec.validate(path).map_err(|e| match e {
+            SpecError::Invalid {
+                path,
+                field,
+                problem,
+            } => {
+                let problem = match field_snippet(text, &field) {
+                    Some(at) => format!("{problem}\n{at}"),
+                    None => problem,
+                };
+                SpecError::Invalid {
+                    path,
+                    field,
+                    problem,
+                }
+            }
+            e => e,
+        })?;
         Ok(spec)
     }
 
@@ -376,7 +393,8 @@ impl MissionSpec {
             }
             // A fault after the end never happens: the mission would pass
             // without it.
-            if self.run.duration.is_finite() && f.at >= self.run.duration {
+            if self.run.duration.is_finite() && self.run.duration > 0.0 && f.at >= self.run.duration
+            {
                 return Err(bad(
                     &format!("fault[{i}].at"),
                     format!(
@@ -622,6 +640,60 @@ fn caret_at_key(text: &str, start: usize, field: &str, message: &str) -> Option<
                 ));
             }
             from = at + field.len();
+        }
+    }
+    None
+}
+
+/// Where a checked field is in the spec's text, as `toml` shows a parse
+/// error's place: the line with a caret under the key (indented to follow
+/// the message). `field` is the checks' dotted name: `run.duration`,
+/// `wind.gust.length`, `fault[1].at`, `name`. `None` when the key is not
+/// written out on its own line (a default, an inline table).
+fn field_snippet(text: &str, field: &str) -> Option<String> {
+    let (section, key) = match field.rsplit_once('.') {
+        Some((s, k)) => (s, k),
+        None => ("", field),
+    };
+    // `fault[1]` → the second `[[fault]]` table.
+    let (name, index) = match section.split_once('[') {
+        Some((n, rest)) => (n, rest.strip_suffix(']')?.parse::<usize>().ok()?),
+        None => (section, 0),
+    };
+    let mut seen: std::collections::HashMap<String, usize> = Default::default();
+    let mut inside = name.is_empty();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            let array = t.starts_with("[[");
+            let h = t.trim_start_matches('[');
+            let h = h.split(']').next().unwrap_or("").trim();
+            let n = if array {
+                let c = seen.entry(h.to_string()).or_insert(0);
+                *c += 1;
+                *c - 1
+            } else {
+                0
+            };
+            inside = h == name && n == index;
+            continue;
+        }
+        if !inside {
+            continue;
+        }
+        let Some(rest) = t.strip_prefix(key) else {
+            continue;
+        };
+        if rest.trim_start().starts_with('=') {
+            let n = i + 1;
+            let col = line.len() - line.trim_start().len();
+            let w = n.to_string().len();
+            let pad = " ".repeat(w);
+            return Some(format!(
+                "    {pad} |\n    {n} | {line}\n    {pad} | {}{}",
+                " ".repeat(col),
+                "^".repeat(key.chars().count())
+            ));
         }
     }
     None
