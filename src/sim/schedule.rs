@@ -219,18 +219,7 @@ impl Schedule {
     /// rudder, left sweep/dihedral/incidence, right …): `(channel, time of
     /// its keyframe or None for the base inputs, value)`.
     pub fn outside(&self, lo: &[f64; 9], hi: &[f64; 9]) -> Option<(usize, Option<f64>, f64)> {
-        let b = &self.base;
-        let base = [
-            b.thrust,
-            b.elevator,
-            b.rudder,
-            b.left.angles[0],
-            b.left.angles[1],
-            b.left.angles[2],
-            b.right.angles[0],
-            b.right.angles[1],
-            b.right.angles[2],
-        ];
+        let base = crate::guidance::actuator::to_channels(&self.base);
         let chans = [
             &self.thrust,
             &self.elevator,

@@ -7,6 +7,21 @@ pub(super) fn text_of(m: &STATUSTEXT_DATA) -> String {
     String::from_utf8(b).expect("UTF-8")
 }
 
+/// The vehicle's queued STATUSTEXTs as sent, and their texts joined (long
+/// texts come in 50-byte chunks).
+fn drained_texts(v: &mut Vehicle) -> (Vec<MavMessage>, String) {
+    let mut out = Vec::new();
+    v.drain_statustext(&mut out);
+    let texts = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => Some(text_of(t)),
+            _ => None,
+        })
+        .collect();
+    (out, texts)
+}
+
 /// What the vehicle sends is ASCII: its symbols spelled out, anything else
 /// `?`; through the vehicle, a refusal with ° and π in its text arrives in
 /// ASCII.
@@ -21,15 +36,7 @@ fn statustexts_are_ascii() {
         MavSeverity::MAV_SEVERITY_WARNING,
         "Refused: below 90° (π/2 rad)",
     );
-    let mut out = Vec::new();
-    v.drain_statustext(&mut out);
-    let texts: String = out
-        .iter()
-        .filter_map(|m| match m {
-            MavMessage::STATUSTEXT(t) => Some(text_of(t)),
-            _ => None,
-        })
-        .collect();
+    let (out, texts) = drained_texts(&mut v);
     assert_eq!(texts, "Refused: below 90 deg (pi/2 rad)");
     assert!(out.iter().all(|m| match m {
         MavMessage::STATUSTEXT(t) => t.text.iter().all(|b| b.is_ascii()),
@@ -246,16 +253,7 @@ fn bad_failure_injections_are_refused_and_change_nothing() {
         inject(&mut v, 102.0, 2.0, -1.0),
         MavResult::MAV_RESULT_DENIED
     );
-    let mut out = Vec::new();
-    v.drain_statustext(&mut out);
-    // The chunks joined (long texts come in 50-byte chunks).
-    let texts: String = out
-        .iter()
-        .filter_map(|m| match m {
-            MavMessage::STATUSTEXT(t) => Some(text_of(t)),
-            _ => None,
-        })
-        .collect();
+    let (_, texts) = drained_texts(&mut v);
     assert!(
         texts.contains("no instance -1 (motor: 0 or 1; servo: 1-9, 0 all)"),
         "{texts}"
