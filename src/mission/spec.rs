@@ -630,13 +630,9 @@ fn caret_at_key(text: &str, start: usize, field: &str, message: &str) -> Option<
             if key_start && (after.starts_with('=') || after.starts_with('.')) {
                 let n = i + 1;
                 let col = line[..at].chars().count() + 1;
-                let w = n.to_string().len();
-                let pad = " ".repeat(w);
                 return Some(format!(
-                    "TOML parse error at line {n}, column {col}\n{pad} |\n{n} | {line}\n{pad} | {}{}\n{}",
-                    " ".repeat(col - 1),
-                    "^".repeat(field.chars().count()),
-                    message
+                    "TOML parse error at line {n}, column {col}\n{}\n{message}",
+                    caret_lines(n, line, col - 1, field)
                 ));
             }
             from = at + field.len();
@@ -685,18 +681,28 @@ fn field_snippet(text: &str, field: &str) -> Option<String> {
             continue;
         };
         if rest.trim_start().starts_with('=') {
-            let n = i + 1;
-            let col = line.len() - line.trim_start().len();
-            let w = n.to_string().len();
-            let pad = " ".repeat(w);
-            return Some(format!(
-                "    {pad} |\n    {n} | {line}\n    {pad} | {}{}",
-                " ".repeat(col),
-                "^".repeat(key.chars().count())
-            ));
+            let col = line[..line.len() - line.trim_start().len()].chars().count();
+            let at = caret_lines(i + 1, line, col, key);
+            return Some(
+                at.lines()
+                    .map(|l| format!("    {l}"))
+                    .collect::<Vec<_>>()
+                    .join("\n"),
+            );
         }
     }
     None
+}
+
+/// `toml`'s picture of a place: line `n` of the text, `line`, with a caret
+/// under `key` at character column `col` (0-based).
+fn caret_lines(n: usize, line: &str, col: usize, key: &str) -> String {
+    let pad = " ".repeat(n.to_string().len());
+    format!(
+        "{pad} |\n{n} | {line}\n{pad} | {}{}",
+        " ".repeat(col),
+        "^".repeat(key.chars().count())
+    )
 }
 
 /// Collect `*.toml` spec files from paths (files, or folders searched
