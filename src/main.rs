@@ -236,7 +236,7 @@ fn run(cli: Cli) -> Result<i32> {
                 },
             )
         }
-        Cmd::Mission(MissionCmd::List { specs }) => mission_list(&specs),
+        Cmd::Mission(MissionCmd::List { specs, tag }) => mission_list(&specs, tag.as_deref()),
         Cmd::Serve(a) => run_serve(*a),
         Cmd::Dialect { standalone, write } => {
             use morphwing::sitl::dialect;

@@ -37,6 +37,7 @@ use std::path::Path;
 
 use crate::aero::FlapConfig;
 
+pub mod exact;
 pub mod geometry;
 
 /// Errors reading or checking an aircraft definition.
@@ -151,6 +152,7 @@ pub struct PointMassDef {
     /// Mass, kg.
     pub mass: f64,
     /// Position in body axes, m.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub position: [f64; 3],
 }
 
@@ -160,10 +162,13 @@ pub struct PointMassDef {
 #[serde(deny_unknown_fields)]
 pub struct MorphLimits {
     /// Sweep range [min, max], rad.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub sweep: [f64; 2],
     /// Dihedral range [min, max], rad.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub dihedral: [f64; 2],
     /// Incidence range [min, max], rad.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub incidence: [f64; 2],
 }
 
@@ -172,6 +177,7 @@ pub struct MorphLimits {
 #[serde(deny_unknown_fields)]
 pub struct WingDef {
     /// Root hinge H (on the root quarter-chord), body axes, m.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub hinge: [f64; 3],
     /// Panel span from root to tip, m.
     pub span: f64,
@@ -196,13 +202,19 @@ pub struct StabilizerDef {
     /// Name used in outputs (e.g. `hs`, `vs`).
     pub name: String,
     /// Start of the quarter-chord line, body axes, m.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub root: [f64; 3],
     /// Unit direction of the quarter-chord line from root to tip.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub span_dir: [f64; 3],
     /// Unit chord direction, towards the leading edge.
-    #[serde(default = "default_chord_dir")]
+    #[serde(
+        default = "default_chord_dir",
+        deserialize_with = "crate::aircraft::exact::array"
+    )]
     pub chord_dir: [f64; 3],
     /// Unit section normal: positive angle of attack is flow towards it.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub normal: [f64; 3],
     /// Span along `span_dir`, m.
     pub span: f64,
@@ -228,10 +240,13 @@ fn default_chord_dir() -> [f64; 3] {
 #[serde(deny_unknown_fields)]
 pub struct ThrustDef {
     /// Point of action, body axes, m.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub point: [f64; 3],
     /// Unit thrust direction, body axes.
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub axis: [f64; 3],
     /// Thrust range [min, max], N (the trim solver's bounds).
+    #[serde(deserialize_with = "crate::aircraft::exact::array")]
     pub limits: [f64; 2],
 }
 

@@ -55,7 +55,10 @@ pub struct GustSettings {
     pub length: f64,
     /// Direction the gust air moves in, NED (normalized; default up,
     /// `[0, 0, −1]`).
-    #[serde(default = "default_up")]
+    #[serde(
+        default = "default_up",
+        deserialize_with = "crate::aircraft::exact::array"
+    )]
     pub direction: [f64; 3],
 }
 
@@ -64,7 +67,7 @@ pub struct GustSettings {
 #[serde(deny_unknown_fields)]
 pub struct WindSettings {
     /// Steady wind, NED, m/s (the velocity of the air).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::aircraft::exact::array")]
     pub mean: [f64; 3],
     /// A discrete gust.
     #[serde(default)]

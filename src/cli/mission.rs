@@ -21,9 +21,9 @@ pub(crate) enum MissionCmd {
         /// Only specs with this tag.
         #[arg(long)]
         tag: Option<String>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        jobs: Option<usize>,
+        /// Worker threads (default: all cores; at least 1).
+        #[arg(long, value_parser = parse_jobs)]
+        jobs: Option<u64>,
         /// Fly over MAVLink instead of headless: `udpout:HOST:PORT` (a
         /// running vehicle's local port, e.g. 127.0.0.1:14580),
         /// `udpin:HOST:PORT` (listen where the vehicle sends, e.g.
@@ -31,7 +31,8 @@ pub(crate) enum MissionCmd {
         /// criteria as headless; specs run one after another.
         #[arg(long, value_name = "LINK")]
         via: Option<String>,
-        /// Seconds to wait for any one answer over MAVLink.
+        /// Seconds to wait for any one answer over MAVLink (for the
+        /// vehicle's first heartbeat at least 5: heartbeats come at 1 Hz).
         #[arg(long, default_value_t = 5.0)]
         via_timeout: f64,
         /// Override every spec's `[run] feedback`: `lqr` (closed loop) or
@@ -59,13 +60,24 @@ pub(crate) enum MissionCmd {
         #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
         gust_feedforward: Option<bool>,
     },
-    /// List mission specs with their path and criteria.
+    /// List mission specs: name, path kind, period, duration, Γ,
+    /// constrained side and tags (checking every spec as `run` does).
     #[command(after_help = EX_MISSION_LIST, verbatim_doc_comment)]
     List {
         /// Spec files or folders.
         #[arg(default_value = "mission_specs")]
         specs: Vec<PathBuf>,
+        /// Only specs with this tag.
+        #[arg(long)]
+        tag: Option<String>,
     },
+}
+
+fn parse_jobs(s: &str) -> Result<u64, String> {
+    match s.parse::<u64>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("{s:?} must be a whole number of threads ≥ 1")),
+    }
 }
 
 pub(crate) fn load_specs(paths: &[PathBuf], tag: Option<&str>) -> Result<Vec<MissionSpec>> {
@@ -89,20 +101,26 @@ pub(crate) fn load_specs(paths: &[PathBuf], tag: Option<&str>) -> Result<Vec<Mis
             errors.join("\n  ")
         );
     }
-    let mut names = std::collections::HashSet::new();
+    let mut names = std::collections::HashMap::new();
+    let file = |s: &MissionSpec| {
+        s.source
+            .as_ref()
+            .map_or_else(|| "?".to_string(), |p| p.display().to_string())
+    };
     for s in &specs {
-        if !names.insert(s.name.clone()) {
+        if let Some(first) = names.insert(s.name.clone(), file(s)) {
             bail!(
-                "two specs are named `{}` (names must be unique: they name the output folders)",
-                s.name
+                "two specs are named `{}`: {first} and {} (names must be unique: they name the output folders)",
+                s.name,
+                file(s)
             );
         }
     }
     Ok(specs)
 }
 
-pub(crate) fn mission_list(paths: &[PathBuf]) -> Result<i32> {
-    let specs = load_specs(paths, None)?;
+pub(crate) fn mission_list(paths: &[PathBuf], tag: Option<&str>) -> Result<i32> {
+    let specs = load_specs(paths, tag)?;
     println!(
         "{:<36} {:<11} {:>7} {:>6} {:<8} {:<10} tags",
         "name", "path", "T [s]", "dur", "Γ [rad]", "side"
@@ -149,7 +167,7 @@ pub(crate) fn mission_run(
     out: &Path,
     junit: Option<&Path>,
     tag: Option<&str>,
-    jobs: Option<usize>,
+    jobs: Option<u64>,
     remote: Option<morphwing::mission::remote::RemoteOptions>,
     overrides: SpecOverrides,
 ) -> Result<i32> {
@@ -198,11 +216,14 @@ pub(crate) fn mission_run(
             );
         }
     }
-    let threads = jobs.unwrap_or_else(|| {
-        std::thread::available_parallelism()
+    // Over MAVLink the specs fly one after another.
+    let threads = match (&remote, jobs) {
+        (Some(_), _) => 1,
+        (None, Some(j)) => usize::try_from(j).unwrap_or(usize::MAX),
+        (None, None) => std::thread::available_parallelism()
             .map(|n| n.get())
-            .unwrap_or(1)
-    });
+            .unwrap_or(1),
+    };
     let bar = indicatif::ProgressBar::new(specs.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -211,7 +232,16 @@ pub(crate) fn mission_run(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let wall = Instant::now();
+    // Each mission's outputs are written as it finishes: a run cut short
+    // (a CI timeout, Ctrl-C) keeps the reports of the missions flown.
+    let write_errors = std::sync::Mutex::new(Vec::new());
     let progress = |r: &morphwing::mission::MissionResult| {
+        let dir = out.join(&r.spec.name);
+        if let Err(e) = morphwing::mission::report::write_outputs(r, &dir, r.wall_s) {
+            if let Ok(mut w) = write_errors.lock() {
+                w.push(format!("writing {}: {e}", dir.display()));
+            }
+        }
         bar.inc(1);
         bar.set_message(r.spec.name.clone());
         if bar.is_hidden() {
@@ -236,14 +266,14 @@ pub(crate) fn mission_run(
     // Each mission's own wall time (on a shared pool: with the other
     // missions running beside it).
     let mut with_time = Vec::new();
-    let mut failed = 0;
+    let (mut failed, mut not_flown) = (0, 0);
     for r in results {
         let w = r.wall_s;
-        let dir = out.join(&r.spec.name);
-        morphwing::mission::report::write_outputs(&r, &dir, w)
-            .with_context(|| format!("writing {}", dir.display()))?;
         if !r.passed() {
             failed += 1;
+        }
+        if !r.flown() {
+            not_flown += 1;
         }
         with_time.push((r, w));
     }
@@ -252,9 +282,19 @@ pub(crate) fn mission_run(
     for (r, _) in &with_time {
         println!("{}", morphwing::mission::report::summary_line(r));
     }
-    let sim_s: f64 = with_time.iter().map(|(r, _)| r.spec.run.duration).sum();
+    // What was flown: a mission that stopped early counts its samples'
+    // time, one that never flew none.
+    let sim_s: f64 = with_time
+        .iter()
+        .map(|(r, _)| r.samples.last().map_or(0.0, |s| s.t))
+        .sum();
+    let errors = if not_flown > 0 {
+        format!(" ({not_flown} never flew)")
+    } else {
+        String::new()
+    };
     println!(
-        "\n{} mission(s), {} passed, {failed} failed; {sim_s:.0} s simulated in {total:.2} s wall on {threads} thread(s); outputs in {}",
+        "\n{} mission(s), {} passed, {failed} failed{errors}; {sim_s:.0} s simulated in {total:.2} s wall on {threads} thread(s); outputs in {}",
         with_time.len(),
         with_time.len() - failed,
         out.display()
@@ -265,6 +305,10 @@ pub(crate) fn mission_run(
         }
         std::fs::write(j, morphwing::mission::report::junit_xml(&with_time))
             .with_context(|| format!("writing {}", j.display()))?;
+    }
+    let write_errors = write_errors.into_inner().unwrap_or_default();
+    if !write_errors.is_empty() {
+        bail!("{}", write_errors.join("\n"));
     }
     Ok(if failed > 0 { 1 } else { 0 })
 }

@@ -165,6 +165,18 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     if a.rtol >= 0.1 {
         bail!("--rtol must be below 0.1, got {}", a.rtol);
     }
+    // The samples are kept for the CSV and the plot: a bound that keeps
+    // them in memory (1e6 rows, ~0.3 GB; a run of 1e9 s aborted in the
+    // allocator).
+    if a.duration / a.sample_dt > morphwing::mission::spec::MAX_TICKS as f64 {
+        bail!(
+            "--duration {} s at --sample-dt {} s is {:.3e} samples; at most {} are kept (shorten the run or sample less often)",
+            a.duration,
+            a.sample_dt,
+            a.duration / a.sample_dt,
+            morphwing::mission::spec::MAX_TICKS
+        );
+    }
     let rate_vals = a.rates.clone().unwrap_or_default();
     let control_vals = [a.thrust, a.elevator, a.rudder, a.incidence]
         .into_iter()

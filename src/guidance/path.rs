@@ -123,6 +123,19 @@ impl TargetPath {
                 Err(format!("{name} = {v} is not a finite number"))
             }
         };
+        // Every angle the path reaches is one the trim can take: below
+        // π/2 in magnitude (the trim refuses the rest, and a mission found
+        // out only at its first tick there).
+        let angle = |name: &str, v: f64| {
+            finite(name, v)?;
+            if v.abs() < std::f64::consts::FRAC_PI_2 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{name} = {v} rad: the target's |angle| must be below π/2 (90°)"
+                ))
+            }
+        };
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -142,7 +155,19 @@ impl TargetPath {
                 finite("alpha_amp", *alpha_amp)?;
                 finite("beta_amp", *beta_amp)?;
                 finite("alpha_cp", *alpha_cp)?;
-                finite("beta_cp", *beta_cp)
+                finite("beta_cp", *beta_cp)?;
+                for (n, amp, cp) in [
+                    ("alpha_amp", alpha_amp, alpha_cp),
+                    ("beta_amp", beta_amp, beta_cp),
+                ] {
+                    if amp.abs() + cp.abs() >= std::f64::consts::FRAC_PI_2 {
+                        return Err(format!(
+                            "{n} = {amp} rad: with its centre {cp} the scroll reaches {:.4} rad; the target's |angle| must stay below π/2 (90°)",
+                            amp.abs() + cp.abs()
+                        ));
+                    }
+                }
+                Ok(())
             }
             TargetPath::Rectangle {
                 period,
@@ -153,10 +178,10 @@ impl TargetPath {
                 init_time,
             } => {
                 positive("period", *period)?;
-                finite("left", *left)?;
-                finite("right", *right)?;
-                finite("upper", *upper)?;
-                finite("lower", *lower)?;
+                angle("left", *left)?;
+                angle("right", *right)?;
+                angle("upper", *upper)?;
+                angle("lower", *lower)?;
                 if !(init_time.is_finite() && *init_time >= 0.0) {
                     return Err(format!("init_time = {init_time} must be ≥ 0"));
                 }
@@ -172,8 +197,8 @@ impl TargetPath {
                 Ok(())
             }
             TargetPath::Hold { alpha, beta } => {
-                finite("alpha", *alpha)?;
-                finite("beta", *beta)
+                angle("alpha", *alpha)?;
+                angle("beta", *beta)
             }
             TargetPath::Step {
                 alpha0,
@@ -188,10 +213,10 @@ impl TargetPath {
                     ("beta0", beta0),
                     ("alpha1", alpha1),
                     ("beta1", beta1),
-                    ("at", at),
                 ] {
-                    finite(n, *v)?;
+                    angle(n, *v)?;
                 }
+                finite("at", *at)?;
                 if !(ramp.is_finite() && *ramp >= 0.0) {
                     return Err(format!("ramp = {ramp} must be ≥ 0"));
                 }
@@ -199,14 +224,12 @@ impl TargetPath {
             }
             TargetPath::Waypoints { points } => {
                 if points.is_empty() {
-                    return Err("points: needs at least one waypoint".into());
+                    return Err("points must have at least one waypoint".into());
                 }
                 for (i, p) in points.iter().enumerate() {
-                    for (n, v) in [("t", p.t), ("alpha", p.alpha), ("beta", p.beta)] {
-                        if !v.is_finite() {
-                            return Err(format!("points[{i}].{n} = {v} is not a finite number"));
-                        }
-                    }
+                    finite(&format!("points[{i}].t"), p.t)?;
+                    angle(&format!("points[{i}].alpha"), p.alpha)?;
+                    angle(&format!("points[{i}].beta"), p.beta)?;
                     if i > 0 && p.t <= points[i - 1].t {
                         return Err(format!(
                             "points[{i}].t = {} must be after points[{}].t",

@@ -46,6 +46,18 @@ pub enum Via {
     Spawn,
 }
 
+impl std::fmt::Display for Via {
+    /// As given on the command line: `udpin:HOST:PORT`, `udpout:HOST:PORT`,
+    /// `spawn`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Via::Udpin(a) => write!(f, "udpin:{a}"),
+            Via::Udpout(a) => write!(f, "udpout:{a}"),
+            Via::Spawn => write!(f, "spawn"),
+        }
+    }
+}
+
 impl Via {
     /// Parse `udpin:HOST:PORT`, `udpout:HOST:PORT` or `spawn`.
     pub fn parse(s: &str) -> Result<Self, String> {
@@ -206,7 +218,7 @@ pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionRe
     let fail = |e: String| MissionResult::failed(spec, e, 0.0);
     let mut r = match fly(spec, opts) {
         Ok(r) => r,
-        Err(e) => fail(format!("over MAVLink ({:?}): {e}", opts.via)),
+        Err(e) => fail(format!("over MAVLink ({}): {e}", opts.via)),
     };
     r.wall_s = t.elapsed().as_secs_f64();
     r

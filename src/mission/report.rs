@@ -18,7 +18,13 @@ pub const TABLE_HEADER: &str =
 /// One summary line: PASS/FAIL, name, tracking (deg), max roll (deg),
 /// thrust (g), and the reason.
 pub fn summary_line(r: &MissionResult) -> String {
-    let verdict = if r.passed() { "PASS" } else { "FAIL" };
+    let verdict = if r.passed() {
+        "PASS"
+    } else if r.flown() {
+        "FAIL"
+    } else {
+        "ERROR"
+    };
     match &r.metrics {
         Some(m) => format!(
             "{verdict:<6} {:<38} {:>7.3} {:>9.3} {:>9.3} {:>9.3} {:>8.2} {:>7.3}  {}, {}",
@@ -57,8 +63,14 @@ pub struct MissionReport<'a> {
     path: &'a crate::guidance::path::TargetPath,
     run: &'a super::spec::RunSpec,
     criteria: &'a super::spec::Criteria,
+    wind: &'a Option<crate::atmosphere::WindSettings>,
+    faults: &'a [super::spec::FaultSpec],
     metrics: &'a Option<super::run::Metrics>,
     checks: &'a [super::run::Check],
+    /// What the feedback did: its largest and RMS share per input (in the
+    /// order of `feedback_inputs`), ticks and counters.
+    feedback: &'a super::run::FeedbackReport,
+    feedback_inputs: [&'static str; crate::guidance::feedback::N_INPUTS],
     spectra: &'a [super::spectra::SurfaceSpectrum],
     kappa_threshold: f64,
 }
@@ -83,8 +95,12 @@ pub fn report_json(r: &MissionResult, wall_s: f64) -> MissionReport<'_> {
         path: &r.spec.path,
         run: &r.spec.run,
         criteria: &r.spec.criteria,
+        wind: &r.spec.wind,
+        faults: &r.spec.faults,
         metrics: &r.metrics,
         checks: &r.checks,
+        feedback: &r.feedback,
+        feedback_inputs: crate::guidance::feedback::INPUT_NAMES,
         spectra: &r.spectra,
         kappa_threshold: KAPPA_THRESHOLD,
     }
@@ -137,6 +153,14 @@ pub fn timeseries_csv(r: &MissionResult) -> String {
 /// Write report.json, timeseries.csv and the plots into `dir`.
 pub fn write_outputs(r: &MissionResult, dir: &Path, wall_s: f64) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
+    // A mission that no longer flies (or fails before its first sample)
+    // leaves no plots of an earlier run beside its new report.
+    for f in OUTPUT_FILES {
+        match std::fs::remove_file(dir.join(f)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+    }
     std::fs::write(
         dir.join("report.json"),
         serde_json::to_string_pretty(&report_json(r, wall_s)).unwrap_or_default(),
@@ -147,6 +171,17 @@ pub fn write_outputs(r: &MissionResult, dir: &Path, wall_s: f64) -> std::io::Res
     }
     Ok(())
 }
+
+/// The files [`write_outputs`] writes in a mission's folder.
+pub const OUTPUT_FILES: [&str; 7] = [
+    "report.json",
+    "timeseries.csv",
+    "locus.svg",
+    "tracking.svg",
+    "controls.svg",
+    "tip_alpha.svg",
+    "spectra.svg",
+];
 
 fn write_plots(r: &MissionResult, dir: &Path) -> Result<(), plot::PlotError> {
     let deg = |v: f64| v.to_degrees();
@@ -320,19 +355,39 @@ fn write_plots(r: &MissionResult, dir: &Path) -> Result<(), plot::PlotError> {
     Ok(())
 }
 
+/// Text as XML 1.0 character data or attribute value: the markup
+/// characters escaped, and the control characters XML 1.0 cannot carry at
+/// all (anything below U+0020 but tab, newline and carriage return; a spec
+/// name may hold one) written as U+FFFD.
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\t' | '\n' | '\r' => o.push(c),
+            c if (c as u32) < 0x20 || c == '\u{FFFE}' || c == '\u{FFFF}' => o.push('\u{FFFD}'),
+            c => o.push(c),
+        }
+    }
+    o
 }
 
-/// JUnit XML for CI (one test case per mission).
+/// JUnit XML for CI (one test case per mission): a mission that flew and
+/// missed its criteria (or departed) is a `<failure>`; one that never flew
+/// (its initial trim refused, no vehicle answering over MAVLink) an
+/// `<error>`, as CI systems tell a broken test from a failing one.
 pub fn junit_xml(results: &[(MissionResult, f64)]) -> String {
-    let failures = results.iter().filter(|(r, _)| !r.passed()).count();
+    let errors = results.iter().filter(|(r, _)| !r.flown()).count();
+    let failures = results
+        .iter()
+        .filter(|(r, _)| !r.passed() && r.flown())
+        .count();
     let total: f64 = results.iter().map(|(_, w)| w).sum();
     let mut s = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n<testsuite name=\"morphwing missions\" tests=\"{}\" failures=\"{failures}\" errors=\"0\" time=\"{total:.3}\">\n",
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n<testsuite name=\"morphwing missions\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" time=\"{total:.3}\">\n",
         results.len()
     );
     for (r, w) in results {
@@ -348,7 +403,14 @@ pub fn junit_xml(results: &[(MissionResult, f64)]) -> String {
             xml_escape(&r.spec.name),
             xml_escape(&src)
         );
-        if !r.passed() {
+        if !r.flown() {
+            let _ = write!(
+                s,
+                "<error message=\"{}\">{}</error>",
+                xml_escape(&r.reason()),
+                xml_escape(&summary_line(r))
+            );
+        } else if !r.passed() {
             let _ = write!(
                 s,
                 "<failure message=\"{}\">{}</failure>",
@@ -366,4 +428,76 @@ pub fn junit_xml(results: &[(MissionResult, f64)]) -> String {
     }
     s.push_str("</testsuite>\n</testsuites>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::MissionSpec;
+
+    const HOLD: &str = r#"
+name = "hold"
+[vehicle]
+speed = 25.0
+[path]
+kind = "hold"
+alpha = 0.05
+beta = 0.0
+[run]
+duration = 0.2
+[criteria]
+alpha_rms_max = 1.0
+"#;
+
+    #[test]
+    fn junit_tells_a_mission_that_never_flew_from_one_that_failed_and_stays_xml() {
+        let spec = MissionSpec::from_toml_str(HOLD, "hold.toml").unwrap();
+        let flown = crate::mission::run_mission(&spec);
+        assert!(flown.passed(), "{}", flown.reason());
+        let mut failing = spec.clone();
+        failing.name = "tight".into();
+        failing.criteria.alpha_rms_max = Some(0.0);
+        let failing = crate::mission::run_mission(&failing);
+        assert!(failing.flown() && !failing.passed());
+        let mut odd = spec.clone();
+        odd.name = "ctl\u{1}x<&>".into();
+        let never = MissionResult::failed(&odd, "initial trim: refused".into(), 0.0);
+        assert!(!never.flown() && summary_line(&never).starts_with("ERROR"));
+        let xml = junit_xml(&[(flown, 0.1), (failing, 0.1), (never, 0.0)]);
+        assert!(
+            xml.contains("tests=\"3\" failures=\"1\" errors=\"1\""),
+            "{xml}"
+        );
+        assert_eq!(xml.matches("<failure ").count(), 1, "{xml}");
+        assert_eq!(xml.matches("<error ").count(), 1, "{xml}");
+        // No character XML 1.0 cannot carry; the markup escaped.
+        assert!(xml.chars().all(|c| c >= ' ' || c == '\n'), "{xml:?}");
+        assert!(xml.contains("ctl\u{FFFD}x&lt;&amp;&gt;"), "{xml}");
+    }
+
+    #[test]
+    fn a_mission_folder_keeps_no_plots_of_an_earlier_run() {
+        let dir = std::env::temp_dir().join(format!("mw_outputs_{}", std::process::id()));
+        let spec = MissionSpec::from_toml_str(HOLD, "hold.toml").unwrap();
+        let r = crate::mission::run_mission(&spec);
+        write_outputs(&r, &dir, r.wall_s).unwrap();
+        assert!(dir.join("locus.svg").exists());
+        let never = MissionResult::failed(&spec, "initial trim: refused".into(), 0.0);
+        write_outputs(&never, &dir, 0.0).unwrap();
+        assert!(!dir.join("locus.svg").exists() && dir.join("report.json").exists());
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap())
+                .unwrap();
+        assert_eq!(j["passed"], false);
+        // The report carries the spec's air and faults and the feedback.
+        write_outputs(&r, &dir, r.wall_s).unwrap();
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap())
+                .unwrap();
+        for k in ["wind", "faults", "feedback", "feedback_inputs"] {
+            assert!(j.get(k).is_some(), "{k} missing from report.json");
+        }
+        assert_eq!(j["feedback"]["max_delta"].as_array().map(Vec::len), Some(6));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -124,6 +124,13 @@ impl MissionResult {
         self.error.is_none() && self.checks.iter().all(|c| c.pass)
     }
 
+    /// It flew: it has samples to judge (it may still have departed or
+    /// missed its criteria). A mission that never flew (its aircraft or
+    /// initial trim refused, no vehicle answering) has none.
+    pub fn flown(&self) -> bool {
+        self.metrics.is_some()
+    }
+
     /// One-line reason for failure.
     pub fn reason(&self) -> String {
         if let Some(e) = &self.error {
@@ -133,7 +140,10 @@ impl MissionResult {
             .checks
             .iter()
             .filter(|c| !c.pass)
-            .map(|c| format!("{} = {:.4} > {:.4}", c.name, c.value, c.limit))
+            .map(|c| match c.name.as_str() {
+                "quasisteady" => "quasisteady: the spectra found the maneuver UNSTEADY".to_string(),
+                _ => format!("{} = {:.4} > {:.4}", c.name, c.value, c.limit),
+            })
             .collect();
         if failed.is_empty() {
             "all criteria met".into()

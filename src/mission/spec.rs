@@ -207,6 +207,7 @@ impl RunSpec {
 pub struct Criteria {
     /// Evaluation window [t0, t1], s (default: after the path's ramp or
     /// initialization leg to the end).
+    #[serde(default, deserialize_with = "crate::aircraft::exact::option")]
     pub window: Option<[f64; 2]>,
     /// Max RMS of the α error.
     pub alpha_rms_max: Option<f64>,
@@ -275,6 +276,11 @@ pub struct FaultSpec {
     /// What happens to it.
     pub kind: FaultAction,
 }
+
+/// The most guidance ticks (and samples) a mission or `sim` run may have:
+/// 10⁶, 5.6 h at 50 Hz. Every sample is kept for the report, so a longer
+/// run is refused rather than aborting in the allocator.
+pub const MAX_TICKS: u64 = 1_000_000;
 
 /// A whole mission spec.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -383,6 +389,20 @@ impl MissionSpec {
         };
         if let Some(w) = &self.wind {
             w.validate().map_err(|(f, p)| bad(f, p))?;
+            // A gust after the end never happens, as a fault there would
+            // not: the mission would pass without it.
+            if let Some(g) = &w.gust {
+                let d = self.run.duration;
+                if d.is_finite() && d > 0.0 && g.at >= d {
+                    return Err(bad(
+                        "wind.gust.at",
+                        format!(
+                            "{} s is not before the end of the run (run.duration {d} s)",
+                            g.at
+                        ),
+                    ));
+                }
+            }
         }
         for (i, f) in self.faults.iter().enumerate() {
             if !(f.at.is_finite() && f.at >= 0.0) {
@@ -450,6 +470,16 @@ impl MissionSpec {
             return Err(bad(
                 "run.rtol",
                 "rtol must be in (0, 1e-2) and atol > 0".into(),
+            ));
+        }
+        let ticks = r.duration * r.guidance_rate_hz;
+        if ticks > MAX_TICKS as f64 {
+            return Err(bad(
+                "run.duration",
+                format!(
+                    "{} s at {} Hz is {ticks:.3e} guidance ticks; at most {MAX_TICKS} (the samples are kept for the report)",
+                    r.duration, r.guidance_rate_hz
+                ),
             ));
         }
         r.actuator.validate().map_err(|p| bad("run.actuator", p))?;
@@ -709,7 +739,7 @@ fn caret_lines(n: usize, line: &str, col: usize, key: &str) -> String {
 /// recursively), sorted.
 pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> {
     let mut out = Vec::new();
-    fn walk(p: &Path, out: &mut Vec<PathBuf>) -> Result<(), SpecError> {
+    fn walk(p: &Path, out: &mut Vec<PathBuf>, given: bool) -> Result<(), SpecError> {
         let io = |source| SpecError::Io {
             path: p.display().to_string(),
             source,
@@ -722,11 +752,16 @@ pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> 
             entries.sort();
             for e in entries {
                 if e.is_dir() || e.extension().is_some_and(|x| x == "toml") {
-                    walk(&e, out)?;
+                    walk(&e, out, false)?;
                 }
             }
         } else if p.exists() {
-            out.push(p.to_path_buf());
+            // In a folder, a TOML file with none of a spec's parts is
+            // another kind of file (an aircraft beside its specs), not a
+            // broken spec; a file given by name is always a spec.
+            if given || !is_other_toml(p) {
+                out.push(p.to_path_buf());
+            }
         } else {
             return Err(SpecError::NotFound {
                 path: p.display().to_string(),
@@ -735,9 +770,25 @@ pub fn collect_spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, SpecError> 
         Ok(())
     }
     for p in paths {
-        walk(p, &mut out)?;
+        walk(p, &mut out, true)?;
     }
     Ok(out)
+}
+
+/// A TOML file that parses and has none of a spec's tables (`[vehicle]`,
+/// `[path]`, `[run]`): e.g. an aircraft file kept
+/// beside the specs that use it. A file that does not parse is not
+/// "other": it is reported as the spec it may be meant to be.
+fn is_other_toml(p: &Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(p) else {
+        return false;
+    };
+    match text.parse::<toml::Table>() {
+        Ok(t) => !["vehicle", "path", "run"]
+            .iter()
+            .any(|k| t.contains_key(*k)),
+        Err(_) => false,
+    }
 }
 
 #[cfg(test)]
@@ -872,6 +923,91 @@ beta_rms_max = 0.05
     /// The caret of an unknown field points at the line with the typo,
     /// also in a section read whole first (`[path]`, chosen by `kind`),
     /// where `toml` points at the header.
+    #[test]
+    fn runs_too_long_angles_past_90_degrees_late_gusts_and_long_arrays_are_refused() {
+        // (replace, with, the field named, a word of the problem)
+        for (from, to, field, word) in [
+            ("duration = 20.0", "duration = 1e9", "run.duration", "ticks"),
+            (
+                "duration = 20.0",
+                "duration = 20001.0",
+                "run.duration",
+                "ticks",
+            ),
+            ("beta_amp = 0.4", "beta_amp = 5.0", "path.beta_amp", "π/2"),
+            (
+                "beta_amp = 0.4",
+                "beta_amp = 0.8\nbeta_cp = 0.8",
+                "path.beta_amp",
+                "π/2",
+            ),
+            (
+                "[criteria]",
+                "[wind.gust]\nat = 20.0\namplitude = 2.0\nlength = 10.0\n[criteria]",
+                "wind.gust.at",
+                "end of the run",
+            ),
+            (
+                "[criteria]",
+                "[criteria]\nwindow = [6.0, 7.0, 8.0]",
+                "window",
+                "invalid length 3",
+            ),
+            (
+                "[criteria]",
+                "[wind]\nmean = [0.0, 4.0, 0.0, 9.0]\n[criteria]",
+                "mean",
+                "invalid length 4",
+            ),
+        ] {
+            let e = MissionSpec::from_toml_str(&GOOD.replace(from, to), "bad.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("bad.toml") && e.contains(field) && e.contains(word),
+                "{to}: {e}"
+            );
+        }
+        // The largest run allowed and an angle just below 90° are read.
+        let ok = GOOD
+            .replace("duration = 20.0", "duration = 20000.0")
+            .replace("beta_amp = 0.4", "beta_amp = 1.5");
+        MissionSpec::from_toml_str(&ok, "ok.toml").unwrap();
+        let hold = GOOD
+            .replace(
+                "kind = \"scroll\"",
+                "kind = \"hold\"\nalpha = 3.0\nbeta = 0.0",
+            )
+            .replace("period = 10.0\nbeta_amp = 0.4\n", "");
+        let e = MissionSpec::from_toml_str(&hold, "hold.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("path.alpha") && e.contains("π/2"), "{e}");
+    }
+
+    #[test]
+    fn a_folder_skips_toml_files_that_are_not_specs_but_a_named_one_is_read() {
+        let dir = std::env::temp_dir().join(format!("mw_collect_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("a_spec.toml"), GOOD).unwrap();
+        // An aircraft file (no [vehicle], [path] or [run]) and a broken one.
+        std::fs::write(
+            dir.join("my_uav.toml"),
+            "name = \"uav\"\nair_density = 1.2\n",
+        )
+        .unwrap();
+        std::fs::write(dir.join("broken.toml"), "name = \"x\"\n[vehicle\n").unwrap();
+        let found = collect_spec_files(std::slice::from_ref(&dir)).unwrap();
+        let names: Vec<String> = found
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["a_spec.toml", "broken.toml"]);
+        let named = collect_spec_files(&[dir.join("my_uav.toml")]).unwrap();
+        assert_eq!(named.len(), 1);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     #[test]
     fn an_unknown_field_is_shown_at_its_line() {
         // GOOD starts with a newline: `beta_amp` is on line 10.
