@@ -106,26 +106,7 @@ impl Guidance<'_> {
         // Continuity: a converged solution whose controls jumped is on
         // another branch (the continuation stepped over a fold).
         let (a, b) = (&from.controls, &p.controls);
-        let (al, ar) = a.wing_angles();
-        let (bl, br) = b.wing_angles();
-        let mut jump = (a.elevator - b.elevator)
-            .abs()
-            .max((a.rudder - b.rudder).abs());
-        // Sweep acts through its square (a quadratic effector about zero),
-        // so near zero it grows like the root of β: compared as s·|s|, the
-        // quantity that moves smoothly.
-        let sweep_like = |x: f64, i: usize| {
-            if i == 0 && self.settings.morph.dof == MorphDof::Sweep {
-                x * x.abs()
-            } else {
-                x
-            }
-        };
-        for i in 0..3 {
-            jump = jump
-                .max((sweep_like(al[i], i) - sweep_like(bl[i], i)).abs())
-                .max((sweep_like(ar[i], i) - sweep_like(br[i], i)).abs());
-        }
+        let jump = a.jump(b);
         let step = distance(&from.target, &p.target).max(1e-3);
         if a.active == b.active && jump > ratio * step + 0.02 {
             return Err(TrimError::BranchJump {

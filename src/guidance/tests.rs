@@ -561,8 +561,12 @@ fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
     let off = reconfigured(0.01);
     let (w, t) = moved(&off);
     assert!(w < 0.05 && t < 1.0, "{w} {t}: {off:?}");
-    // The cold solve (the reconfiguration before) lands elsewhere: the
-    // test sees the difference.
+    // The cold solve (the reconfiguration before) landed elsewhere, on a
+    // branch its continuation had stepped onto over a fold (thrust more
+    // than 5 N off). Its continuation now solves such steps back
+    // (trim::cold::follow) and lands next to the warm reconfiguration
+    // (0.3 N of thrust, 0.04 rad of symmetric incidence apart: two nearby
+    // solutions of the same target and constraint).
     let cold = solve_cold(
         &m,
         &flown.commanded,
@@ -571,8 +575,8 @@ fn reconfiguring_around_a_frozen_wing_keeps_the_flown_trim() {
     )
     .unwrap();
     assert!(
-        (cold.controls.thrust - flown.controls.thrust).abs() > 5.0,
-        "{cold:?}"
+        (cold.controls.thrust - off.controls.thrust).abs() < 1.0,
+        "{cold:?} against {off:?}"
     );
 }
 

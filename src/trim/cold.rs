@@ -130,6 +130,18 @@ pub(crate) fn extrapolate(a: &Controls, b: &Controls, t: f64) -> Controls {
     a.with_values(&Control::ALL.map(|c| a.get(c) + t * (a.get(c) - b.get(c))))
 }
 
+/// A continuation step whose controls moved more than this per radian of
+/// target motion, plus [`JUMP_FLOOR`] ([`Controls::jump`]), is checked for
+/// a branch jump by solving back (`follow`). Smooth steps along the pitch
+/// plane move ≈ 1.3 rad/rad.
+pub const SUSPECT_RATIO: f64 = 2.0;
+/// See [`SUSPECT_RATIO`], rad.
+pub const JUMP_FLOOR: f64 = 0.02;
+/// A step solved back is on its own branch when it returns within this of
+/// the point it left, rad ([`Controls::jump`]; the solves converge to
+/// ~1e-10).
+pub const RETURN_TOLERANCE: f64 = 1e-4;
+
 /// A generic one-parameter continuation: `solve(s, guess)` trims the point
 /// at path parameter `s` from a guess; `predict(cur, prev, ratio)` builds a
 /// secant guess. Returns (last accepted point, fraction, stop error, steps,
@@ -137,6 +149,7 @@ pub(crate) fn extrapolate(a: &Controls, b: &Controls, t: f64) -> Controls {
 fn follow(
     from: &TrimPoint,
     n_min_steps: f64,
+    len: f64,
     settings: &ColdSettings,
     solve: impl Fn(f64, &Controls) -> Result<TrimPoint, TrimError>,
     secant_ok: impl Fn(&Controls, &Controls, f64) -> bool,
@@ -175,6 +188,42 @@ fn follow(
             // names the limiting control from the nearest trim point).
             result = Some(r);
         }
+        // Continuity: a converged trim whose controls moved more than the
+        // step warrants may be on another branch (the step went over a
+        // fold; seen: `trim --alpha 0.33` past the tail's fold at 0.267
+        // landed on a stalled-tail branch, elevator −0.20 → −0.01 rad and
+        // thrust 12.6 → 24.4 N in one 0.047-rad step, and said
+        // "converged"). Such a step is solved back to where it came from:
+        // on the same branch that returns to the point it left; from
+        // another branch it lands elsewhere (or nowhere), and the step
+        // counts as failed: halved, and at the smallest step the path stops
+        // there. (A bound on the motion alone cannot tell: near a rudder-
+        // limited edge the trim is steep on its own branch, ~10 rad/rad.)
+        let result = result.map(|r| {
+            r.and_then(|p| {
+                let step = (h * len).max(1e-3);
+                let jump = cur.controls.jump(&p.controls);
+                if cur.controls.active != p.controls.active
+                    || jump <= SUSPECT_RATIO * step + JUMP_FLOOR
+                {
+                    return Ok(p);
+                }
+                let back = solve(s, &p.controls);
+                let returned = back
+                    .as_ref()
+                    .is_ok_and(|b| b.controls.jump(&cur.controls) <= RETURN_TOLERANCE);
+                if returned {
+                    Ok(p)
+                } else {
+                    Err(TrimError::BranchJump {
+                        jump,
+                        step,
+                        iterations: p.iterations,
+                        residual_norm: p.residual_norm,
+                    })
+                }
+            })
+        });
         match result.expect("an attempt was made") {
             Ok(p) => {
                 iterations += p.iterations;
@@ -297,6 +346,7 @@ pub fn continue_two_angle(
     Ok(follow(
         from,
         n.ceil(),
+        ang,
         settings,
         |s, g| trim_two_angle(model, &lerp(&a, to, s), config, Some(g), &settings.newton),
         |cur, prev, s| {
@@ -386,6 +436,7 @@ pub fn continue_pitch_plane(
     Ok(follow(
         from,
         n,
+        (alpha - a.alpha).abs(),
         settings,
         |s, g| {
             let al = a.alpha + s * (alpha - a.alpha);
@@ -504,6 +555,29 @@ mod tests {
         assert!((out.fraction * 0.35 - a).abs() < 1e-12);
         assert!(residual(&m, &out.last.target, &out.last.controls) <= 1e-8);
         assert_eq!(out.into_result(), Err(stop));
+    }
+
+    #[test]
+    fn no_alpha_past_the_tail_fold_trims_on_another_branch() {
+        // Past the fold at 0.267 rad the continuation used to land on a
+        // stalled-tail branch for some targets (0.33, 0.36, 0.38, 0.405:
+        // "converged" at 25–29 N of thrust, elevator near −0.04) and stop
+        // at the fold for others (0.27, 0.3, 0.4): a step over the fold is
+        // now solved back and refused.
+        let m = model();
+        let s = ColdSettings::default();
+        let level = level_trim(&m, 25.0, 0.0, &s.newton).unwrap();
+        for a in [0.27, 0.3, 0.33, 0.36, 0.38, 0.4, 0.405] {
+            let out = continue_pitch_plane(&m, &level, a, &s).unwrap();
+            assert!(out.stop.is_some(), "α {a}: {:?}", out.last);
+            let end = out.last.target.alpha;
+            assert!((end - 0.267).abs() < 0.003, "α {a}: ends at {end}");
+        }
+        // Up to the fold the branch is followed as before: the elevator
+        // moves smoothly to the tail's stall.
+        let at = solve_cold_pitch_plane(&m, 25.0, 0.26, 0.0, &s).unwrap();
+        assert!((at.controls.elevator + 0.200).abs() < 0.002, "{at:?}");
+        assert!(at.controls.thrust < 13.0, "{at:?}");
     }
 
     #[test]

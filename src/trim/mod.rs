@@ -463,6 +463,29 @@ impl Controls {
         out
     }
 
+    /// How far the controls moved from `self` to `other`, rad: the largest
+    /// change of the elevator, the rudder and each wing angle, the sweep
+    /// (with the sweep DOF) compared as s·|s|, the quantity that moves
+    /// smoothly (sweep is a quadratic yaw effector about zero, so near
+    /// zero it grows like the root of β). A converged trim that moved much
+    /// more than its step warrants is on another branch: the continuation
+    /// stepped over a fold.
+    pub fn jump(&self, other: &Controls) -> f64 {
+        let (al, ar) = self.wing_angles();
+        let (bl, br) = other.wing_angles();
+        let sweep = self.config.dof == MorphDof::Sweep;
+        let like = |x: f64, i: usize| if i == 0 && sweep { x * x.abs() } else { x };
+        let mut jump = (self.elevator - other.elevator)
+            .abs()
+            .max((self.rudder - other.rudder).abs());
+        for i in 0..3 {
+            jump = jump
+                .max((like(al[i], i) - like(bl[i], i)).abs())
+                .max((like(ar[i], i) - like(br[i], i)).abs());
+        }
+        jump
+    }
+
     /// Wing angles `[sweep, dihedral, incidence]` of (left, right).
     pub fn wing_angles(&self) -> ([f64; 3], [f64; 3]) {
         let g = self.config.gamma;

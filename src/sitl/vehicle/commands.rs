@@ -55,6 +55,37 @@ impl Vehicle {
                 out.push(ack(c.command, result, param2, &from));
             }
             MavMessage::SET_ATTITUDE_TARGET(s) => self.attitude_target(s),
+            // The mission protocol: the vehicle holds no mission (its
+            // maneuvers are attitude targets and mission specs), and says
+            // so, so that a ground station's download on connect (QGC,
+            // MAVSDK's mission plugin) gets its answer instead of timing
+            // out; an upload is refused.
+            MavMessage::MISSION_REQUEST_LIST(r) => {
+                out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                    count: 0,
+                    target_system: from.system_id as u8,
+                    target_component: from.component_id,
+                    mission_type: r.mission_type,
+                    opaque_id: 0,
+                }));
+            }
+            MavMessage::MISSION_COUNT(c) => {
+                self.note_once(
+                    "Mission upload refused: morphwing flies attitude targets (OFFBOARD) and mission specs (`morphwing mission run`), not waypoint missions".to_string(),
+                );
+                out.push(mission_ack(
+                    &from,
+                    c.mission_type,
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                ));
+            }
+            MavMessage::MISSION_CLEAR_ALL(c) => {
+                out.push(mission_ack(
+                    &from,
+                    c.mission_type,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                ));
+            }
             MavMessage::PARAM_REQUEST_LIST(_) => {
                 for i in 0..self.params.len() {
                     out.push(self.param_value(i));
@@ -165,6 +196,30 @@ impl Vehicle {
                     return Err(format!(
                         "{}: no trim with the new morph setting ({e}); kept {old}",
                         params::DEFS[i].name
+                    ));
+                }
+            }
+            idx::AIRSPEED | idx::HOLD_ALPHA => {
+                // A speed (or HOLD's α) with no level trim is refused: the
+                // guidance would clamp it at the trim space's edge, where
+                // HOLD cannot keep its height (seen: 12 m/s accepted, held
+                // at 20.1 m/s sinking 0.65 m/s; the change to 30 m/s from
+                // there zoomed and departed).
+                let level = TrimTarget {
+                    speed: self.params.get(idx::AIRSPEED),
+                    alpha: self.params.get(idx::HOLD_ALPHA),
+                    beta: 0.0,
+                    roll: 0.0,
+                };
+                let morph = self.flight.guidance().settings().morph;
+                let cold = crate::trim::ColdSettings::default();
+                if let Err(e) = crate::trim::solve_cold(&self.model, &level, &morph, &cold) {
+                    self.params.force(i, old);
+                    return Err(format!(
+                        "{}: no level trim at {:.1} m/s, α {:.3} rad ({e}); kept {old}",
+                        params::DEFS[i].name,
+                        level.speed,
+                        level.alpha
                     ));
                 }
             }
@@ -333,10 +388,26 @@ impl Vehicle {
                 self.start_takeoff(h)
             }
             MavCmd::MAV_CMD_DO_CHANGE_SPEED => {
-                let u = c.param2 as f64;
-                if c.param2 == -1.0 || c.param2 == -2.0 {
+                // param1, the speed type: 0 airspeed, 1 ground speed (taken
+                // as the airspeed: there is no ground-speed loop), NaN the
+                // default (airspeed); climb and descent speeds (2, 3) are
+                // not ours. param2 −1: no change, −2: the default speed.
+                let kind = c.param1;
+                if !(kind.is_nan() || kind == 0.0 || kind == 1.0) {
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        format!("Speed type {kind} not supported: 0 (airspeed) or 1 (ground speed, flown as airspeed)"),
+                    );
+                    return (MAV_RESULT_UNSUPPORTED, 0);
+                }
+                if c.param2 == -1.0 {
                     return (MAV_RESULT_ACCEPTED, 0);
                 }
+                let u = if c.param2 == -2.0 {
+                    params::DEFS[idx::AIRSPEED].default
+                } else {
+                    c.param2 as f64
+                };
                 let d = &params::DEFS[idx::AIRSPEED];
                 if !u.is_finite() || u < d.min || u > d.max {
                     self.note(
@@ -345,8 +416,19 @@ impl Vehicle {
                     );
                     return (MAV_RESULT_DENIED, 0);
                 }
-                self.params.force(idx::AIRSPEED, u);
-                (MAV_RESULT_ACCEPTED, 0)
+                if u == self.params.get(idx::AIRSPEED) {
+                    return (MAV_RESULT_ACCEPTED, 0);
+                }
+                match self.apply_param(idx::AIRSPEED, u) {
+                    Ok(()) => (MAV_RESULT_ACCEPTED, 0),
+                    Err(why) => {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_WARNING,
+                            format!("Speed {u} m/s refused: {why}"),
+                        );
+                        (MAV_RESULT_DENIED, 0)
+                    }
+                }
             }
             MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
                 let id = c.param1;
@@ -635,4 +717,15 @@ impl Vehicle {
             self.health = Health::Ok;
         }
     }
+}
+
+/// MISSION_ACK to `to` for a mission of `kind`.
+fn mission_ack(to: &MavHeader, kind: MavMissionType, result: MavMissionResult) -> MavMessage {
+    MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: to.system_id as u8,
+        target_component: to.component_id,
+        mavtype: result,
+        mission_type: kind,
+        opaque_id: 0,
+    })
 }

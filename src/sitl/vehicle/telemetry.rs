@@ -262,7 +262,7 @@ impl Vehicle {
                     vx: (v_n.x * 100.0) as i16,
                     vy: (v_n.y * 100.0) as i16,
                     vz: (v_n.z * 100.0) as i16,
-                    hdg: (heading * 100.0) as u16,
+                    hdg: centidegrees(heading),
                 })
             }
             LOCAL_POSITION_NED_DATA::ID => {
@@ -282,7 +282,7 @@ impl Vehicle {
                 groundspeed: (v_n.x.hypot(v_n.y)) as f32,
                 alt: (alt as f64 * 1e-3) as f32,
                 climb: (-v_n.z) as f32,
-                heading: heading as i16,
+                heading: (centidegrees(heading) / 100) as i16,
                 throttle: ((u.thrust / thrust_max).clamp(0.0, 1.0) * 100.0) as u16,
             }),
             SYS_STATUS_DATA::ID => {
@@ -339,7 +339,7 @@ impl Vehicle {
                 eph: 50,
                 epv: 80,
                 vel: (v_n.x.hypot(v_n.y) * 100.0) as u16,
-                cog: (v_n.y.atan2(v_n.x).to_degrees().rem_euclid(360.0) * 100.0) as u16,
+                cog: centidegrees(v_n.y.atan2(v_n.x).to_degrees()),
                 fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
                 satellites_visible: 16,
                 alt_ellipsoid: alt,
@@ -464,5 +464,30 @@ impl Vehicle {
             interval_us,
             message_id: id as u16,
         }))
+    }
+}
+
+/// A compass angle in MAVLink's centidegrees, 0..=35999 (`rem_euclid` of a
+/// tiny negative angle is 360.0 itself: a heading of due north went out as
+/// 36000).
+pub(crate) fn centidegrees(deg: f64) -> u16 {
+    if !deg.is_finite() {
+        return 0;
+    }
+    ((deg * 100.0).round().rem_euclid(36000.0) as u32 % 36000) as u16
+}
+
+#[cfg(test)]
+mod compass_tests {
+    #[test]
+    fn headings_stay_below_360_degrees() {
+        use super::centidegrees;
+        assert_eq!(centidegrees(-1e-13), 0);
+        assert_eq!(centidegrees(360.0), 0);
+        assert_eq!(centidegrees(359.996), 0);
+        assert_eq!(centidegrees(359.99), 35999);
+        assert_eq!(centidegrees(-90.0), 27000);
+        assert_eq!(centidegrees(725.5), 550);
+        assert_eq!(centidegrees(f64::NAN), 0);
     }
 }

@@ -70,6 +70,9 @@ pub(super) fn walk_between(
         Ok(o) => match o.stop {
             None if control_distance(&ct, &o.last.controls, limits) < 1e-5 => Ok(()),
             None => Err("other_branch"),
+            // The continuation's own check found the step onto the other
+            // branch (trim::cold::follow).
+            Some(TrimError::BranchJump { .. }) => Err("other_branch"),
             Some(e) => Err(MapPoint::from_result(t.alpha, t.beta, &Err(e)).limit_label()),
         },
         Err(_) => Err("invalid"),

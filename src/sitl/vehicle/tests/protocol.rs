@@ -312,3 +312,114 @@ fn a_reset_to_infinity_is_refused_and_nan_keeps_the_start() {
     }
     assert_eq!(v.stats().commanded_resets, resets, "nothing reset");
 }
+
+/// DO_CHANGE_SPEED to a speed with no level trim is DENIED with the reason
+/// and the speed kept (it was accepted: 12 m/s was held at the trim
+/// space's edge, 20.1 m/s, sinking, and the change to 30 m/s from there
+/// zoomed and departed); climb and descent speed types are UNSUPPORTED;
+/// −2 returns to the default speed.
+#[test]
+fn a_speed_without_a_level_trim_is_denied_and_the_speed_kept() {
+    let mut v = vehicle(VehicleConfig::default());
+    let nan = f32::NAN;
+    let speed = |v: &Vehicle| v.params().get(idx::AIRSPEED);
+    let change = |v: &mut Vehicle, kind: f32, u: f32| {
+        cmd(
+            v,
+            MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+            [kind, u, -1.0, nan, nan, nan, nan],
+        )
+    };
+    for u in [12.0, 15.0] {
+        assert_eq!(change(&mut v, 0.0, u), MavResult::MAV_RESULT_DENIED, "{u}");
+        assert_eq!(speed(&v), 25.0);
+    }
+    let (_, texts) = super::texts_wind_faults::drained_texts(&mut v);
+    assert!(
+        texts.contains("Speed 12 m/s refused") && texts.contains("no level trim"),
+        "{texts}"
+    );
+    assert_eq!(change(&mut v, 2.0, 30.0), MavResult::MAV_RESULT_UNSUPPORTED);
+    assert_eq!(change(&mut v, 3.0, 30.0), MavResult::MAV_RESULT_UNSUPPORTED);
+    assert_eq!(speed(&v), 25.0);
+    // Airspeed and ground speed (flown as airspeed) are taken, and the
+    // vehicle goes there; −2 is the default again.
+    assert_eq!(change(&mut v, 1.0, 30.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(speed(&v), 30.0);
+    run(&mut v, 8.0, None);
+    let airspeed = v.state().fixed_rows::<3>(crate::dynamics::VEL).norm();
+    assert!((airspeed - 30.0).abs() < 0.5, "{airspeed}");
+    assert_eq!(change(&mut v, 0.0, -2.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(speed(&v), 25.0);
+    // MW_AIRSPEED by PARAM_SET is checked the same way.
+    let mut out = Vec::new();
+    v.handle(
+        gcs(),
+        &MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: 12.0,
+            target_system: 1,
+            target_component: 1,
+            param_id: "MW_AIRSPEED".into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }),
+        &mut out,
+    );
+    let value = out.iter().find_map(|m| match m {
+        MavMessage::PARAM_VALUE(p) => Some(p.param_value),
+        _ => None,
+    });
+    assert_eq!(value, Some(25.0));
+}
+
+/// The mission protocol is answered: no mission on board (MISSION_COUNT
+/// 0, as a ground station's download on connect expects), an upload
+/// refused (MISSION_ACK UNSUPPORTED), a clear accepted.
+#[test]
+fn a_mission_download_gets_an_empty_mission_and_an_upload_is_refused() {
+    let mut v = vehicle(VehicleConfig::default());
+    let mut out = Vec::new();
+    let t = MavMissionType::MAV_MISSION_TYPE_MISSION;
+    v.handle(
+        gcs(),
+        &MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+        }),
+        &mut out,
+    );
+    assert!(
+        matches!(&out[..], [MavMessage::MISSION_COUNT(c)] if c.count == 0 && c.mission_type == t && u32::from(c.target_system) == gcs().system_id),
+        "{out:?}"
+    );
+    out.clear();
+    v.handle(
+        gcs(),
+        &MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: 3,
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+            opaque_id: 0,
+        }),
+        &mut out,
+    );
+    assert!(
+        matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mavtype == MavMissionResult::MAV_MISSION_UNSUPPORTED),
+        "{out:?}"
+    );
+    out.clear();
+    v.handle(
+        gcs(),
+        &MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+        }),
+        &mut out,
+    );
+    assert!(
+        matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED),
+        "{out:?}"
+    );
+}

@@ -9,7 +9,7 @@ pub(super) fn text_of(m: &STATUSTEXT_DATA) -> String {
 
 /// The vehicle's queued STATUSTEXTs as sent, and their texts joined (long
 /// texts come in 50-byte chunks).
-fn drained_texts(v: &mut Vehicle) -> (Vec<MavMessage>, String) {
+pub(super) fn drained_texts(v: &mut Vehicle) -> (Vec<MavMessage>, String) {
     let mut out = Vec::new();
     v.drain_statustext(&mut out);
     let texts = out
