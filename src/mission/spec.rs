@@ -321,6 +321,7 @@ impl MissionSpec {
             path: path.into(),
             message: unknown_field_at_its_line(text, &e)
                 .or_else(|| invalid_type_at_its_line(text, &e))
+                .or_else(|| named_at_its_value(text, &e))
                 .unwrap_or_else(|| e.to_string())
                 .trim_end()
                 .replace('\n', "\n    "),
@@ -634,6 +635,35 @@ fn invalid_type_at_its_line(text: &str, e: &toml::de::Error) -> Option<String> {
     };
     let (key, _) = table.iter().find(|(_, v)| quoted(v))?;
     caret_at_key(text, start, key, &format!("field `{key}`: {}", e.message()))
+}
+
+/// `toml`'s error with the dotted name of the field whose value it points
+/// at (`duration = "twenty"` under `[run]`: field `run.duration`), which
+/// its own message leaves out: the key before `=` on the span's line, under
+/// the nearest table header above it.
+fn named_at_its_value(text: &str, e: &toml::de::Error) -> Option<String> {
+    let start = e.span()?.start;
+    let line_start = text.get(..start)?.rfind('\n').map_or(0, |i| i + 1);
+    let line = text.get(line_start..)?.lines().next()?;
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.contains([' ', '{', ',']) {
+        return None;
+    }
+    let header = text
+        .get(..line_start)?
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|h| h.trim_matches(['[', ']']).trim().to_string());
+    let field = match header {
+        Some(h) if !h.is_empty() => format!("{h}.{key}"),
+        _ => key.to_string(),
+    };
+    let full = e.to_string();
+    let (first, rest) = full.split_once('\n').unwrap_or((&full, ""));
+    Some(format!("{first}, field `{field}`\n{rest}"))
 }
 
 /// The error `message` in `toml`'s format with the caret under `field`,
@@ -968,6 +998,14 @@ beta_rms_max = 0.05
                 "{to}: {e}"
             );
         }
+        // A wrongly typed value: the field is named beside the caret.
+        let e = MissionSpec::from_toml_str(
+            &GOOD.replace("duration = 20.0", "duration = \"twenty\""),
+            "bad.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("field `run.duration`") && e.contains("^"), "{e}");
         // The largest run allowed and an angle just below 90° are read.
         let ok = GOOD
             .replace("duration = 20.0", "duration = 20000.0")
