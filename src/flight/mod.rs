@@ -691,8 +691,18 @@ impl<'m> Flight<'m> {
                     "no failures".into()
                 } else if left.is_some() && right.is_some() {
                     note_rest().trim_start_matches("; ").to_string()
-                } else {
+                } else if self
+                    .bank
+                    .faults()
+                    .iter()
+                    .flatten()
+                    .any(|f| matches!(f.kind, FailureKind::Off | FailureKind::Stuck))
+                {
                     "not a morph constraint: flown through by the feedback, its gains designed without the inputs it freezes".into()
+                } else {
+                    // Slow, delayed, hard-over: the channel still moves (or
+                    // runs to its stop); the full design flies it.
+                    "not a morph constraint: flown through by the feedback".into()
                 }
             }
         }

@@ -101,9 +101,14 @@ impl Vehicle {
                     Some(i) => out.push(self.param_value(i)),
                     None => {
                         let name = r.param_id.to_str().unwrap_or("?").to_string();
+                        let what = if r.param_index >= 0 {
+                            format!("index {} (0..{})", r.param_index, self.params.len())
+                        } else {
+                            format!("{name:?}")
+                        };
                         self.note(
                             MavSeverity::MAV_SEVERITY_WARNING,
-                            format!("param read: no {name} (index {})", r.param_index),
+                            format!("param read: no parameter {what}"),
                         );
                     }
                 }
@@ -628,6 +633,24 @@ impl Vehicle {
                 );
                 return (MAV_RESULT_DENIED, 0);
             }
+        };
+        // Clearing all (instance 0) clears the channels that failed, each
+        // with its text (it sent "recovered" for all nine); with none
+        // failed it says so once.
+        let channels: Vec<usize> = if failure.is_none() && channels.len() > 1 {
+            let failed: Vec<usize> = channels
+                .into_iter()
+                .filter(|&c| self.flight.faults()[c].is_some())
+                .collect();
+            if failed.is_empty() {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_NOTICE,
+                    "Failure: nothing to clear (no failures)",
+                );
+            }
+            failed
+        } else {
+            channels
         };
         for ch in channels {
             let text = match failure {

@@ -136,9 +136,16 @@ impl Vehicle {
                 format!("Launched at {LAUNCH_HEIGHT} m, climbing to {height:.0} m"),
             );
         } else {
+            // In the air TAKEOFF goes to its altitude whichever way it is.
+            let now = -self.flight.state()[crate::dynamics::POS + 2] + START_HEIGHT;
+            let way = if height >= now {
+                "climbing"
+            } else {
+                "descending"
+            };
             self.note(
                 MavSeverity::MAV_SEVERITY_INFO,
-                format!("Takeoff: climbing to {height:.0} m, then HOLD"),
+                format!("Takeoff: {way} to {height:.0} m from {now:.0} m, then HOLD"),
             );
         }
         self.takeoff_height = height;

@@ -11,7 +11,8 @@ impl Vehicle {
             base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
         }
         base |= MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
-        if self.mode == Mode::Hold {
+        // PX4's AUTO modes (LOITER, TAKEOFF, LAND) carry the AUTO flag.
+        if matches!(self.mode, Mode::Hold | Mode::Takeoff | Mode::Land) {
             base |=
                 MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
         } else {

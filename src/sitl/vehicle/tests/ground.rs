@@ -133,6 +133,13 @@ fn takeoff_climbs_to_its_altitude_then_holds() {
         extended_landed_state(&v),
         MavLandedState::MAV_LANDED_STATE_TAKEOFF
     );
+    // AUTO.TAKEOFF is an AUTO mode (PX4 sets the flag, as for LOITER).
+    let MavMessage::HEARTBEAT(h) = v.heartbeat() else {
+        panic!("a heartbeat")
+    };
+    assert!(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED));
+    let (_, texts) = super::texts_wind_faults::drained_texts(&mut v);
+    assert!(texts.contains("climbing to 130 m from 100 m"), "{texts}");
     assert!(
         run_until(&mut v, 120.0, |v| v.mode() == Mode::Hold),
         "TAKEOFF never completed"

@@ -472,3 +472,25 @@ fn the_engine_off_in_hold_glides_in_controlled_flight() {
     assert!((s.airspeed - 25.0).abs() < 0.5, "airspeed {}", s.airspeed);
     assert!(s.alpha.abs() < 0.01, "alpha {}", s.alpha);
 }
+
+/// Clearing every channel (type 0, instance 0) reports the channels that
+/// had failed, not all nine, and once "nothing to clear" with none; a slow
+/// channel's text does not claim reduced gains (those are for off and
+/// stuck channels).
+#[test]
+fn clearing_all_failures_names_only_the_failed_channels() {
+    let mut v = vehicle(VehicleConfig::default());
+    drained_texts(&mut v);
+    assert_eq!(inject(&mut v, 102.0, 5.0, 7.0), MavResult::MAV_RESULT_ACCEPTED);
+    let (_, texts) = drained_texts(&mut v);
+    assert!(texts.contains("right_sweep slow"), "{texts}");
+    assert!(!texts.contains("gains designed without"), "{texts}");
+    assert_eq!(inject(&mut v, 102.0, 0.0, 0.0), MavResult::MAV_RESULT_ACCEPTED);
+    let (msgs, texts) = drained_texts(&mut v);
+    assert_eq!(texts.matches("recovered").count(), 1, "{texts}");
+    assert!(texts.contains("right_sweep recovered"), "{texts}");
+    assert!(!msgs.is_empty());
+    assert_eq!(inject(&mut v, 102.0, 0.0, 0.0), MavResult::MAV_RESULT_ACCEPTED);
+    let (_, texts) = drained_texts(&mut v);
+    assert!(texts.contains("nothing to clear") && !texts.contains("recovered"), "{texts}");
+}
