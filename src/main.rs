@@ -44,6 +44,18 @@ struct AircraftArg {
 }
 
 impl AircraftArg {
+    /// The options as given (for a command line to paste).
+    fn args(&self) -> String {
+        let mut s = String::new();
+        if let Some(p) = &self.aircraft {
+            s += &format!(" --aircraft {}", shell_word(&p.display().to_string()));
+        }
+        if let Some(p) = self.aero_profile {
+            s += &format!(" --aero-profile {}", p.name());
+        }
+        s
+    }
+
     fn load(&self) -> Result<Aircraft> {
         let mut ac = match &self.aircraft {
             Some(p) => Aircraft::from_file(p)?,
@@ -53,6 +65,17 @@ impl AircraftArg {
             ac.aero_profile = p;
         }
         Ok(ac)
+    }
+}
+
+/// `w` as one word of a POSIX shell command line: as it is when it is
+/// made of safe characters, else in single quotes.
+fn shell_word(w: &str) -> String {
+    let safe = |c: char| c.is_ascii_alphanumeric() || "-_./,:=+@%".contains(c);
+    if !w.is_empty() && w.chars().all(safe) {
+        w.to_string()
+    } else {
+        format!("'{}'", w.replace('\'', "'\\''"))
     }
 }
 

@@ -14,7 +14,7 @@ pub(crate) enum AircraftCmd {
         #[arg(long, value_name = "FILE")]
         write: Option<PathBuf>,
         /// Airspeed for the neutral point, m/s.
-        #[arg(long, default_value_t = 25.0)]
+        #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
         speed: f64,
         /// Also write the elevator's section data into this folder:
         /// sections.csv and sections.svg (cl, cd, cm over α at δ −30…30°:
@@ -41,6 +41,9 @@ pub(crate) fn level_trim_margin(
 }
 
 pub(crate) fn aircraft_show(ac: &Aircraft, write: Option<&Path>, speed: f64) -> Result<i32> {
+    if !(speed.is_finite() && speed > 0.0) {
+        bail!("--speed must be an airspeed > 0 m/s, got {speed}");
+    }
     let toml = ac.to_toml();
     println!("{toml}");
     let model = Model::new(ac)?;

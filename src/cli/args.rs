@@ -63,13 +63,14 @@ pub(crate) struct TargetArgs {
     /// Angle of attack α to the flight path, rad (`serve`: also HOLD's).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) alpha: f64,
-    /// Sideslip β, rad (`trim`: non-zero, or any of --roll, --constraint,
-    /// --morph, selects the two-angle set; `serve`: HOLD returns to zero).
+    /// Sideslip β, rad (`trim`, `sim`: non-zero, or any of --roll,
+    /// --constraint, --morph, selects the two-angle set; `serve`: HOLD
+    /// returns to zero).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) beta: f64,
     /// Bank, rad: a non-zero roll is the coordinated level turn at that bank
     /// (turn rate g·tan φ / U, positive turns right; `serve`: HOLD returns
-    /// to wings level; `sim`: the initial bank of the state, not trimmed).
+    /// to wings level; `sim`: trimmed so too, unless --no-trim).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) roll: f64,
 }
@@ -87,7 +88,7 @@ impl TargetArgs {
 }
 
 /// The morph configuration's options (`trim`, `stability`, `serve`,
-/// `trim-space`).
+/// `trim-space`, `sim`).
 #[derive(Args, Clone, Copy)]
 pub(crate) struct MorphArgs {
     /// Dihedral constraint Γ, rad.
@@ -103,11 +104,10 @@ pub(crate) struct MorphArgs {
 
 impl MorphArgs {
     /// The morph configuration (inboard and dihedral unless given); a Γ
-    /// that is not a finite number is refused, named.
-    pub(crate) fn config(&self) -> anyhow::Result<MorphConfig> {
-        if !self.gamma.is_finite() {
-            anyhow::bail!("--gamma must be a finite number (rad), got {}", self.gamma);
-        }
+    /// that is not a dihedral angle within the aircraft's limits
+    /// (`wing.limits.dihedral`) is refused, named.
+    pub(crate) fn config(&self, ac: &Aircraft) -> anyhow::Result<MorphConfig> {
+        check_gamma("--gamma", self.gamma, ac)?;
         Ok(MorphConfig {
             gamma: self.gamma,
             side: self.constraint.unwrap_or(SideArg::Inboard).into(),
@@ -139,9 +139,22 @@ impl MorphArgs {
     }
 }
 
-/// [`edge_lines`] on stderr, with the morph options as given.
-pub(crate) fn eprint_edge(command: &str, edge: &TrimTarget, limiting: Limit, morph: &MorphArgs) {
-    for l in edge_lines(command, edge, limiting, &morph.args()) {
+/// A dihedral constraint Γ (`flag`'s value), checked: a finite dihedral
+/// angle within the aircraft's limits (`wing.limits.dihedral`).
+pub(crate) fn check_gamma(flag: &str, gamma: f64, ac: &Aircraft) -> anyhow::Result<()> {
+    let [lo, hi] = ac.wing.limits.dihedral;
+    if !(gamma.is_finite() && (lo..=hi).contains(&gamma)) {
+        anyhow::bail!(
+            "{flag} must be a dihedral angle within the aircraft's limits [{lo}, {hi}] rad (wing.limits.dihedral), got {gamma}"
+        );
+    }
+    Ok(())
+}
+
+/// [`edge_lines`] on stderr, with the options that change the answer as
+/// given (`opts`: the aircraft, the profile, the morph configuration).
+pub(crate) fn eprint_edge(command: &str, edge: &TrimTarget, limiting: Limit, opts: &str) {
+    for l in edge_lines(command, edge, limiting, opts) {
         eprintln!("{l}");
     }
 }

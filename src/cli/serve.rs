@@ -140,12 +140,14 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
     if links.is_empty() {
         bail!("no links: drop --no-default-links or add --link");
     }
+    let aircraft = a.aircraft.load()?;
+    let morph = a.morph.config(&aircraft)?;
     let cfg = ServeConfig {
-        aircraft: a.aircraft.load()?,
+        aircraft,
         vehicle: VehicleConfig {
             system_id: a.sysid,
             initial,
-            morph: a.morph.config()?,
+            morph,
             speedup: a.speedup,
             lockstep: a.lockstep,
         },

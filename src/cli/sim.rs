@@ -71,10 +71,13 @@ pub(crate) fn sim_wind(a: &SimArgs) -> Result<Option<morphwing::atmosphere::Wind
 pub(crate) struct SimArgs {
     #[command(flatten)]
     pub(crate) aircraft: AircraftArg,
-    /// The initial flight condition (the pitch-plane trim at its speed
-    /// and α unless --no-trim; β and roll only rotate the state).
+    /// The initial flight condition (trimmed as `trim` trims it unless
+    /// --no-trim).
     #[command(flatten)]
     pub(crate) target: TargetArgs,
+    /// The trim's morph configuration, as `trim`'s.
+    #[command(flatten)]
+    pub(crate) morph: MorphArgs,
     /// Initial flight-path angle (climb positive), rad.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) path: f64,
@@ -98,12 +101,10 @@ pub(crate) struct SimArgs {
     /// Duration, s.
     #[arg(long, default_value_t = 60.0)]
     pub(crate) duration: f64,
-    /// Do not trim first: start from the given controls (zero by default).
+    /// Do not trim first: start from the given controls (zero by default;
+    /// --gamma, --constraint and --morph then are refused).
     #[arg(long)]
     pub(crate) no_trim: bool,
-    /// Symmetric dihedral of both wings during the trim, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) gamma: f64,
     /// Thrust, N (overrides the trim value).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) thrust: Option<f64>,
@@ -143,6 +144,16 @@ pub(crate) struct SimArgs {
     /// Output directory (sim.csv, sim.svg, summary.json).
     #[arg(long, default_value = "out/sim")]
     pub(crate) out: PathBuf,
+}
+
+/// `v` with a negative zero (or a value that prints as 0 at 4 decimals
+/// with a minus sign) made 0, for text output.
+pub(crate) fn z(v: f64) -> f64 {
+    if v.abs() < 5e-5 {
+        0.0
+    } else {
+        v
+    }
 }
 
 pub(crate) fn vec3(v: &Option<Vec<f64>>) -> Option<[f64; 3]> {
@@ -187,7 +198,6 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         ("--beta", a.target.beta),
         ("--roll", a.target.roll),
         ("--path", a.path),
-        ("--gamma", a.gamma),
     ]
     .into_iter()
     .chain(rate_vals.into_iter().map(|v| ("--rates", v)))
@@ -200,39 +210,109 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
-    let rates = vec3(&a.rates).unwrap_or([0.0; 3]);
-    let x0 = State::flight(
-        a.target.speed,
-        a.target.alpha,
-        a.target.beta,
-        a.target.roll,
+    let config = a.morph.config(&ac)?;
+    if a.no_trim && (a.morph.gamma != 0.0 || a.morph.named()) {
+        bail!("--gamma, --constraint and --morph configure the trim: with --no-trim set the wings with --left/--right");
+    }
+    let target = a.target.target();
+    let mut x0 = State::flight(
+        target.speed,
+        target.alpha,
+        target.beta,
+        target.roll,
         a.path,
-        Vector3::from(rates),
+        Vector3::from(vec3(&a.rates).unwrap_or([0.0; 3])),
     )
     .to_vec();
     let mut base = Inputs::default();
     if !a.no_trim {
-        // The same continuation from level flight as `trim` and
-        // `stability` (Newton from neutral controls found other branches:
-        // at α 0.24 a stalled wing with 43 N of thrust for 12 N).
-        let tp = trim::cold::solve_cold_pitch_plane(
-            &model,
-            a.target.speed,
-            a.target.alpha,
-            a.gamma,
-            &trim::cold::ColdSettings::default(),
-        )
-        .with_context(|| {
-            format!(
-                "trimming level flight at {} m/s, α = {} rad (use --no-trim to skip)",
-                a.target.speed, a.target.alpha
-            )
-        })?;
+        // The trim `trim` reports with these options: the same control set
+        // (two-angle with a sideslip, a bank, --constraint or --morph) and
+        // the same continuation from level flight (Newton from neutral
+        // controls found other branches: at α 0.24 a stalled wing with 43 N
+        // of thrust for 12 N).
+        let two_angle = target.beta != 0.0 || target.roll != 0.0 || a.morph.named();
+        let tp = match solve_point(&model, &target, &config, two_angle) {
+            Ok(tp) => tp,
+            Err(e) => {
+                eprintln!(
+                    "error: no trim at U {} m/s, α {} rad, β {} rad, roll {} rad: {e} (use --no-trim to fly from the given controls)",
+                    target.speed, target.alpha, target.beta, target.roll
+                );
+                if !matches!(e, TrimError::InvalidTarget { .. }) {
+                    if let Ok(Some((p, lim))) =
+                        morphwing::guidance::edge_towards(&model, &target, &config)
+                    {
+                        eprint_edge(
+                            "sim",
+                            &p.target,
+                            lim,
+                            &format!("{}{}", a.aircraft.args(), a.morph.args()),
+                        );
+                    }
+                }
+                return Ok(match e {
+                    TrimError::InvalidTarget { .. } => 2,
+                    _ => 1,
+                });
+            }
+        };
         base = tp.controls.inputs();
+        let c = &tp.controls;
+        let (l, r) = c.wing_angles();
         eprintln!(
-            "trimmed: thrust {:.3} N, elevator {:.4} rad, incidence {:.4} rad (residual {:.1e})",
-            tp.controls.thrust, tp.controls.elevator, tp.controls.incidence_sym, tp.residual_norm
+            "trimmed: thrust {:.3} N, elevator {:.4} rad, rudder {:.4} rad, incidence {:.4} rad; wings [sweep dihedral incidence] left [{:.4} {:.4} {:.4}], right [{:.4} {:.4} {:.4}] rad (residual {:.1e})",
+            c.thrust, z(c.elevator), z(c.rudder), z(c.incidence_sym), z(l[0]), z(l[1]), z(l[2]), z(r[0]), z(r[1]), z(r[2]), tp.residual_norm
         );
+        let turn = target.turn_rate(model.gravity());
+        eprintln!(
+            "  the {} trim `morphwing trim` reports here (continued from level flight{}{}; Γ {} rad{}){}",
+            trim::report::control_set(two_angle),
+            if two_angle {
+                format!(", active wing {}", c.active.name())
+            } else {
+                String::new()
+            },
+            if turn != 0.0 {
+                format!(", coordinated level turn at {turn:.4} rad/s")
+            } else {
+                String::new()
+            },
+            config.gamma,
+            if two_angle {
+                format!(", {} constraint, {} DOF", config.side.name(), config.dof.name())
+            } else {
+                String::new()
+            },
+            if a.path != 0.0 || a.rates.is_some() {
+                "; not the trim's state: --path/--rates start off it"
+            } else {
+                ""
+            }
+        );
+        if a.path == 0.0 && a.rates.is_none() {
+            // The trim state itself (a bank's coordinated-turn rates too).
+            x0 = tp.state(&model);
+        }
+        let over: Vec<&str> = [
+            ("--thrust", a.thrust.is_some()),
+            ("--elevator", a.elevator.is_some()),
+            ("--rudder", a.rudder.is_some()),
+            ("--incidence", a.incidence.is_some()),
+            ("--left", a.left.is_some()),
+            ("--right", a.right.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(n, given)| given.then_some(n))
+        .collect();
+        if !over.is_empty() {
+            eprintln!(
+                "  not trimmed: {} override the trim's controls",
+                over.join(", ")
+            );
+        }
+    } else {
+        eprintln!("not trimmed (--no-trim): the flight starts from the given controls");
     }
     if let Some(v) = a.thrust {
         base.thrust = v;

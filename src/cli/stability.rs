@@ -18,7 +18,7 @@ pub(crate) struct StabilityArgs {
     #[arg(long)]
     pub(crate) lqr: bool,
     /// Guidance rate of the LQR design, Hz.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub(crate) lqr_rate: f64,
 }
 
@@ -36,12 +36,16 @@ struct StabilityJson<'a> {
 
 pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
     let t = &a.point;
+    if !(a.lqr_rate.is_finite() && (1.0..=1000.0).contains(&a.lqr_rate)) {
+        bail!("--lqr-rate {}: must be in [1, 1000] Hz", a.lqr_rate);
+    }
     let ac = t.aircraft.load()?;
     let model = Model::new(&ac)?;
     // The same control set and trim as `morphwing trim` with these options.
     let two_angle = t.two_angle();
-    let config = t.morph.config()?;
+    let config = t.morph.config(&ac)?;
     let target = t.target.target();
+    t.check_pitch_plane()?;
     let point = match solve_point(&model, &target, &config, two_angle) {
         Ok(p) => p,
         Err(e) => {
@@ -50,7 +54,7 @@ pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
                 if let Ok(Some((p, lim))) =
                     morphwing::guidance::edge_towards(&model, &target, &config)
                 {
-                    eprint_edge("stability", &p.target, lim, &t.morph);
+                    eprint_edge("stability", &p.target, lim, &t.edge_opts());
                 }
             }
             return Ok(match e {
@@ -62,9 +66,6 @@ pub(crate) fn run_stability(a: StabilityArgs) -> Result<i32> {
     let report = morphwing::stability::stability_report(&model, &point);
     let dev = (!a.no_perturbation)
         .then(|| morphwing::stability::yaw_deviation(&model, &point, &Default::default()));
-    if !(a.lqr_rate.is_finite() && (1.0..=1000.0).contains(&a.lqr_rate)) {
-        bail!("--lqr-rate {}: must be in [1, 1000] Hz", a.lqr_rate);
-    }
     let lqr = a.lqr.then(|| {
         morphwing::guidance::feedback::Design::new(
             &model,

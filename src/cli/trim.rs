@@ -27,15 +27,44 @@ impl TrimArgs {
     }
 }
 
+impl TrimArgs {
+    /// --pitch-plane with a sideslip or a bank is refused (the pitch-plane
+    /// set trims neither).
+    pub(crate) fn check_pitch_plane(&self) -> Result<()> {
+        let t = &self.target;
+        if self.pitch_plane && (t.beta != 0.0 || t.roll != 0.0) {
+            bail!(
+                "--pitch-plane needs --beta 0 and --roll 0, got --beta {} --roll {}",
+                t.beta,
+                t.roll
+            );
+        }
+        Ok(())
+    }
+
+    /// The options besides the target that change the trim, as given (for
+    /// the nearest-trim command line).
+    pub(crate) fn edge_opts(&self) -> String {
+        format!(
+            "{}{}{}",
+            self.aircraft.args(),
+            self.morph.args(),
+            if self.pitch_plane {
+                " --pitch-plane"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
 pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let two_angle = a.two_angle();
-    let config = a.morph.config()?;
+    let config = a.morph.config(&ac)?;
     let target = a.target.target();
-    if a.pitch_plane && (target.beta != 0.0 || target.roll != 0.0) {
-        bail!("--pitch-plane needs --beta 0 and --roll 0");
-    }
+    a.check_pitch_plane()?;
     let res = solve_point(&model, &target, &config, two_angle);
     let set = trim::report::control_set(two_angle);
     // Where the trim space ends on the way there, and why.
@@ -108,7 +137,7 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
             if !a.json {
                 eprintln!("error: {e}");
                 if let Some((p, lim)) = &edge {
-                    eprint_edge("trim", &p.target, *lim, &a.morph);
+                    eprint_edge("trim", &p.target, *lim, &a.edge_opts());
                 }
             }
             Ok(match e {

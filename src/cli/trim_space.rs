@@ -140,7 +140,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
-    let mut config = a.morph.config()?;
+    let mut config = a.morph.config(&ac)?;
     if let Some(f) = &a.fault {
         let (ch, v) = f
             .split_once('=')
@@ -263,7 +263,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         None => None,
         Some(_) => {
             let mut hs = spec.clone();
-            hs.config = a.morph.config()?;
+            hs.config = a.morph.config(&ac)?;
             let h = map_trim_space(&model, &hs, &settings, &|_, _| {})?;
             let dir = a.out.join("healthy");
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;

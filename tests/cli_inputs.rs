@@ -1,0 +1,234 @@
+//! The analysis commands' answers to their options: `sim` starts on the
+//! trim `trim` reports (β, Γ and the constraint included), bad input is
+//! refused with the option named (exit 2), and the nearest-trim suggestion
+//! reproduces the trim it suggests.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_morphwing"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "morphwing-cli-inputs-{name}-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    Command::new(bin())
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run morphwing")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The first data row of a sim.csv, by column name.
+fn first_row(csv: &Path) -> std::collections::HashMap<String, f64> {
+    let text = std::fs::read_to_string(csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let row: Vec<f64> = lines
+        .next()
+        .expect("a row")
+        .split(',')
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    head.iter().map(|h| h.to_string()).zip(row).collect()
+}
+
+/// Bad input: exit 2 and every word in the message.
+fn refused(args: &[&str], words: &[&str]) {
+    let o = run(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for w in words {
+        assert!(err.contains(w), "{args:?}: no `{w}` in {err}");
+    }
+}
+
+/// `sim --beta` (and Γ) starts on `trim --json`'s two-angle trim: the same
+/// controls, and the flight holds the sideslip (it drifted 8.6° → −0.5° in
+/// 2 s from the β = 0 pitch-plane trim it used to start on).
+#[test]
+fn sim_starts_on_the_trim_that_trim_reports_with_beta_and_gamma() {
+    let out = scratch("sim-trim");
+    for extra in [
+        &["--alpha", "0.1", "--beta", "0.15"][..],
+        &["--alpha", "0.1", "--beta", "0.15", "--gamma", "0.3"][..],
+    ] {
+        let t = run(&[&["trim", "--json"][..], extra].concat());
+        assert!(t.status.success(), "{extra:?}: {}", stderr(&t));
+        let j: serde_json::Value = serde_json::from_slice(&t.stdout).expect("trim JSON");
+        assert_eq!(j["control_set"], "two-angle");
+        let o = out.to_str().unwrap();
+        let s = run(&[&["sim", "--duration", "1", "--out", o][..], extra].concat());
+        let err = stderr(&s);
+        assert!(s.status.success(), "{extra:?}: {err}");
+        assert!(err.contains("two-angle trim"), "{extra:?}: {err}");
+        let row = first_row(&out.join("sim.csv"));
+        let close = |col: &str, v: &serde_json::Value| {
+            let want = v.as_f64().unwrap();
+            assert!(
+                (row[col] - want).abs() < 1e-6,
+                "{extra:?}: {col} sim {} vs trim {want}",
+                row[col]
+            );
+        };
+        close("thrust_n", &j["thrust_n"]);
+        close("elevator_rad", &j["elevator_rad"]);
+        close("rudder_rad", &j["rudder_rad"]);
+        for (side, key) in [("left", "left_wing"), ("right", "right_wing")] {
+            for a in ["sweep", "dihedral", "incidence"] {
+                close(&format!("{side}_{a}_rad"), &j[key][format!("{a}_rad")]);
+            }
+        }
+        // Trimmed: the sideslip holds over the second.
+        let text = std::fs::read_to_string(out.join("sim.csv")).unwrap();
+        let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let b = head.iter().position(|h| *h == "beta_rad").unwrap();
+        for line in text.lines().skip(1) {
+            let beta: f64 = line.split(',').nth(b).unwrap().parse().unwrap();
+            assert!((beta - 0.15).abs() < 1e-3, "{extra:?}: β {beta}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Γ past the wing's dihedral limits (±1.5 rad) is bad input in every
+/// command, named; as is a Γ for a `sim` that is not trimmed.
+#[test]
+fn gamma_past_the_dihedral_limits_is_refused_by_every_command() {
+    let out = scratch("gamma");
+    let o = out.to_str().unwrap();
+    for args in [
+        &["trim", "--gamma", "3"][..],
+        &["trim", "--gamma", "5"][..],
+        &["stability", "--gamma", "5"][..],
+        &["trim-space", "--gamma", "5", "--out", o][..],
+        &["sim", "--gamma", "2", "--no-trim", "--out", o][..],
+        &["sim", "--gamma", "-1.6", "--out", o][..],
+    ] {
+        refused(
+            args,
+            &["--gamma", "within the aircraft's limits [-1.5, 1.5] rad"],
+        );
+    }
+    refused(
+        &["sim", "--gamma", "0.3", "--no-trim", "--out", o],
+        &["--gamma", "--no-trim"],
+    );
+    assert!(!out.exists(), "nothing written");
+}
+
+/// `stability --pitch-plane` with a sideslip or a bank is refused as
+/// `trim`'s is (it dropped β and the roll).
+#[test]
+fn stability_pitch_plane_refuses_a_sideslip_or_a_bank() {
+    for cmd in ["trim", "stability"] {
+        refused(
+            &[cmd, "--pitch-plane", "--alpha", "0.05", "--beta", "0.2"],
+            &["--pitch-plane needs --beta 0 and --roll 0"],
+        );
+        refused(
+            &[cmd, "--pitch-plane", "--roll", "0.1"],
+            &["--pitch-plane needs --beta 0 and --roll 0"],
+        );
+    }
+}
+
+/// The nearest-trim suggestion keeps the options that change the answer
+/// (the aircraft file, the profile, Γ): the command it prints trims, and
+/// trims the profile it was asked about (it ran the physical one).
+#[test]
+fn the_nearest_trim_suggestion_reproduces_the_trim() {
+    let dir = scratch("nearest");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("my uav.toml");
+    let w = run(&["aircraft", "show", "--write", file.to_str().unwrap()]);
+    assert!(w.status.success(), "{}", stderr(&w));
+    let f = file.to_str().unwrap();
+    for (args, want) in [
+        (
+            vec!["trim", "--aero-profile", "paper", "--alpha", "0.6"],
+            vec!["--aero-profile paper"],
+        ),
+        (
+            vec!["stability", "--aero-profile", "paper", "--alpha", "0.6"],
+            vec!["--aero-profile paper"],
+        ),
+        (
+            vec![
+                "trim",
+                "--aircraft",
+                f,
+                "--gamma",
+                "0.3",
+                "--alpha",
+                "0.6",
+                "--beta",
+                "0.1",
+            ],
+            vec!["--aircraft '", "--gamma 0.3"],
+        ),
+    ] {
+        let o = run(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        let line = err
+            .lines()
+            .find_map(|l| l.split("nearest trim on that way: morphwing ").nth(1))
+            .unwrap_or_else(|| panic!("{args:?}: no suggestion in {err}"));
+        for w in &want {
+            assert!(line.contains(w), "{args:?}: no `{w}` in {line}");
+        }
+        // A POSIX shell's words: the file is in single quotes.
+        let mut words: Vec<String> = Vec::new();
+        for (i, part) in line.split('\'').enumerate() {
+            if i % 2 == 1 {
+                words.push(part.to_string());
+            } else {
+                words.extend(part.split_whitespace().map(str::to_string));
+            }
+        }
+        let s = run(&words);
+        assert!(s.status.success(), "{line}: {}", stderr(&s));
+        if words[0] == "trim" {
+            // The paper profile's trim, not the physical one's.
+            let mut j = words.clone();
+            j.push("--json".into());
+            let a: serde_json::Value = serde_json::from_slice(&run(&j).stdout).unwrap();
+            let phys: Vec<String> = j
+                .iter()
+                .filter(|w| *w != "--aero-profile" && *w != "paper")
+                .cloned()
+                .collect();
+            let b: serde_json::Value = serde_json::from_slice(&run(&phys).stdout).unwrap();
+            if line.contains("paper") {
+                assert!(
+                    (a["thrust_n"].as_f64().unwrap() - b["thrust_n"].as_f64().unwrap_or(0.0)).abs()
+                        > 0.1,
+                    "{line}: the paper trim is the physical one's"
+                );
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `aircraft show --speed` must be an airspeed (NaN, 0 and negative printed
+/// a NaN neutral point, exit 0).
+#[test]
+fn aircraft_show_refuses_a_speed_that_is_not_an_airspeed() {
+    for v in ["nan", "0", "-5", "inf"] {
+        refused(&["aircraft", "show", "--speed", v], &["--speed", "> 0 m/s"]);
+    }
+}
