@@ -232,3 +232,143 @@ fn aircraft_show_refuses_a_speed_that_is_not_an_airspeed() {
         refused(&["aircraft", "show", "--speed", v], &["--speed", "> 0 m/s"]);
     }
 }
+
+/// The built-in aircraft as a file in `dir` (`aircraft show --write`),
+/// with `edit` applied, written as `name`.
+fn aircraft_file(dir: &Path, name: &str, edit: &dyn Fn(String) -> String) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let base = dir.join("base.toml");
+    if !base.exists() {
+        let w = run(&["aircraft", "show", "--write", base.to_str().unwrap()]);
+        assert!(w.status.success(), "{}", stderr(&w));
+    }
+    let text = std::fs::read_to_string(&base).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}
+
+/// Out-of-range aircraft fields are refused at load, naming the file and
+/// the field: a control-surface limit past the flap model's (0, 1] rad
+/// (accepted under `physical`, then `sim --elevator 3` flew; `fused` named
+/// the model's clamped 1 rad), and stations, thickness ratio and masses
+/// past sane bounds (1e8 stations hung, 1e30 kg "did not converge").
+#[test]
+fn aircraft_fields_out_of_range_are_refused_naming_file_and_field() {
+    let dir = scratch("aircraft-ranges");
+    let cases: [(&str, &str, &str, &str); 6] = [
+        (
+            "limit_rad = 0.87",
+            "limit_rad = 5.0",
+            "stabilizers[0].control.limit_rad",
+            "(0, 1] rad",
+        ),
+        (
+            "stations = 8",
+            "stations = 100000000",
+            "wing.stations",
+            "1 to 1000",
+        ),
+        (
+            "thickness_ratio = 0.12",
+            "thickness_ratio = 5.0",
+            "wing.thickness_ratio",
+            "(0, 0.5]",
+        ),
+        ("mass = 4.0", "mass = 1e30", "fuselage.mass", "1e4] kg"),
+        (
+            "mass = 1.7",
+            "mass = -1.0",
+            "balance_mass.mass",
+            "[0, 1e4] kg",
+        ),
+        ("mass = 1.0", "mass = 0.0", "wing.mass", "(0, 1e4] kg"),
+    ];
+    for (k, (from, to, field, range)) in cases.iter().enumerate() {
+        let name = format!("bad{k}.toml");
+        let f = aircraft_file(&dir, &name, &|t| {
+            assert!(t.contains(from), "no `{from}` in the written aircraft");
+            t.replacen(from, to, 1)
+        });
+        let f = f.to_str().unwrap();
+        for profile in ["physical", "fused"] {
+            refused(
+                &["trim", "--aircraft", f, "--aero-profile", profile],
+                &[&name, field, range],
+            );
+        }
+    }
+    refused(
+        &[
+            "sim",
+            "--aircraft",
+            aircraft_file(&dir, "bad0.toml", &|t| {
+                t.replacen("limit_rad = 0.87", "limit_rad = 5.0", 1)
+            })
+            .to_str()
+            .unwrap(),
+            "--elevator",
+            "3",
+            "--out",
+            dir.join("sim").to_str().unwrap(),
+        ],
+        &["bad0.toml", "limit_rad"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The fused profile's polars errors name the aircraft file (they named
+/// `aircraft <model>`), and one deflection group is worded plainly (it read
+/// "at least 0 and one more are needed").
+#[test]
+fn fused_polars_errors_name_the_aircraft_file() {
+    let dir = scratch("polars");
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("src/aero/data/naca0012_flap40_re250k_xfoil.csv"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("cr03.csv"),
+        src.replace("# chord_ratio: 0.4", "# chord_ratio: 0.3"),
+    )
+    .unwrap();
+    let one: String = src
+        .lines()
+        .filter(|l| l.starts_with('#') || l.starts_with("delta") || l.starts_with("0,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("one.csv"), one).unwrap();
+    for (csv, words) in [
+        ("cr03.csv", &["chord_ratio 0.3 of the polars"][..]),
+        (
+            "one.csv",
+            &["1 deflection group(s); at least two are needed"][..],
+        ),
+    ] {
+        let name = format!("with_{csv}.toml");
+        let f = aircraft_file(&dir, &name, &|t| {
+            t.replacen(
+                "section_data = \"fused\"",
+                &format!("section_data = \"fused\"\npolars = \"{csv}\""),
+                1,
+            )
+        });
+        let o = run(&[
+            "trim",
+            "--aircraft",
+            f.to_str().unwrap(),
+            "--aero-profile",
+            "fused",
+        ]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{csv}: {err}");
+        assert!(err.contains(&name), "{csv}: no file name in {err}");
+        assert!(!err.contains("<model>"), "{csv}: {err}");
+        for w in words {
+            assert!(err.contains(w), "{csv}: no `{w}` in {err}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -222,7 +222,7 @@ impl XfoilPolars {
         let reynolds = reynolds.ok_or_else(|| table_err("no `# reynolds:` line".into()))?;
         if deltas.len() < 2 {
             return Err(table_err(format!(
-                "delta_deg: {} deflection group(s); at least 0 and one more are needed",
+                "delta_deg: {} deflection group(s); at least two are needed (0 and one more)",
                 deltas.len()
             )));
         }

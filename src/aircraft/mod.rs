@@ -274,6 +274,29 @@ pub struct Aircraft {
     pub stabilizers: Vec<StabilizerDef>,
     /// Propulsion.
     pub thrust: ThrustDef,
+    /// Where the definition was read from (not part of it).
+    #[serde(skip)]
+    pub source: Source,
+}
+
+/// Where an aircraft definition was read from (its file, or `<built-in>`),
+/// for the errors found after loading it (the model's fused tables). Not
+/// part of the definition: neither read nor written, and any two compare
+/// equal.
+#[derive(Debug, Clone, Default)]
+pub struct Source(pub Option<String>);
+
+impl Source {
+    /// The file's name, or `<built-in>` when none was given.
+    pub fn name(&self) -> &str {
+        self.0.as_deref().unwrap_or("<built-in>")
+    }
+}
+
+impl PartialEq for Source {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// The aerodynamic modelling choices, as a set.
@@ -337,6 +360,16 @@ impl std::str::FromStr for AeroProfile {
 fn default_cd_axial_streamlined() -> f64 {
     0.08
 }
+
+/// Largest mass of any one body of an aircraft definition, kg (a
+/// generous bound: 1e30 kg made every trim fail to converge).
+pub const MAX_MASS: f64 = 1e4;
+
+/// Most blade-element stations of one surface.
+pub const MAX_STATIONS: usize = 1000;
+
+/// Largest wing thickness-to-chord ratio.
+pub const MAX_THICKNESS_RATIO: f64 = 0.5;
 
 /// The case-study UAV of Pons & Cirak Table 1, as TOML (compiled in).
 pub const DEFAULT_AIRCRAFT_TOML: &str = include_str!("default_aircraft.toml");
@@ -419,6 +452,7 @@ impl Aircraft {
             }
         }
         ac.validate(path)?;
+        ac.source = Source(Some(path.to_string()));
         Ok(ac)
     }
 
@@ -465,21 +499,48 @@ impl Aircraft {
         }
         positive("fuselage.length", self.fuselage.length)?;
         positive("fuselage.radius", self.fuselage.radius)?;
-        positive("fuselage.mass", self.fuselage.mass)?;
-        if self.fuselage.stations == 0 {
-            return Err(bad("fuselage.stations", "must be ≥ 1".into()));
-        }
-        if !(self.balance_mass.mass.is_finite() && self.balance_mass.mass >= 0.0) {
-            return Err(bad("balance_mass.mass", "must be ≥ 0".into()));
-        }
+        // A mass in (0, MAX_MASS] kg (`zero`: 0 allowed too).
+        let mass = |field: &str, v: f64, zero: bool| {
+            let lo_ok = if zero { v >= 0.0 } else { v > 0.0 };
+            if v.is_finite() && lo_ok && v <= MAX_MASS {
+                Ok(())
+            } else {
+                let lo = if zero { "[0" } else { "(0" };
+                Err(bad(
+                    field,
+                    format!("must be a mass in {lo}, {MAX_MASS:e}] kg, got {v:?}"),
+                ))
+            }
+        };
+        // Blade-element stations per surface: the loads cost grows with
+        // them (1e8 hung the model's set-up).
+        let stations = |field: &str, n: usize| {
+            if (1..=MAX_STATIONS).contains(&n) {
+                Ok(())
+            } else {
+                Err(bad(
+                    field,
+                    format!("must be 1 to {MAX_STATIONS} stations, got {n}"),
+                ))
+            }
+        };
+        mass("fuselage.mass", self.fuselage.mass, false)?;
+        stations("fuselage.stations", self.fuselage.stations)?;
+        mass("balance_mass.mass", self.balance_mass.mass, true)?;
         let w = &self.wing;
         positive("wing.span", w.span)?;
         positive("wing.chord", w.chord)?;
-        positive("wing.thickness_ratio", w.thickness_ratio)?;
-        positive("wing.mass", w.mass)?;
-        if w.stations == 0 {
-            return Err(bad("wing.stations", "must be ≥ 1".into()));
+        if !(w.thickness_ratio > 0.0 && w.thickness_ratio <= MAX_THICKNESS_RATIO) {
+            return Err(bad(
+                "wing.thickness_ratio",
+                format!(
+                    "must be in (0, {MAX_THICKNESS_RATIO}], got {}",
+                    w.thickness_ratio
+                ),
+            ));
         }
+        mass("wing.mass", w.mass, false)?;
+        stations("wing.stations", w.stations)?;
         for (name, r) in [
             ("wing.limits.sweep", w.limits.sweep),
             ("wing.limits.dihedral", w.limits.dihedral),
@@ -495,9 +556,7 @@ impl Aircraft {
             let f = |x: &str| format!("stabilizers[{k}].{x}");
             positive(&f("span"), s.span)?;
             positive(&f("chord"), s.chord)?;
-            if !(s.mass.is_finite() && s.mass >= 0.0) {
-                return Err(bad(&f("mass"), "must be ≥ 0".into()));
-            }
+            mass(&f("mass"), s.mass, true)?;
             unit(&f("span_dir"), s.span_dir)?;
             unit(&f("chord_dir"), s.chord_dir)?;
             unit(&f("normal"), s.normal)?;
@@ -510,16 +569,24 @@ impl Aircraft {
                     "span_dir, chord_dir and normal must be mutually perpendicular".into(),
                 ));
             }
-            if s.stations == 0 {
-                return Err(bad(&f("stations"), "must be ≥ 1".into()));
-            }
+            stations(&f("stations"), s.stations)?;
             crate::aero::SectionTable::by_name(&s.airfoil)
                 .map_err(|e| bad(&f("airfoil"), e.to_string()))?;
             if let Some(c) = &s.control {
                 if !(c.flap.chord_ratio > 0.0 && c.flap.chord_ratio < 1.0) {
                     return Err(bad(&f("control.chord_ratio"), "must be in (0, 1)".into()));
                 }
-                positive(&f("control.limit_rad"), c.flap.limit_rad)?;
+                // The flap model's range (FlapConfig::validate; it clamps
+                // past it, and a surface would fly past its own limit).
+                if !(c.flap.limit_rad > 0.0 && c.flap.limit_rad <= 1.0) {
+                    return Err(bad(
+                        &f("control.limit_rad"),
+                        format!(
+                            "must be in (0, 1] rad (the flap model's range), got {}",
+                            c.flap.limit_rad
+                        ),
+                    ));
+                }
                 if let Some(file) = &c.polars {
                     if c.section_data != FlapSectionData::Fused {
                         return Err(bad(

@@ -78,10 +78,12 @@ pub(crate) struct SimArgs {
     /// The trim's morph configuration, as `trim`'s.
     #[command(flatten)]
     pub(crate) morph: MorphArgs,
-    /// Initial flight-path angle (climb positive), rad.
+    /// Initial flight-path angle (climb positive), rad (not zero: the
+    /// flight starts off the trim's state, with the trim's controls).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(crate) path: f64,
-    /// Initial body rates p, q, r, rad/s.
+    /// Initial body rates p, q, r, rad/s (instead of the trim's: the
+    /// flight starts off the trim's state, with the trim's controls).
     #[arg(long, num_args = 3, value_names = ["P", "Q", "R"], allow_negative_numbers = true)]
     pub(crate) rates: Option<Vec<f64>>,
     /// Steady wind, NED, m/s (the velocity of the air; the flight starts

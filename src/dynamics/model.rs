@@ -207,7 +207,7 @@ impl Model {
                 return Ok(i);
             }
             let t = SectionTable::by_name(name).map_err(|e| AircraftError::Invalid {
-                path: "<model>".into(),
+                path: ac.source.name().to_string(),
                 field: field.into(),
                 problem: e.to_string(),
             })?;
@@ -280,6 +280,7 @@ impl Model {
                                 SurfaceFlap::Fused(fused_flap(
                                     &mut fused,
                                     &tables[table],
+                                    ac.source.name(),
                                     &s.airfoil,
                                     &analytic,
                                     cs.polars.as_deref(),

@@ -73,17 +73,18 @@ pub(super) type FusedKey = (String, u64, u64, Option<PathBuf>);
 
 /// The fused table of a flapped surface on section table `table`, from
 /// the polars file `polars` or, without one, the compiled-in NACA 0012
-/// polars; an error names `field`.
+/// polars; an error names the aircraft file `path` and `field`.
 pub(super) fn fused_flap(
     cache: &mut FusedCache,
     table: &SectionTable,
+    path: &str,
     airfoil: &str,
     flap: &FlapModel,
     polars: Option<&Path>,
     field: &str,
 ) -> Result<Arc<FusedFlapTable>, AircraftError> {
     let invalid = |problem: String| AircraftError::Invalid {
-        path: "<model>".into(),
+        path: path.to_string(),
         field: field.into(),
         problem,
     };
