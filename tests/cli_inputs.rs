@@ -372,3 +372,129 @@ fn fused_polars_errors_name_the_aircraft_file() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `sim` ends at --duration (a shorter last interval; it stopped at the
+/// last whole sample period: 0.90 s of 1, 0.00 s of 0.001) and says the
+/// RK4 step it takes (it said "dt 10 s" and took 0.5 s steps).
+#[test]
+fn sim_runs_to_the_duration_and_reports_the_rk4_step_taken() {
+    let out = scratch("duration");
+    let o = out.to_str().unwrap();
+    for (duration, sample_dt, rows) in [
+        ("1", "0.3", 5),
+        ("0.001", "0.02", 2),
+        ("1", "100", 2),
+        ("2", "0.02", 101),
+    ] {
+        let r = run(&[
+            "sim",
+            "--duration",
+            duration,
+            "--sample-dt",
+            sample_dt,
+            "--out",
+            o,
+        ]);
+        assert!(r.status.success(), "{duration}/{sample_dt}: {}", stderr(&r));
+        let text = std::fs::read_to_string(out.join("sim.csv")).unwrap();
+        let data: Vec<&str> = text.lines().skip(1).collect();
+        assert_eq!(data.len(), rows, "{duration}/{sample_dt}");
+        let t_end: f64 = data[rows - 1].split(',').next().unwrap().parse().unwrap();
+        let want: f64 = duration.parse().unwrap();
+        assert!(
+            (t_end - want).abs() < 1e-12,
+            "{duration}/{sample_dt}: ends at {t_end}"
+        );
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert!((s["duration_s"].as_f64().unwrap() - want).abs() < 1e-12);
+    }
+    let r = run(&[
+        "sim",
+        "--integrator",
+        "rk4",
+        "--dt",
+        "10",
+        "--sample-dt",
+        "0.5",
+        "--duration",
+        "1",
+        "--out",
+        o,
+    ]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(
+        text.contains("RK4 dt 0.5 s (--dt 10 s cut to the --sample-dt period)"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Negative and infinite numbers reach the commands' own range checks
+/// (clap answered "unexpected argument '-5' found").
+#[test]
+fn negative_numbers_get_the_commands_own_range_messages() {
+    let out = scratch("negative");
+    let o = out.to_str().unwrap();
+    for (args, words) in [
+        (
+            &["stability", "--lqr-rate", "-5"][..],
+            &["--lqr-rate -5", "[1, 1000] Hz"][..],
+        ),
+        (
+            &["sim", "--turbulence", "-1", "--out", o][..],
+            &["--turbulence", "-1"][..],
+        ),
+        (
+            &["sim", "--height", "-5", "--turbulence", "light", "--out", o][..],
+            &["--height", "-5"][..],
+        ),
+        (
+            &["sim", "--duration", "-1", "--out", o][..],
+            &["--duration", "positive", "-1"][..],
+        ),
+        (
+            &["sim", "--sample-dt", "-0.1", "--out", o][..],
+            &["--sample-dt", "-0.1"][..],
+        ),
+        (
+            &["sim", "--seed", "-1", "--out", o][..],
+            &["--seed", "'-1'"][..],
+        ),
+        (
+            &["sim", "--alpha", "-inf", "--out", o][..],
+            &["--alpha", "finite", "-inf"][..],
+        ),
+        (
+            &["trim", "--alpha", "-inf"][..],
+            &["alpha", "-inf", "not a finite number"][..],
+        ),
+        (
+            &["trim-space", "--speed", "-3", "--out", o][..],
+            &["--speed", "-3"][..],
+        ),
+        (
+            &["aircraft", "show", "--speed", "-5"][..],
+            &["--speed", "-5"][..],
+        ),
+        (
+            &["turbulence", "--duration", "-1", "--out", o][..],
+            &["--duration"][..],
+        ),
+        (
+            &["turbulence", "--level", "-1", "--out", o][..],
+            &["--level", "-1"][..],
+        ),
+        (
+            &["profiles", "--speeds", "-25", "--out", o][..],
+            &["--speeds", "-25"][..],
+        ),
+    ] {
+        refused(args, words);
+        let err = stderr(&run(args));
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+    assert!(!out.exists(), "nothing written");
+}

@@ -14,7 +14,7 @@ pub(crate) enum AircraftCmd {
         #[arg(long, value_name = "FILE")]
         write: Option<PathBuf>,
         /// Airspeed for the neutral point, m/s.
-        #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 25.0, allow_hyphen_values = true)]
         speed: f64,
         /// Also write the elevator's section data into this folder:
         /// sections.csv and sections.svg (cl, cd, cm over α at δ −30…30°:

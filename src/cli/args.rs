@@ -58,20 +58,20 @@ pub(crate) fn solve_point(
 #[derive(Args, Clone, Copy)]
 pub(crate) struct TargetArgs {
     /// Airspeed U, m/s (`serve`, `sim`: the initial trim's).
-    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 25.0, allow_hyphen_values = true)]
     pub(crate) speed: f64,
     /// Angle of attack α to the flight path, rad (`serve`: also HOLD's).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) alpha: f64,
     /// Sideslip β, rad (`trim`, `sim`: non-zero, or any of --roll,
     /// --constraint, --morph, selects the two-angle set; `serve`: HOLD
     /// returns to zero).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) beta: f64,
     /// Bank, rad: a non-zero roll is the coordinated level turn at that bank
     /// (turn rate g·tan φ / U, positive turns right; `serve`: HOLD returns
     /// to wings level; `sim`: trimmed so too, unless --no-trim).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) roll: f64,
 }
 
@@ -92,7 +92,7 @@ impl TargetArgs {
 #[derive(Args, Clone, Copy)]
 pub(crate) struct MorphArgs {
     /// Dihedral constraint Γ, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) gamma: f64,
     /// Which wing is held at Γ (default inboard).
     #[arg(long, value_enum)]

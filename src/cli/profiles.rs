@@ -20,7 +20,12 @@ pub(crate) struct ProfilesArgs {
     pub(crate) profiles: Vec<AeroProfile>,
     /// Airspeeds of the trim-space maps, m/s (the first is also the static
     /// margin's and the modes'; the size change is first → last).
-    #[arg(long, value_delimiter = ',', default_value = "25,50")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "25,50",
+        allow_negative_numbers = true
+    )]
     pub(crate) speeds: Vec<f64>,
     /// Dihedral constraints Γ of the maps, rad (inboard, dihedral DOF).
     #[arg(
@@ -34,7 +39,7 @@ pub(crate) struct ProfilesArgs {
     /// README's 0.025 rad grid; a coarser grid's continuation can hop a
     /// fold onto another branch: `fused` at 25 points reaches α 28.6°
     /// at β = 0, at 49 points 17.2°).
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, default_value_t = 49, allow_negative_numbers = true)]
     pub(crate) n: usize,
     /// The paper's maneuvers: a directory (or files) of mission specs, flown
     /// open loop as written and closed loop (`--feedback lqr`) per profile.

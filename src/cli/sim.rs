@@ -80,7 +80,7 @@ pub(crate) struct SimArgs {
     pub(crate) morph: MorphArgs,
     /// Initial flight-path angle (climb positive), rad (not zero: the
     /// flight starts off the trim's state, with the trim's controls).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) path: f64,
     /// Initial body rates p, q, r, rad/s (instead of the trim's: the
     /// flight starts off the trim's state, with the trim's controls).
@@ -92,32 +92,32 @@ pub(crate) struct SimArgs {
     pub(crate) wind: Option<Vec<f64>>,
     /// Dryden turbulence (MIL-F-8785C): light, moderate, severe, or a
     /// vertical intensity σ_w in m/s.
-    #[arg(long, value_name = "LEVEL|SIGMA")]
+    #[arg(long, value_name = "LEVEL|SIGMA", allow_negative_numbers = true)]
     pub(crate) turbulence: Option<String>,
     /// Seed of the turbulence.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub(crate) seed: u64,
     /// Height above ground at the start, m (the turbulence's scales).
-    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT)]
+    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT, allow_hyphen_values = true)]
     pub(crate) height: f64,
     /// Duration, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
     pub(crate) duration: f64,
     /// Do not trim first: start from the given controls (zero by default;
     /// --gamma, --constraint and --morph then are refused).
     #[arg(long)]
     pub(crate) no_trim: bool,
     /// Thrust, N (overrides the trim value).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) thrust: Option<f64>,
     /// Elevator, rad (overrides the trim value).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) elevator: Option<f64>,
     /// Rudder, rad.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) rudder: Option<f64>,
     /// Symmetric incidence of both wings, rad (overrides the trim value).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) incidence: Option<f64>,
     /// Left wing [sweep dihedral incidence], rad.
     #[arg(long, num_args = 3, value_names = ["SWEEP", "DIHEDRAL", "INCIDENCE"], allow_negative_numbers = true)]
@@ -132,16 +132,16 @@ pub(crate) struct SimArgs {
     #[arg(long, value_enum, default_value_t = IntegratorArg::Dopri)]
     pub(crate) integrator: IntegratorArg,
     /// Dormand–Prince relative tolerance.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
     pub(crate) rtol: f64,
     /// Dormand–Prince absolute tolerance.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = 1e-8, allow_hyphen_values = true)]
     pub(crate) atol: f64,
     /// RK4 step, s.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     pub(crate) dt: f64,
     /// Output sample period, s.
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.02, allow_hyphen_values = true)]
     pub(crate) sample_dt: f64,
     /// Output directory (sim.csv, sim.svg, summary.json).
     #[arg(long, default_value = "out/sim")]
@@ -210,6 +210,7 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
             bail!("{name} must be a finite number, got {v}");
         }
     }
+    let wind = sim_wind(&a)?;
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let config = a.morph.config(&ac)?;
@@ -367,7 +368,7 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         sample_dt: a.sample_dt,
         integrator,
     };
-    let wind = sim_wind(&a)?;
+    let moving_air = wind.as_ref().is_some_and(|w| !w.is_still());
     let wall = Instant::now();
     let res = sim::simulate_in_air(&model, &x0, &schedule, &settings, wind.as_ref());
     let wall_s = wall.elapsed().as_secs_f64();
@@ -403,7 +404,7 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         "morphwing sim: {} over {:.2} s simulated in {:.3} s wall ({:.0}× real time)",
         match a.integrator {
             IntegratorArg::Dopri => format!("Dormand–Prince rtol {:e}", a.rtol),
-            IntegratorArg::Rk4 => format!("RK4 dt {} s", a.dt),
+            IntegratorArg::Rk4 => rk4_step_text(a.dt, a.sample_dt, moving_air),
         },
         t_end,
         wall_s,
@@ -472,6 +473,25 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         return Ok(1);
     }
     Ok(0)
+}
+
+/// The RK4 step `sim` takes, said as it is: `--dt`, cut to the sample
+/// period and (in moving air) the turbulence tick, where they are shorter
+/// (the integrator stops at each).
+fn rk4_step_text(dt: f64, sample_dt: f64, moving_air: bool) -> String {
+    let tick = if moving_air {
+        sim::TURBULENCE_DT
+    } else {
+        f64::INFINITY
+    };
+    let step = dt.min(sample_dt).min(tick);
+    if step >= dt {
+        format!("RK4 dt {dt} s")
+    } else if step >= sample_dt {
+        format!("RK4 dt {step} s (--dt {dt} s cut to the --sample-dt period)")
+    } else {
+        format!("RK4 dt {step} s (--dt {dt} s cut to the turbulence's {tick} s tick)")
+    }
 }
 
 pub(crate) fn plot_sim(path: &Path, samples: &[sim::Sample], names: &[String]) -> Result<()> {

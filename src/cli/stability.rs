@@ -18,7 +18,7 @@ pub(crate) struct StabilityArgs {
     #[arg(long)]
     pub(crate) lqr: bool,
     /// Guidance rate of the LQR design, Hz.
-    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 50.0, allow_hyphen_values = true)]
     pub(crate) lqr_rate: f64,
 }
 

@@ -8,7 +8,7 @@ pub(crate) struct TrimSpaceArgs {
     #[command(flatten)]
     pub(crate) aircraft: AircraftArg,
     /// Airspeed, m/s.
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, allow_hyphen_values = true)]
     pub(crate) speed: f64,
     #[command(flatten)]
     pub(crate) morph: MorphArgs,
@@ -31,16 +31,16 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) beta: Vec<f64>,
     /// Bank, rad: map the coordinated level turns at this roll (turn rate
     /// g·tan φ / U) instead of straight flight.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) roll: f64,
     /// Grid points in α.
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, default_value_t = 49, allow_negative_numbers = true)]
     pub(crate) n_alpha: usize,
     /// Grid points in β.
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, default_value_t = 49, allow_negative_numbers = true)]
     pub(crate) n_beta: usize,
     /// Also sweep these airspeeds (comma-separated) and print the extents.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub(crate) speeds: Vec<f64>,
     /// Add the Dutch-roll damping map over the feasible points.
     #[arg(long)]
@@ -53,7 +53,7 @@ pub(crate) struct TrimSpaceArgs {
     /// 0.5° in α and β, 1° in roll, no departure) and write the holding
     /// map: hold_map.csv, hold_map.svg, hold_map.json with the fraction of
     /// interior points held.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub(crate) hold: Option<f64>,
     /// Feedback of the --hold flights: `lqr` (closed loop) or `none` (the
     /// paper's open loop).
@@ -61,7 +61,7 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) hold_feedback: String,
     /// The --hold flights' stall protection, rad (`[run] stall_protect`;
     /// default 0.17, `inf` off).
-    #[arg(long, value_name = "RAD")]
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
     pub(crate) hold_stall_protect: Option<f64>,
     /// The --hold flights spread their gain redesigns over ticks (`[run]
     /// spread_design`; the default, `false` designs at once).
@@ -71,11 +71,11 @@ pub(crate) struct TrimSpaceArgs {
     /// DOF on the wing that moves at each point's trim) stuck at this time,
     /// s: the map of what the reconfiguration holds (a point not held but
     /// clamped at the reduced edge with the reason counts apart).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub(crate) hold_stuck_morph: Option<f64>,
     /// The --hold flights' α and β tolerance, rad (default 0.5° =
     /// 0.00873).
-    #[arg(long, value_name = "RAD")]
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
     pub(crate) hold_angle_tol: Option<f64>,
     /// Output directory.
     #[arg(long, default_value = "out/trim_space")]

@@ -40,28 +40,28 @@ struct BandJson {
 #[derive(Args)]
 pub(crate) struct TurbulenceArgs {
     /// light, moderate, severe, or a vertical intensity σ_w in m/s.
-    #[arg(long, default_value = "moderate")]
+    #[arg(long, default_value = "moderate", allow_negative_numbers = true)]
     pub(crate) level: String,
     /// Airspeed, m/s.
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, allow_hyphen_values = true)]
     pub(crate) speed: f64,
     /// Height above ground, m.
-    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT)]
+    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT, allow_hyphen_values = true)]
     pub(crate) height: f64,
     /// Wingspan, m (default: the aircraft's).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) span: Option<f64>,
     /// Record length, s of simulation time.
-    #[arg(long, default_value_t = 3600.0)]
+    #[arg(long, default_value_t = 3600.0, allow_hyphen_values = true)]
     pub(crate) duration: f64,
     /// Sample interval, s.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
     pub(crate) dt: f64,
     /// Seed.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub(crate) seed: u64,
     /// Welch segment length, samples (a power of two is fastest).
-    #[arg(long, default_value_t = 16384)]
+    #[arg(long, default_value_t = 16384, allow_negative_numbers = true)]
     pub(crate) segment: usize,
     /// Output folder.
     #[arg(long, default_value = "out/turbulence")]

@@ -173,6 +173,24 @@ fn turbulence_tick_at(t: f64, duration: f64) -> (f64, f64) {
     (k * TURBULENCE_DT, ((k + 1.0) * TURBULENCE_DT).min(duration))
 }
 
+/// The sample times of a run: every `sample_dt` from 0, and the last at
+/// `duration` (a shorter final interval when `duration` is not a multiple
+/// of `sample_dt`; a run shorter than one period has samples at 0 and at
+/// its end).
+pub fn sample_times(duration: f64, sample_dt: f64) -> Vec<f64> {
+    let r = duration / sample_dt;
+    // A multiple up to rounding is one.
+    let n = if (r - r.round()).abs() <= 1e-9 * r.max(1.0) {
+        r.round()
+    } else {
+        r.ceil()
+    }
+    .max(if duration > 0.0 { 1.0 } else { 0.0 }) as usize;
+    (0..=n)
+        .map(|k| (k as f64 * sample_dt).min(duration))
+        .collect()
+}
+
 /// Simulate from `x0` under `schedule` in the air of `wind` (steady wind,
 /// gust, turbulence; the turbulence is drawn every [`TURBULENCE_DT`], the
 /// flight starts moving with the steady wind). `wind` must be valid.
@@ -183,10 +201,8 @@ pub fn simulate_in_air(
     settings: &SimSettings,
     wind: Option<&WindSettings>,
 ) -> SimResult {
-    let n = (settings.duration / settings.sample_dt).round() as usize;
-    let times: Vec<f64> = (0..=n)
-        .map(|k| (k as f64 * settings.sample_dt).min(settings.duration))
-        .collect();
+    let times = sample_times(settings.duration, settings.sample_dt);
+    let n = times.len() - 1;
     let mut samples = Vec::with_capacity(n + 1);
     let mut atm = wind
         .filter(|w| !w.is_still())

@@ -197,16 +197,30 @@ impl Schedule {
             for (w, side) in [(0usize, &k.left), (1usize, &k.right)] {
                 let both = k.both.clone().unwrap_or_default();
                 let own = side.clone().unwrap_or_default();
-                let pick = |a: Option<f64>, b: Option<f64>| a.or(b);
-                push(&mut s.wings[w][0], pick(own.sweep, both.sweep), "sweep")?;
+                let wing = if w == 0 { "left" } else { "right" };
+                // One channel, one value at one time: a wing's own angle
+                // and `both`'s are two (the own one silently won).
+                let pick = |a: Option<f64>, b: Option<f64>, angle: &str| match (a, b) {
+                    (Some(a), Some(b)) => Err(bad(format!(
+                        "t = {}: {wing}.{angle} = {a} and both.{angle} = {b} set the {wing} \
+                         {angle} twice at one time: give one",
+                        k.t
+                    ))),
+                    (a, b) => Ok(a.or(b)),
+                };
+                push(
+                    &mut s.wings[w][0],
+                    pick(own.sweep, both.sweep, "sweep")?,
+                    "sweep",
+                )?;
                 push(
                     &mut s.wings[w][1],
-                    pick(own.dihedral, both.dihedral),
+                    pick(own.dihedral, both.dihedral, "dihedral")?,
                     "dihedral",
                 )?;
                 push(
                     &mut s.wings[w][2],
-                    pick(own.incidence, both.incidence),
+                    pick(own.incidence, both.incidence, "incidence")?,
                     "incidence",
                 )?;
             }
@@ -312,7 +326,8 @@ elevator = -0.1
 [[keyframe]]
 t = 3.0
 right = { dihedral = 0.4 }
-both = { incidence = 0.1, dihedral = 0.2 }
+left = { dihedral = 0.2 }
+both = { incidence = 0.1 }
 "#;
 
     #[test]
@@ -363,5 +378,24 @@ both = { incidence = 0.1, dihedral = 0.2 }
         .unwrap_err()
         .to_string();
         assert!(e.contains("thrust"), "{e}");
+    }
+
+    #[test]
+    fn a_wing_angle_and_both_at_one_keyframe_are_refused() {
+        let e = Schedule::from_toml_str(
+            "[[keyframe]]\nt = 1.5\nboth = { dihedral = 0.3 }\nright = { dihedral = 0.2 }\n",
+            "s.toml",
+            Inputs::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("s.toml")
+                && e.contains("t = 1.5")
+                && e.contains("right.dihedral = 0.2")
+                && e.contains("both.dihedral = 0.3")
+                && e.contains("twice"),
+            "{e}"
+        );
     }
 }
