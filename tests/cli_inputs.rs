@@ -498,3 +498,90 @@ fn negative_numbers_get_the_commands_own_range_messages() {
     }
     assert!(!out.exists(), "nothing written");
 }
+
+/// `trim-space --speeds` prints the extents per speed (it printed only
+/// the --speed summary), and the "wrote" line lists what is written.
+#[test]
+fn trim_space_prints_the_speed_sweep_and_lists_every_file_written() {
+    let out = scratch("trim-space");
+    let o = out.to_str().unwrap();
+    let r = run(&[
+        "trim-space",
+        "--n-alpha",
+        "5",
+        "--n-beta",
+        "5",
+        "--speeds",
+        "25,30,40",
+        "--stability",
+        "--deviation",
+        "--out",
+        o,
+    ]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(text.contains("speed sweep"), "{text}");
+    for u in ["25", "30", "40"] {
+        assert!(
+            text.lines()
+                .any(|l| l.trim_start().starts_with(&format!("{u} ")) && l.contains('…')),
+            "no row for {u} m/s in {text}"
+        );
+    }
+    let wrote = text
+        .lines()
+        .find(|l| l.contains("wrote"))
+        .expect("a wrote line");
+    for f in [
+        "trim_space.csv",
+        "extents.json",
+        "pitch_plane.*",
+        "speed_sweep.json",
+        "dutch_roll.csv",
+        "dutch_roll.svg",
+        "deviation.csv",
+        "delta_psi.svg",
+        "delta_phi.svg",
+    ] {
+        assert!(wrote.contains(f), "no {f} in {wrote}");
+        if !f.ends_with('*') {
+            assert!(out.join(f).exists(), "{f} listed, not written");
+        }
+    }
+    refused(
+        &["trim-space", "--speeds", "25,0", "--out", o],
+        &["--speeds", "> 0 m/s"],
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// No "-0.000" in `sim`'s and `trim`'s text (the level flight printed
+/// altitude −0.00 and roll −0.00°), and `sim`'s "wrote" line lists
+/// summary.json.
+#[test]
+fn text_output_prints_zero_without_a_sign_and_sim_lists_summary_json() {
+    let out = scratch("zeros");
+    let o = out.to_str().unwrap();
+    let negative_zero = |text: &str| {
+        text.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+            .any(|w| w.starts_with("-0") && w.trim_start_matches(['-', '0', '.']).is_empty())
+    };
+    for args in [
+        &["sim", "--duration", "2", "--out", o][..],
+        &["sim", "--alpha", "0.05", "--duration", "2", "--out", o][..],
+        &["trim"][..],
+        &["trim", "--alpha", "0.1", "--beta", "0.15"][..],
+    ] {
+        let r = run(args);
+        assert!(r.status.success(), "{args:?}: {}", stderr(&r));
+        let text = format!("{}{}", String::from_utf8_lossy(&r.stdout), stderr(&r));
+        assert!(!negative_zero(&text), "{args:?}: a -0 in {text}");
+        if args[0] == "sim" {
+            let wrote = text.lines().find(|l| l.contains("wrote")).expect("wrote");
+            for f in ["sim.csv", "sim.svg", "summary.json"] {
+                assert!(wrote.contains(f), "no {f} in {wrote}");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -139,6 +139,16 @@ impl MorphArgs {
     }
 }
 
+/// `v` for text output at `decimals` decimals: 0 where it rounds to zero,
+/// so that no "-0.000" is printed.
+pub(crate) fn z(v: f64, decimals: i32) -> f64 {
+    if (v * 10f64.powi(decimals)).round() == 0.0 {
+        0.0
+    } else {
+        v
+    }
+}
+
 /// A dihedral constraint Γ (`flag`'s value), checked: a finite dihedral
 /// angle within the aircraft's limits (`wing.limits.dihedral`).
 pub(crate) fn check_gamma(flag: &str, gamma: f64, ac: &Aircraft) -> anyhow::Result<()> {

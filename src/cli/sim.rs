@@ -148,16 +148,6 @@ pub(crate) struct SimArgs {
     pub(crate) out: PathBuf,
 }
 
-/// `v` with a negative zero (or a value that prints as 0 at 4 decimals
-/// with a minus sign) made 0, for text output.
-pub(crate) fn z(v: f64) -> f64 {
-    if v.abs() < 5e-5 {
-        0.0
-    } else {
-        v
-    }
-}
-
 pub(crate) fn vec3(v: &Option<Vec<f64>>) -> Option<[f64; 3]> {
     v.as_ref().map(|v| [v[0], v[1], v[2]])
 }
@@ -265,7 +255,7 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         let (l, r) = c.wing_angles();
         eprintln!(
             "trimmed: thrust {:.3} N, elevator {:.4} rad, rudder {:.4} rad, incidence {:.4} rad; wings [sweep dihedral incidence] left [{:.4} {:.4} {:.4}], right [{:.4} {:.4} {:.4}] rad (residual {:.1e})",
-            c.thrust, z(c.elevator), z(c.rudder), z(c.incidence_sym), z(l[0]), z(l[1]), z(l[2]), z(r[0]), z(r[1]), z(r[2]), tp.residual_norm
+            z(c.thrust, 3), z(c.elevator, 4), z(c.rudder, 4), z(c.incidence_sym, 4), z(l[0], 4), z(l[1], 4), z(l[2], 4), z(r[0], 4), z(r[1], 4), z(r[2], 4), tp.residual_norm
         );
         let turn = target.turn_rate(model.gravity());
         eprintln!(
@@ -418,36 +408,43 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         "  airspeed   {:7.2} → {:7.2} m/s   (min {:.2}, max {:.2})",
         first.snap.airspeed, last.snap.airspeed, vmin, vmax
     );
+    let d3 = |v: f64| z(v.to_degrees(), 3);
     println!(
         "  alpha      {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
-        first.snap.alpha.to_degrees(),
-        last.snap.alpha.to_degrees(),
-        amin.to_degrees(),
-        amax.to_degrees()
+        d3(first.snap.alpha),
+        d3(last.snap.alpha),
+        d3(amin),
+        d3(amax)
     );
     println!(
         "  beta       {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
-        first.snap.beta.to_degrees(),
-        last.snap.beta.to_degrees(),
-        bmin.to_degrees(),
-        bmax.to_degrees()
+        d3(first.snap.beta),
+        d3(last.snap.beta),
+        d3(bmin),
+        d3(bmax)
     );
     println!(
         "  altitude   {:7.2} → {:7.2} m     distance north {:.1} m, east {:.1} m",
-        -st0.pos_n.z, -st1.pos_n.z, st1.pos_n.x, st1.pos_n.y
+        z(-st0.pos_n.z, 2),
+        z(-st1.pos_n.z, 2),
+        z(st1.pos_n.x, 1),
+        z(st1.pos_n.y, 1)
     );
     let (r, p, y) = last.snap.euler;
+    let d2 = |v: f64| z(v.to_degrees(), 2);
     println!(
         "  attitude at end: roll {:.2}°, pitch {:.2}°, yaw {:.2}°",
-        r.to_degrees(),
-        p.to_degrees(),
-        y.to_degrees()
+        d2(r),
+        d2(p),
+        d2(y)
     );
+    let summary_path = a.out.join("summary.json");
     println!(
-        "  wrote {} ({} rows) and {}",
+        "  wrote {} ({} rows), {} and {}",
         csv_path.display(),
         res.samples.len(),
-        svg_path.display()
+        svg_path.display(),
+        summary_path.display()
     );
     let summary = SimSummary {
         duration_s: t_end,
@@ -464,10 +461,8 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         },
         error: res.error.as_ref().map(|e| e.to_string()),
     };
-    std::fs::write(
-        a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )?;
+    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("writing {}", summary_path.display()))?;
     if let Some(e) = res.error {
         eprintln!("error: the simulation stopped early: {e} (samples up to then are in the CSV)");
         return Ok(1);

@@ -87,18 +87,18 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
                 println!("trim ({set}) at U {:.2} m/s, α {:.4} rad, β {:.4} rad, roll {:.4} rad: converged in {} iterations, residual {:.2e}", target.speed, target.alpha, target.beta, target.roll, tp.iterations, tp.residual_norm);
                 println!(
                     "  thrust          {:10.4} N  ({:.3} g)",
-                    c.thrust,
-                    c.thrust / (model.mass() * ac.gravity)
+                    z(c.thrust, 4),
+                    z(c.thrust / (model.mass() * ac.gravity), 3)
                 );
                 println!(
                     "  elevator        {:10.4} rad ({:.2}°)",
-                    c.elevator,
-                    c.elevator.to_degrees()
+                    z(c.elevator, 4),
+                    z(c.elevator.to_degrees(), 2)
                 );
                 println!(
                     "  rudder          {:10.4} rad ({:.2}°)",
-                    c.rudder,
-                    c.rudder.to_degrees()
+                    z(c.rudder, 4),
+                    z(c.rudder.to_degrees(), 2)
                 );
                 println!(
                     "  wing            {:>10} {:>10} {:>10}  [rad]",
@@ -106,11 +106,15 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
                 );
                 println!(
                     "  left            {:10.4} {:10.4} {:10.4}",
-                    l[0], l[1], l[2]
+                    z(l[0], 4),
+                    z(l[1], 4),
+                    z(l[2], 4)
                 );
                 println!(
                     "  right           {:10.4} {:10.4} {:10.4}",
-                    r[0], r[1], r[2]
+                    z(r[0], 4),
+                    z(r[1], 4),
+                    z(r[2], 4)
                 );
                 let turn = target.turn_rate(model.gravity());
                 if turn != 0.0 {

@@ -135,6 +135,9 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         }
     }
     hs_protect_checked(a.hold_stall_protect)?;
+    if a.speeds.iter().any(|u| !(u.is_finite() && *u > 0.0)) {
+        bail!("--speeds must be airspeeds > 0 m/s, got {:?}", a.speeds);
+    }
     if !(a.roll.is_finite() && a.roll.abs() < 1.5) {
         bail!("--roll must be a bank within ±1.5 rad, got {}", a.roll);
     }
@@ -253,6 +256,9 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     std::fs::write(a.out.join("trim_space.csv"), map.to_csv())?;
     let plots = map.write_plots(&a.out)?;
+    // What this run writes into --out, for the "wrote" line.
+    let mut wrote: Vec<String> = vec!["trim_space.csv".into(), "extents.json".into()];
+    wrote.push(format!("{} plots", plots.len()));
     let ext = map.extents();
     std::fs::write(
         a.out.join("extents.json"),
@@ -271,6 +277,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             h.write_plots(&dir)?;
             let he = h.extents();
             std::fs::write(dir.join("extents.json"), serde_json::to_string_pretty(&he)?)?;
+            wrote.push("healthy/".into());
             let (hp, fp) = (he.origin_branch.points, ext.origin_branch.points);
             let change = 100.0 * (fp as f64 / hp.max(1) as f64 - 1.0);
             if !a.json {
@@ -305,6 +312,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             a.out.join("pitch_plane.json"),
             serde_json::to_string_pretty(&pp.extents())?,
         )?;
+        wrote.push("pitch_plane.*".into());
     }
     let mut speed_sweep = None;
     if !a.speeds.is_empty() {
@@ -313,6 +321,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             a.out.join("speed_sweep.json"),
             serde_json::to_string_pretty(&sw)?,
         )?;
+        wrote.push("speed_sweep.json".into());
         speed_sweep = Some(sw);
     }
     if a.stability || a.deviation {
@@ -344,6 +353,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 "Dutch-roll damping over the trim space (Fig. 7A)",
                 &cells,
             )?;
+            wrote.push("dutch_roll.csv, dutch_roll.svg".into());
         }
         if a.deviation {
             let cells =
@@ -355,6 +365,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 "Yaw-perturbation deviation (Eq. 7, Δψ = 0.05 rad, 15 s)",
                 &cells,
             )?;
+            wrote.push("deviation.csv, delta_psi.svg, delta_phi.svg".into());
         }
     }
     let mut hold = None;
@@ -433,6 +444,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 t0.elapsed().as_secs_f64()
             );
         }
+        wrote.push("hold_map.*".into());
         hold = Some(hm.summary());
     }
     if a.json {
@@ -481,8 +493,44 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             "  all feasible points: {}, trim branches found: {}",
             ext.all.points, ext.branches
         );
-        let pp = if a.roll == 0.0 { ", pitch_plane.*" } else { "" };
-        println!("{total} points mapped in {map_s:.3} s; wrote {} (trim_space.csv, extents.json, {} plots{pp})", a.out.display(), plots.len());
+        if let Some(sw) = &speed_sweep {
+            println!(
+                "  speed sweep (level-flight branch; area change over the speeds {:.1} %, all feasible points {:.1} %):",
+                100.0 * sw.area_variation,
+                100.0 * sw.area_variation_all
+            );
+            println!(
+                "    {:>7}  {:>6}  {:>10}  {:>17}  {:>11}  {:>7}  edge bounded by",
+                "U [m/s]", "points", "area [rad²]", "α at β=0", "|β| at α=0", "|β| max"
+            );
+            for e in &sw.extents {
+                let o = &e.origin_branch;
+                let lims: Vec<String> = o
+                    .edge_limits
+                    .iter()
+                    .map(|c| format!("{} ×{}", c.control, c.count))
+                    .collect();
+                println!(
+                    "    {:>7}  {:>6}  {:>11.4}  {:>17}  {:>11}  {:>7}  {}",
+                    e.speed,
+                    o.points,
+                    o.area_rad2,
+                    format!(
+                        "{} … {}",
+                        deg(o.alpha_min_at_beta0),
+                        deg(o.alpha_max_at_beta0)
+                    ),
+                    deg(o.beta_abs_max_at_alpha0),
+                    deg(o.beta_abs_max),
+                    lims.join(", ")
+                );
+            }
+        }
+        println!(
+            "{total} points mapped in {map_s:.3} s; wrote {} ({})",
+            a.out.display(),
+            wrote.join(", ")
+        );
     }
     Ok(0)
 }
