@@ -152,8 +152,11 @@ pub(crate) fn z(v: f64, decimals: i32) -> f64 {
 /// A dihedral constraint Γ (`flag`'s value), checked: a finite dihedral
 /// angle within the aircraft's limits (`wing.limits.dihedral`).
 pub(crate) fn check_gamma(flag: &str, gamma: f64, ac: &Aircraft) -> anyhow::Result<()> {
+    if !gamma.is_finite() {
+        anyhow::bail!("{flag} must be a finite number (rad), got {gamma}");
+    }
     let [lo, hi] = ac.wing.limits.dihedral;
-    if !(gamma.is_finite() && (lo..=hi).contains(&gamma)) {
+    if !(lo..=hi).contains(&gamma) {
         anyhow::bail!(
             "{flag} must be a dihedral angle within the aircraft's limits [{lo}, {hi}] rad (wing.limits.dihedral), got {gamma}"
         );
