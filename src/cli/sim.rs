@@ -71,14 +71,19 @@ pub(crate) fn sim_wind(a: &SimArgs) -> Result<Option<morphwing::atmosphere::Wind
 pub(crate) struct SimArgs {
     #[command(flatten)]
     pub(crate) aircraft: AircraftArg,
-    /// The initial flight condition (the pitch-plane trim at its speed
-    /// and α unless --no-trim; β and roll only rotate the state).
+    /// The initial flight condition (trimmed as `trim` trims it unless
+    /// --no-trim).
     #[command(flatten)]
     pub(crate) target: TargetArgs,
-    /// Initial flight-path angle (climb positive), rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    /// The trim's morph configuration, as `trim`'s.
+    #[command(flatten)]
+    pub(crate) morph: MorphArgs,
+    /// Initial flight-path angle (climb positive), rad (not zero: the
+    /// flight starts off the trim's state, with the trim's controls).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) path: f64,
-    /// Initial body rates p, q, r, rad/s.
+    /// Initial body rates p, q, r, rad/s (instead of the trim's: the
+    /// flight starts off the trim's state, with the trim's controls).
     #[arg(long, num_args = 3, value_names = ["P", "Q", "R"], allow_negative_numbers = true)]
     pub(crate) rates: Option<Vec<f64>>,
     /// Steady wind, NED, m/s (the velocity of the air; the flight starts
@@ -87,34 +92,32 @@ pub(crate) struct SimArgs {
     pub(crate) wind: Option<Vec<f64>>,
     /// Dryden turbulence (MIL-F-8785C): light, moderate, severe, or a
     /// vertical intensity σ_w in m/s.
-    #[arg(long, value_name = "LEVEL|SIGMA")]
+    #[arg(long, value_name = "LEVEL|SIGMA", allow_negative_numbers = true)]
     pub(crate) turbulence: Option<String>,
     /// Seed of the turbulence.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub(crate) seed: u64,
     /// Height above ground at the start, m (the turbulence's scales).
-    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT)]
+    #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT, allow_hyphen_values = true)]
     pub(crate) height: f64,
     /// Duration, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
     pub(crate) duration: f64,
-    /// Do not trim first: start from the given controls (zero by default).
+    /// Do not trim first: start from the given controls (zero by default;
+    /// --gamma, --constraint and --morph then are refused).
     #[arg(long)]
     pub(crate) no_trim: bool,
-    /// Symmetric dihedral of both wings during the trim, rad.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(crate) gamma: f64,
     /// Thrust, N (overrides the trim value).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) thrust: Option<f64>,
     /// Elevator, rad (overrides the trim value).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) elevator: Option<f64>,
     /// Rudder, rad.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) rudder: Option<f64>,
     /// Symmetric incidence of both wings, rad (overrides the trim value).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub(crate) incidence: Option<f64>,
     /// Left wing [sweep dihedral incidence], rad.
     #[arg(long, num_args = 3, value_names = ["SWEEP", "DIHEDRAL", "INCIDENCE"], allow_negative_numbers = true)]
@@ -129,16 +132,16 @@ pub(crate) struct SimArgs {
     #[arg(long, value_enum, default_value_t = IntegratorArg::Dopri)]
     pub(crate) integrator: IntegratorArg,
     /// Dormand–Prince relative tolerance.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
     pub(crate) rtol: f64,
     /// Dormand–Prince absolute tolerance.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = 1e-8, allow_hyphen_values = true)]
     pub(crate) atol: f64,
     /// RK4 step, s.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     pub(crate) dt: f64,
     /// Output sample period, s.
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.02, allow_hyphen_values = true)]
     pub(crate) sample_dt: f64,
     /// Output directory (sim.csv, sim.svg, summary.json).
     #[arg(long, default_value = "out/sim")]
@@ -187,7 +190,6 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         ("--beta", a.target.beta),
         ("--roll", a.target.roll),
         ("--path", a.path),
-        ("--gamma", a.gamma),
     ]
     .into_iter()
     .chain(rate_vals.into_iter().map(|v| ("--rates", v)))
@@ -198,41 +200,112 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
             bail!("{name} must be a finite number, got {v}");
         }
     }
+    let wind = sim_wind(&a)?;
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
-    let rates = vec3(&a.rates).unwrap_or([0.0; 3]);
-    let x0 = State::flight(
-        a.target.speed,
-        a.target.alpha,
-        a.target.beta,
-        a.target.roll,
+    let config = a.morph.config(&ac)?;
+    if a.no_trim && (a.morph.gamma != 0.0 || a.morph.named()) {
+        bail!("--gamma, --constraint and --morph configure the trim: with --no-trim set the wings with --left/--right");
+    }
+    let target = a.target.target();
+    let mut x0 = State::flight(
+        target.speed,
+        target.alpha,
+        target.beta,
+        target.roll,
         a.path,
-        Vector3::from(rates),
+        Vector3::from(vec3(&a.rates).unwrap_or([0.0; 3])),
     )
     .to_vec();
     let mut base = Inputs::default();
     if !a.no_trim {
-        // The same continuation from level flight as `trim` and
-        // `stability` (Newton from neutral controls found other branches:
-        // at α 0.24 a stalled wing with 43 N of thrust for 12 N).
-        let tp = trim::cold::solve_cold_pitch_plane(
-            &model,
-            a.target.speed,
-            a.target.alpha,
-            a.gamma,
-            &trim::cold::ColdSettings::default(),
-        )
-        .with_context(|| {
-            format!(
-                "trimming level flight at {} m/s, α = {} rad (use --no-trim to skip)",
-                a.target.speed, a.target.alpha
-            )
-        })?;
+        // The trim `trim` reports with these options: the same control set
+        // (two-angle with a sideslip, a bank, --constraint or --morph) and
+        // the same continuation from level flight (Newton from neutral
+        // controls found other branches: at α 0.24 a stalled wing with 43 N
+        // of thrust for 12 N).
+        let two_angle = target.beta != 0.0 || target.roll != 0.0 || a.morph.named();
+        let tp = match solve_point(&model, &target, &config, two_angle) {
+            Ok(tp) => tp,
+            Err(e) => {
+                eprintln!(
+                    "error: no trim at U {} m/s, α {} rad, β {} rad, roll {} rad: {e} (use --no-trim to fly from the given controls)",
+                    target.speed, target.alpha, target.beta, target.roll
+                );
+                if !matches!(e, TrimError::InvalidTarget { .. }) {
+                    if let Ok(Some((p, lim))) =
+                        morphwing::guidance::edge_towards(&model, &target, &config)
+                    {
+                        eprint_edge(
+                            "sim",
+                            &p.target,
+                            lim,
+                            &format!("{}{}", a.aircraft.args(), a.morph.args()),
+                        );
+                    }
+                }
+                return Ok(match e {
+                    TrimError::InvalidTarget { .. } => 2,
+                    _ => 1,
+                });
+            }
+        };
         base = tp.controls.inputs();
+        let c = &tp.controls;
+        let (l, r) = c.wing_angles();
         eprintln!(
-            "trimmed: thrust {:.3} N, elevator {:.4} rad, incidence {:.4} rad (residual {:.1e})",
-            tp.controls.thrust, tp.controls.elevator, tp.controls.incidence_sym, tp.residual_norm
+            "trimmed: thrust {:.3} N, elevator {:.4} rad, rudder {:.4} rad, incidence {:.4} rad; wings [sweep dihedral incidence] left [{:.4} {:.4} {:.4}], right [{:.4} {:.4} {:.4}] rad (residual {:.1e})",
+            z(c.thrust, 3), z(c.elevator, 4), z(c.rudder, 4), z(c.incidence_sym, 4), z(l[0], 4), z(l[1], 4), z(l[2], 4), z(r[0], 4), z(r[1], 4), z(r[2], 4), tp.residual_norm
         );
+        let turn = target.turn_rate(model.gravity());
+        eprintln!(
+            "  the {} trim `morphwing trim` reports here (continued from level flight{}{}; Γ {} rad{}){}",
+            trim::report::control_set(two_angle),
+            if two_angle {
+                format!(", active wing {}", c.active.name())
+            } else {
+                String::new()
+            },
+            if turn != 0.0 {
+                format!(", coordinated level turn at {turn:.4} rad/s")
+            } else {
+                String::new()
+            },
+            config.gamma,
+            if two_angle {
+                format!(", {} constraint, {} DOF", config.side.name(), config.dof.name())
+            } else {
+                String::new()
+            },
+            if a.path != 0.0 || a.rates.is_some() {
+                "; not the trim's state: --path/--rates start off it"
+            } else {
+                ""
+            }
+        );
+        if a.path == 0.0 && a.rates.is_none() {
+            // The trim state itself (a bank's coordinated-turn rates too).
+            x0 = tp.state(&model);
+        }
+        let over: Vec<&str> = [
+            ("--thrust", a.thrust.is_some()),
+            ("--elevator", a.elevator.is_some()),
+            ("--rudder", a.rudder.is_some()),
+            ("--incidence", a.incidence.is_some()),
+            ("--left", a.left.is_some()),
+            ("--right", a.right.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(n, given)| given.then_some(n))
+        .collect();
+        if !over.is_empty() {
+            eprintln!(
+                "  not trimmed: {} override the trim's controls",
+                over.join(", ")
+            );
+        }
+    } else {
+        eprintln!("not trimmed (--no-trim): the flight starts from the given controls");
     }
     if let Some(v) = a.thrust {
         base.thrust = v;
@@ -285,7 +358,7 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         sample_dt: a.sample_dt,
         integrator,
     };
-    let wind = sim_wind(&a)?;
+    let moving_air = wind.as_ref().is_some_and(|w| !w.is_still());
     let wall = Instant::now();
     let res = sim::simulate_in_air(&model, &x0, &schedule, &settings, wind.as_ref());
     let wall_s = wall.elapsed().as_secs_f64();
@@ -321,7 +394,7 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         "morphwing sim: {} over {:.2} s simulated in {:.3} s wall ({:.0}× real time)",
         match a.integrator {
             IntegratorArg::Dopri => format!("Dormand–Prince rtol {:e}", a.rtol),
-            IntegratorArg::Rk4 => format!("RK4 dt {} s", a.dt),
+            IntegratorArg::Rk4 => rk4_step_text(a.dt, a.sample_dt, moving_air),
         },
         t_end,
         wall_s,
@@ -335,36 +408,43 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         "  airspeed   {:7.2} → {:7.2} m/s   (min {:.2}, max {:.2})",
         first.snap.airspeed, last.snap.airspeed, vmin, vmax
     );
+    let d3 = |v: f64| z(v.to_degrees(), 3);
     println!(
         "  alpha      {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
-        first.snap.alpha.to_degrees(),
-        last.snap.alpha.to_degrees(),
-        amin.to_degrees(),
-        amax.to_degrees()
+        d3(first.snap.alpha),
+        d3(last.snap.alpha),
+        d3(amin),
+        d3(amax)
     );
     println!(
         "  beta       {:7.3} → {:7.3} deg   (min {:.3}, max {:.3})",
-        first.snap.beta.to_degrees(),
-        last.snap.beta.to_degrees(),
-        bmin.to_degrees(),
-        bmax.to_degrees()
+        d3(first.snap.beta),
+        d3(last.snap.beta),
+        d3(bmin),
+        d3(bmax)
     );
     println!(
         "  altitude   {:7.2} → {:7.2} m     distance north {:.1} m, east {:.1} m",
-        -st0.pos_n.z, -st1.pos_n.z, st1.pos_n.x, st1.pos_n.y
+        z(-st0.pos_n.z, 2),
+        z(-st1.pos_n.z, 2),
+        z(st1.pos_n.x, 1),
+        z(st1.pos_n.y, 1)
     );
     let (r, p, y) = last.snap.euler;
+    let d2 = |v: f64| z(v.to_degrees(), 2);
     println!(
         "  attitude at end: roll {:.2}°, pitch {:.2}°, yaw {:.2}°",
-        r.to_degrees(),
-        p.to_degrees(),
-        y.to_degrees()
+        d2(r),
+        d2(p),
+        d2(y)
     );
+    let summary_path = a.out.join("summary.json");
     println!(
-        "  wrote {} ({} rows) and {}",
+        "  wrote {} ({} rows), {} and {}",
         csv_path.display(),
         res.samples.len(),
-        svg_path.display()
+        svg_path.display(),
+        summary_path.display()
     );
     let summary = SimSummary {
         duration_s: t_end,
@@ -381,15 +461,32 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         },
         error: res.error.as_ref().map(|e| e.to_string()),
     };
-    std::fs::write(
-        a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )?;
+    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("writing {}", summary_path.display()))?;
     if let Some(e) = res.error {
         eprintln!("error: the simulation stopped early: {e} (samples up to then are in the CSV)");
         return Ok(1);
     }
     Ok(0)
+}
+
+/// The RK4 step `sim` takes, said as it is: `--dt`, cut to the sample
+/// period and (in moving air) the turbulence tick, where they are shorter
+/// (the integrator stops at each).
+fn rk4_step_text(dt: f64, sample_dt: f64, moving_air: bool) -> String {
+    let tick = if moving_air {
+        sim::TURBULENCE_DT
+    } else {
+        f64::INFINITY
+    };
+    let step = dt.min(sample_dt).min(tick);
+    if step >= dt {
+        format!("RK4 dt {dt} s")
+    } else if step >= sample_dt {
+        format!("RK4 dt {step} s (--dt {dt} s cut to the --sample-dt period)")
+    } else {
+        format!("RK4 dt {step} s (--dt {dt} s cut to the turbulence's {tick} s tick)")
+    }
 }
 
 pub(crate) fn plot_sim(path: &Path, samples: &[sim::Sample], names: &[String]) -> Result<()> {

@@ -27,15 +27,44 @@ impl TrimArgs {
     }
 }
 
+impl TrimArgs {
+    /// --pitch-plane with a sideslip or a bank is refused (the pitch-plane
+    /// set trims neither).
+    pub(crate) fn check_pitch_plane(&self) -> Result<()> {
+        let t = &self.target;
+        if self.pitch_plane && (t.beta != 0.0 || t.roll != 0.0) {
+            bail!(
+                "--pitch-plane needs --beta 0 and --roll 0, got --beta {} --roll {}",
+                t.beta,
+                t.roll
+            );
+        }
+        Ok(())
+    }
+
+    /// The options besides the target that change the trim, as given (for
+    /// the nearest-trim command line).
+    pub(crate) fn edge_opts(&self) -> String {
+        format!(
+            "{}{}{}",
+            self.aircraft.args(),
+            self.morph.args(),
+            if self.pitch_plane {
+                " --pitch-plane"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
 pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let two_angle = a.two_angle();
-    let config = a.morph.config()?;
+    let config = a.morph.config(&ac)?;
     let target = a.target.target();
-    if a.pitch_plane && (target.beta != 0.0 || target.roll != 0.0) {
-        bail!("--pitch-plane needs --beta 0 and --roll 0");
-    }
+    a.check_pitch_plane()?;
     let res = solve_point(&model, &target, &config, two_angle);
     let set = trim::report::control_set(two_angle);
     // Where the trim space ends on the way there, and why.
@@ -58,18 +87,18 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
                 println!("trim ({set}) at U {:.2} m/s, α {:.4} rad, β {:.4} rad, roll {:.4} rad: converged in {} iterations, residual {:.2e}", target.speed, target.alpha, target.beta, target.roll, tp.iterations, tp.residual_norm);
                 println!(
                     "  thrust          {:10.4} N  ({:.3} g)",
-                    c.thrust,
-                    c.thrust / (model.mass() * ac.gravity)
+                    z(c.thrust, 4),
+                    z(c.thrust / (model.mass() * ac.gravity), 3)
                 );
                 println!(
                     "  elevator        {:10.4} rad ({:.2}°)",
-                    c.elevator,
-                    c.elevator.to_degrees()
+                    z(c.elevator, 4),
+                    z(c.elevator.to_degrees(), 2)
                 );
                 println!(
                     "  rudder          {:10.4} rad ({:.2}°)",
-                    c.rudder,
-                    c.rudder.to_degrees()
+                    z(c.rudder, 4),
+                    z(c.rudder.to_degrees(), 2)
                 );
                 println!(
                     "  wing            {:>10} {:>10} {:>10}  [rad]",
@@ -77,11 +106,15 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
                 );
                 println!(
                     "  left            {:10.4} {:10.4} {:10.4}",
-                    l[0], l[1], l[2]
+                    z(l[0], 4),
+                    z(l[1], 4),
+                    z(l[2], 4)
                 );
                 println!(
                     "  right           {:10.4} {:10.4} {:10.4}",
-                    r[0], r[1], r[2]
+                    z(r[0], 4),
+                    z(r[1], 4),
+                    z(r[2], 4)
                 );
                 let turn = target.turn_rate(model.gravity());
                 if turn != 0.0 {
@@ -108,7 +141,7 @@ pub(crate) fn run_trim(a: TrimArgs) -> Result<i32> {
             if !a.json {
                 eprintln!("error: {e}");
                 if let Some((p, lim)) = &edge {
-                    eprint_edge("trim", &p.target, *lim, &a.morph);
+                    eprint_edge("trim", &p.target, *lim, &a.edge_opts());
                 }
             }
             Ok(match e {

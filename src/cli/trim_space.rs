@@ -8,7 +8,7 @@ pub(crate) struct TrimSpaceArgs {
     #[command(flatten)]
     pub(crate) aircraft: AircraftArg,
     /// Airspeed, m/s.
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, allow_hyphen_values = true)]
     pub(crate) speed: f64,
     #[command(flatten)]
     pub(crate) morph: MorphArgs,
@@ -31,16 +31,16 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) beta: Vec<f64>,
     /// Bank, rad: map the coordinated level turns at this roll (turn rate
     /// g·tan φ / U) instead of straight flight.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub(crate) roll: f64,
     /// Grid points in α.
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, default_value_t = 49, allow_negative_numbers = true)]
     pub(crate) n_alpha: usize,
     /// Grid points in β.
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, default_value_t = 49, allow_negative_numbers = true)]
     pub(crate) n_beta: usize,
     /// Also sweep these airspeeds (comma-separated) and print the extents.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub(crate) speeds: Vec<f64>,
     /// Add the Dutch-roll damping map over the feasible points.
     #[arg(long)]
@@ -53,7 +53,7 @@ pub(crate) struct TrimSpaceArgs {
     /// 0.5° in α and β, 1° in roll, no departure) and write the holding
     /// map: hold_map.csv, hold_map.svg, hold_map.json with the fraction of
     /// interior points held.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub(crate) hold: Option<f64>,
     /// Feedback of the --hold flights: `lqr` (closed loop) or `none` (the
     /// paper's open loop).
@@ -61,7 +61,7 @@ pub(crate) struct TrimSpaceArgs {
     pub(crate) hold_feedback: String,
     /// The --hold flights' stall protection, rad (`[run] stall_protect`;
     /// default 0.17, `inf` off).
-    #[arg(long, value_name = "RAD")]
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
     pub(crate) hold_stall_protect: Option<f64>,
     /// The --hold flights spread their gain redesigns over ticks (`[run]
     /// spread_design`; the default, `false` designs at once).
@@ -71,11 +71,11 @@ pub(crate) struct TrimSpaceArgs {
     /// DOF on the wing that moves at each point's trim) stuck at this time,
     /// s: the map of what the reconfiguration holds (a point not held but
     /// clamped at the reduced edge with the reason counts apart).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub(crate) hold_stuck_morph: Option<f64>,
     /// The --hold flights' α and β tolerance, rad (default 0.5° =
     /// 0.00873).
-    #[arg(long, value_name = "RAD")]
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
     pub(crate) hold_angle_tol: Option<f64>,
     /// Output directory.
     #[arg(long, default_value = "out/trim_space")]
@@ -135,12 +135,15 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         }
     }
     hs_protect_checked(a.hold_stall_protect)?;
+    if a.speeds.iter().any(|u| !(u.is_finite() && *u > 0.0)) {
+        bail!("--speeds must be airspeeds > 0 m/s, got {:?}", a.speeds);
+    }
     if !(a.roll.is_finite() && a.roll.abs() < 1.5) {
         bail!("--roll must be a bank within ±1.5 rad, got {}", a.roll);
     }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
-    let mut config = a.morph.config()?;
+    let mut config = a.morph.config(&ac)?;
     if let Some(f) = &a.fault {
         let (ch, v) = f
             .split_once('=')
@@ -253,6 +256,9 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     std::fs::write(a.out.join("trim_space.csv"), map.to_csv())?;
     let plots = map.write_plots(&a.out)?;
+    // What this run writes into --out, for the "wrote" line.
+    let mut wrote: Vec<String> = vec!["trim_space.csv".into(), "extents.json".into()];
+    wrote.push(format!("{} plots", plots.len()));
     let ext = map.extents();
     std::fs::write(
         a.out.join("extents.json"),
@@ -263,7 +269,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
         None => None,
         Some(_) => {
             let mut hs = spec.clone();
-            hs.config = a.morph.config()?;
+            hs.config = a.morph.config(&ac)?;
             let h = map_trim_space(&model, &hs, &settings, &|_, _| {})?;
             let dir = a.out.join("healthy");
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -271,6 +277,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             h.write_plots(&dir)?;
             let he = h.extents();
             std::fs::write(dir.join("extents.json"), serde_json::to_string_pretty(&he)?)?;
+            wrote.push("healthy/".into());
             let (hp, fp) = (he.origin_branch.points, ext.origin_branch.points);
             let change = 100.0 * (fp as f64 / hp.max(1) as f64 - 1.0);
             if !a.json {
@@ -305,6 +312,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             a.out.join("pitch_plane.json"),
             serde_json::to_string_pretty(&pp.extents())?,
         )?;
+        wrote.push("pitch_plane.*".into());
     }
     let mut speed_sweep = None;
     if !a.speeds.is_empty() {
@@ -313,6 +321,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             a.out.join("speed_sweep.json"),
             serde_json::to_string_pretty(&sw)?,
         )?;
+        wrote.push("speed_sweep.json".into());
         speed_sweep = Some(sw);
     }
     if a.stability || a.deviation {
@@ -344,6 +353,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 "Dutch-roll damping over the trim space (Fig. 7A)",
                 &cells,
             )?;
+            wrote.push("dutch_roll.csv, dutch_roll.svg".into());
         }
         if a.deviation {
             let cells =
@@ -355,6 +365,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 "Yaw-perturbation deviation (Eq. 7, Δψ = 0.05 rad, 15 s)",
                 &cells,
             )?;
+            wrote.push("deviation.csv, delta_psi.svg, delta_phi.svg".into());
         }
     }
     let mut hold = None;
@@ -433,6 +444,7 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
                 t0.elapsed().as_secs_f64()
             );
         }
+        wrote.push("hold_map.*".into());
         hold = Some(hm.summary());
     }
     if a.json {
@@ -481,8 +493,44 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
             "  all feasible points: {}, trim branches found: {}",
             ext.all.points, ext.branches
         );
-        let pp = if a.roll == 0.0 { ", pitch_plane.*" } else { "" };
-        println!("{total} points mapped in {map_s:.3} s; wrote {} (trim_space.csv, extents.json, {} plots{pp})", a.out.display(), plots.len());
+        if let Some(sw) = &speed_sweep {
+            println!(
+                "  speed sweep (level-flight branch; area change over the speeds {:.1} %, all feasible points {:.1} %):",
+                100.0 * sw.area_variation,
+                100.0 * sw.area_variation_all
+            );
+            println!(
+                "    {:>7}  {:>6}  {:>10}  {:>17}  {:>11}  {:>7}  edge bounded by",
+                "U [m/s]", "points", "area [rad²]", "α at β=0", "|β| at α=0", "|β| max"
+            );
+            for e in &sw.extents {
+                let o = &e.origin_branch;
+                let lims: Vec<String> = o
+                    .edge_limits
+                    .iter()
+                    .map(|c| format!("{} ×{}", c.control, c.count))
+                    .collect();
+                println!(
+                    "    {:>7}  {:>6}  {:>11.4}  {:>17}  {:>11}  {:>7}  {}",
+                    e.speed,
+                    o.points,
+                    o.area_rad2,
+                    format!(
+                        "{} … {}",
+                        deg(o.alpha_min_at_beta0),
+                        deg(o.alpha_max_at_beta0)
+                    ),
+                    deg(o.beta_abs_max_at_alpha0),
+                    deg(o.beta_abs_max),
+                    lims.join(", ")
+                );
+            }
+        }
+        println!(
+            "{total} points mapped in {map_s:.3} s; wrote {} ({})",
+            a.out.display(),
+            wrote.join(", ")
+        );
     }
     Ok(0)
 }
