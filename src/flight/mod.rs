@@ -182,6 +182,9 @@ impl Frame {
     }
 }
 
+/// What the held trim wanted and had ([`Flight::follow_held`]).
+type HeldFollow = ([Option<f64>; 3], [Option<f64>; 3]);
+
 /// The loop's configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlightConfig {
@@ -276,6 +279,10 @@ pub struct Flight<'m> {
     /// Thrust, elevator, rudder failed off or hard-over towards a value the
     /// trim has no solution at ([`Flight::trims_held_at`]): not held.
     held_untrimmed: [bool; 3],
+    /// Where the held trim stopped following its channels (no trim a step
+    /// further), and where the channels were: not tried again until either
+    /// moves ([`Flight::follow_held`]).
+    held_follow_stopped: Option<HeldFollow>,
     /// Wind, gust and turbulence; `None` in still air.
     atmosphere: Option<Atmosphere>,
     /// The morph configuration without failures, while a failure has
@@ -323,6 +330,7 @@ impl<'m> Flight<'m> {
             turn_heading: 0.0,
             skid_heading: 0.0,
             held_untrimmed: [false; 3],
+            held_follow_stopped: None,
             atmosphere: None,
             healthy_morph: None,
             sweep_wait: None,
@@ -351,9 +359,16 @@ impl<'m> Flight<'m> {
         self.bank.fail(ch, kind, self.t);
         let value = self.bank.faults()[ch].as_ref().map(|f| f.value);
         if ch <= 2 {
-            self.held_untrimmed[ch] = kind.frozen()
-                && kind != FailureKind::Stuck
-                && value.is_some_and(|v| !self.trims_held_at(ch, v));
+            // A hard-over's stop without a trim is flown through (no steady
+            // flight exists with the surface there). An off channel is
+            // followed by the trim as far as trims go (`follow_held`), and
+            // the feedback flies the rest: flown through instead, an
+            // elevator off in level HOLD (0.124 → 0 rad) dived into the
+            // ground in 12 s; followed to 0.048 rad, where the trims end,
+            // it flies on.
+            self.held_untrimmed[ch] =
+                kind == FailureKind::HardOver && value.is_some_and(|v| !self.trims_held_at(ch, v));
+            self.held_follow_stopped = None;
         }
         let what = match (kind, value) {
             (FailureKind::Stuck | FailureKind::Off | FailureKind::HardOver, Some(v)) => {
@@ -373,6 +388,7 @@ impl<'m> Flight<'m> {
         self.bank.clear(ch);
         if ch <= 2 {
             self.held_untrimmed[ch] = false;
+            self.held_follow_stopped = None;
         }
         format!("{} recovered; {}", CHANNEL_NAMES[ch], self.reconfigure())
     }
@@ -438,10 +454,10 @@ impl<'m> Flight<'m> {
     /// at once, the wing was commanded 0.63 rad in one tick and the flight
     /// departed). Until the trim has caught up the feedback flies the
     /// difference.
-    fn follow_held(&mut self) {
+    fn follow_held(&mut self) -> Option<String> {
         let now = self.guidance.settings().morph;
         if now.held.is_none() {
-            return;
+            return None;
         }
         // Channels 0–2 are the controls Control::ALL[0..3] (thrust,
         // elevator, rudder).
@@ -451,8 +467,8 @@ impl<'m> Flight<'m> {
             (Some(w), Some(h)) => (w - h).abs() < 1e-9,
             _ => true,
         });
-        if close {
-            return;
+        if close || self.held_follow_stopped == Some((want, have)) {
+            return None;
         }
         let dt = self.cfg.dt;
         let accept = |a: &crate::trim::Controls, b: &crate::trim::Controls| {
@@ -474,9 +490,25 @@ impl<'m> Flight<'m> {
                 }
             }
             if self.guidance.retrim_held(cfg, &[0.99, 0.97, 0.9], accept) {
-                return;
+                return None;
             }
         }
+        // No trim a step further: the trim stays where it is, the
+        // feedback flies the rest; said once.
+        self.held_follow_stopped = Some((want, have));
+        let parts: Vec<String> = (0..3)
+            .filter_map(|ch| match (want[ch], have[ch]) {
+                (Some(w), Some(h)) if (w - h).abs() >= 1e-9 => Some(format!(
+                    "{} held in the trim at {h:.3}, not its {w:.3}",
+                    CHANNEL_NAMES[ch]
+                )),
+                _ => None,
+            })
+            .collect();
+        Some(format!(
+            "{}: no trim further on; the feedback flies the rest",
+            parts.join(", ")
+        ))
     }
 
     /// A frozen (or slow) sweep with the sweep DOF that waited on the
@@ -1021,7 +1053,10 @@ impl<'m> Flight<'m> {
         O: FnMut(f64, &StateVec, &Inputs),
     {
         let reconfigured = self.sweep_reconfiguration_due().then(|| self.reconfigure());
-        self.follow_held();
+        let reconfigured = match (reconfigured, self.follow_held()) {
+            (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+            (a, b) => a.or(b),
+        };
         let dt = self.cfg.dt;
         let (t0, t1) = (self.t, self.t + dt);
         let (command, rejected) = match cmd {

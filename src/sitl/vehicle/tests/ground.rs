@@ -137,7 +137,9 @@ fn takeoff_climbs_to_its_altitude_then_holds() {
     let MavMessage::HEARTBEAT(h) = v.heartbeat() else {
         panic!("a heartbeat")
     };
-    assert!(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED));
+    assert!(h
+        .base_mode
+        .contains(MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED));
     let (_, texts) = super::texts_wind_faults::drained_texts(&mut v);
     assert!(texts.contains("climbing to 130 m from 100 m"), "{texts}");
     assert!(

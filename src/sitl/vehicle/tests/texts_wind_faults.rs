@@ -481,16 +481,59 @@ fn the_engine_off_in_hold_glides_in_controlled_flight() {
 fn clearing_all_failures_names_only_the_failed_channels() {
     let mut v = vehicle(VehicleConfig::default());
     drained_texts(&mut v);
-    assert_eq!(inject(&mut v, 102.0, 5.0, 7.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(
+        inject(&mut v, 102.0, 5.0, 7.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     let (_, texts) = drained_texts(&mut v);
     assert!(texts.contains("right_sweep slow"), "{texts}");
     assert!(!texts.contains("gains designed without"), "{texts}");
-    assert_eq!(inject(&mut v, 102.0, 0.0, 0.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(
+        inject(&mut v, 102.0, 0.0, 0.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     let (msgs, texts) = drained_texts(&mut v);
     assert_eq!(texts.matches("recovered").count(), 1, "{texts}");
     assert!(texts.contains("right_sweep recovered"), "{texts}");
     assert!(!msgs.is_empty());
-    assert_eq!(inject(&mut v, 102.0, 0.0, 0.0), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(
+        inject(&mut v, 102.0, 0.0, 0.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     let (_, texts) = drained_texts(&mut v);
-    assert!(texts.contains("nothing to clear") && !texts.contains("recovered"), "{texts}");
+    assert!(
+        texts.contains("nothing to clear") && !texts.contains("recovered"),
+        "{texts}"
+    );
+}
+
+/// The elevator off in level HOLD (it trails from the trim's 0.124 rad to
+/// 0, where no trim exists): the held trim follows it as far as trims go
+/// (0.048 rad), says where it stopped, and the vehicle flies on. Flown
+/// through instead (the trim's elevator kept), it dived at 15° and
+/// crashed 12 s later.
+#[test]
+fn the_elevator_off_in_hold_is_followed_by_the_trim_and_flown_on() {
+    let mut v = vehicle(VehicleConfig::default());
+    drained_texts(&mut v);
+    let h0 = v.height();
+    assert_eq!(
+        inject(&mut v, 102.0, 1.0, 2.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut texts = String::new();
+    for _ in 0..30 {
+        run(&mut v, 1.0, None);
+        texts += &drained_texts(&mut v).1;
+        assert!(
+            (v.height() - h0).abs() < 15.0 && !texts.contains("Crashed"),
+            "at {:.1} m: {texts}",
+            v.height()
+        );
+    }
+    assert!(texts.contains("no trim further on"), "{texts}");
+    let el = v.command().controls.elevator;
+    assert!(el > 0.02 && el < 0.1, "the trim's elevator {el}");
+    let (roll, pitch, _) = euler_of(&v);
+    assert!(roll.abs() < 0.1 && pitch.abs() < 0.1, "{roll} {pitch}");
 }
