@@ -160,38 +160,40 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
         duration: a.duration.map(std::time::Duration::from_secs_f64),
         stats_json: a.stats_json.clone(),
         verbose: !a.quiet,
+        banner: None,
     };
     if let Some(p) = a.tlog.as_ref().and_then(|p| p.parent()) {
         if !p.as_os_str().is_empty() {
             std::fs::create_dir_all(p).with_context(|| format!("creating {}", p.display()))?;
         }
     }
-    if !a.quiet {
-        println!(
-            "morphwing serve: {} vehicle(s), trimmed at U = {} m/s, alpha = {} rad{}; {}{}{}",
-            a.vehicles,
-            a.target.speed,
-            a.target.alpha,
-            match (a.target.beta, a.target.roll) {
-                (0.0, 0.0) => " (level)".to_string(),
-                (b, r) => format!(", beta = {b} rad, roll = {r} rad"),
-            },
-            if a.lockstep {
-                "lockstep (MAV_CMD_MORPHWING_STEP advances time)".to_string()
-            } else {
-                format!("speed-up {}x", a.speedup)
-            },
-            if cfg.signing_key.is_some() {
-                ", signing on"
-            } else {
-                ""
-            },
-            match &a.tlog {
-                Some(p) => format!(", tlog {}", p.display()),
-                None => String::new(),
-            }
-        );
-    }
+    let mut cfg = cfg;
+    // Printed by serve once every socket is bound (a bind error comes
+    // alone, before it).
+    cfg.banner = Some(format!(
+        "morphwing serve: {} vehicle(s), trimmed at U = {} m/s, alpha = {} rad{}; {}{}{}",
+        a.vehicles,
+        a.target.speed,
+        a.target.alpha,
+        match (a.target.beta, a.target.roll) {
+            (0.0, 0.0) => " (level)".to_string(),
+            (b, r) => format!(", beta = {b} rad, roll = {r} rad"),
+        },
+        if a.lockstep {
+            "lockstep (MAV_CMD_MORPHWING_STEP advances time)".to_string()
+        } else {
+            format!("speed-up {}x", a.speedup)
+        },
+        if cfg.signing_key.is_some() {
+            ", signing on"
+        } else {
+            ""
+        },
+        match &a.tlog {
+            Some(p) => format!(", tlog {}", p.display()),
+            None => String::new(),
+        }
+    ));
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()

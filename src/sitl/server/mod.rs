@@ -158,6 +158,9 @@ pub struct ServeConfig {
     pub stats_json: Option<PathBuf>,
     /// Print the connection help and periodic status to stdout.
     pub verbose: bool,
+    /// A first line printed (with `verbose`) once every socket is bound,
+    /// before the connection help: a bind error comes alone, before it.
+    pub banner: Option<String>,
 }
 
 impl Default for ServeConfig {
@@ -178,6 +181,7 @@ impl Default for ServeConfig {
             duration: None,
             stats_json: None,
             verbose: false,
+            banner: None,
         }
     }
 }
@@ -444,6 +448,9 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
     // that building the later ones does not delay the first ones' ticks;
     // how to connect is printed only once every socket is bound.
     if cfg.verbose {
+        if let Some(b) = &cfg.banner {
+            println!("{b}");
+        }
         for (k, (r, _)) in runners.iter().enumerate() {
             println!("{}", connection_help(&cfg, k, r.v.system_id()));
         }
