@@ -201,6 +201,20 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
         }
     }
     let wind = sim_wind(&a)?;
+    // In moving air the flight is cut at every turbulence tick (0.02 s),
+    // whatever the sampling: the same bound on those ticks (RK4 collects
+    // them up front).
+    if wind.as_ref().is_some_and(|w| !w.is_still())
+        && a.duration / sim::TURBULENCE_DT > morphwing::mission::spec::MAX_TICKS as f64
+    {
+        bail!(
+            "--duration {} s in moving air is {:.3e} turbulence ticks of {} s; at most {} (shorten the run)",
+            a.duration,
+            a.duration / sim::TURBULENCE_DT,
+            sim::TURBULENCE_DT,
+            morphwing::mission::spec::MAX_TICKS
+        );
+    }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
     let config = a.morph.config(&ac)?;

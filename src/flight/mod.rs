@@ -182,8 +182,9 @@ impl Frame {
     }
 }
 
-/// What the held trim wanted and had ([`Flight::follow_held`]).
-type HeldFollow = ([Option<f64>; 3], [Option<f64>; 3]);
+/// What the held trim wanted and had, and the target it was at
+/// ([`Flight::follow_held`]).
+type HeldFollow = ([Option<f64>; 3], [Option<f64>; 3], TrimTarget);
 
 /// The loop's configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -276,13 +277,15 @@ pub struct Flight<'m> {
     /// Of that, what held rudders' skidding turns turned
     /// ([`Flight::commanded_turn_heading`]), rad.
     skid_heading: f64,
-    /// Thrust, elevator, rudder failed off or hard-over towards a value the
-    /// trim has no solution at ([`Flight::trims_held_at`]): not held.
+    /// Thrust, elevator, rudder failed hard-over towards a value the trim
+    /// has no solution at ([`Flight::trims_held_at`]): not held.
     held_untrimmed: [bool; 3],
     /// Where the held trim stopped following its channels (no trim a step
     /// further), and where the channels were: not tried again until either
     /// moves ([`Flight::follow_held`]).
     held_follow_stopped: Option<HeldFollow>,
+    /// The operator was told where the held trim stopped (once a failure).
+    held_follow_said: bool,
     /// Wind, gust and turbulence; `None` in still air.
     atmosphere: Option<Atmosphere>,
     /// The morph configuration without failures, while a failure has
@@ -331,6 +334,7 @@ impl<'m> Flight<'m> {
             skid_heading: 0.0,
             held_untrimmed: [false; 3],
             held_follow_stopped: None,
+            held_follow_said: false,
             atmosphere: None,
             healthy_morph: None,
             sweep_wait: None,
@@ -369,6 +373,7 @@ impl<'m> Flight<'m> {
             self.held_untrimmed[ch] =
                 kind == FailureKind::HardOver && value.is_some_and(|v| !self.trims_held_at(ch, v));
             self.held_follow_stopped = None;
+            self.held_follow_said = false;
         }
         let what = match (kind, value) {
             (FailureKind::Stuck | FailureKind::Off | FailureKind::HardOver, Some(v)) => {
@@ -389,6 +394,7 @@ impl<'m> Flight<'m> {
         if ch <= 2 {
             self.held_untrimmed[ch] = false;
             self.held_follow_stopped = None;
+            self.held_follow_said = false;
         }
         format!("{} recovered; {}", CHANNEL_NAMES[ch], self.reconfigure())
     }
@@ -422,8 +428,8 @@ impl<'m> Flight<'m> {
     /// Whether the guidance's configuration with channel `ch` (thrust,
     /// elevator, rudder) held at `v` has a trim at the commanded target (warm
     /// from the commanded controls, or cold), or at the target's α without
-    /// sideslip, or in level flight (probed when an
-    /// off or hard-over channel fails, before it gets there): a surface run
+    /// sideslip, or in level flight (probed when a
+    /// hard-over channel fails, before it gets there): a surface run
     /// to its stop (0.87 rad) has none, and is flown through by the
     /// feedback as before rather than followed into it.
     fn trims_held_at(&self, ch: usize, v: f64) -> bool {
@@ -467,7 +473,8 @@ impl<'m> Flight<'m> {
             (Some(w), Some(h)) => (w - h).abs() < 1e-9,
             _ => true,
         });
-        if close || self.held_follow_stopped == Some((want, have)) {
+        let at = self.guidance.command().commanded;
+        if close || self.held_follow_stopped == Some((want, have, at)) {
             return None;
         }
         let dt = self.cfg.dt;
@@ -495,7 +502,10 @@ impl<'m> Flight<'m> {
         }
         // No trim a step further: the trim stays where it is, the
         // feedback flies the rest; said once.
-        self.held_follow_stopped = Some((want, have));
+        self.held_follow_stopped = Some((want, have, at));
+        if std::mem::replace(&mut self.held_follow_said, true) {
+            return None;
+        }
         let parts: Vec<String> = (0..3)
             .filter_map(|ch| match (want[ch], have[ch]) {
                 (Some(w), Some(h)) if (w - h).abs() >= 1e-9 => Some(format!(

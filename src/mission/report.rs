@@ -461,14 +461,24 @@ alpha_rms_max = 1.0
         assert!(failing.flown() && !failing.passed());
         let mut odd = spec.clone();
         odd.name = "ctl\u{1}x<&>".into();
+        // A flight that departs before its evaluation window has samples
+        // but no metrics: it flew and failed.
+        let mut early = spec.clone();
+        early.name = "early".into();
+        early.criteria.window = Some([0.15, 0.2]);
+        let mut early = crate::mission::run_mission(&early);
+        early.samples.truncate(3);
+        early.metrics = None;
+        early.error = Some("departed from controlled flight at t = 0.06 s".into());
+        assert!(early.flown() && summary_line(&early).starts_with("FAIL"));
         let never = MissionResult::failed(&odd, "initial trim: refused".into(), 0.0);
         assert!(!never.flown() && summary_line(&never).starts_with("ERROR"));
-        let xml = junit_xml(&[(flown, 0.1), (failing, 0.1), (never, 0.0)]);
+        let xml = junit_xml(&[(flown, 0.1), (failing, 0.1), (early, 0.1), (never, 0.0)]);
         assert!(
-            xml.contains("tests=\"3\" failures=\"1\" errors=\"1\""),
+            xml.contains("tests=\"4\" failures=\"2\" errors=\"1\""),
             "{xml}"
         );
-        assert_eq!(xml.matches("<failure ").count(), 1, "{xml}");
+        assert_eq!(xml.matches("<failure ").count(), 2, "{xml}");
         assert_eq!(xml.matches("<error ").count(), 1, "{xml}");
         // No character XML 1.0 cannot carry; the markup escaped.
         assert!(xml.chars().all(|c| c >= ' ' || c == '\n'), "{xml:?}");

@@ -124,11 +124,12 @@ impl MissionResult {
         self.error.is_none() && self.checks.iter().all(|c| c.pass)
     }
 
-    /// It flew: it has samples to judge (it may still have departed or
-    /// missed its criteria). A mission that never flew (its aircraft or
-    /// initial trim refused, no vehicle answering) has none.
+    /// It flew: it has samples (it may still have departed, before its
+    /// evaluation window too, or missed its criteria). A mission that never
+    /// flew (its aircraft or initial trim refused, no vehicle answering)
+    /// has none.
     pub fn flown(&self) -> bool {
-        self.metrics.is_some()
+        !self.samples.is_empty()
     }
 
     /// One-line reason for failure.

@@ -364,12 +364,27 @@ impl MissionSpec {
         s.source = Some(path.to_path_buf());
         // The aircraft file is part of the spec: one that does not load is
         // the spec's error (bad input), not a mission that failed.
-        if let Some(a) = s.aircraft_path() {
-            crate::aircraft::Aircraft::from_file(&a).map_err(|e| SpecError::Invalid {
-                path: p.clone(),
-                field: "vehicle.aircraft".into(),
-                problem: e.to_string(),
-            })?;
+        let ac = match s.aircraft_path() {
+            Some(a) => {
+                crate::aircraft::Aircraft::from_file(&a).map_err(|e| SpecError::Invalid {
+                    path: p.clone(),
+                    field: "vehicle.aircraft".into(),
+                    problem: e.to_string(),
+                })?
+            }
+            None => crate::aircraft::Aircraft::default(),
+        };
+        // Γ is a dihedral the wings can take.
+        let [lo, hi] = ac.wing.limits.dihedral;
+        if !(lo..=hi).contains(&s.vehicle.gamma) {
+            return Err(SpecError::Invalid {
+                path: p,
+                field: "vehicle.gamma".into(),
+                problem: format!(
+                    "{} rad is outside the wings' dihedral limits [{lo}, {hi}] rad",
+                    s.vehicle.gamma
+                ),
+            });
         }
         Ok(s)
     }
@@ -950,9 +965,6 @@ beta_rms_max = 0.05
         assert!(e.contains("broken.toml"), "{e}");
     }
 
-    /// The caret of an unknown field points at the line with the typo,
-    /// also in a section read whole first (`[path]`, chosen by `kind`),
-    /// where `toml` points at the header.
     #[test]
     fn runs_too_long_angles_past_90_degrees_late_gusts_and_long_arrays_are_refused() {
         // (replace, with, the field named, a word of the problem)
@@ -1024,6 +1036,22 @@ beta_rms_max = 0.05
     }
 
     #[test]
+    fn a_gamma_past_the_wings_dihedral_limits_is_the_specs_error() {
+        let dir = std::env::temp_dir().join(format!("mw_gamma_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("g.toml");
+        std::fs::write(&f, GOOD.replace("gamma = 0.3", "gamma = 1.55")).unwrap();
+        let e = MissionSpec::from_file(&f).unwrap_err().to_string();
+        assert!(
+            e.contains("vehicle.gamma") && e.contains("dihedral limits"),
+            "{e}"
+        );
+        std::fs::write(&f, GOOD.replace("gamma = 0.3", "gamma = 1.5")).unwrap();
+        MissionSpec::from_file(&f).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
     fn a_folder_skips_toml_files_that_are_not_specs_but_a_named_one_is_read() {
         let dir = std::env::temp_dir().join(format!("mw_collect_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -1046,6 +1074,9 @@ beta_rms_max = 0.05
         std::fs::remove_dir_all(&dir).ok();
     }
 
+    /// The caret of an unknown field points at the line with the typo,
+    /// also in a section read whole first (`[path]`, chosen by `kind`),
+    /// where `toml` points at the header.
     #[test]
     fn an_unknown_field_is_shown_at_its_line() {
         // GOOD starts with a newline: `beta_amp` is on line 10.

@@ -69,6 +69,14 @@ impl Vehicle {
                     opaque_id: 0,
                 }));
             }
+            MavMessage::MISSION_COUNT(c) if c.count == 0 => {
+                // An empty upload clears: there is nothing to clear.
+                out.push(mission_ack(
+                    &from,
+                    c.mission_type,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                ));
+            }
             MavMessage::MISSION_COUNT(c) => {
                 self.note_once(
                     "Mission upload refused: morphwing flies attitude targets (OFFBOARD) and mission specs (`morphwing mission run`), not waypoint missions".to_string(),
@@ -196,12 +204,19 @@ impl Vehicle {
         match i {
             idx::GAMMA | idx::CONSTR_SIDE | idx::MORPH_DOF => {
                 let morph = Self::morph_of(&self.params);
-                if let Err(e) = self.flight.set_morph(morph) {
+                // HOLD's level flight must trim in the new setting too.
+                let (u, a) = (
+                    self.params.get(idx::AIRSPEED),
+                    self.params.get(idx::HOLD_ALPHA),
+                );
+                let level = self.level_trim_at(u, a, &morph);
+                if let Err(e) = level.and_then(|()| {
+                    self.flight
+                        .set_morph(morph)
+                        .map_err(|e| format!("no trim with the new morph setting ({e})"))
+                }) {
                     self.params.force(i, old);
-                    return Err(format!(
-                        "{}: no trim with the new morph setting ({e}); kept {old}",
-                        params::DEFS[i].name
-                    ));
+                    return Err(format!("{}: {e}; kept {old}", params::DEFS[i].name));
                 }
             }
             idx::AIRSPEED | idx::HOLD_ALPHA => {
@@ -210,22 +225,14 @@ impl Vehicle {
                 // HOLD cannot keep its height (seen: 12 m/s accepted, held
                 // at 20.1 m/s sinking 0.65 m/s; the change to 30 m/s from
                 // there zoomed and departed).
-                let level = TrimTarget {
-                    speed: self.params.get(idx::AIRSPEED),
-                    alpha: self.params.get(idx::HOLD_ALPHA),
-                    beta: 0.0,
-                    roll: 0.0,
-                };
                 let morph = self.flight.guidance().settings().morph;
-                let cold = crate::trim::ColdSettings::default();
-                if let Err(e) = crate::trim::solve_cold(&self.model, &level, &morph, &cold) {
+                let (u, a) = (
+                    self.params.get(idx::AIRSPEED),
+                    self.params.get(idx::HOLD_ALPHA),
+                );
+                if let Err(e) = self.level_trim_at(u, a, &morph) {
                     self.params.force(i, old);
-                    return Err(format!(
-                        "{}: no level trim at {:.1} m/s, α {:.3} rad ({e}); kept {old}",
-                        params::DEFS[i].name,
-                        level.speed,
-                        level.alpha
-                    ));
+                    return Err(format!("{}: {e}; kept {old}", params::DEFS[i].name));
                 }
             }
             idx::FB_GUST => {
@@ -272,6 +279,22 @@ impl Vehicle {
             _ => {}
         }
         Ok(())
+    }
+
+    /// Whether level flight at airspeed `u` and HOLD's α `a` trims in the
+    /// morph setting `morph` (what HOLD flies): a speed or setting without
+    /// one is refused where it is set.
+    fn level_trim_at(&self, u: f64, a: f64, morph: &MorphConfig) -> Result<(), String> {
+        let level = TrimTarget {
+            speed: u,
+            alpha: a,
+            beta: 0.0,
+            roll: 0.0,
+        };
+        let cold = crate::trim::ColdSettings::default();
+        crate::trim::solve_cold(&self.model, &level, morph, &cold)
+            .map(|_| ())
+            .map_err(|e| format!("no level trim at {u:.1} m/s, α {a:.3} rad ({e})"))
     }
 
     pub(super) fn guidance_point(&self) -> crate::trim::TrimPoint {
@@ -585,7 +608,7 @@ impl Vehicle {
         kind: f32,
         instance: f32,
     ) -> (MavResult, i32) {
-        use crate::guidance::actuator::{FailureKind, CHANNELS};
+        use crate::guidance::actuator::{FailureKind, CHANNELS, CHANNEL_NAMES};
         use MavResult::*;
         if self.params.get(idx::FAILURE_EN) < 0.5 {
             self.note(
@@ -637,15 +660,20 @@ impl Vehicle {
         // Clearing all (instance 0) clears the channels that failed, each
         // with its text (it sent "recovered" for all nine); with none
         // failed it says so once.
-        let channels: Vec<usize> = if failure.is_none() && channels.len() > 1 {
+        let channels: Vec<usize> = if failure.is_none() {
             let failed: Vec<usize> = channels
-                .into_iter()
+                .iter()
+                .copied()
                 .filter(|&c| self.flight.faults()[c].is_some())
                 .collect();
             if failed.is_empty() {
+                let what = match channels[..] {
+                    [c] => format!("{} has no failure", CHANNEL_NAMES[c]),
+                    _ => "no failures".into(),
+                };
                 self.note(
                     MavSeverity::MAV_SEVERITY_NOTICE,
-                    "Failure: nothing to clear (no failures)",
+                    format!("Failure: nothing to clear ({what})"),
                 );
             }
             failed
@@ -692,6 +720,17 @@ impl Vehicle {
 
     /// Restart trimmed at `target` (time and position restart too).
     pub fn reset_to(&mut self, target: &TrimTarget) -> Result<(), String> {
+        // The reset ends in HOLD, which flies level flight at the target's
+        // airspeed and MW_HOLD_ALPHA: that must trim too.
+        let d = &params::DEFS[idx::AIRSPEED];
+        if !(d.min..=d.max).contains(&target.speed) {
+            return Err(format!(
+                "airspeed {} m/s outside [{}, {}]",
+                target.speed, d.min, d.max
+            ));
+        }
+        let morph = Self::morph_of(&self.params);
+        self.level_trim_at(target.speed, self.params.get(idx::HOLD_ALPHA), &morph)?;
         let g = Guidance::new(self.model.clone(), Self::settings(&self.params), target)
             .map_err(|e| e.to_string())?;
         let t = self.flight.time();

@@ -351,6 +351,18 @@ fn a_speed_without_a_level_trim_is_denied_and_the_speed_kept() {
     assert!((airspeed - 30.0).abs() < 0.5, "{airspeed}");
     assert_eq!(change(&mut v, 0.0, -2.0), MavResult::MAV_RESULT_ACCEPTED);
     assert_eq!(speed(&v), 25.0);
+    // A reset ends in HOLD's level flight at its airspeed: one without a
+    // level trim there is refused too, the vehicle as it was.
+    let before = *v.state();
+    assert_ne!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_MORPHWING_RESET,
+            [15.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!((speed(&v), *v.state()), (25.0, before));
     // MW_AIRSPEED by PARAM_SET is checked the same way.
     let mut out = Vec::new();
     v.handle(
