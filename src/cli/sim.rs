@@ -152,6 +152,17 @@ pub(crate) fn vec3(v: &Option<Vec<f64>>) -> Option<[f64; 3]> {
     v.as_ref().map(|v| [v[0], v[1], v[2]])
 }
 
+/// `--duration` cut into steps of `dt` stays within
+/// [`morphwing::mission::spec::MAX_TICKS`] (every one is kept in memory).
+fn within_ticks(duration: f64, dt: f64, how: &str, what: &str) -> Result<()> {
+    let n = duration / dt;
+    let max = morphwing::mission::spec::MAX_TICKS;
+    if n > max as f64 {
+        bail!("--duration {duration} s {how} is {n:.3e} steps; at most {max} {what}");
+    }
+    Ok(())
+}
+
 pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     for (name, v) in [
         ("--speed", a.target.speed),
@@ -171,15 +182,12 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     // The samples are kept for the CSV and the plot: a bound that keeps
     // them in memory (1e6 rows, ~0.3 GB; a run of 1e9 s aborted in the
     // allocator).
-    if a.duration / a.sample_dt > morphwing::mission::spec::MAX_TICKS as f64 {
-        bail!(
-            "--duration {} s at --sample-dt {} s is {:.3e} samples; at most {} are kept (shorten the run or sample less often)",
-            a.duration,
-            a.sample_dt,
-            a.duration / a.sample_dt,
-            morphwing::mission::spec::MAX_TICKS
-        );
-    }
+    within_ticks(
+        a.duration,
+        a.sample_dt,
+        &format!("at --sample-dt {} s", a.sample_dt),
+        "samples are kept; shorten the run or sample less often",
+    )?;
     let rate_vals = a.rates.clone().unwrap_or_default();
     let control_vals = [a.thrust, a.elevator, a.rudder, a.incidence]
         .into_iter()
@@ -204,16 +212,13 @@ pub(crate) fn run_sim(a: SimArgs) -> Result<i32> {
     // In moving air the flight is cut at every turbulence tick (0.02 s),
     // whatever the sampling: the same bound on those ticks (RK4 collects
     // them up front).
-    if wind.as_ref().is_some_and(|w| !w.is_still())
-        && a.duration / sim::TURBULENCE_DT > morphwing::mission::spec::MAX_TICKS as f64
-    {
-        bail!(
-            "--duration {} s in moving air is {:.3e} turbulence ticks of {} s; at most {} (shorten the run)",
+    if wind.as_ref().is_some_and(|w| !w.is_still()) {
+        within_ticks(
             a.duration,
-            a.duration / sim::TURBULENCE_DT,
             sim::TURBULENCE_DT,
-            morphwing::mission::spec::MAX_TICKS
-        );
+            "in moving air (turbulence ticks)",
+            "ticks; shorten the run",
+        )?;
     }
     let ac = a.aircraft.load()?;
     let model = Model::new(&ac)?;
