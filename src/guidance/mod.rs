@@ -265,6 +265,11 @@ pub struct Guidance<'m> {
     cmd_speed: f64,
     out: GuidanceCommand,
     cache: TrimCache,
+    /// The point whose three edge probes last passed, and the settings
+    /// they passed with: probed again only when either changes (a held
+    /// target repeats the same three solves from the same point every
+    /// tick, to the same verdict).
+    probes_passed: Option<(TrimTarget, Controls, GuidanceSettings)>,
 }
 
 fn distance(a: &TrimTarget, b: &TrimTarget) -> f64 {
@@ -381,6 +386,7 @@ impl<'m> Guidance<'m> {
             cmd_speed: 0.0,
             out,
             cache: Default::default(),
+            probes_passed: None,
         }
     }
 
@@ -869,7 +875,12 @@ impl<'m> Guidance<'m> {
                     beta: p.target.beta + sign(p.target.beta) * self.settings.edge_probe,
                     ..p.target
                 };
-                for (k, probe) in [probe_ray, probe_a, probe_b].into_iter().enumerate() {
+                let key = (p.target, p.controls, self.settings);
+                let passed_before = self.probes_passed == Some(key);
+                self.probes_passed = None;
+                let all = [probe_ray, probe_a, probe_b];
+                let probes: &[TrimTarget] = if passed_before { &[] } else { &all };
+                for (k, &probe) in probes.iter().enumerate() {
                     self.out.solves += 1;
                     let Err(mut lim) = self.probe_solve(&probe, &p) else {
                         continue;
@@ -906,6 +917,7 @@ impl<'m> Guidance<'m> {
                     break;
                 }
                 if edge.is_none() {
+                    self.probes_passed = Some(key);
                     // The probes passed: a probed edge is kept, at the same
                     // offset from the reached point, until they have passed
                     // `edge_keep_ticks` ticks in a row.

@@ -741,3 +741,56 @@ fn a_target_moving_in_steps_is_followed_at_once() {
         "the command lagged the stepping target by {worst} rad"
     );
 }
+
+/// A held target repeats the same three edge probes from the same point
+/// every tick, to the same verdict: once they have passed they are not
+/// solved again until the point or the settings change, and the command
+/// is the same bit for bit. A point whose probe fails is probed on every
+/// tick (nothing is remembered of a failure).
+#[test]
+fn passed_edge_probes_are_not_solved_again_at_a_held_point() {
+    let m = model();
+    let at = TrimTarget {
+        speed: 25.0,
+        alpha: 0.1,
+        beta: 0.1,
+        roll: 0.0,
+    };
+    let mut g = Guidance::new(&m, closed_loop_settings(0.3), &at).unwrap();
+    let first = *g.tick(&at, 0.02).unwrap();
+    assert!(first.solves >= 3, "the three probes: {first:?}");
+    assert!(!first.clamped, "{first:?}");
+    for _ in 0..5 {
+        let again = *g.tick(&at, 0.02).unwrap();
+        assert!(again.solves < 3, "no probes again: {again:?}");
+        assert_eq!(again.controls, first.controls);
+        assert_eq!(again.commanded, first.commanded);
+    }
+    // The point moves: probed again.
+    let moved = TrimTarget { beta: 0.11, ..at };
+    let c = *g.tick(&moved, 0.02).unwrap();
+    assert!(c.solves >= 4, "moved and probed: {c:?}");
+    // Other settings: probed again at the same point.
+    let mut h = Guidance::new(&m, closed_loop_settings(0.3), &at).unwrap();
+    h.tick(&at, 0.02).unwrap();
+    let mut other = closed_loop_settings(0.3);
+    other.edge_probe = 0.03;
+    h.settings = other;
+    assert!(h.tick(&at, 0.02).unwrap().solves >= 3);
+
+    // Next to the fold the α probe fails: every tick probes and bisects,
+    // and the command stays clamped.
+    let near = TrimTarget {
+        alpha: fold_at(&m, 0.3, 0.1) - 0.005,
+        ..at
+    };
+    let mut e = Guidance::new(&m, closed_loop_settings(0.3), &near).unwrap();
+    for _ in 0..3 {
+        let c = *e.tick(&near, 0.02).unwrap();
+        assert!(c.clamped, "{c:?}");
+        assert!(
+            c.solves > EDGE_BISECTIONS as u32,
+            "probed and bisected: {c:?}"
+        );
+    }
+}
