@@ -585,3 +585,29 @@ fn text_output_prints_zero_without_a_sign_and_sim_lists_summary_json() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `trim-space --fault` with a held surface that has no level-flight trim
+/// (an elevator at 0.5 rad) says so, naming the fault, instead of a bare
+/// "trim did not converge".
+#[test]
+fn a_fault_without_a_level_trim_is_named() {
+    let out = scratch("fault-no-level");
+    refused(
+        &[
+            "trim-space",
+            "--fault",
+            "elevator=0.5",
+            "--n-alpha",
+            "3",
+            "--n-beta",
+            "3",
+            "--out",
+            out.to_str().unwrap_or("out"),
+        ],
+        &[
+            "--fault \"elevator=0.5\"",
+            "no trim at the map's start",
+            "where the healthy aircraft has one",
+        ],
+    );
+}

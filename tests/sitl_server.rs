@@ -11,11 +11,20 @@ use morphwing::sitl::dialect::morphwing::*;
 use morphwing::sitl::server::{serve, LinkSpec, ServeConfig, VehicleReport, MAX_DATAGRAM};
 use morphwing::sitl::vehicle::VehicleConfig;
 
+/// A UDP port for the server to bind, free now, below Linux's ephemeral
+/// range (32768–60999): a port asked of the OS (bind to 0) and released
+/// was handed to a parallel test's client socket before the server bound
+/// it ("Address already in use"); the OS never hands out these.
 fn free_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .map(|a| a.port())
-        .expect("a free UDP port")
+    static NEXT: std::sync::atomic::AtomicU16 = std::sync::atomic::AtomicU16::new(0);
+    let base = 21_000 + (std::process::id() % 400) as u16 * 25;
+    for _ in 0..100 {
+        let p = base + NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 25;
+        if UdpSocket::bind(("127.0.0.1", p)).is_ok() {
+            return p;
+        }
+    }
+    panic!("no free UDP port in {base}..{}", base + 25)
 }
 
 /// One vehicle paced at `speedup` for `secs` of wall clock, its one link

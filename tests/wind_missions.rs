@@ -165,6 +165,19 @@ fn bad_wind_fields_are_named() {
             "wind.gust.direction",
         ),
         ("[wind]\nheight = 0.0", "wind.height"),
+        (
+            "[wind.gust]\nat = 1.0\namplitude = 100.0\nlength = 0.001",
+            "wind.gust.length",
+        ),
+        // A level or failure number where a name goes: the names it takes.
+        (
+            "[wind]\nturbulence = 2",
+            "(a string: one of `light`, `moderate`, `severe`; or sigma = σ_w in m/s)",
+        ),
+        (
+            "[[fault]]\nat = 1.0\nchannel = \"right_dihedral\"\nkind = 2",
+            "(a string: one of `ok`, `off`, `stuck`, `hard_over`, `slow`, `delayed`)",
+        ),
         ("[wind]\nturbulence = \"stormy\"", "stormy"),
         ("[wind]\nspeed = 3.0", "speed"),
     ] {

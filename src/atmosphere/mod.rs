@@ -162,10 +162,17 @@ impl WindSettings {
                     format!("{} must be finite and at most {MAX_WIND} m/s", g.amplitude),
                 ));
             }
-            if !(g.length.is_finite() && g.length > 0.0 && g.length <= 10_000.0) {
+            // A gust shorter than a metre passes in less than a guidance
+            // tick at 50 m/s, and within a few chords, where quasisteady
+            // aerodynamics do not hold; the integrator could step over it
+            // and the flight be still air's (1 mm: byte for byte).
+            if !(g.length.is_finite() && (MIN_GUST_LENGTH..=10_000.0).contains(&g.length)) {
                 return Err((
                     "wind.gust.length",
-                    format!("{} must be in (0, 10000] m", g.length),
+                    format!(
+                        "{} must be in [{MIN_GUST_LENGTH}, 10000] m (a shorter gust passes within a tick and a few chords)",
+                        g.length
+                    ),
                 ));
             }
             let d = Vector3::from(g.direction);
@@ -179,6 +186,9 @@ impl WindSettings {
         Ok(())
     }
 }
+
+/// The shortest discrete gust, m ([`WindSettings::validate`]).
+pub const MIN_GUST_LENGTH: f64 = 1.0;
 
 /// The gust velocity (NED) at time `t` for a gust entered at airspeed
 /// `speed`.

@@ -36,11 +36,16 @@ pub(crate) enum IntegratorArg {
 /// The air of `sim --wind/--turbulence/--seed/--height`, checked.
 pub(crate) fn sim_wind(a: &SimArgs) -> Result<Option<morphwing::atmosphere::WindSettings>> {
     use morphwing::atmosphere::{Severity, WindSettings};
+    if a.turbulence.is_none() && a.seed.is_some() {
+        // Said, not refused: the same command line with and without
+        // --turbulence is a natural comparison.
+        eprintln!("warning: --seed has no effect without --turbulence (still air has no noise)");
+    }
     if a.wind.is_none() && a.turbulence.is_none() {
         return Ok(None);
     }
     let mut w = WindSettings {
-        seed: a.seed,
+        seed: a.seed.unwrap_or(0),
         height: a.height,
         ..WindSettings::default()
     };
@@ -94,9 +99,9 @@ pub(crate) struct SimArgs {
     /// vertical intensity σ_w in m/s.
     #[arg(long, value_name = "LEVEL|SIGMA", allow_negative_numbers = true)]
     pub(crate) turbulence: Option<String>,
-    /// Seed of the turbulence.
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
-    pub(crate) seed: u64,
+    /// Seed of the turbulence (default 0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) seed: Option<u64>,
     /// Height above ground at the start, m (the turbulence's scales).
     #[arg(long, default_value_t = morphwing::atmosphere::DEFAULT_HEIGHT, allow_hyphen_values = true)]
     pub(crate) height: f64,

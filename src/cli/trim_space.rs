@@ -250,6 +250,30 @@ pub(crate) fn run_trim_space(a: TrimSpaceArgs) -> Result<i32> {
     let wall = Instant::now();
     let map = map_trim_space(&model, &spec, &settings, &|done, _| {
         bar.set_position(done as u64)
+    })
+    .map_err(|e| -> anyhow::Error {
+        match &a.fault {
+            // The map starts from its origin trim (level flight at the
+            // roll): where the healthy aircraft has one, the failure took it.
+            Some(f) => {
+                let mut hs = spec.clone();
+                match a.morph.config(&ac) {
+                    Ok(c) => hs.config = c,
+                    Err(e) => return e,
+                }
+                hs.alphas = vec![0.0];
+                hs.betas = vec![0.0];
+                if map_trim_space(&model, &hs, &settings, &|_, _| {}).is_err() {
+                    return e.into();
+                }
+                anyhow::anyhow!(
+                    "--fault {f:?}: no trim at the map's start (alpha 0, beta 0, roll {} rad at {} m/s) with it, where the healthy aircraft has one ({e}): nothing of the trim space is left there",
+                    a.roll,
+                    a.speed
+                )
+            }
+            None => e.into(),
+        }
     })?;
     bar.finish_and_clear();
     let map_s = wall.elapsed().as_secs_f64();

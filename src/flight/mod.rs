@@ -704,7 +704,10 @@ impl<'m> Flight<'m> {
                         }
                     }
                     Err(e) => {
-                        format!("no trim with that wing held at {v:.3} rad ({e}); not reconfigured")
+                        format!(
+                            "no trim with the {} wing held at {v:.3} rad ({e}); not reconfigured",
+                            cfg.side.name()
+                        )
                     }
                 }
             }
@@ -891,13 +894,16 @@ impl<'m> Flight<'m> {
         let mut fresh = Self::new(self.model.clone(), guidance, self.cfg, t0);
         fresh.atmosphere = self.atmosphere.take();
         fresh.move_with_air();
-        // A broken actuator stays broken.
+        // A broken actuator stays broken, and a hard-over without a trim
+        // stays flown through (restarted, it was held in the trim where the
+        // restart found it: "held at 0.183, not its 0.724").
         for (ch, f) in self.bank.faults().iter().enumerate() {
             if let Some(f) = f {
                 fresh.bank.fail(ch, f.kind, t0);
                 fresh.bank.set_fault_value(ch, f.value);
             }
         }
+        fresh.held_untrimmed = self.held_untrimmed;
         if fresh.bank.faults().iter().any(|f| f.is_some()) {
             fresh.reconfigure();
         }

@@ -321,7 +321,7 @@ impl MissionSpec {
             path: path.into(),
             message: unknown_field_at_its_line(text, &e)
                 .or_else(|| invalid_type_at_its_line(text, &e))
-                .or_else(|| named_at_its_value(text, &e))
+                .or_else(|| named_at_its_value(text, &e).map(|m| with_allowed(text, &e, m)))
                 .unwrap_or_else(|| e.to_string())
                 .trim_end()
                 .replace('\n', "\n    "),
@@ -679,6 +679,42 @@ fn named_at_its_value(text: &str, e: &toml::de::Error) -> Option<String> {
     let full = e.to_string();
     let (first, rest) = full.split_once('\n').unwrap_or((&full, ""));
     Some(format!("{first}, field `{field}`\n{rest}"))
+}
+
+/// A value that must be one of a set of names but is no string (`kind =
+/// 2`, as PX4's FAILURE_TYPE numbers it; `turbulence = 2`, as `SIM_TURB`):
+/// `message` with the names the field takes, read from serde's own error
+/// for a string that is none of them (so the list cannot go stale).
+fn with_allowed(text: &str, e: &toml::de::Error, message: String) -> String {
+    let Some(span) = e.span() else {
+        return message;
+    };
+    if !e.message().contains("wanted string") {
+        return message;
+    }
+    let (Some(before), Some(after)) = (text.get(..span.start), text.get(span.end..)) else {
+        return message;
+    };
+    let probe = format!("{before}\"?\"{after}");
+    let Err(p) = toml::from_str::<MissionSpec>(&probe) else {
+        return message;
+    };
+    match p.message().split_once("expected one of ") {
+        Some((_, names)) => {
+            // The one such field with another way to say it as a number.
+            let sigma = if message.contains("field `wind.turbulence`") {
+                "; or sigma = σ_w in m/s"
+            } else {
+                ""
+            };
+            format!(
+                "{}\n    (a string: one of {}{sigma})\n",
+                message.trim_end(),
+                names.trim_end()
+            )
+        }
+        None => message,
+    }
 }
 
 /// The error `message` in `toml`'s format with the caret under `field`,

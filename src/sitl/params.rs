@@ -310,6 +310,61 @@ pub fn decode(kind: ParamKind, v: f32) -> f64 {
     }
 }
 
+/// The type a PARAM_SET says its value has (its `param_type`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WireType {
+    /// MAV_PARAM_TYPE_REAL32: the float field is the number (what
+    /// pymavlink's `param_set_send` sends unless told otherwise).
+    Real32,
+    /// MAV_PARAM_TYPE_INT32: the float field carries the int32's bits
+    /// (PX4's bytewise encoding, what QGroundControl, MAVSDK and MAVProxy
+    /// send for an INT32 parameter).
+    Int32,
+    /// Any other MAV_PARAM_TYPE (its number); the vehicle has none.
+    Other(u8),
+}
+
+impl std::fmt::Display for WireType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WireType::Real32 => f.write_str("REAL32"),
+            WireType::Int32 => f.write_str("INT32"),
+            WireType::Other(t) => write!(f, "MAV_PARAM_TYPE {t}"),
+        }
+    }
+}
+
+impl std::fmt::Display for ParamKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ParamKind::Float => "REAL32",
+            ParamKind::Int => "INT32",
+        })
+    }
+}
+
+/// The largest magnitude up to which a REAL32 holds every integer, 2^24.
+const REAL32_EXACT: f64 = 16_777_216.0;
+
+/// A refused value as a person reads it: whole numbers as integers, else
+/// at the wire's single precision
+/// when it came from there (0.3, not 0.30000001192092896), large and tiny
+/// magnitudes with an exponent (3.4e38, not 39 digits).
+fn show(v: &f64) -> String {
+    let a = v.abs();
+    if v.fract() == 0.0 && a < 1e15 {
+        return format!("{v:.0}");
+    }
+    let exp = a.is_finite() && a != 0.0 && !(1e-4..1e7).contains(&a);
+    let single = *v as f32;
+    match (single as f64 == *v, exp) {
+        (true, true) => format!("{single:e}"),
+        (true, false) => format!("{single}"),
+        (false, true) => format!("{v:e}"),
+        (false, false) => format!("{v}"),
+    }
+}
+
 /// Why a PARAM_SET was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
@@ -319,8 +374,27 @@ pub enum ParamError {
     /// Read-only.
     #[error("parameter {0} is read-only (set it on the command line)")]
     ReadOnly(&'static str),
+    /// Sent with a type that is not the parameter's.
+    #[error("parameter {name} is {kind}; the PARAM_SET sent {sent} (nothing changed)")]
+    TypeMismatch {
+        /// Name.
+        name: &'static str,
+        /// The parameter's type.
+        kind: ParamKind,
+        /// The type the PARAM_SET said.
+        sent: WireType,
+    },
+    /// A REAL32 value for an integer parameter that is not an integer, or
+    /// beyond the integers a REAL32 holds exactly.
+    #[error("parameter {name} is an integer (INT32): value {} sent as REAL32 is not one, or not exactly (beyond ±16777216: send INT32)", show(.value))]
+    NotInteger {
+        /// Name.
+        name: &'static str,
+        /// Refused value.
+        value: f64,
+    },
     /// Not finite or out of range.
-    #[error("parameter {name}: value {value} outside [{min}, {max}]")]
+    #[error("parameter {name}: value {} outside [{min}, {max}]", show(.value))]
     OutOfRange {
         /// Name.
         name: &'static str,
@@ -360,14 +434,44 @@ impl Params {
         }
     }
 
-    /// Validate a client's new value; returns the index and the value.
-    pub fn check(&self, name: &str, wire: f32) -> Result<(usize, f64), ParamError> {
+    /// Validate a client's new value, sent as `sent`; returns the index
+    /// and the value. An INT32 parameter takes INT32 (bytewise, PX4's
+    /// encoding) or REAL32 holding a whole number (ArduPilot's way, and
+    /// pymavlink's `param_set_send` default); a REAL32 parameter takes
+    /// REAL32 only, as PX4 refuses a mismatched type.
+    pub fn check(&self, name: &str, wire: f32, sent: WireType) -> Result<(usize, f64), ParamError> {
         let i = find(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
         let d = &DEFS[i];
         if !d.writable {
             return Err(ParamError::ReadOnly(d.name));
         }
-        let v = decode(d.kind, wire);
+        let v = match (d.kind, sent) {
+            (ParamKind::Float, WireType::Real32) | (ParamKind::Int, WireType::Int32) => {
+                decode(d.kind, wire)
+            }
+            (ParamKind::Int, WireType::Real32) => {
+                let v = wire as f64;
+                // Past 2^24 a single holds only some integers: 16777217
+                // arrives as 16777216, so the number sent may not be the
+                // one meant.
+                // (Out of range is said as such.)
+                let in_range = (d.min..=d.max).contains(&v);
+                if v.is_finite() && (v.fract() != 0.0 || (in_range && v.abs() > REAL32_EXACT)) {
+                    return Err(ParamError::NotInteger {
+                        name: d.name,
+                        value: v,
+                    });
+                }
+                v
+            }
+            (kind, sent) => {
+                return Err(ParamError::TypeMismatch {
+                    name: d.name,
+                    kind,
+                    sent,
+                })
+            }
+        };
         if !v.is_finite() || v < d.min || v > d.max {
             return Err(ParamError::OutOfRange {
                 name: d.name,
@@ -415,18 +519,82 @@ mod tests {
     fn bad_values_are_refused_with_the_reason() {
         let p = Params::default();
         assert!(matches!(
-            p.check("MW_GAMMA", f32::NAN),
+            p.check("MW_GAMMA", f32::NAN, WireType::Real32),
             Err(ParamError::OutOfRange { .. })
         ));
         assert!(matches!(
-            p.check("MW_GAMMA", 9.0),
+            p.check("MW_GAMMA", 9.0, WireType::Real32),
             Err(ParamError::OutOfRange { .. })
         ));
-        assert!(matches!(p.check("NOPE", 0.0), Err(ParamError::Unknown(_))));
         assert!(matches!(
-            p.check("MAV_SYS_ID", encode(ParamKind::Int, 3.0)),
+            p.check("NOPE", 0.0, WireType::Real32),
+            Err(ParamError::Unknown(_))
+        ));
+        assert!(matches!(
+            p.check("MAV_SYS_ID", encode(ParamKind::Int, 3.0), WireType::Int32),
             Err(ParamError::ReadOnly(_))
         ));
-        assert_eq!(p.check("MW_GAMMA", 0.3).map(|x| x.0), Ok(idx::GAMMA));
+        assert_eq!(
+            p.check("MW_GAMMA", 0.3, WireType::Real32).map(|x| x.0),
+            Ok(idx::GAMMA)
+        );
+    }
+
+    /// The PARAM_SET's type decides how its value is read: an integer
+    /// parameter takes its bytewise INT32 or a whole REAL32 number (what
+    /// pymavlink sends by default: 3.0 is seed 3, not the float's bits
+    /// 1077936128), a fractional or NaN REAL32 is refused; a float
+    /// parameter refuses INT32 and every other type, naming both types.
+    #[test]
+    fn the_wire_type_decides_how_the_value_is_read() {
+        let p = Params::default();
+        let seed = find("SIM_TURB_SEED").unwrap();
+        assert_eq!(
+            p.check("SIM_TURB_SEED", 3.0, WireType::Real32),
+            Ok((seed, 3.0))
+        );
+        assert_eq!(
+            p.check(
+                "SIM_TURB_SEED",
+                encode(ParamKind::Int, 3.0),
+                WireType::Int32
+            ),
+            Ok((seed, 3.0))
+        );
+        assert!(matches!(
+            p.check("SIM_TURB_SEED", f32::NAN, WireType::Real32),
+            Err(ParamError::OutOfRange { .. })
+        ));
+        let e = p.check("SIM_TURB_SEED", 2.5, WireType::Real32).unwrap_err();
+        assert!(matches!(e, ParamError::NotInteger { .. }), "{e}");
+        assert!(e.to_string().contains("2.5"), "{e}");
+        let on = find("MW_FB_GUST").unwrap();
+        assert_eq!(p.check("MW_FB_GUST", 1.0, WireType::Real32), Ok((on, 1.0)));
+        let e = p
+            .check("SIM_WIND_E", encode(ParamKind::Int, 6.0), WireType::Int32)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter SIM_WIND_E is REAL32; the PARAM_SET sent INT32 (nothing changed)"
+        );
+        assert!(matches!(
+            p.check("MW_GAMMA", 0.3, WireType::Other(1)),
+            Err(ParamError::TypeMismatch { .. })
+        ));
+        // REAL32 integers past 2^24 are not exact: refused.
+        let e = p
+            .check("SIM_TURB_SEED", 16_777_218.0, WireType::Real32)
+            .unwrap_err();
+        assert!(matches!(e, ParamError::NotInteger { .. }), "{e}");
+        assert!(e.to_string().contains("16777218"), "{e}");
+        // Large refused values are written with an exponent, whole ones
+        // as integers.
+        let e = p
+            .check("SIM_TURB", 30_000_000.0, WireType::Real32)
+            .unwrap_err();
+        assert!(e.to_string().contains("value 30000000 outside"), "{e}");
+        let e = p.check("SIM_WIND_E", 3.4e38, WireType::Real32).unwrap_err();
+        assert!(e.to_string().contains("value 3.4"), "{e}");
+        assert!(e.to_string().contains("e38"), "{e}");
     }
 }

@@ -73,8 +73,7 @@ def test_parameters(sitl, mav):
     assert mc.param_value(mc.read_param(c, "MW_CONSTR_SIDE")) == 1
     mc.set_param(c, "MW_CONSTR_SIDE", 0, is_int=True)
 
-    # Refusals: out of range, non-finite, an integer as a plain float
-    # (1.0 is not the bytewise encoding of 1): answered with the unchanged
+    # Refusals: out of range, non-finite: answered with the unchanged
     # value and a STATUSTEXT.
     for name, val, is_int, keep in [
         ("MW_CONSTR_SIDE", 7, True, 0),
@@ -95,6 +94,27 @@ def test_parameters(sitl, mav):
     m = mc.set_param(c, "COM_OF_LOSS_T", 0.8)
     assert m.param_value == pytest.approx(0.8)
     mc.set_param(c, "COM_OF_LOSS_T", 0.5)
+
+    # pymavlink's plain param_set_send (REAL32) on an integer parameter:
+    # the number, as ArduPilot reads it (not the float's bits); a fraction
+    # is refused; a float parameter sent as INT32 is refused (PX4: type
+    # mismatch), each with the unchanged value and the reason.
+    def raw_set(name: str, value: float, ptype: int):
+        c.mav.param_set_send(c.target_system, 1, name.encode(), value, ptype)
+        return mc.recv(c, "PARAM_VALUE", 2.0, cond=lambda m: mc.param_name(m) == name)
+
+    m = raw_set("MW_CONSTR_SIDE", 1.0, mavlink.MAV_PARAM_TYPE_REAL32)
+    assert m is not None and m.param_type == 6 and mc.param_value(m) == 1, m
+    m = raw_set("MW_CONSTR_SIDE", 0.0, mavlink.MAV_PARAM_TYPE_REAL32)
+    assert mc.param_value(m) == 0, m
+    m = raw_set("MW_CONSTR_SIDE", 0.5, mavlink.MAV_PARAM_TYPE_REAL32)
+    assert mc.param_value(m) == 0, m
+    st = mc.recv_statustext(c, 1.0)
+    assert st is not None and "MW_CONSTR_SIDE" in st and "not one" in st, st
+    m = raw_set("COM_OF_LOSS_T", mc.int_to_param_float(1), mavlink.MAV_PARAM_TYPE_INT32)
+    assert m.param_value == pytest.approx(0.5), m
+    st = mc.recv_statustext(c, 1.0)
+    assert st is not None and "COM_OF_LOSS_T is REAL32" in st and "INT32" in st, st
     # Unknown names: no PARAM_VALUE, but the vehicle keeps answering.
     assert mc.read_param(c, "NO_SUCH_PARAM", timeout=0.6) is None
     assert mc.read_param(c, "MW_GAMMA") is not None

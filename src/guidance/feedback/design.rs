@@ -6,6 +6,9 @@ use super::*;
 /// Why a gain design failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DesignError {
+    /// Every feedback input is frozen by failures: nothing to feed back.
+    #[error("no control left to feed back (every input's channels failed)")]
+    NoInputs,
     /// A linearization or discretization produced a non-finite number.
     #[error("non-finite linearization")]
     NonFinite,
@@ -234,6 +237,9 @@ impl DesignJob {
     pub fn advance(&mut self, model: &Model) -> Option<Result<Design, DesignError>> {
         match std::mem::replace(&mut self.stage, JobStage::Done) {
             JobStage::Start => {
+                if self.reduction.frozen.iter().all(|&f| f) {
+                    return Some(Err(DesignError::NoInputs));
+                }
                 let lin = continuous_model_reduced(model, &self.point, &self.reduction);
                 if ![&lin.a, &lin.b, &lin.b1, &lin.b2]
                     .iter()

@@ -123,7 +123,12 @@ impl Vehicle {
             }
             MavMessage::PARAM_SET(s) => {
                 let name = s.param_id.to_str().unwrap_or("").to_string();
-                match self.params.check(&name, s.param_value) {
+                let sent = match s.param_type {
+                    MavParamType::MAV_PARAM_TYPE_REAL32 => params::WireType::Real32,
+                    MavParamType::MAV_PARAM_TYPE_INT32 => params::WireType::Int32,
+                    t => params::WireType::Other(t as u8),
+                };
+                match self.params.check(&name, s.param_value, sent) {
                     Ok((i, v)) => {
                         if let Err(e) = self.apply_param(i, v) {
                             self.note(MavSeverity::MAV_SEVERITY_WARNING, e);
@@ -571,6 +576,7 @@ impl Vehicle {
                     // one after by it.
                     Ok(()) => {
                         self.stats.commanded_resets += 1;
+                        self.end_departure_run();
                         (
                             MAV_RESULT_ACCEPTED,
                             (self.flight.time() * 1e3).round() as i32,

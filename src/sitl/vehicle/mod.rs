@@ -171,6 +171,28 @@ pub enum Health {
     Diverged,
 }
 
+/// Departures (and crashes) in a row, each within
+/// [`modes::DEPARTURE_WINDOW`] of the last: how many, since when, the last
+/// one, and when the vehicle last said it keeps departing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DepartureRun {
+    count: u32,
+    since: f64,
+    last: f64,
+    said: f64,
+}
+
+impl Default for DepartureRun {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            since: f64::NEG_INFINITY,
+            last: f64::NEG_INFINITY,
+            said: f64::NEG_INFINITY,
+        }
+    }
+}
+
 /// Counters a test or the operator can read.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct VehicleStats {
@@ -312,8 +334,20 @@ pub struct Vehicle {
     /// Refusals of what clients ask for routinely (an unsupported command
     /// or message), worded once each ([`Vehicle::note_once`]).
     noted_once: std::collections::HashSet<String>,
-    /// Last STATUSTEXT about a failed gain design (one a second at most).
-    last_feedback_note: f64,
+    /// Why the feedback flies open loop (its design failed), as last said:
+    /// said again only when the reason changes, and gains that come back
+    /// are said once. `None` while it has gains.
+    feedback_open_loop: Option<std::mem::Discriminant<crate::guidance::feedback::DesignError>>,
+    /// The run of departures and crashes, each within
+    /// [`modes::DEPARTURE_WINDOW`] of the last ([`Vehicle::count_departure`]).
+    departures: DepartureRun,
+    /// The last departure or crash has not been restarted from
+    /// (`MW_AUTO_RESET` 0, or the reset failed): the state still departs,
+    /// tick after tick, and that is the same departure.
+    still_departed: bool,
+    /// The failure texts said during the run of departures: a restart
+    /// into the same failure does not say them again (a new one is said).
+    run_texts: Vec<String>,
     /// The `id` of the last chunked STATUSTEXT.
     next_text_id: u16,
     /// Simulation time the wall clock stands for when a message arrives
@@ -520,7 +554,10 @@ impl Vehicle {
             statustext: VecDeque::new(),
             last_rejection_note: f64::NEG_INFINITY,
             noted_once: Default::default(),
-            last_feedback_note: f64::NEG_INFINITY,
+            feedback_open_loop: None,
+            departures: DepartureRun::default(),
+            still_departed: false,
+            run_texts: Vec::new(),
             next_text_id: 0,
             rx_time: 0.0,
             link_errors: 0,

@@ -3,7 +3,116 @@
 
 use super::*;
 
+/// A departure or crash this soon (flight seconds) after the last one
+/// continues a run of them (a hard-over elevator departs 1–6 s after each
+/// restart).
+pub const DEPARTURE_WINDOW: f64 = 15.0;
+/// The health stays DIVERGED (HEARTBEAT CRITICAL) this long after each
+/// departure or crash, s.
+pub const DIVERGED_HEALTH: f64 = 5.0;
+/// From this many departures in a run on, the vehicle says once that it
+/// keeps departing and stops wording each departure and restart.
+pub const DEPARTURE_LOOP: u32 = 3;
+/// While it keeps departing, it says so again at most this often.
+const LOOP_REMINDER: f64 = 30.0;
+
 impl Vehicle {
+    /// Count a departure or crash at flight time `t` into the run
+    /// ([`DepartureRun`]); whether it is to be worded (false from the
+    /// [`DEPARTURE_LOOP`]-th of a run on, which says so itself). `None`
+    /// while the last one was not restarted from (`MW_AUTO_RESET` 0 or a
+    /// failed reset): the same departure, not counted or said again.
+    pub(super) fn count_departure(&mut self, t: f64) -> Option<bool> {
+        if self.still_departed {
+            self.departures.last = t;
+            return None;
+        }
+        let auto_reset = self.params.get(idx::AUTO_RESET) >= 0.5;
+        let r = &mut self.departures;
+        if t - r.last < DEPARTURE_WINDOW {
+            r.count += 1;
+        } else {
+            r.count = 1;
+            r.since = t;
+        }
+        r.last = t;
+        let (count, since) = (r.count, r.since);
+        if count == DEPARTURE_LOOP || (count > DEPARTURE_LOOP && t - r.said >= LOOP_REMINDER) {
+            r.said = t;
+            let failed = if self.failed_channels() != 0 {
+                "; a failure is injected: clear it (MAV_CMD_INJECT_FAILURE type 0)"
+            } else {
+                ""
+            };
+            let restarts = if auto_reset {
+                "restarts go on, worded again"
+            } else {
+                "worded again"
+            };
+            self.note(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                format!(
+                    "Departing repeatedly: {count} departures since t={since:.1}s, each within \
+                     {DEPARTURE_WINDOW:.0} s of the last; {restarts} once it flies \
+                     {DEPARTURE_WINDOW:.0} s{failed}"
+                ),
+            );
+        }
+        Some(count < DEPARTURE_LOOP)
+    }
+
+    /// Whether a failure text is to be said now: always outside a run of
+    /// departures; in one, only if the run has not said it yet (a restart
+    /// into the same failure says it again, a new failure is new).
+    pub(super) fn say_in_run(&mut self, text: &str) -> bool {
+        if self.departures.count == 0 {
+            return true;
+        }
+        if self.run_texts.iter().any(|t| t == text) {
+            return false;
+        }
+        self.run_texts.push(text.to_string());
+        true
+    }
+
+    /// A commanded reset (MORPHWING_RESET) ends any run of departures.
+    pub(super) fn end_departure_run(&mut self) {
+        self.departures = DepartureRun::default();
+        self.still_departed = false;
+        self.run_texts.clear();
+    }
+
+    /// Whether the vehicle is in a run of departures past
+    /// [`DEPARTURE_LOOP`] (its departure texts muted).
+    pub(super) fn departing_repeatedly(&self) -> bool {
+        self.departures.count >= DEPARTURE_LOOP
+    }
+
+    /// End the run of departures once `t` is [`DEPARTURE_WINDOW`] past the
+    /// last one (saying so if it was a loop); whether the last departure
+    /// is less than [`DIVERGED_HEALTH`] ago.
+    pub(super) fn departure_run_on(&mut self, t: f64) -> bool {
+        let r = self.departures;
+        if r.count == 0 {
+            return false;
+        }
+        if t - r.last < DEPARTURE_WINDOW {
+            return t - r.last < DIVERGED_HEALTH;
+        }
+        if r.count >= DEPARTURE_LOOP {
+            self.note(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!(
+                    "Flying again: {} departures from t={:.1}s to t={:.1}s",
+                    r.count, r.since, r.last
+                ),
+            );
+        }
+        self.departures.count = 0;
+        self.run_texts.clear();
+        false
+    }
+
     /// Enter HOLD's reference: the heading of the flown path and the
     /// present height are what HOLD keeps (with feedback).
     pub(super) fn enter_hold(&mut self) {
@@ -196,44 +305,61 @@ impl Vehicle {
             );
             return;
         }
+        let Some(loud) = self.count_departure(t) else {
+            // Still down from the last crash (no restart): the same one.
+            self.restart_after("crash", !self.departing_repeatedly());
+            return;
+        };
         self.stats.crashes += 1;
-        self.note(
-            MavSeverity::MAV_SEVERITY_CRITICAL,
-            format!(
-                "Crashed in {} at {sink:.1} m/s sink, roll {:.0}, pitch {:.0} deg",
-                self.mode.name(),
-                roll.to_degrees(),
-                pitch.to_degrees()
-            ),
-        );
-        self.restart_after("crash");
+        if loud {
+            self.note(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                format!(
+                    "Crashed in {} at {sink:.1} m/s sink, roll {:.0}, pitch {:.0} deg",
+                    self.mode.name(),
+                    roll.to_degrees(),
+                    pitch.to_degrees()
+                ),
+            );
+        }
+        self.restart_after("crash", loud);
     }
 
     /// Restart in level trim and HOLD after a departure or a crash (when
-    /// `MW_AUTO_RESET` is on); the health shows it.
-    pub(super) fn restart_after(&mut self, what: &str) {
+    /// `MW_AUTO_RESET` is on), saying so if `loud`; the health shows it
+    /// (DIVERGED for [`DIVERGED_HEALTH`] after it).
+    pub(super) fn restart_after(&mut self, what: &str, loud: bool) {
         let speed = self.params.get(idx::AIRSPEED);
-        self.stats.resets += 1;
+        self.health = Health::Diverged;
+        self.still_departed = true;
         if self.params.get(idx::AUTO_RESET) >= 0.5 {
+            self.stats.resets += 1;
             let level = TrimTarget {
                 speed,
                 alpha: self.params.get(idx::HOLD_ALPHA),
                 beta: 0.0,
                 roll: 0.0,
             };
-            if let Err(e) = self.reset_to(&level) {
-                self.note(
-                    MavSeverity::MAV_SEVERITY_EMERGENCY,
-                    format!("Reset failed: {e}"),
-                );
-            } else {
-                self.note(
-                    MavSeverity::MAV_SEVERITY_WARNING,
-                    format!("Restarted in level trim after the {what}, HOLD"),
-                );
+            match self.reset_to(&level) {
+                Err(e) => {
+                    if loud {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_EMERGENCY,
+                            format!("Reset failed: {e}"),
+                        );
+                    }
+                }
+                Ok(()) => {
+                    self.still_departed = false;
+                    if loud {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_WARNING,
+                            format!("Restarted in level trim after the {what}, HOLD"),
+                        );
+                    }
+                }
             }
         }
-        self.health = Health::Diverged;
     }
 
     /// What HOLD holds: (heading rad from north, height above home m). The

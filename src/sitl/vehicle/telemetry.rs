@@ -307,6 +307,10 @@ impl Vehicle {
                 if self.failed_channels() != 0 {
                     health.remove(S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS);
                 }
+                // The feedback is on but has no gains: it flies open loop.
+                if self.feedback_open_loop.is_some() {
+                    health.remove(S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL);
+                }
                 MavMessage::SYS_STATUS(SYS_STATUS_DATA {
                     onboard_control_sensors_present: present,
                     onboard_control_sensors_enabled: present,

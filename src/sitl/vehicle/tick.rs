@@ -160,15 +160,22 @@ impl Vehicle {
             &times,
             |ts, xs, u| samples.push((ts, *xs, *u)),
         );
+        // A restart into the same failure words its reconfiguration again:
+        // not while the vehicle keeps departing.
         if let Some(text) = &tick.reconfigured {
-            self.note(
-                MavSeverity::MAV_SEVERITY_CRITICAL,
-                format!("Failure: {text}"),
-            );
+            if self.say_in_run(text) {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    format!("Failure: {text}"),
+                );
+            }
         }
+        let departing = self.departure_run_on(t0);
         match &tick.rejected {
             None => {
-                if self.health != Health::TargetRejected || self.mode != Mode::Offboard {
+                if departing {
+                    self.health = Health::Diverged;
+                } else if self.health != Health::TargetRejected || self.mode != Mode::Offboard {
                     self.health = if tick.command.healthy {
                         Health::Ok
                     } else {
@@ -181,23 +188,37 @@ impl Vehicle {
                 tracing::debug!("guidance refused {target:?}: {e}");
             }
         }
+        // The feedback's gain design: said when it fails (and when its
+        // reason changes), and once when gains are back; not on every
+        // retry (a design that cannot succeed is retried every tick).
         if let Some(fb) = &tick.feedback {
-            if fb.design_failed && t0 - self.last_feedback_note >= 1.0 {
-                self.last_feedback_note = t0;
-                let why = self
-                    .flight
-                    .feedback()
-                    .and_then(|f| f.last_error())
-                    .map(|e| e.to_string())
-                    .unwrap_or_default();
+            if fb.design_failed {
+                // The kind of failure, not its text (an unstable design's
+                // carries a number that moves with the point).
+                let err = self.flight.feedback().and_then(|f| f.last_error()).cloned();
+                let kind = err.as_ref().map(std::mem::discriminant);
+                if kind.is_some() && self.feedback_open_loop != kind {
+                    let why = err.map(|e| e.to_string()).unwrap_or_default();
+                    self.note(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        format!(
+                            "Feedback gains failed at a {:.3} b {:.3}: {why}; open loop",
+                            tick.command.commanded.alpha, tick.command.commanded.beta
+                        ),
+                    );
+                    self.feedback_open_loop = kind;
+                }
+            } else if fb.active && self.feedback_open_loop.take().is_some() {
                 self.note(
-                    MavSeverity::MAV_SEVERITY_WARNING,
+                    MavSeverity::MAV_SEVERITY_INFO,
                     format!(
-                        "Feedback gains failed at a {:.3} b {:.3}: {why}; open loop",
+                        "Feedback gains designed at a {:.3} b {:.3}: closed loop again",
                         tick.command.commanded.alpha, tick.command.commanded.beta
                     ),
                 );
             }
+        } else {
+            self.feedback_open_loop = None;
         }
         self.stats.ticks += 1;
         for (ts, i) in due {
@@ -209,23 +230,37 @@ impl Vehicle {
         }
         // Departure or divergence: report and restart.
         if let Some(why) = tick.departure {
-            self.note(
-                MavSeverity::MAV_SEVERITY_CRITICAL,
-                format!("Departed at t={t1:.1}s: {why}"),
-            );
-            self.restart_after("departure");
+            let loud = match self.count_departure(t1) {
+                Some(loud) => {
+                    if loud {
+                        self.note(
+                            MavSeverity::MAV_SEVERITY_CRITICAL,
+                            format!("Departed at t={t1:.1}s: {why}"),
+                        );
+                    }
+                    loud
+                }
+                // The same departure, not restarted from: restarted now if
+                // MW_AUTO_RESET has been turned on since.
+                None => !self.departing_repeatedly(),
+            };
+            self.restart_after("departure", loud);
         } else if self.height() <= 0.0 {
             self.ground_contact(t1);
-        } else if self.mode == Mode::Takeoff
-            && (self.height() - self.takeoff_height).abs() <= TAKEOFF_DONE
-        {
-            self.mode = Mode::Hold;
-            self.enter_hold();
-            self.hold_ref.1 = START_HEIGHT - self.takeoff_height;
-            self.note(
-                MavSeverity::MAV_SEVERITY_INFO,
-                format!("Takeoff complete at {:.1} m: HOLD", self.height()),
-            );
+        } else {
+            // Flying, not departed: a departure from here on is a new one.
+            self.still_departed = false;
+            if self.mode == Mode::Takeoff
+                && (self.height() - self.takeoff_height).abs() <= TAKEOFF_DONE
+            {
+                self.mode = Mode::Hold;
+                self.enter_hold();
+                self.hold_ref.1 = START_HEIGHT - self.takeoff_height;
+                self.note(
+                    MavSeverity::MAV_SEVERITY_INFO,
+                    format!("Takeoff complete at {:.1} m: HOLD", self.height()),
+                );
+            }
         }
     }
 

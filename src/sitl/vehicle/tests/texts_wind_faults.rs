@@ -537,3 +537,141 @@ fn the_elevator_off_in_hold_is_followed_by_the_trim_and_flown_on() {
     let (roll, pitch, _) = euler_of(&v);
     assert!(roll.abs() < 0.1 && pitch.abs() < 0.1, "{roll} {pitch}");
 }
+
+use crate::sitl::vehicle::modes::{DEPARTURE_LOOP, DEPARTURE_WINDOW};
+
+fn count(texts: &str, what: &str) -> usize {
+    texts.matches(what).count()
+}
+
+/// A hard-over elevator departs within seconds of every restart: the
+/// vehicle words the first departures, then says once that it keeps
+/// departing and goes quiet (it restarted 16 times in 20 s with three
+/// texts each); the health is DIVERGED (HEARTBEAT CRITICAL) after each;
+/// cleared, it flies again and says so.
+#[test]
+fn a_departure_loop_is_said_once_and_shown_in_the_health() {
+    let mut v = vehicle(VehicleConfig::default());
+    assert_eq!(
+        inject(&mut v, 102.0, 4.0, 2.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    drained_texts(&mut v);
+    // Until the loop is said, and right after a departure: DIVERGED.
+    assert!(super::ground::run_until(&mut v, 120.0, |v| v.departing_repeatedly()));
+    assert_eq!(v.health(), Health::Diverged);
+    match v.message(
+        HEARTBEAT_DATA::ID,
+        v.time(),
+        v.flight.state(),
+        v.flight.commanded(),
+    ) {
+        Some(MavMessage::HEARTBEAT(h)) => {
+            assert_eq!(h.system_status, MavState::MAV_STATE_CRITICAL)
+        }
+        m => panic!("{m:?}"),
+    }
+    run(&mut v, 40.0, None);
+    let (_, texts) = drained_texts(&mut v);
+    let resets = v.stats().resets;
+    assert!(
+        resets >= 2 * DEPARTURE_LOOP as u64,
+        "{resets} restarts: {texts}"
+    );
+    // Said at the third departure, and again 30 s later.
+    assert_eq!(count(&texts, "Departing repeatedly"), 2, "{texts}");
+    assert!(
+        count(&texts, "Departed at") < DEPARTURE_LOOP as usize,
+        "{texts}"
+    );
+    assert!(
+        count(&texts, "Restarted in level trim") < DEPARTURE_LOOP as usize,
+        "{texts}"
+    );
+    assert!(
+        count(&texts, "Failure:") < DEPARTURE_LOOP as usize,
+        "{texts}"
+    );
+    assert!(
+        texts.contains("clear it (MAV_CMD_INJECT_FAILURE type 0)"),
+        "{texts}"
+    );
+    // Restarted, the hard-over is still flown through, not held in the
+    // trim where the restart found it.
+    assert!(!texts.contains("not its"), "{texts}");
+    // Cleared: flies again, said once, healthy once the window has passed.
+    assert_eq!(
+        inject(&mut v, 102.0, 0.0, 2.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let before = v.stats().resets;
+    run(&mut v, 2.0 * DEPARTURE_WINDOW, None);
+    let (_, texts) = drained_texts(&mut v);
+    assert!(v.stats().resets <= before + 1, "{texts}");
+    assert_eq!(count(&texts, "Flying again:"), 1, "{texts}");
+    assert_eq!(v.health(), Health::Ok, "{texts}");
+}
+
+/// With every servo stuck the feedback has no input left and flies open
+/// loop: said once, with that reason (it was "non-finite linearization",
+/// said every second, for ever), and the rate-control health bit cleared.
+#[test]
+fn a_feedback_without_gains_is_said_once_and_clears_rate_control_health() {
+    let rate_ok = |v: &Vehicle| match v.message(
+        SYS_STATUS_DATA::ID,
+        v.time(),
+        v.flight.state(),
+        v.flight.commanded(),
+    ) {
+        Some(MavMessage::SYS_STATUS(s)) => s
+            .onboard_control_sensors_health
+            .contains(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL),
+        m => panic!("{m:?}"),
+    };
+    let mut v = vehicle(VehicleConfig::default());
+    assert!(rate_ok(&v));
+    assert_eq!(
+        inject(&mut v, 102.0, 2.0, 0.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    run(&mut v, 10.0, None);
+    let (_, texts) = drained_texts(&mut v);
+    assert_eq!(count(&texts, "Feedback gains failed"), 1, "{texts}");
+    assert!(!texts.contains("non-finite"), "{texts}");
+    assert!(texts.contains("no control left to feed back"), "{texts}");
+    assert!(!rate_ok(&v));
+}
+
+/// With MW_AUTO_RESET 0 a departure is not restarted from: the state
+/// stays departed tick after tick, and that is one departure, said once,
+/// not on every tick (a tumbling aircraft comes in and out of the
+/// departure bounds, each a departure of its own); turned on again, the
+/// vehicle restarts at the next departure and says so.
+#[test]
+fn without_auto_reset_a_departure_is_said_once() {
+    let mut v = vehicle(VehicleConfig::default());
+    assert!(v.apply_param(params::idx::AUTO_RESET, 0.0).is_ok());
+    assert_eq!(
+        inject(&mut v, 102.0, 4.0, 2.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    drained_texts(&mut v);
+    assert!(super::ground::run_until(&mut v, 60.0, |v| v.still_departed));
+    let t0 = v.time();
+    let mut ticks_departed = 0;
+    while v.time() < t0 + 10.0 {
+        let dt = v.dt();
+        run(&mut v, dt, None);
+        ticks_departed += v.still_departed as usize;
+    }
+    let (_, texts) = drained_texts(&mut v);
+    let said = count(&texts, "Departed at") + count(&texts, "Crashed in");
+    assert!(
+        ticks_departed > 10 * said,
+        "{ticks_departed} ticks departed: {texts}"
+    );
+    assert!(said <= DEPARTURE_LOOP as usize, "{texts}");
+    assert_eq!(v.stats().resets, 0);
+    assert!(v.apply_param(params::idx::AUTO_RESET, 1.0).is_ok());
+    assert!(super::ground::run_until(&mut v, 60.0, |v| v.stats().resets > 0));
+}
