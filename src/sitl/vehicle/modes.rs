@@ -18,14 +18,15 @@ const LOOP_REMINDER: f64 = 30.0;
 
 impl Vehicle {
     /// Count a departure or crash at flight time `t` into the run
-    /// ([`DepartureRun`]); whether it is to be worded (false from the
-    /// [`DEPARTURE_LOOP`]-th of a run on, which says so itself). `None`
-    /// while the last one was not restarted from (`MW_AUTO_RESET` 0 or a
-    /// failed reset): the same departure, not counted or said again.
-    pub(super) fn count_departure(&mut self, t: f64) -> Option<bool> {
+    /// ([`DepartureRun`]): `(new, loud)`. Not `new` while the last one was
+    /// not restarted from (`MW_AUTO_RESET` 0 or a failed reset): the same
+    /// departure, not counted or said again. `loud`: its restart is to be
+    /// worded (false from the [`DEPARTURE_LOOP`]-th of a run on, which
+    /// says so itself).
+    pub(super) fn count_departure(&mut self, t: f64) -> (bool, bool) {
         if self.still_departed {
             self.departures.last = t;
-            return None;
+            return (false, !self.departing_repeatedly());
         }
         let auto_reset = self.params.get(idx::AUTO_RESET) >= 0.5;
         let r = &mut self.departures;
@@ -58,7 +59,7 @@ impl Vehicle {
                 ),
             );
         }
-        Some(count < DEPARTURE_LOOP)
+        (true, count < DEPARTURE_LOOP)
     }
 
     /// Whether a failure text is to be said now: always outside a run of
@@ -305,13 +306,11 @@ impl Vehicle {
             );
             return;
         }
-        let Some(loud) = self.count_departure(t) else {
-            // Still down from the last crash (no restart): the same one.
-            self.restart_after("crash", !self.departing_repeatedly());
-            return;
-        };
-        self.stats.crashes += 1;
-        if loud {
+        let (new, loud) = self.count_departure(t);
+        if new {
+            self.stats.crashes += 1;
+        }
+        if new && loud {
             self.note(
                 MavSeverity::MAV_SEVERITY_CRITICAL,
                 format!(

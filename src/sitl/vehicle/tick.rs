@@ -161,7 +161,7 @@ impl Vehicle {
             |ts, xs, u| samples.push((ts, *xs, *u)),
         );
         // A restart into the same failure words its reconfiguration again:
-        // not while the vehicle keeps departing.
+        // said once in a run of departures ([`Vehicle::say_in_run`]).
         if let Some(text) = &tick.reconfigured {
             if self.say_in_run(text) {
                 self.note(
@@ -230,20 +230,15 @@ impl Vehicle {
         }
         // Departure or divergence: report and restart.
         if let Some(why) = tick.departure {
-            let loud = match self.count_departure(t1) {
-                Some(loud) => {
-                    if loud {
-                        self.note(
-                            MavSeverity::MAV_SEVERITY_CRITICAL,
-                            format!("Departed at t={t1:.1}s: {why}"),
-                        );
-                    }
-                    loud
-                }
-                // The same departure, not restarted from: restarted now if
-                // MW_AUTO_RESET has been turned on since.
-                None => !self.departing_repeatedly(),
-            };
+            // The same departure, not restarted from, is not said again
+            // (and restarted now if MW_AUTO_RESET has been turned on since).
+            let (new, loud) = self.count_departure(t1);
+            if new && loud {
+                self.note(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    format!("Departed at t={t1:.1}s: {why}"),
+                );
+            }
             self.restart_after("departure", loud);
         } else if self.height() <= 0.0 {
             self.ground_contact(t1);
