@@ -113,18 +113,19 @@ fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
 
 /// Without the stall protection, designed at once, a probed edge let go at
 /// once, the rudder's edge at the limit itself (the defaults before
-/// session 16), the twenty run to the end with
-/// the wings level within 10° (measured 4.6°). The roll at the clamp of the
-/// rapid scrolls is chaotic without the protection: spread, the rapid
-/// scroll at T = 5 s, Γ 0.3 outboard, rolls to 13°, and with the probed
-/// edge kept 3 ticks to 42° (the feedback's incidence share stalls a wing
-/// at the clamp). Chaotic also in the sense that the integration error
-/// decides it: the rapid scroll at T = 5 s, Γ 0 inboard (onboard
-/// guidance), rolls to 4.6° at rtol 1e-9 / atol 1e-11 and tighter, and at
-/// the mission default 1e-6 with Hairer's component-wise error norm, but
-/// to 24–25° at 1e-6 with the flight error norm and at 1e-8 / 1e-10; so
-/// these are flown at rtol 1e-9, where the answer no longer depends on the
-/// integrator.
+/// session 16), the twenty run to the end with the wings level within 30°
+/// (measured 25.2°, in the rapid scroll at T = 5 s, Γ 0 inboard; every
+/// other within 4°). The roll at the clamp of the rapid scrolls is chaotic
+/// without the protection: spread, the rapid scroll at T = 5 s, Γ 0.3
+/// outboard, rolls to 13°, and with the probed edge kept 3 ticks to 42°
+/// (the feedback's incidence share stalls a wing at the clamp). Chaotic
+/// also in the sense that small changes of the model decide it: with the
+/// actuators' C² quintic segments (until session 28) the rapid scroll at
+/// T = 5 s, Γ 0 inboard rolled to 4.6° at rtol 1e-9 and tighter but to
+/// 24–25° at 1e-6 and at 1e-8; with the C¹ cubic segments it rolls to
+/// 25.2° (precomputed) and 24.2° (onboard guidance) at every tolerance from
+/// 1e-6 to 1e-11. These are flown at rtol 1e-9, where the answer does not
+/// depend on the integrator.
 #[test]
 fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end() {
     let unprotected = |s: &mut MissionSpec| {
@@ -141,6 +142,6 @@ fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end
         s.run.edge_brake = Some(0.0);
         s.run.max_accel = Some(0.0);
     };
-    let bad = fly_both("-protect", &unprotected, 10.0);
+    let bad = fly_both("-protect", &unprotected, 30.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

@@ -265,3 +265,34 @@ fn the_flight_error_norm_holds_a_turbulent_flight_to_a_tight_reference_in_a_thir
         "flight norm {bs} steps per tick against {cs}"
     );
 }
+
+/// The actuators' C¹ segments and the ticks' stretched last steps
+/// ([`morphwing::flight::TICK_REACH_END`]): the closed loop's tick-to-tick
+/// commands in turbulence cost the integrator about one step per tick, as
+/// a still hold does (the C² quintic took 2.2), and the flight stays
+/// within a hundredth of a degree of a tight reference.
+#[test]
+fn a_turbulent_closed_loop_hold_takes_about_one_step_per_tick() {
+    let spec = spec("[wind]\nturbulence = \"moderate\"\nseed = 1", 10.0);
+    let mission = morphwing::mission::run::flight_config(&spec).dopri;
+    let reference = morphwing::integrate::DopriSettings {
+        rtol: 1e-10,
+        atol: 1e-12,
+        ..mission
+    };
+    let (r, _) = hold_angles(&spec, Some(reference));
+    let (b, steps) = hold_angles(&spec, None);
+    let worst = b.iter().zip(&r).fold(0.0f64, |m, (x, y)| {
+        m.max((x.0 - y.0).abs()).max((x.1 - y.1).abs())
+    });
+    eprintln!(
+        "10 s hold, moderate turbulence: {steps:.3} steps per tick, α/β within {:.1e}° of the reference",
+        worst.to_degrees()
+    );
+    assert!(steps < 1.2, "{steps} steps per tick");
+    assert!(
+        worst.to_degrees() < 0.01,
+        "off the reference by {}°",
+        worst.to_degrees()
+    );
+}

@@ -12,7 +12,7 @@
 //! - With feedback on ([`FlightConfig::feedback`]) the gain-scheduled LQR of
 //!   [`crate::guidance::feedback`] corrects around the trim; the flown state
 //!   is expressed in the path frame ([`Frame`]) the target is relative to.
-//! - The actuators ([`ActuatorBank`]) turn the tick's command into C²
+//! - The actuators ([`ActuatorBank`]) turn the tick's command into C¹
 //!   segments; Dormand–Prince integrates the full model over the tick, with
 //!   dense-output samples at the times the caller asks for.
 //! - A target with roll is a coordinated turn ([`crate::trim`]): the path
@@ -253,6 +253,23 @@ fn held_description(h: &crate::trim::HeldSurfaces) -> String {
     parts.join("; ")
 }
 
+/// The share of the rest of a tick that a step proposal must cover to be
+/// stretched to the tick's end ([`DopriSettings::reach_end`]). Measured on
+/// the 60 s closed-loop hold in moderate turbulence (README, "What it
+/// costs"): 1.30 steps (9.0 rhs) per tick without, 1.10 (7.9) at 0.7.
+pub const TICK_REACH_END: f64 = 0.7;
+
+/// The integrator settings of a tick of length `dt`: steps no longer than
+/// the tick, and a proposal that covers most of what is left of the tick
+/// finishes it.
+fn tick_dopri(dopri: &DopriSettings, dt: f64) -> DopriSettings {
+    DopriSettings {
+        h_max: dt,
+        reach_end: TICK_REACH_END,
+        ..*dopri
+    }
+}
+
 /// The flight loop of one vehicle.
 #[derive(Debug, Clone)]
 pub struct Flight<'m> {
@@ -312,10 +329,7 @@ impl<'m> Flight<'m> {
         let start = *guidance.command();
         let x = start.commanded.state(&model);
         let bank = ActuatorBank::new(cfg.actuator, &start.controls.inputs(), t0, lo, hi);
-        let dp = Dopri5::new(DopriSettings {
-            h_max: cfg.dt,
-            ..cfg.dopri
-        });
+        let dp = Dopri5::new(tick_dopri(&cfg.dopri, cfg.dt));
         Self {
             model,
             guidance,
@@ -922,10 +936,7 @@ impl<'m> Flight<'m> {
         if let Some(f) = self.feedback.as_mut() {
             f.reset();
         }
-        self.dp = Dopri5::new(DopriSettings {
-            h_max: self.cfg.dt,
-            ..self.cfg.dopri
-        });
+        self.dp = Dopri5::new(tick_dopri(&self.cfg.dopri, self.cfg.dt));
         // A failed wing stays failed: the new guidance's configuration is
         // the healthy one to return to.
         if self.bank.faults().iter().any(|f| f.is_some()) {
@@ -968,10 +979,7 @@ impl<'m> Flight<'m> {
     /// Change the integrator settings (tolerances).
     pub fn set_dopri(&mut self, dopri: DopriSettings) {
         self.cfg.dopri = dopri;
-        self.dp = Dopri5::new(DopriSettings {
-            h_max: self.cfg.dt,
-            ..dopri
-        });
+        self.dp = Dopri5::new(tick_dopri(&dopri, self.cfg.dt));
     }
 
     /// Change the tick length.

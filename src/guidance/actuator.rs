@@ -1,8 +1,15 @@
 //! Actuators between guidance ticks: every channel (thrust, elevator,
-//! rudder, six wing angles) follows a C² quintic Hermite segment per tick,
-//! matching the previous segment's position, rate and acceleration, so the
-//! multibody model always gets finite morph rates and accelerations (a step
-//! would be an infinite inertial load; `notes/multibody.md`).
+//! rudder, six wing angles) follows a C¹ cubic Hermite segment per tick,
+//! matching the previous segment's position and rate, so the multibody
+//! model always gets finite morph rates and accelerations (a step would be
+//! an infinite inertial load; `docs/multibody.md`). The acceleration is
+//! linear inside a tick and may jump between ticks: a finite step of the
+//! inertial load, which the flight loop integrates from each tick's start.
+//! (A C² quintic, tried until session 28, has an acceleration that is
+//! continuous but a fourth derivative of order Δu/h⁴: Dormand–Prince's
+//! error estimate, which sees the fourth derivative of the right-hand side's
+//! time dependence, took 2.2 steps per tick wherever the commands moved, as
+//! in every closed-loop tick in turbulence, against 1.0 in a still hold.)
 //!
 //! - [`ActuatorModel::Perfect`] (the paper's): each segment ends exactly at
 //!   the new command at the next tick, with the end rate of a straight line
@@ -10,7 +17,7 @@
 //!   are followed exactly, with zero acceleration).
 //! - [`ActuatorModel::RateLimited`]: a first-order lag of the given bandwidth
 //!   towards the command, with the per-tick change clamped by the rate limit
-//!   and the position clamped to the channel limits, then the same C²
+//!   and the position clamped to the channel limits, then the same C¹
 //!   segment. A simple, documented servo model, not a specific servo.
 
 use serde::{Deserialize, Serialize};
@@ -62,12 +69,12 @@ impl ActuatorModel {
     }
 }
 
-/// A quintic segment `y(s) = Σ c_i s^i`, s = t − t0 ∈ [0, h].
+/// A cubic segment `y(s) = Σ c_i s^i`, s = t − t0 ∈ [0, h].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Segment {
     t0: f64,
     h: f64,
-    c: [f64; 6],
+    c: [f64; 4],
 }
 
 impl Segment {
@@ -75,24 +82,25 @@ impl Segment {
         Self {
             t0,
             h: 0.0,
-            c: [y, 0.0, 0.0, 0.0, 0.0, 0.0],
+            c: [y, 0.0, 0.0, 0.0],
         }
     }
 
-    /// From (y0, v0, a0) to (y1, v1, 0) over h.
-    fn hermite(t0: f64, h: f64, y0: f64, v0: f64, a0: f64, y1: f64, v1: f64) -> Self {
-        let (c0, c1, c2) = (y0, v0, 0.5 * a0);
-        let yy = y1 - (c0 + c1 * h + c2 * h * h);
-        let vv = v1 - (c1 + 2.0 * c2 * h);
-        let aa = -2.0 * c2;
-        let (h2, h3) = (h * h, h * h * h);
-        let c3 = (10.0 * yy - 4.0 * vv * h + 0.5 * aa * h2) / h3;
-        let c4 = (-15.0 * yy + 7.0 * vv * h - aa * h2) / (h3 * h);
-        let c5 = (6.0 * yy - 3.0 * vv * h + 0.5 * aa * h2) / (h3 * h2);
+    /// From (y0, v0) to (y1, v1) over h.
+    fn hermite(t0: f64, h: f64, y0: f64, v0: f64, y1: f64, v1: f64) -> Self {
+        // What the end misses of the start's straight line, and the end
+        // rate's change.
+        let d = y1 - y0 - v0 * h;
+        let e = v1 - v0;
         Self {
             t0,
             h,
-            c: [c0, c1, c2, c3, c4, c5],
+            c: [
+                y0,
+                v0,
+                (3.0 * d - e * h) / (h * h),
+                (e * h - 2.0 * d) / (h * h * h),
+            ],
         }
     }
 
@@ -101,19 +109,19 @@ impl Segment {
     fn eval(&self, t: f64) -> (f64, f64, f64) {
         let c = &self.c;
         let s = (t - self.t0).clamp(0.0, self.h);
-        let y = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))));
-        let v = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * (4.0 * c[4] + s * 5.0 * c[5])));
-        let a = 2.0 * c[2] + s * (6.0 * c[3] + s * (12.0 * c[4] + s * 20.0 * c[5]));
+        let y = c[0] + s * (c[1] + s * (c[2] + s * c[3]));
+        let v = c[1] + s * (2.0 * c[2] + s * 3.0 * c[3]);
+        let a = 2.0 * c[2] + s * 6.0 * c[3];
         (y, v, a)
     }
 }
 
 /// (value, rate, acceleration) at `s` ∈ [0, h] of the segment every tick
-/// flies with the perfect actuator model: from (y0, v0, 0) to
-/// (y1, (y1 − y0)/h, 0). Linear in (y0, v0, y1); the feedback's
+/// flies with the perfect actuator model: from (y0, v0) to
+/// (y1, (y1 − y0)/h). Linear in (y0, v0, y1); the feedback's
 /// discretization integrates the linear model along it.
 pub fn perfect_segment(h: f64, y0: f64, v0: f64, y1: f64, s: f64) -> (f64, f64, f64) {
-    Segment::hermite(0.0, h, y0, v0, 0.0, y1, (y1 - y0) / h).eval(s)
+    Segment::hermite(0.0, h, y0, v0, y1, (y1 - y0) / h).eval(s)
 }
 
 /// Magnitudes below this (in rad, rad/s, rad/s², N, ...) are set to zero at
@@ -351,8 +359,8 @@ impl ActuatorBank {
     pub fn command(&mut self, cmd: &Inputs, t0: f64, h: f64) {
         let target = to_channels(cmd);
         for (i, &cmd_i) in target.iter().enumerate() {
-            let (y0, v0, a0) = self.seg[i].eval(t0);
-            let (y0, v0, a0) = (flush_tiny(y0), flush_tiny(v0), flush_tiny(a0));
+            let (y0, v0, _) = self.seg[i].eval(t0);
+            let (y0, v0) = (flush_tiny(y0), flush_tiny(v0));
             let mut y1 = flush_tiny(cmd_i).clamp(self.lo[i], self.hi[i]);
             if let ActuatorModel::RateLimited {
                 bandwidth_hz,
@@ -398,7 +406,7 @@ impl ActuatorBank {
                     }
                 }
             }
-            self.seg[i] = Segment::hermite(t0, h, y0, v0, a0, y1, v1);
+            self.seg[i] = Segment::hermite(t0, h, y0, v0, y1, v1);
         }
     }
 
@@ -430,15 +438,27 @@ mod tests {
 
     #[test]
     fn hermite_meets_its_boundary_conditions() {
-        let s = Segment::hermite(1.0, 0.2, 0.3, -0.5, 2.0, 0.7, 1.5);
-        let (y, v, a) = s.eval(1.0);
-        assert!((y - 0.3).abs() < 1e-14 && (v + 0.5).abs() < 1e-12 && (a - 2.0).abs() < 1e-10);
-        let (y, v, a) = s.eval(1.2);
-        assert!((y - 0.7).abs() < 1e-12 && (v - 1.5).abs() < 1e-10 && a.abs() < 1e-8);
+        let s = Segment::hermite(1.0, 0.2, 0.3, -0.5, 0.7, 1.5);
+        let (y, v, _) = s.eval(1.0);
+        assert!((y - 0.3).abs() < 1e-14 && (v + 0.5).abs() < 1e-12);
+        let (y, v, _) = s.eval(1.2);
+        assert!((y - 0.7).abs() < 1e-12 && (v - 1.5).abs() < 1e-10);
+        // The rate and acceleration are the value's derivatives.
+        let d = 1e-6;
+        for t in [1.03, 1.1, 1.17] {
+            let (_, v, a) = s.eval(t);
+            let (yp, vp, _) = s.eval(t + d);
+            let (ym, vm, _) = s.eval(t - d);
+            assert!((v - (yp - ym) / (2.0 * d)).abs() < 1e-7, "rate at {t}");
+            assert!(
+                (a - (vp - vm) / (2.0 * d)).abs() < 1e-6,
+                "acceleration at {t}"
+            );
+        }
     }
 
     #[test]
-    fn perfect_actuator_follows_a_ramp_exactly_and_is_c2() {
+    fn perfect_actuator_follows_a_ramp_exactly_and_is_c1() {
         let lo = [-1e9; CHANNELS];
         let hi = [1e9; CHANNELS];
         let mut b = ActuatorBank::new(ActuatorModel::Perfect, &Inputs::default(), 0.0, lo, hi);
@@ -451,10 +471,12 @@ mod tests {
                 elevator: 0.5 * (t0 + h),
                 ..Default::default()
             };
+            let rate_before = b.seg[1].eval(t0).1;
             b.command(&cmd, t0, h);
             let u0 = b.inputs_at(t0);
-            // Continuity of value across ticks.
+            // Continuity of value and rate across ticks.
             assert!((u0.elevator - last.0).abs() < 1e-12);
+            assert!((b.seg[1].eval(t0).1 - rate_before).abs() < 1e-12);
             let u1 = b.inputs_at(t0 + h);
             assert!((u1.elevator - cmd.elevator).abs() < 1e-12);
             if k >= 5 {

@@ -45,6 +45,11 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
+/// A step stretched to `t_end` ([`DopriSettings::reach_end`]) is tried when
+/// the last accepted step's error, scaled to its length as `h⁵`, predicts
+/// at most this.
+const STRETCH_ERR: f64 = 1.0;
+
 /// Floor of the PI controller's memory of the previous error (as in DOPRI5).
 const FACOLD_MIN: f64 = 1e-4;
 
@@ -85,6 +90,18 @@ pub struct DopriSettings {
     /// are resolved in, and a small component of a large vector is held
     /// to the vector's accuracy, not to `atol`.
     pub blocks: Option<&'static [ErrorBlock]>,
+    /// A proposal that covers at least this fraction of the distance to
+    /// `t_end` is stretched to reach it in one step, in (0, 1], if the last
+    /// accepted step's error, scaled to the stretched length as `h⁵`,
+    /// predicts that it passes. Default `1`: only DOPRI5's own rule (within
+    /// 1 % of the end). A driver that integrates from one tick to the next
+    /// (a flight loop, where `t_end` is the next tick) saves the short step
+    /// that would finish the tick: a proposal is the step the controller
+    /// expects to pass with its safety factor's margin, so a slightly
+    /// longer step often passes too, and is held to the same error per step
+    /// when it does. A stretched step that fails is rejected and not
+    /// stretched again.
+    pub reach_end: f64,
 }
 
 /// One block of state components measured together by the error norm (see
@@ -118,6 +135,7 @@ impl Default for DopriSettings {
             fac_max: 10.0,
             beta: 0.04,
             blocks: None,
+            reach_end: 1.0,
         }
     }
 }
@@ -167,6 +185,11 @@ impl DopriSettings {
         assert!(
             (0.0..0.2).contains(&self.beta),
             "DopriSettings: beta must be in [0, 0.2)"
+        );
+        assert!(
+            self.reach_end > 0.0 && self.reach_end <= 1.0,
+            "DopriSettings: reach_end must be in (0, 1], got {}",
+            self.reach_end
         );
     }
 
@@ -415,6 +438,8 @@ pub struct Dopri5<const N: usize> {
     h: f64,
     /// `ln max(err_prev, 1e-4)` of the previous accepted step (PI memory).
     ln_facold: f64,
+    /// Length and error of the last accepted step (for `reach_end`).
+    last: Option<(f64, f64)>,
     fsal: Option<Fsal<N>>,
     dense: Option<Dense<N>>,
     total: Stats,
@@ -439,6 +464,7 @@ impl<const N: usize> Dopri5<N> {
             settings,
             h: 0.0,
             ln_facold: FACOLD_MIN.ln(),
+            last: None,
             fsal: None,
             dense: None,
             total: Stats::default(),
@@ -452,6 +478,7 @@ impl<const N: usize> Dopri5<N> {
     pub fn reset(&mut self) {
         self.h = 0.0;
         self.ln_facold = FACOLD_MIN.ln();
+        self.last = None;
         self.fsal = None;
         self.dense = None;
     }
@@ -797,8 +824,14 @@ impl<const N: usize> Dopri5<N> {
                 });
             }
             let rem = t_end - t0;
-            // As in DOPRI5: if within 1 % of the end, step exactly to it.
-            let last = 1.01 * h >= rem;
+            // As in DOPRI5: if within 1 % of the end, step exactly to it;
+            // or, once, if the proposal covers `reach_end` of the way.
+            let stretch = !rejected_before
+                && h >= s.reach_end * rem
+                && self
+                    .last
+                    .is_some_and(|(hl, el)| el * (rem / hl).powi(5) <= STRETCH_ERR);
+            let last = 1.01 * h >= rem || stretch;
             let (hs, t1) = if last { (rem, t_end) } else { (h, t0 + h) };
             let st = stages(f, t0, &x0, &k1, hs, t1);
             call.rhs_evals += 6;
@@ -830,6 +863,7 @@ impl<const N: usize> Dopri5<N> {
                     self.ln_facold = ln_err.max(FACOLD_MIN.ln());
                 }
                 self.h = h_new.min(s.h_max);
+                self.last = Some((hs, err));
 
                 let mut xn = st.y1;
                 project(&mut xn);

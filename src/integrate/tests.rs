@@ -588,6 +588,69 @@ fn advance_lands_exactly_and_keeps_unclipped_step() {
     );
 }
 
+/// Frames of `ratio` times the oscillator's natural step, advanced with
+/// `reach_end`: (steps, rejections, rhs) per frame and the final error.
+fn frames_of(ratio: f64, reach_end: f64) -> (f64, f64, f64, f64) {
+    let settings = DopriSettings {
+        reach_end,
+        ..DopriSettings::default()
+    };
+    let mut s = Dopri5::new(settings);
+    let (mut t, mut x) = (0.0, V2::new(1.0, 0.0));
+    s.advance(&mut osc, &mut t, &mut x, 1.0, &mut noop())
+        .unwrap();
+    let dt = ratio * s.step_size();
+    let n = 200;
+    let mut st = Stats::default();
+    for k in 1..=n {
+        let t_end = 1.0 + k as f64 * dt;
+        st += s
+            .advance(&mut osc, &mut t, &mut x, t_end, &mut noop())
+            .unwrap();
+        assert_eq!(t, t_end);
+    }
+    let per = |v: usize| v as f64 / n as f64;
+    (
+        per(st.steps),
+        per(st.rejected),
+        per(st.rhs_evals),
+        (x - osc_exact(t)).amax(),
+    )
+}
+
+#[test]
+fn a_proposal_that_covers_most_of_a_frame_finishes_it() {
+    // Frames a little longer than the proposal take two steps each by
+    // DOPRI5's rule; with `reach_end` most take one, stretched to the
+    // frame's end when the last step's error predicts it passes, and held
+    // to the same error per step.
+    for ratio in [1.02, 1.05, 1.1] {
+        let (steps, _, rhs, err) = frames_of(ratio, 1.0);
+        let (s_steps, _, s_rhs, s_err) = frames_of(ratio, 0.7);
+        eprintln!("frames of {ratio} h: {steps} steps ({rhs} rhs), err {err:.1e}; stretched {s_steps} ({s_rhs}), err {s_err:.1e}");
+        assert!(
+            steps >= 1.7 && s_steps < 1.55,
+            "{steps} -> {s_steps} steps per frame"
+        );
+        assert!(s_rhs < 0.85 * rhs, "{rhs} -> {s_rhs} rhs per frame");
+        // Fewer, longer steps: the error grows, within the tolerance's
+        // order over 200 frames (rtol 1e-6).
+        assert!(s_err < 1e-5, "{s_err:.2e} against {err:.2e}");
+    }
+    // Frames the stretched step would not pass: no worse than without.
+    for ratio in [1.2, 1.3, 1.4, 1.6, 2.5] {
+        let (_, _, rhs, _) = frames_of(ratio, 1.0);
+        let (_, _, s_rhs, s_err) = frames_of(ratio, 0.7);
+        assert!(
+            s_rhs <= rhs + 1e-9,
+            "frames of {ratio} h: {rhs} -> {s_rhs} rhs"
+        );
+        assert!(s_err < 1e-5);
+    }
+    // Off by default.
+    assert_eq!(DopriSettings::default().reach_end, 1.0);
+}
+
 #[test]
 fn state_change_between_calls_is_detected_and_invalidate_works() {
     let lambda = Cell::new(-1.0);

@@ -234,7 +234,7 @@ pub(super) const GAUSS5: [(f64, f64); 5] = [
 
 /// Discretization over one tick of `dt` for the vehicle's actuators: the
 /// command `u_k` is reached at the *end* of the tick along the perfect
-/// actuator's quintic segment ([`crate::guidance::actuator::perfect_segment`])
+/// actuator's cubic segment ([`crate::guidance::actuator::perfect_segment`])
 /// from the previous command `u_{k−1}` and rate `r_{k−1}`. With
 /// `E(s) = exp(A s)`,
 ///
@@ -243,7 +243,7 @@ pub(super) const GAUSS5: [(f64, f64); 5] = [
 ///         = Φ x_k + P₀ u_{k−1} + P₁ r_{k−1} + P₂ u_k,
 /// ```
 ///
-/// the integral by five-point Gauss–Legendre (the segment is a quintic and
+/// the integral by five-point Gauss–Legendre (the segment is a cubic and
 /// `E` smooth: the rule is exact to ~(‖A‖h)¹⁰). The discrete state is
 /// `ξ = [x; u_{k−1}; r_{k−1}]`, `r_k = (u_k − u_{k−1})/h`:
 /// `Ad = [[Φ, P₀, P₁], [0, 0, 0], [0, −I/h, 0]]`, `Bd = [[P₂], [I], [I/h]]`.

@@ -10,7 +10,7 @@ fn model() -> Model {
 }
 
 /// The discrete model predicts the nonlinear flight: one tick of the full
-/// model (Dormand–Prince through the actuators' quintic segments, moving
+/// model (Dormand–Prince through the actuators' cubic segments, moving
 /// wings and all) after a one-tick command step on each input agrees with
 /// `Bd·δu` to 3 % of the response's norm. A zero-order-hold model misses the
 /// dihedral's momentum exchange by a factor of ~60 (the flutter it caused).
