@@ -34,7 +34,11 @@ fn paper_specs() -> Vec<MissionSpec> {
     specs
 }
 
-fn judge_roll(label: &str, results: &[MissionResult], roll_max_deg: f64) -> Vec<String> {
+fn judge_roll(
+    label: &str,
+    results: &[MissionResult],
+    roll_max_deg: &dyn Fn(&str) -> f64,
+) -> Vec<String> {
     let mut bad = Vec::new();
     for r in results {
         let name = format!("{label} {}", r.spec.name);
@@ -62,7 +66,7 @@ fn judge_roll(label: &str, results: &[MissionResult], roll_max_deg: f64) -> Vec<
         if last < r.spec.run.duration - 0.05 {
             bad.push(format!("{name}: stopped at {last:.2} s"));
         }
-        if m.roll_abs_max.to_degrees() > roll_max_deg {
+        if m.roll_abs_max.to_degrees() > roll_max_deg(&r.spec.name) {
             bad.push(format!("{name}: roll {:.1}°", m.roll_abs_max.to_degrees()));
         }
         if a_max.to_degrees() > 21.0 || b_max.to_degrees() > 24.0 {
@@ -79,7 +83,11 @@ fn judge_roll(label: &str, results: &[MissionResult], roll_max_deg: f64) -> Vec<
 /// The twenty flown closed loop, as written (the precomputed feed-forward)
 /// and with the onboard guidance, each spec changed by `set` first; what
 /// [`judge_roll`] finds wrong.
-fn fly_both(tag: &str, set: &dyn Fn(&mut MissionSpec), roll_max_deg: f64) -> Vec<String> {
+fn fly_both(
+    tag: &str,
+    set: &dyn Fn(&mut MissionSpec),
+    roll_max_deg: &dyn Fn(&str) -> f64,
+) -> Vec<String> {
     let mut bad = Vec::new();
     for (label, mode) in [
         ("precomputed+lqr", None),
@@ -107,15 +115,15 @@ fn fly_both(tag: &str, set: &dyn Fn(&mut MissionSpec), roll_max_deg: f64) -> Vec
 /// wings level within 4° (measured 2.6°).
 #[test]
 fn all_twenty_paper_maneuvers_run_to_the_end_closed_loop() {
-    let bad = fly_both("", &|_| {}, 4.0);
+    let bad = fly_both("", &|_| {}, &|_| 4.0);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
 /// Without the stall protection, designed at once, a probed edge let go at
 /// once, the rudder's edge at the limit itself (the defaults before
-/// session 16), the twenty run to the end with the wings level within 30°
-/// (measured 25.2°, in the rapid scroll at T = 5 s, Γ 0 inboard; every
-/// other within 4°). The roll at the clamp of the rapid scrolls is chaotic
+/// session 16), the twenty run to the end with the wings level within 10°
+/// (measured ≤ 3.8°), the rapid scroll at T = 5 s, Γ 0 inboard within 30°
+/// (measured 25.2°). The roll at the clamp of the rapid scrolls is chaotic
 /// without the protection: spread, the rapid scroll at T = 5 s, Γ 0.3
 /// outboard, rolls to 13°, and with the probed edge kept 3 ticks to 42°
 /// (the feedback's incidence share stalls a wing at the clamp). Chaotic
@@ -142,6 +150,13 @@ fn without_the_stall_protection_designed_at_once_the_twenty_still_run_to_the_end
         s.run.edge_brake = Some(0.0);
         s.run.max_accel = Some(0.0);
     };
-    let bad = fly_both("-protect", &unprotected, 30.0);
+    let roll_max = |name: &str| {
+        if name == "paper-rapid-scroll-T5-g0-inboard" {
+            30.0
+        } else {
+            10.0
+        }
+    };
+    let bad = fly_both("-protect", &unprotected, &roll_max);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

@@ -24,7 +24,7 @@ pub(crate) struct ServeArgs {
     #[arg(long, default_value = "127.0.0.1:14540", value_name = "HOST:PORT")]
     pub(crate) api: String,
     /// Extra link: LOCAL_PORT (serve whoever sends to it) or
-    /// LOCAL_PORT:HOST:REMOTE_PORT; repeatable.
+    /// LOCAL_PORT:HOST:REMOTE_PORT (LOCAL_PORT 0: any free port); repeatable.
     #[arg(long = "link", value_name = "SPEC")]
     pub(crate) links: Vec<String>,
     /// No default links (only --link ones).

@@ -191,7 +191,8 @@ type HeldFollow = ([Option<f64>; 3], [Option<f64>; 3], TrimTarget);
 pub struct FlightConfig {
     /// Guidance tick, s.
     pub dt: f64,
-    /// Integrator settings (`h_max` is set to `dt`).
+    /// Integrator settings (`h_max` is set to `dt`, `reach_end` to
+    /// [`TICK_REACH_END`]).
     pub dopri: DopriSettings,
     /// Actuator model.
     pub actuator: ActuatorModel,

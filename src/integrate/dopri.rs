@@ -93,7 +93,9 @@ pub struct DopriSettings {
     /// A proposal that covers at least this fraction of the distance to
     /// `t_end` is stretched to reach it in one step, in (0, 1], if the last
     /// accepted step's error, scaled to the stretched length as `h⁵`,
-    /// predicts that it passes. Default `1`: only DOPRI5's own rule (within
+    /// predicts that it passes, and `h_max` allows it (with the 1 % of the
+    /// rule below: a tick's end, `t + dt`, lies an ulp past `dt`). Default `1`: only
+    /// DOPRI5's own rule (within
     /// 1 % of the end). A driver that integrates from one tick to the next
     /// (a flight loop, where `t_end` is the next tick) saves the short step
     /// that would finish the tick: a proposal is the step the controller
@@ -607,7 +609,8 @@ impl<const N: usize> Dopri5<N> {
     }
 
     /// Integrates from `(*t, *x)` to `t_end` with full adaptive steps
-    /// (only the final one clipped) and reports the solution at the given
+    /// (only the final one clipped or, with [`DopriSettings::reach_end`],
+    /// stretched) and reports the solution at the given
     /// sample times to `observer(t_s, &x_s)` using the dense output, so
     /// sampling neither shortens the steps nor costs extra evaluations.
     ///
@@ -827,6 +830,7 @@ impl<const N: usize> Dopri5<N> {
             // As in DOPRI5: if within 1 % of the end, step exactly to it;
             // or, once, if the proposal covers `reach_end` of the way.
             let stretch = !rejected_before
+                && rem <= 1.01 * s.h_max
                 && h >= s.reach_end * rem
                 && self
                     .last

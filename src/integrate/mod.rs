@@ -57,7 +57,11 @@
 //!   (if within 1 % of the proposal it is taken as is, as in `DOPRI5`, to
 //!   avoid a sliver step); the unclipped proposal is remembered for the next
 //!   call, so advancing frame by frame with a short frame period does not
-//!   shrink the steps beyond the frame period itself.
+//!   shrink the steps beyond the frame period itself. With
+//!   [`DopriSettings::reach_end`] below 1 a proposal that covers that share
+//!   of the rest is stretched to `t_end` (not past `h_max` by more than the
+//!   same 1 %) when the last
+//!   step's error predicts it passes.
 //! * A step whose stages or result are not finite (NaN/∞) is treated as
 //!   rejected and retried with `fac_min·h`; if the step size has to drop
 //!   below the floor `max(h_min, 10·ε·|t|)` this way the integrator reports

@@ -647,6 +647,20 @@ fn a_proposal_that_covers_most_of_a_frame_finishes_it() {
         );
         assert!(s_err < 1e-5);
     }
+    // Never past h_max: a frame of 1.5 h_max takes two steps, where the
+    // error alone would allow one.
+    let mut s = Dopri5::new(DopriSettings {
+        h_max: 0.1,
+        reach_end: 0.5,
+        ..DopriSettings::default()
+    });
+    let (mut t, mut x) = (0.0, V2::new(1.0, 0.0));
+    s.advance(&mut osc, &mut t, &mut x, 1.0, &mut noop())
+        .unwrap();
+    let st = s
+        .advance(&mut osc, &mut t, &mut x, 1.15, &mut noop())
+        .unwrap();
+    assert_eq!((st.steps, st.rejected), (2, 0));
     // Off by default.
     assert_eq!(DopriSettings::default().reach_end, 1.0);
 }

@@ -95,13 +95,18 @@ pub struct RemoteOptions {
 
 /// Connect to the vehicle of `opts`; a spawned one flies `profile`.
 fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String> {
-    let (bind, peer, child) = match &opts.via {
-        Via::Udpin(a) => (*a, None, None),
-        Via::Udpout(a) => (SocketAddr::from(([0, 0, 0, 0], 0)), Some(*a), None),
+    let bind = |a: SocketAddr| UdpSocket::bind(a).map_err(|e| format!("cannot bind UDP {a}: {e}"));
+    let (sock, peer, child) = match &opts.via {
+        Via::Udpin(a) => (bind(*a)?, None, None),
+        Via::Udpout(a) => (bind(SocketAddr::from(([0, 0, 0, 0], 0)))?, Some(*a), None),
         Via::Spawn => {
-            let probe = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
-            let port = probe.local_addr().map_err(|e| e.to_string())?.port();
-            drop(probe);
+            // Our socket first, then a vehicle that binds any free port and
+            // sends to ours: no port is chosen here and released for the
+            // vehicle to bind later, which a parallel process could take in
+            // between.
+            let sock = UdpSocket::bind("127.0.0.1:0")
+                .map_err(|e| format!("cannot bind UDP 127.0.0.1:0: {e}"))?;
+            let port = sock.local_addr().map_err(|e| e.to_string())?.port();
             let child = std::process::Command::new(&opts.bin)
                 .args([
                     "serve",
@@ -111,21 +116,16 @@ fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String>
                     "--bind",
                     "127.0.0.1",
                     "--link",
-                    &port.to_string(),
+                    &format!("0:127.0.0.1:{port}"),
                     "--aero-profile",
                     profile.name(),
                 ])
                 .stdin(std::process::Stdio::null())
                 .spawn()
                 .map_err(|e| format!("cannot start {}: {e}", opts.bin.display()))?;
-            (
-                SocketAddr::from(([127, 0, 0, 1], 0)),
-                Some(SocketAddr::from(([127, 0, 0, 1], port))),
-                Some(child),
-            )
+            (sock, None, Some(child))
         }
     };
-    let sock = UdpSocket::bind(bind).map_err(|e| format!("cannot bind UDP {bind}: {e}"))?;
     let mut c = Client::new(sock, peer, opts.timeout);
     if let Some(child) = child {
         c.own_process(child);

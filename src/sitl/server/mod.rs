@@ -5,7 +5,8 @@
 //! process) has
 //! - a ground-station link: local port 18570+k, sending to 127.0.0.1:14550;
 //! - an API link: local port 14580+k, sending to 127.0.0.1:14540+k;
-//! - any extra `--link LOCAL[:HOST:REMOTE]` links, both ports offset by k.
+//! - any extra `--link LOCAL[:HOST:REMOTE]` links, both ports offset by k
+//!   (LOCAL 0: any free port, for every vehicle; then a REMOTE is needed).
 //!
 //! Each link sends every frame to its configured remote and to every peer
 //! that has spoken to it in the last [`PEER_TIMEOUT`] (fan-out: several
@@ -114,6 +115,9 @@ impl LinkSpec {
                 .map_err(|e| format!("--link {s:?}: bad port {p:?} ({e})"))
         };
         match parts.as_slice() {
+            ["0"] => Err(format!(
+                "--link {s:?}: local port 0 (any free port) needs a remote, 0:HOST:REMOTE_PORT: nobody could find the port"
+            )),
             [l] => Ok(Self {
                 name: format!("link:{l}"),
                 local_port: port(l)?,
@@ -309,7 +313,11 @@ pub fn connection_help(cfg: &ServeConfig, k: usize, sysid: u8) -> String {
     let off = cfg.instance as usize + k;
     let mut s = format!("vehicle {} (system id {sysid}):", k + 1);
     for l in &cfg.links {
-        let local = l.local_port as usize + off;
+        // Port 0: any free port, for every vehicle.
+        let local = match l.local_port {
+            0 => "(any free port)".to_string(),
+            p => (p as usize + off).to_string(),
+        };
         match &l.remote {
             Some((h, p)) => {
                 let p = if l.offset_remote {
@@ -369,7 +377,11 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
         let (tx, rx) = mpsc::channel(RX_QUEUE);
         let flood = Arc::new(std::sync::atomic::AtomicU64::new(0));
         for (li, l) in cfg.links.iter().enumerate() {
-            let port = l.local_port as u32 + off;
+            // Port 0 is any free port, for every vehicle (not offset).
+            let port = match l.local_port {
+                0 => 0,
+                p => p as u32 + off,
+            };
             let port =
                 u16::try_from(port).map_err(|_| format!("{}: port {port} > 65535", l.name))?;
             let local = resolve(&cfg.bind, port).await?;
@@ -557,5 +569,24 @@ mod tests {
             h.contains("udpin://0.0.0.0:14540") && h.contains("QGroundControl"),
             "{h}"
         );
+        // Port 0: any free port, not offset by the instance.
+        let e = ServeConfig {
+            links: vec![super::LinkSpec::parse("0:127.0.0.1:15000").unwrap()],
+            ..d
+        };
+        let h = connection_help(&e, 1, 2);
+        assert!(
+            h.contains("local UDP (any free port) -> 127.0.0.1:15001"),
+            "{h}"
+        );
+    }
+
+    /// A link on any free port that sends nowhere could not be found.
+    #[test]
+    fn a_free_port_link_needs_a_remote() {
+        let e = super::LinkSpec::parse("0").unwrap_err();
+        assert!(e.contains("\"0\"") && e.contains("needs a remote"), "{e}");
+        assert!(super::LinkSpec::parse("0:127.0.0.1:15000").is_ok());
+        assert!(super::LinkSpec::parse("14600").is_ok());
     }
 }
