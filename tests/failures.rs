@@ -486,3 +486,36 @@ fn an_elevator_or_rudder_at_its_stop_has_no_held_trim_anywhere() {
     eprintln!("held trims on the 13 x 13 grid: elevator 0.1248 {e}, rudder 0.1 {r}");
     assert!(e > 0 && r > 10, "elevator {e}, rudder {r}");
 }
+
+/// A channel that answers half a second late (DELAYED) is designed out of
+/// the feedback and flies the trim's commands alone, late: a step from
+/// level flight to (0.1, 0.1) with each of the surfaces, incidences and
+/// dihedrals delayed from 1 s is flown without departing and settles on the
+/// target. Fed back late, the loop's corrections came out of phase and the
+/// aircraft departed even from level flight within 30 s (elevator, rudder,
+/// either incidence).
+#[test]
+fn a_delayed_channel_is_flown_by_the_trim_and_the_step_is_held() {
+    let mut bad = Vec::new();
+    for ch in [
+        "elevator",
+        "rudder",
+        "left_incidence",
+        "right_incidence",
+        "left_dihedral",
+        "right_dihedral",
+    ] {
+        let fault = format!("[[fault]]\nat = 1.0\nchannel = \"{ch}\"\nkind = \"delayed\"");
+        let r = run_mission(&step_spec(25.0, 0.1, 0.1, &fault));
+        let worst = worst_error_after(&r, 15.0);
+        eprintln!(
+            "delayed {ch}: error {:?}, largest α/β error after 15 s {:.3}°",
+            r.error,
+            worst.to_degrees()
+        );
+        if r.error.is_some() || r.metrics.is_none() || worst > 1f64.to_radians() {
+            bad.push(format!("{ch}: {:?}, {:.2}°", r.error, worst.to_degrees()));
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("; "));
+}

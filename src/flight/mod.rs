@@ -254,6 +254,18 @@ fn held_description(h: &crate::trim::HeldSurfaces) -> String {
     parts.join("; ")
 }
 
+/// Set channel `ch` ([`CHANNEL_NAMES`] order) of `u` to `v`.
+fn set_channel(u: &mut Inputs, ch: usize, v: f64) {
+    match ch {
+        0 => u.thrust = v,
+        1 => u.elevator = v,
+        2 => u.rudder = v,
+        3..=5 => u.left.angles[ch - 3] = v,
+        6..=8 => u.right.angles[ch - 6] = v,
+        _ => {}
+    }
+}
+
 /// The share of the rest of a tick that a step proposal must cover to be
 /// stretched to the tick's end ([`DopriSettings::reach_end`]). Measured on
 /// the 60 s closed-loop hold in moderate turbulence (README, "What it
@@ -759,9 +771,17 @@ impl<'m> Flight<'m> {
                     .any(|f| matches!(f.kind, FailureKind::Off | FailureKind::Stuck))
                 {
                     "not a morph constraint: flown through by the feedback, its gains designed without the inputs it freezes".into()
+                } else if self
+                    .bank
+                    .faults()
+                    .iter()
+                    .flatten()
+                    .any(|f| f.kind == FailureKind::Delayed)
+                {
+                    "not a morph constraint: the feedback's gains designed without it, it flies the trim's commands, late".into()
                 } else {
-                    // Slow, delayed, hard-over: the channel still moves (or
-                    // runs to its stop); the full design flies it.
+                    // Slow, hard-over: the channel still moves (or runs to
+                    // its stop); the full design flies it.
                     "not a morph constraint: flown through by the feedback".into()
                 }
             }
@@ -1097,16 +1117,23 @@ impl<'m> Flight<'m> {
         if let Some(a) = self.atmosphere.as_mut() {
             a.begin_tick(t0, dt, &self.x);
         }
-        // Channels frozen where they failed (off, stuck): the feedback
-        // designs its gains without them. A hard-over is flown through with
+        // Channels frozen where they failed (off, stuck) or late (delayed):
+        // the feedback designs its gains without them, and a delayed
+        // channel flies the trim's command alone (late), not the loop's:
+        // fed back half a second late, the loop's corrections came out of
+        // phase and the aircraft departed from level flight within 30 s
+        // (elevator, rudder, either incidence). A hard-over is flown through with
         // the full design: its channel ends at a stop far from the trim the
         // gains are designed at, and freed of its pitch integrator the loop
         // turned full thrust into a climb past the vertical (README,
         // "Reduced-input gains").
         let failed: [bool; CHANNELS] = std::array::from_fn(|ch| {
-            self.bank.faults()[ch]
-                .as_ref()
-                .is_some_and(|f| matches!(f.kind, FailureKind::Off | FailureKind::Stuck))
+            self.bank.faults()[ch].as_ref().is_some_and(|f| {
+                matches!(
+                    f.kind,
+                    FailureKind::Off | FailureKind::Stuck | FailureKind::Delayed
+                )
+            })
         });
         let feedback = match self.feedback.as_mut() {
             Some(fb) => {
@@ -1132,6 +1159,16 @@ impl<'m> Flight<'m> {
         };
         let controls = feedback.map(|f| f.controls).unwrap_or(command.controls);
         let mut inputs = controls.inputs();
+        if feedback.is_some() {
+            let trim = to_channels(&command.controls.inputs());
+            for ch in (0..CHANNELS).filter(|&ch| {
+                self.bank.faults()[ch]
+                    .as_ref()
+                    .is_some_and(|f| f.kind == FailureKind::Delayed)
+            }) {
+                set_channel(&mut inputs, ch, trim[ch]);
+            }
+        }
         if !armed {
             inputs.thrust = 0.0;
         }
