@@ -228,3 +228,46 @@ fn in_real_time_the_simulation_never_holds() {
     );
     assert_eq!(r[0].guard_holds, 0);
 }
+
+/// `serve --exit-with PID` (what `mission run --via spawn` starts its
+/// vehicle with, its own id) runs while that process does and stops, with
+/// status 0, when it is gone: killed by its PID, the runner used to leave
+/// its vehicle running for ever.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_vehicle_with_exit_with_stops_when_that_process_is_gone() {
+    use std::process::{Command, Stdio};
+    let mut watched = Command::new("sleep").arg("1.5").spawn().expect("sleep");
+    let mut vehicle = Command::new(env!("CARGO_BIN_EXE_morphwing"))
+        .args(["serve", "--lockstep", "--quiet", "--exit-with"])
+        .arg(watched.id().to_string())
+        .args([
+            "--no-default-links",
+            "--bind",
+            "127.0.0.1",
+            "--link",
+            "0:127.0.0.1:9",
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("serve");
+    std::thread::sleep(Duration::from_millis(700));
+    let early = vehicle.try_wait().expect("try_wait");
+    let _ = watched.wait();
+    let t0 = Instant::now();
+    let mut status = None;
+    while status.is_none() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(50));
+        status = vehicle.try_wait().expect("try_wait");
+    }
+    if status.is_none() {
+        let _ = vehicle.kill();
+    }
+    assert_eq!(early, None, "the vehicle stopped while the process ran");
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the vehicle after its process: {status:?}"
+    );
+    eprintln!("the vehicle stopped {:?} after its process", t0.elapsed());
+}

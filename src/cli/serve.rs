@@ -59,6 +59,10 @@ pub(crate) struct ServeArgs {
     /// Stop after this many wall-clock seconds.
     #[arg(long, value_name = "S")]
     pub(crate) duration: Option<f64>,
+    /// Stop when process PID exits (Linux; what `mission run --via spawn`
+    /// passes its vehicle: its own id).
+    #[arg(long, value_name = "PID")]
+    pub(crate) exit_with: Option<u32>,
     /// Write per-vehicle statistics (frames, drops by reason, lag) as JSON on exit.
     #[arg(long, value_name = "FILE")]
     pub(crate) stats_json: Option<PathBuf>,
@@ -158,6 +162,7 @@ pub(crate) fn run_serve(a: ServeArgs) -> Result<i32> {
         tlog: a.tlog.clone(),
         signing_key: signing_key(&a)?,
         duration: a.duration.map(std::time::Duration::from_secs_f64),
+        exit_with: a.exit_with,
         stats_json: a.stats_json.clone(),
         verbose: !a.quiet,
         banner: None,

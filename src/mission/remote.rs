@@ -112,6 +112,8 @@ fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String>
                     "serve",
                     "--lockstep",
                     "--quiet",
+                    "--exit-with",
+                    &std::process::id().to_string(),
                     "--no-default-links",
                     "--bind",
                     "127.0.0.1",
@@ -153,7 +155,7 @@ fn connect(opts: &RemoteOptions, profile: AeroProfile) -> Result<Client, String>
         }
         if Instant::now() >= deadline {
             return Err(format!(
-                "no vehicle heartbeat via {:?} within {:?}",
+                "no vehicle heartbeat via {} within {:?}",
                 opts.via,
                 opts.timeout.max(Duration::from_secs(5))
             ));
@@ -224,20 +226,46 @@ pub fn run_mission_remote(spec: &MissionSpec, opts: &RemoteOptions) -> MissionRe
     r
 }
 
+/// The actuator model as a spec writes it.
+fn actuator_name(a: &ActuatorModel) -> String {
+    match a {
+        ActuatorModel::Perfect => "perfect".into(),
+        ActuatorModel::RateLimited {
+            bandwidth_hz,
+            surface_rate,
+            morph_rate,
+            thrust_rate,
+        } => format!(
+            "rate_limited (bandwidth_hz {bandwidth_hz}, surface_rate {surface_rate}, morph_rate {morph_rate}, thrust_rate {thrust_rate})"
+        ),
+    }
+}
+
 /// Why `spec` cannot be flown over MAVLink, if it cannot (what the SITL
 /// vehicle does not do: an actuator model, scripted faults, wind); the
 /// CLI refuses such specs as bad input before flying any.
 pub fn remote_refusal(spec: &MissionSpec) -> Option<String> {
     if spec.run.actuator != ActuatorModel::Perfect {
         return Some(format!(
-            "actuator model {:?}: the SITL vehicle's actuators are perfect; run this spec headless",
-            spec.run.actuator
+            "actuator model {}: the SITL vehicle's actuators are perfect; run this spec headless",
+            actuator_name(&spec.run.actuator)
         ));
     }
     if !spec.faults.is_empty() {
         return Some(
             "[[fault]]: inject failures over MAVLink with MAV_CMD_INJECT_FAILURE on a `serve` vehicle; run this spec headless".into(),
         );
+    }
+    if spec.vehicle.roll != 0.0 {
+        // Sampled at the guidance rate over the whole run.
+        let n = (spec.run.duration * spec.run.guidance_rate_hz).ceil() as usize;
+        let dt = 1.0 / spec.run.guidance_rate_hz;
+        if (0..=n).any(|k| spec.path.at(k as f64 * dt).1 != 0.0) {
+            return Some(format!(
+                "a sideslip in a turn ([vehicle] roll {}): over MAVLink a banked attitude target is a coordinated turn, its yaw ignored (as PX4's fixed-wing attitude mode), so β cannot be sent; run this spec headless",
+                spec.vehicle.roll
+            ));
+        }
     }
     if spec.wind.is_some_and(|w| !w.is_still()) {
         return Some(
@@ -533,4 +561,51 @@ fn fly(spec: &MissionSpec, opts: &RemoteOptions) -> Result<MissionResult, String
     Ok(judge(
         spec, samples, surfaces, error, weight, &model, dt, failures,
     ))
+}
+
+#[cfg(test)]
+mod refusal_tests {
+    use super::remote_refusal;
+    use crate::mission::MissionSpec;
+
+    fn example(name: &str) -> MissionSpec {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("mission_specs/examples")
+            .join(name);
+        match MissionSpec::from_file(&p) {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// What the SITL vehicle cannot fly over the wire is refused before
+    /// the flight, with the reason; what it can is not.
+    #[test]
+    fn specs_the_wire_cannot_carry_are_refused_with_the_reason() {
+        for (file, words) in [
+            ("turn_bank30_step.toml", "a sideslip in a turn"),
+            ("hold_turbulence_moderate.toml", "[wind]"),
+            ("stuck_dihedral.toml", "[[fault]]"),
+            (
+                "step_beta_rate_limited.toml",
+                "actuator model rate_limited (bandwidth_hz",
+            ),
+        ] {
+            let why = remote_refusal(&example(file));
+            assert!(
+                why.as_deref().is_some_and(|w| w.contains(words)),
+                "{file}: {why:?}"
+            );
+        }
+        for file in ["hold_trim.toml", "waypoints.toml"] {
+            assert_eq!(remote_refusal(&example(file)), None, "{file}");
+        }
+        // A turn without sideslip flies over the wire.
+        let mut turn = example("turn_bank30_step.toml");
+        turn.path = crate::guidance::TargetPath::Hold {
+            alpha: 0.05,
+            beta: 0.0,
+        };
+        assert_eq!(remote_refusal(&turn), None);
+    }
 }

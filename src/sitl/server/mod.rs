@@ -124,6 +124,9 @@ impl LinkSpec {
                 remote: None,
                 offset_remote: true,
             }),
+            [_, _, "0"] => Err(format!(
+                "--link {s:?}: remote port 0: nothing can listen there; give the client's port"
+            )),
             [l, h, r] => Ok(Self {
                 name: format!("link:{l}"),
                 local_port: port(l)?,
@@ -158,6 +161,10 @@ pub struct ServeConfig {
     pub signing_key: Option<[u8; 32]>,
     /// Stop after this much wall-clock time.
     pub duration: Option<Duration>,
+    /// Stop when the process with this id exits, as `mission run --via
+    /// spawn` asks of its vehicle (its own id): killed by its PID, the
+    /// runner used to leave the vehicle running.
+    pub exit_with: Option<u32>,
     /// Write the final statistics as JSON here.
     pub stats_json: Option<PathBuf>,
     /// Print the connection help and periodic status to stdout.
@@ -183,6 +190,7 @@ impl Default for ServeConfig {
             tlog: None,
             signing_key: None,
             duration: None,
+            exit_with: None,
             stats_json: None,
             verbose: false,
             banner: None,
@@ -350,6 +358,18 @@ pub fn connection_help(cfg: &ServeConfig, k: usize, sysid: u8) -> String {
     s
 }
 
+/// Whether process `pid` runs (Linux: `/proc/PID`, a zombie counts as
+/// gone; elsewhere it is taken to run, so `exit_with` does nothing).
+fn process_alive(pid: u32) -> bool {
+    if !cfg!(target_os = "linux") {
+        return true;
+    }
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+        s.rsplit_once(')')
+            .is_some_and(|(_, rest)| !rest.trim_start().starts_with('Z'))
+    })
+}
+
 /// Run the server until Ctrl-C / SIGTERM (or `duration`); returns one
 /// report per vehicle.
 pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
@@ -474,6 +494,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
     }
     // Stop on Ctrl-C, SIGTERM or the duration.
     let duration = cfg.duration;
+    let exit_with = cfg.exit_with;
     let flusher = tlog.clone();
     tokio::spawn(async move {
         let dur = async {
@@ -495,6 +516,15 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             #[cfg(not(unix))]
             std::future::pending::<()>().await
         };
+        let orphaned = async {
+            if let Some(pid) = exit_with {
+                while process_alive(pid) {
+                    tokio::time::sleep(Duration::from_millis(250)).await;
+                }
+                return;
+            }
+            std::future::pending::<()>().await
+        };
         let flush = async {
             loop {
                 tokio::time::sleep(Duration::from_secs(1)).await;
@@ -507,6 +537,7 @@ pub async fn serve(cfg: ServeConfig) -> Result<Vec<VehicleReport>, String> {
             _ = tokio::signal::ctrl_c() => {}
             _ = term => {}
             _ = dur => {}
+            _ = orphaned => {}
             _ = flush => {}
         }
         let _ = stop_tx.send(true);
@@ -581,12 +612,15 @@ mod tests {
         );
     }
 
-    /// A link on any free port that sends nowhere could not be found.
+    /// A link on any free port that sends nowhere could not be found; nor
+    /// could a client listening on port 0.
     #[test]
-    fn a_free_port_link_needs_a_remote() {
+    fn a_free_port_link_needs_a_remote_and_a_remote_a_port() {
         let e = super::LinkSpec::parse("0").unwrap_err();
         assert!(e.contains("\"0\"") && e.contains("needs a remote"), "{e}");
         assert!(super::LinkSpec::parse("0:127.0.0.1:15000").is_ok());
+        let e = super::LinkSpec::parse("14600:127.0.0.1:0").unwrap_err();
+        assert!(e.contains("remote port 0"), "{e}");
         assert!(super::LinkSpec::parse("14600").is_ok());
     }
 }

@@ -763,10 +763,13 @@ impl Vehicle {
             }
         };
         if ignore_attitude {
-            reject(
-                self,
-                "Body-rate targets refused: send an attitude (type_mask 7)".into(),
-            );
+            // Bits 0-2 ignore the roll, pitch and yaw rates.
+            let why = if s.type_mask.bits() & 7 == 7 {
+                "Attitude target refused: its type_mask ignores the attitude and the body rates, nothing to fly; send an attitude (type_mask 7)".into()
+            } else {
+                "Body-rate targets refused: send an attitude (type_mask 7)".into()
+            };
+            reject(self, why);
             return;
         }
         let q = [s.q[0] as f64, s.q[1] as f64, s.q[2] as f64, s.q[3] as f64];

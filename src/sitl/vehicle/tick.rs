@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// How far past a tick's end a stream sample may be due and still be taken
+/// in that tick, s: rounding, not time (the shortest interval is 1 ms).
+const DUE_SLACK: f64 = 1e-9;
+
 impl Vehicle {
     /// Unit direction of the flown path (NED).
     pub fn flight_path(&self) -> Vector3<f64> {
@@ -62,8 +66,8 @@ impl Vehicle {
         }
     }
 
-    /// The simulation time of the next stream sample after `t`, if any
-    /// stream is on.
+    /// The stream samples due in (t0, t1] (and at 0 at the start), in time
+    /// order: (sample time, stream).
     pub(super) fn due_times(&mut self, t0: f64, t1: f64) -> Vec<(f64, usize)> {
         let mut due = Vec::new();
         for (i, s) in self.streams.iter_mut().enumerate() {
@@ -74,9 +78,13 @@ impl Vehicle {
                 // Catch up without a burst (after a rate change or reset).
                 s.next = t0;
             }
-            while s.next <= t1 {
+            // A sample due at the tick's end belongs to this tick, though
+            // the sums of intervals and of ticks round apart (4.6000000001
+            // against 4.6): taken a tick late, it reached a lockstep client
+            // after the next step's ACK (156 of 1000 20 Hz samples).
+            while s.next <= t1 + DUE_SLACK {
                 if s.next > t0 || (t0 == 0.0 && s.next == 0.0) {
-                    due.push((s.next, i));
+                    due.push((s.next.min(t1), i));
                 }
                 s.next += s.interval;
             }

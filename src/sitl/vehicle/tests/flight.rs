@@ -234,3 +234,36 @@ fn a_turn_reversal_at_pitch_three_degrees_holds() {
     let roll = euler_of(&v).0.to_degrees();
     assert!((roll + 30.0).abs() < 2.0, "roll {roll:.2}°");
 }
+
+/// Every stream sample due by a tick's end comes out in that tick: in
+/// lockstep the client reads it before the step's ACK. The 20 Hz morph
+/// state at 50 Hz ticks: after tick k (t = 0.02 k) exactly
+/// ⌊t / 0.05⌋ + 1 samples (one at 0); before, the sums of intervals and of
+/// ticks rounded apart and 156 of 1000 came a tick late.
+#[test]
+fn a_sample_due_at_the_end_of_a_tick_is_sent_in_that_tick() {
+    let mut v = vehicle(VehicleConfig::default());
+    let mut out = Vec::new();
+    let mut sent = 0usize;
+    let mut late = Vec::new();
+    for k in 1..=1000usize {
+        v.tick(&mut out);
+        let t1 = k as f64 * v.dt();
+        for (ts, m) in out.drain(..) {
+            if matches!(m, MavMessage::MORPHWING_MORPH_STATE(_)) {
+                assert!(ts <= t1 + 1e-12, "sample at {ts} in the tick ending {t1}");
+                sent += 1;
+            }
+        }
+        let due = (t1 / 0.05 + 1e-6).floor() as usize + 1;
+        if sent != due {
+            late.push(format!("{t1:.2}: {sent} of {due}"));
+        }
+    }
+    assert!(
+        late.is_empty(),
+        "{} ticks short: {}",
+        late.len(),
+        late.join(", ")
+    );
+}

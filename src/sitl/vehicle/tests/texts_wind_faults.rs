@@ -675,3 +675,32 @@ fn without_auto_reset_a_departure_is_said_once() {
     assert!(v.apply_param(params::idx::AUTO_RESET, 1.0).is_ok());
     assert!(super::ground::run_until(&mut v, 60.0, |v| v.stats().resets > 0));
 }
+
+/// A target with its attitude ignored is refused, worded by what it asks:
+/// body rates (type_mask 128), or nothing at all (135, 255: the rates
+/// ignored too).
+#[test]
+fn an_attitude_ignored_target_is_refused_for_what_it_asks() {
+    for (mask, words) in [
+        (128u8, "Body-rate targets refused"),
+        (135, "ignores the attitude and the body rates, nothing to fly"),
+        (255, "ignores the attitude and the body rates, nothing to fly"),
+    ] {
+        let mut v = vehicle(VehicleConfig::default());
+        let mut out = Vec::new();
+        v.handle(
+            gcs(),
+            &MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+                q: [1.0, 0.0, 0.0, 0.0],
+                type_mask: AttitudeTargetTypemask::from_bits_truncate(mask),
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+            &mut out,
+        );
+        let (_, text) = drained_texts(&mut v);
+        assert!(text.contains(words), "type_mask {mask}: {text:?}");
+        assert_eq!(v.stats().rejected_setpoints, 1, "type_mask {mask}");
+    }
+}
