@@ -683,8 +683,14 @@ fn without_auto_reset_a_departure_is_said_once() {
 fn an_attitude_ignored_target_is_refused_for_what_it_asks() {
     for (mask, words) in [
         (128u8, "Body-rate targets refused"),
-        (135, "ignores the attitude and the body rates, nothing to fly"),
-        (255, "ignores the attitude and the body rates, nothing to fly"),
+        (
+            135,
+            "ignores the attitude and the body rates, nothing to fly",
+        ),
+        (
+            255,
+            "ignores the attitude and the body rates, nothing to fly",
+        ),
     ] {
         let mut v = vehicle(VehicleConfig::default());
         let mut out = Vec::new();
