@@ -1159,13 +1159,14 @@ impl<'m> Flight<'m> {
         };
         let controls = feedback.map(|f| f.controls).unwrap_or(command.controls);
         let mut inputs = controls.inputs();
-        if feedback.is_some() {
+        let delayed: [bool; CHANNELS] = std::array::from_fn(|ch| {
+            self.bank.faults()[ch]
+                .as_ref()
+                .is_some_and(|f| f.kind == FailureKind::Delayed)
+        });
+        if feedback.is_some() && delayed.contains(&true) {
             let trim = to_channels(&command.controls.inputs());
-            for ch in (0..CHANNELS).filter(|&ch| {
-                self.bank.faults()[ch]
-                    .as_ref()
-                    .is_some_and(|f| f.kind == FailureKind::Delayed)
-            }) {
+            for ch in (0..CHANNELS).filter(|&ch| delayed[ch]) {
                 set_channel(&mut inputs, ch, trim[ch]);
             }
         }
